@@ -1,0 +1,33 @@
+"""Named constants shared across pcassoc: frames, LAS classes, surface kinds."""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+#: Earth-centred, Earth-fixed Cartesian frame (WGS84 / ITRF realisation), metres.
+ECEF_CRS = "EPSG:4978"
+#: Geographic 3-D WGS84 (lon, lat, ellipsoidal height); RFC 7946 GeoJSON uses it.
+WGS84_3D_CRS = "EPSG:4979"
+#: Dutch RD New + NAP height, the frame of AHN tiles (which carry no CRS record).
+RD_NAP_CRS = "EPSG:7415"
+
+#: ASPRS LAS classification codes used by pcassoc.
+LAS_CLASS_GROUND = 2
+LAS_CLASS_BUILDING = 6
+
+#: Default 1-sigma LiDAR point precision (the paper's value), metres.
+DEFAULT_LIDAR_SIGMA_M = 0.1
+
+
+class Surface(IntEnum):
+    """Kind of surface a facet represents (stored as a small integer code)."""
+
+    OTHER = 0
+    GROUND = 1
+    ROOF = 2
+    FACADE = 3
+
+    @property
+    def label(self) -> str:
+        """Lower-case name used in CSV and GeoJSON outputs."""
+        return self.name.lower()

@@ -1,0 +1,116 @@
+"""CRS parsing and cached transformers.
+
+Every transformer is built with ``always_xy=True`` (x = easting / longitude first) and
+cached, because building one costs milliseconds while applying it is vectorised.
+Transformations that PROJ can only do as a "ballpark" (e.g. a missing geoid grid turning a
+height datum change into a no-op) are refused, never applied silently.
+"""
+
+from __future__ import annotations
+
+import functools
+import warnings
+
+import numpy as np
+import pyproj
+from pyproj.exceptions import CRSError as _PyprojCRSError
+
+from ..constants import WGS84_3D_CRS
+from ..errors import CrsError
+
+__all__ = ["crs_from_user_input", "require_projected", "transformer", "to_wgs84"]
+
+
+def crs_from_user_input(value: object, where: str = "CRS") -> pyproj.CRS:
+    """Parse anything pyproj accepts (``"EPSG:7415"``, WKT, PROJ string, CRS).
+
+    Raises
+    ------
+    CrsError
+        With ``where`` in the message when the value is not a usable CRS.
+    """
+    if isinstance(value, pyproj.CRS):
+        return value
+    try:
+        return pyproj.CRS.from_user_input(value)
+    except (_PyprojCRSError, TypeError) as error:
+        raise CrsError(f"{where}: not a CRS pyproj understands: {value!r} ({error})") from None
+
+
+def require_projected(crs: pyproj.CRS, where: str) -> None:
+    """Raise :class:`CrsError` unless ``crs`` has a projected (metric) horizontal part."""
+    horizontal = crs.sub_crs_list[0] if crs.is_compound else crs
+    if not horizontal.is_projected:
+        raise CrsError(
+            f"{where}: coordinates are in {crs.name!r}, a geographic CRS (degrees); "
+            "pcassoc needs a projected CRS in metres — reproject the tile (e.g. with PDAL) "
+            "or pass the projected CRS it really is in"
+        )
+    unit = horizontal.axis_info[0].unit_name if horizontal.axis_info else "metre"
+    if unit not in ("metre", "meter", "m", "US survey foot", "foot", "international foot"):
+        raise CrsError(f"{where}: unsupported horizontal unit {unit!r} in {crs.name!r}")
+
+
+@functools.lru_cache(maxsize=64)
+def _cached_transformer(source_wkt: str, target_wkt: str) -> pyproj.Transformer:
+    source = pyproj.CRS.from_wkt(source_wkt)
+    target = pyproj.CRS.from_wkt(target_wkt)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        group = pyproj.transformer.TransformerGroup(source, target, always_xy=True)
+    usable = [t for t in group.transformers if not _is_ballpark(t)]
+    if not usable:
+        missing = ", ".join(
+            sorted({grid.short_name for op in group.unavailable_operations for grid in op.grids
+                    if not grid.available})
+        ) or "none named"
+        raise CrsError(
+            f"no accurate transformation from {source.name!r} to {target.name!r} is available "
+            f"offline (PROJ offers only ballpark operations; missing grids: {missing})"
+        )
+    return usable[0]
+
+
+def _is_ballpark(transformer: pyproj.Transformer) -> bool:
+    description = (transformer.description or "").lower()
+    return "ballpark" in description or (
+        transformer.accuracy is not None and transformer.accuracy < 0 and "ballpark" in description
+    )
+
+
+def transformer(source: pyproj.CRS, target: pyproj.CRS) -> pyproj.Transformer:
+    """A cached, accurate ``always_xy`` transformer from ``source`` to ``target``.
+
+    Raises
+    ------
+    CrsError
+        When PROJ can only offer a ballpark operation (for instance a vertical datum
+        change whose geoid grid is not installed).
+    """
+    return _cached_transformer(source.to_wkt(), target.to_wkt())
+
+
+def to_wgs84(xyz: np.ndarray, crs: pyproj.CRS) -> tuple[np.ndarray, np.ndarray | None]:
+    """Transform (N, 3) coordinates in ``crs`` to WGS84 for RFC 7946 outputs.
+
+    Returns
+    -------
+    lonlat : (N, 2) float64
+        Longitude, latitude in degrees (horizontal part transformed accurately).
+    height : (N,) float64 or None
+        Ellipsoidal height in metres, or ``None`` when PROJ has no accurate route for the
+        vertical datum offline (e.g. NAP without the NSGI geoid grid): then no height is
+        better than one silently tens of metres off.
+    """
+    xyz = np.asarray(xyz, dtype=np.float64)
+    try:
+        t = transformer(crs, pyproj.CRS.from_user_input(WGS84_3D_CRS))
+    except CrsError:
+        t = None
+    if t is not None and crs.is_compound or (t is not None and len(crs.axis_info) == 3):
+        lon, lat, h = t.transform(xyz[:, 0], xyz[:, 1], xyz[:, 2])
+        return np.column_stack([lon, lat]), np.asarray(h)
+    horizontal = crs.sub_crs_list[0] if crs.is_compound else crs
+    t2 = transformer(horizontal, pyproj.CRS.from_user_input("EPSG:4326"))
+    lon, lat = t2.transform(xyz[:, 0], xyz[:, 1])
+    return np.column_stack([lon, lat]), None

@@ -1,0 +1,162 @@
+"""Data as columns of arrays: small frozen dataclasses validated on construction.
+
+The last axis of every coordinate array holds x, y, z (metres, in the container's
+``crs``).  Arrays are not copied on construction; treat them as read-only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pyproj
+
+from .constants import Surface
+from .errors import InputError
+
+__all__ = ["Points", "Facets"]
+
+
+def _check_shape(name: str, array: np.ndarray, shape: tuple[int | None, ...]) -> None:
+    if array.ndim != len(shape) or any(
+        want is not None and got != want for got, want in zip(array.shape, shape)
+    ):
+        expected = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
+        raise InputError(f"{name}: expected an array of shape {expected}, got {array.shape}")
+
+
+@dataclass(frozen=True)
+class Points:
+    """A LiDAR point cloud in one projected CRS.
+
+    Attributes
+    ----------
+    xyz : (N, 3) float64
+        Coordinates in ``crs``, metres (x east, y north, z height).
+    classification : (N,) uint8
+        ASPRS class codes (2 ground, 6 building, ...).
+    sigma_m : (N,) float64
+        Isotropic 1-sigma precision of each point, metres.
+    tile : (N,) int32
+        Index into ``tiles`` of the file each point came from.
+    tiles : tuple of str
+        Source file paths.
+    crs : pyproj.CRS or None
+        Horizontal + vertical CRS of ``xyz``.
+    """
+
+    xyz: np.ndarray
+    classification: np.ndarray
+    sigma_m: np.ndarray
+    tile: np.ndarray
+    tiles: tuple[str, ...] = ()
+    crs: pyproj.CRS | None = None
+
+    def __post_init__(self) -> None:
+        _check_shape("Points.xyz", self.xyz, (None, 3))
+        n = len(self.xyz)
+        for name in ("classification", "sigma_m", "tile"):
+            _check_shape(f"Points.{name}", getattr(self, name), (n,))
+        if self.xyz.dtype != np.float64:
+            raise InputError(f"Points.xyz: expected float64, got {self.xyz.dtype}")
+        if n and not np.all(self.sigma_m > 0):
+            raise InputError("Points.sigma_m: every precision must be > 0 m")
+
+    def __len__(self) -> int:
+        return len(self.xyz)
+
+    def subset(self, selection: np.ndarray) -> "Points":
+        """Points selected by a boolean mask or an index array (order kept)."""
+        return Points(
+            self.xyz[selection],
+            self.classification[selection],
+            self.sigma_m[selection],
+            self.tile[selection],
+            self.tiles,
+            self.crs,
+        )
+
+
+@dataclass(frozen=True)
+class Facets:
+    """Planar facets (roofs, facades, ground) with their member points.
+
+    A facet's plane is ``normal · x + offset_m = 0`` in ``crs`` coordinates.
+
+    Attributes
+    ----------
+    facet_id : (M,) int64
+    object_id : (M,) int64
+        Building (cluster) id; -1 for ground and unassigned facets.
+    surface : (M,) uint8
+        :class:`~pcassoc.constants.Surface` codes.
+    normal : (M, 3) float64
+        Unit normals; roofs and ground point up, facades point outwards (horizontal).
+    offset_m : (M,) float64
+    centroid : (M, 3) float64, metres.
+    area_m2 : (M,) float64
+        Area of the outline polygon.
+    n_points : (M,) int64
+        Number of member points (scanned or, for reconstructed facets, sampled).
+    rmse_m : (M,) float64
+        RMS point-to-plane distance of the scanned members; for reconstructed facets the
+        1-sigma across-plane uncertainty of the reconstruction.
+    reconstructed : (M,) bool
+        True for facades built from roof outlines rather than scanned points.
+    outline : tuple of M (K_i, 3) float64 arrays
+        Closed outline polygon of each facet, in its plane (first vertex not repeated).
+    point_xyz : (P, 3) float64
+        Member points (scanned LiDAR points, or points sampled on reconstructed facets).
+    point_facet : (P,) int64
+        Row index (0 … M-1) of each member point's facet.
+    point_cov : (P, 3, 3) float64
+        Covariance of each member point, m².
+    point_source : (P,) int64
+        Index of the member in the input :class:`Points`, or -1 for sampled points.
+    crs : pyproj.CRS or None
+    """
+
+    facet_id: np.ndarray
+    object_id: np.ndarray
+    surface: np.ndarray
+    normal: np.ndarray
+    offset_m: np.ndarray
+    centroid: np.ndarray
+    area_m2: np.ndarray
+    n_points: np.ndarray
+    rmse_m: np.ndarray
+    reconstructed: np.ndarray
+    outline: tuple[np.ndarray, ...]
+    point_xyz: np.ndarray
+    point_facet: np.ndarray
+    point_cov: np.ndarray
+    point_source: np.ndarray
+    crs: pyproj.CRS | None = None
+    params: dict = field(default_factory=dict, compare=False)
+
+    def __post_init__(self) -> None:
+        m = len(self.facet_id)
+        for name in ("object_id", "surface", "offset_m", "area_m2", "n_points", "rmse_m",
+                     "reconstructed"):
+            _check_shape(f"Facets.{name}", getattr(self, name), (m,))
+        for name in ("normal", "centroid"):
+            _check_shape(f"Facets.{name}", getattr(self, name), (m, 3))
+        if len(self.outline) != m:
+            raise InputError(f"Facets.outline: expected {m} polygons, got {len(self.outline)}")
+        p = len(self.point_xyz)
+        _check_shape("Facets.point_xyz", self.point_xyz, (p, 3))
+        _check_shape("Facets.point_facet", self.point_facet, (p,))
+        _check_shape("Facets.point_source", self.point_source, (p,))
+        _check_shape("Facets.point_cov", self.point_cov, (p, 3, 3))
+        if p and (self.point_facet.min() < 0 or self.point_facet.max() >= m):
+            raise InputError("Facets.point_facet: row indices must lie in 0 … M-1")
+        if m and not np.allclose(np.linalg.norm(self.normal, axis=1), 1.0, atol=1e-9):
+            raise InputError("Facets.normal: every normal must be a unit vector")
+
+    def __len__(self) -> int:
+        return len(self.facet_id)
+
+    def surface_labels(self) -> np.ndarray:
+        """(M,) str: 'roof', 'facade', 'ground' or 'other' per facet."""
+        labels = np.array([s.label for s in Surface])
+        return labels[self.surface]

@@ -1,0 +1,31 @@
+"""Shared fixtures: the real third-party files in ../shared/data (skipped when absent)."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_DATA = Path(os.environ.get("PCASSOC_SHARED_DATA", REPO.parent / "shared" / "data"))
+
+# samples/ is not a package that gets installed; its generator is imported by path.
+sys.path.insert(0, str(REPO / "samples"))
+
+
+def shared_file(relative: str) -> Path:
+    """Path of a file in ../shared/data, or skip the test when it is not there."""
+    path = SHARED_DATA / relative
+    if not path.exists():
+        pytest.skip(f"real test data not available: {path} (a clone without ../shared/)")
+    return path
+
+
+@pytest.fixture
+def shared_data() -> Path:
+    """The ../shared/data folder; skips the test when it is absent."""
+    if not SHARED_DATA.is_dir():
+        pytest.skip(f"real test data not available: {SHARED_DATA} (a clone without ../shared/)")
+    return SHARED_DATA
