@@ -1,0 +1,485 @@
+"""Write :class:`~pcassoc.types.Facets` as CSV, RFC 7946 GeoJSON and binary PLY.
+
+Three files, each written atomically (see :mod:`pcassoc.export.atomic`):
+
+``facets.csv``
+    One row per facet, in order, with header
+    ``facet_id,object_id,surface,nx,ny,nz,d,cx,cy,cz,area_m2,n_points,rmse_m,reconstructed``.
+    ``surface`` is the label (``roof``, ``facade``, ``ground``, ``other``); ``d`` is the
+    plane offset (``n · x + d = 0`` in the source CRS, metres); ``reconstructed`` is
+    ``0`` or ``1`` (an integer, so every CSV reader, NumPy and spreadsheet parses it the
+    same way).  Normals carry 12 decimals and ``d``, the centroid, area and RMSE 6: the
+    plane offset is measured from the CRS origin, often millions of metres away, so a
+    normal rounded to 1e-8 would already move the plane by centimetres at the facet.
+``facets.geojson``
+    An RFC 7946 FeatureCollection (WGS84 lon/lat, no ``crs`` member), one Feature per
+    facet whose geometry is the facet outline; see :func:`write_facets_geojson` for how
+    vertical facades and heights are written.
+``facet_points.ply``
+    Binary little-endian PLY of the member points with per-vertex facet id, object id,
+    surface code, reconstructed flag and the six distinct covariance entries.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import os
+from pathlib import Path
+
+import numpy as np
+import pyproj
+
+from ..constants import WGS84_3D_CRS, Surface
+from ..errors import CrsError, InputError
+from ..geodesy.crs import to_wgs84
+from ..types import Facets
+from .atomic import atomic_path
+
+__all__ = [
+    "CSV_COLUMNS",
+    "FACETS_CSV",
+    "FACETS_GEOJSON",
+    "FACET_POINTS_PLY",
+    "PLY_VERTEX_DTYPE",
+    "vertical_datum_name",
+    "write_facets",
+    "write_facets_csv",
+    "write_facets_geojson",
+    "write_facet_points_ply",
+]
+
+logger = logging.getLogger(__name__)
+
+#: File names written by :func:`write_facets`.
+FACETS_CSV = "facets.csv"
+FACETS_GEOJSON = "facets.geojson"
+FACET_POINTS_PLY = "facet_points.ply"
+
+#: Columns of ``facets.csv`` (also the first properties of each GeoJSON Feature).
+CSV_COLUMNS = (
+    "facet_id", "object_id", "surface", "nx", "ny", "nz", "d", "cx", "cy", "cz",
+    "area_m2", "n_points", "rmse_m", "reconstructed",
+)
+
+#: Decimals per CSV/GeoJSON property: normals to 1e-12 (see the module docstring),
+#: metric values to 1e-6 m (finer than any LiDAR point; coordinates need 1e-4 m).
+_DECIMALS = {"nx": 12, "ny": 12, "nz": 12, "d": 6, "cx": 6, "cy": 6, "cz": 6,
+             "area_m2": 6, "rmse_m": 6, "z_min_m": 6, "z_max_m": 6}
+#: GeoJSON positions: 1e-8 degree (about 1 mm) and 1e-4 m in height.
+_LONLAT_DECIMALS = 8
+_HEIGHT_DECIMALS = 4
+#: A 2-D ring whose mean width (area / extent) is below this is a line, not a polygon:
+#: a vertical facade seen from above.  1 cm is ten times the 1e-8 degree rounding, so a
+#: ring kept as a Polygon cannot turn self-intersecting by rounding.
+_MIN_POLYGON_WIDTH_M = 0.01
+
+#: One PLY vertex: packed little-endian, in the order of the PLY header.
+PLY_VERTEX_DTYPE = np.dtype([
+    ("x", "<f8"), ("y", "<f8"), ("z", "<f8"),
+    ("facet_id", "<i4"), ("object_id", "<i4"),
+    ("surface", "u1"), ("reconstructed", "u1"),
+    ("cxx", "<f8"), ("cxy", "<f8"), ("cxz", "<f8"),
+    ("cyy", "<f8"), ("cyz", "<f8"), ("czz", "<f8"),
+])
+_PLY_TYPE_NAMES = {"<f8": "double", "<i4": "int", "|u1": "uchar"}
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _number(value: float, decimals: int | None = None) -> float | None:
+    """A JSON-safe float (``None`` for NaN/inf, which JSON cannot hold)."""
+    value = float(value)
+    if not np.isfinite(value):
+        return None
+    return round(value, decimals) if decimals is not None else value
+
+
+def _columns(facets: Facets) -> dict[str, np.ndarray]:
+    """The CSV columns as arrays (before formatting)."""
+    return {
+        "facet_id": facets.facet_id.astype(np.int64),
+        "object_id": facets.object_id.astype(np.int64),
+        "surface": facets.surface_labels(),
+        "nx": facets.normal[:, 0],
+        "ny": facets.normal[:, 1],
+        "nz": facets.normal[:, 2],
+        "d": facets.offset_m,
+        "cx": facets.centroid[:, 0],
+        "cy": facets.centroid[:, 1],
+        "cz": facets.centroid[:, 2],
+        "area_m2": facets.area_m2,
+        "n_points": facets.n_points.astype(np.int64),
+        "rmse_m": facets.rmse_m,
+        "reconstructed": facets.reconstructed.astype(bool).astype(np.int64),
+    }
+
+
+def _check_surface_codes(facets: Facets) -> None:
+    known = {int(s) for s in Surface}
+    bad = sorted(set(np.unique(facets.surface).tolist()) - known)
+    if bad:
+        raise InputError(
+            f"Facets.surface: unknown surface code(s) {bad}; expected one of "
+            + ", ".join(f"{int(s)} ({s.label})" for s in Surface)
+        )
+
+
+def _require_crs(facets: Facets) -> pyproj.CRS:
+    if facets.crs is None:
+        raise CrsError(
+            "Facets.crs is None: GeoJSON (RFC 7946) needs a CRS to express the facet "
+            "outlines in WGS84 lon/lat — give the facets the CRS of the LiDAR tiles "
+            "(e.g. EPSG:7415 for AHN)"
+        )
+    return facets.crs
+
+
+def vertical_datum_name(crs: pyproj.CRS) -> str:
+    """Name of the vertical datum of the z coordinate in ``crs``.
+
+    Examples
+    --------
+    >>> vertical_datum_name(pyproj.CRS("EPSG:7415"))
+    'NAP height (EPSG:5709)'
+    >>> vertical_datum_name(pyproj.CRS("EPSG:28992"))
+    "unspecified ('Amersfoort / RD New' has no vertical axis)"
+    """
+    if crs.is_compound and len(crs.sub_crs_list) > 1:
+        vertical = crs.sub_crs_list[1]
+        code = vertical.to_epsg()
+        return f"{vertical.name} (EPSG:{code})" if code else vertical.name
+    if len(crs.axis_info) == 3:
+        geodetic = crs.geodetic_crs
+        name = geodetic.name if geodetic is not None else crs.name
+        return f"{name} ellipsoidal height"
+    return f"unspecified ({crs.name!r} has no vertical axis)"
+
+
+def _closed(ring: np.ndarray) -> np.ndarray:
+    """``ring`` with its first vertex repeated at the end (unless already closed)."""
+    if len(ring) and not np.array_equal(ring[0], ring[-1]):
+        return np.concatenate([ring, ring[:1]])
+    return ring
+
+
+def _signed_area(ring_xy: np.ndarray) -> float:
+    """Shoelace signed area of a closed 2-D ring; > 0 when counter-clockwise."""
+    x, y = ring_xy[:, 0], ring_xy[:, 1]
+    # Relative to the first vertex: avoids cancellation with large projected coordinates.
+    x = x - x[0]
+    y = y - y[0]
+    return 0.5 * float(np.sum(x[:-1] * y[1:] - x[1:] * y[:-1]))
+
+
+def _is_degenerate(outline_xy: np.ndarray) -> bool:
+    """True when the outline, seen from above, is too thin to be a polygon."""
+    distinct = np.unique(outline_xy, axis=0)
+    if len(distinct) < 3:
+        return True
+    extent = float(np.linalg.norm(distinct.max(axis=0) - distinct.min(axis=0)))
+    if extent == 0.0:
+        return True
+    return abs(_signed_area(_closed(outline_xy))) / extent < _MIN_POLYGON_WIDTH_M
+
+
+def _geometry(outline: np.ndarray, lonlat: np.ndarray, height: np.ndarray | None) -> dict | None:
+    """GeoJSON geometry of one facet outline (``lonlat``/``height`` of its vertices)."""
+    if len(outline) == 0:
+        return None
+    positions = np.round(lonlat, _LONLAT_DECIMALS)
+    if height is not None:
+        positions = np.column_stack([positions, np.round(height, _HEIGHT_DECIMALS)])
+    if len(outline) == 1:
+        return {"type": "Point", "coordinates": positions[0].tolist()}
+    # Close on the source vertices: in 2-D, a facade's first and last corners coincide.
+    if np.array_equal(outline[0], outline[-1]):
+        ring = positions
+    else:
+        ring = np.concatenate([positions, positions[:1]])
+    if _is_degenerate(outline[:, :2]):
+        # A vertical facade: a zero-area Polygon is invalid for OGC/GEOS, and QGIS
+        # processing stops on invalid geometries by default.  A closed LineString keeps
+        # the full outline (with heights when present) and draws as the facade's trace.
+        return {"type": "LineString", "coordinates": ring.tolist()}
+    if _signed_area(ring[:, :2]) < 0:
+        ring = ring[::-1]  # RFC 7946 §3.1.6: exterior rings counter-clockwise
+    return {"type": "Polygon", "coordinates": [ring.tolist()]}
+
+
+def _z_range(facets: Facets, row: int, members: np.ndarray) -> tuple[float, float]:
+    outline = facets.outline[row]
+    z = outline[:, 2] if len(outline) else facets.point_xyz[members, 2]
+    if len(z) == 0:
+        return float("nan"), float("nan")
+    return float(np.min(z)), float(np.max(z))
+
+
+# --------------------------------------------------------------------------- content
+
+
+def _csv_text(facets: Facets) -> str:
+    _check_surface_codes(facets)
+    columns = _columns(facets)
+    lines = [",".join(CSV_COLUMNS)]
+    formats = {name: (f"{{:.{_DECIMALS[name]}f}}" if name in _DECIMALS else "{}")
+               for name in CSV_COLUMNS}
+    for row in range(len(facets)):
+        lines.append(",".join(formats[name].format(columns[name][row]) for name in CSV_COLUMNS))
+    return "\n".join(lines) + "\n"
+
+
+def _geojson_text(facets: Facets) -> str:
+    crs = _require_crs(facets)
+    _check_surface_codes(facets)
+    outlines = [np.asarray(o, dtype=np.float64).reshape(-1, 3) for o in facets.outline]
+    counts = np.array([len(o) for o in outlines], dtype=np.int64)
+    vertices = np.concatenate(outlines) if counts.sum() else np.zeros((0, 3))
+    if len(vertices):
+        lonlat, height = to_wgs84(vertices, crs)
+        bad = ~np.all(np.isfinite(lonlat), axis=1)
+        if height is not None:
+            bad |= ~np.isfinite(height)
+        if bad.any():
+            row = int(np.searchsorted(np.cumsum(counts), np.flatnonzero(bad)[0], side="right"))
+            raise CrsError(
+                f"facet {int(facets.facet_id[row])}: outline vertex {vertices[bad][0].tolist()} "
+                f"could not be transformed from {crs.name!r} to WGS84 (outside the CRS's "
+                "area of use, or a wrong CRS?)"
+            )
+    else:
+        lonlat = np.zeros((0, 2))
+        # Decide on heights as a non-empty export would, so the metadata is the same.
+        height = None if to_wgs84(np.zeros((1, 3)), crs)[1] is None else np.zeros(0)
+    datum = vertical_datum_name(crs)
+    starts = np.concatenate([[0], np.cumsum(counts)])
+    member_rows = np.argsort(facets.point_facet, kind="stable")
+    member_starts = np.searchsorted(facets.point_facet[member_rows], np.arange(len(facets) + 1))
+    columns = _columns(facets)
+    features = []
+    for row in range(len(facets)):
+        span = slice(starts[row], starts[row + 1])
+        members = member_rows[member_starts[row]:member_starts[row + 1]]
+        z_min, z_max = _z_range(facets, row, members)
+        properties: dict[str, object] = {}
+        for name in CSV_COLUMNS:
+            value = columns[name][row]
+            if name == "surface":
+                properties[name] = str(value)
+            elif name in _DECIMALS:
+                properties[name] = _number(value, _DECIMALS[name])
+            else:
+                properties[name] = int(value)
+        properties["z_min_m"] = _number(z_min, _DECIMALS["z_min_m"])
+        properties["z_max_m"] = _number(z_max, _DECIMALS["z_max_m"])
+        properties["height_datum"] = datum
+        features.append({
+            "type": "Feature",
+            "id": int(columns["facet_id"][row]),
+            "geometry": _geometry(
+                outlines[row], lonlat[span], None if height is None else height[span]
+            ),
+            "properties": properties,
+        })
+    collection = {
+        "type": "FeatureCollection",
+        # Foreign members (RFC 7946 §6.1): what the third coordinate is, if any.
+        "coordinate_height": (
+            f"ellipsoidal height, metres ({WGS84_3D_CRS})" if height is not None else None
+        ),
+        "height_datum": datum,
+        "features": features,
+    }
+    if height is None:
+        logger.info(
+            "GeoJSON without heights: no accurate offline route from %s to WGS84 ellipsoidal "
+            "heights; z_min_m/z_max_m keep the source datum", datum,
+        )
+    return json.dumps(collection, allow_nan=False, separators=(",", ":")) + "\n"
+
+
+def _ply_vertices(facets: Facets) -> np.ndarray:
+    _check_surface_codes(facets)
+    for name in ("facet_id", "object_id"):
+        values = getattr(facets, name)
+        if len(values) and (values.min() < np.iinfo(np.int32).min
+                            or values.max() > np.iinfo(np.int32).max):
+            raise InputError(
+                f"Facets.{name}: values must fit a 32-bit PLY 'int', got the range "
+                f"{values.min()} … {values.max()}"
+            )
+    rows = facets.point_facet
+    cov = facets.point_cov
+    vertices = np.empty(len(facets.point_xyz), dtype=PLY_VERTEX_DTYPE)
+    vertices["x"], vertices["y"], vertices["z"] = facets.point_xyz.T
+    vertices["facet_id"] = facets.facet_id[rows]
+    vertices["object_id"] = facets.object_id[rows]
+    vertices["surface"] = facets.surface[rows]
+    vertices["reconstructed"] = facets.reconstructed[rows].astype(bool)
+    for name, (i, j) in {"cxx": (0, 0), "cxy": (0, 1), "cxz": (0, 2),
+                         "cyy": (1, 1), "cyz": (1, 2), "czz": (2, 2)}.items():
+        vertices[name] = cov[:, i, j]
+    return vertices
+
+
+def _ply_header(facets: Facets, n_vertices: int) -> bytes:
+    lines = ["ply", "format binary_little_endian 1.0",
+             "comment pcassoc facet member points",
+             "comment surface codes: " + " ".join(f"{int(s)}={s.label}" for s in Surface),
+             "comment reconstructed: 1 = facade built from roof outlines, 0 = scanned"]
+    if facets.crs is not None:
+        crs_text = facets.crs.to_string() if facets.crs.to_epsg() else facets.crs.name
+        lines.append("comment crs " + " ".join(crs_text.split()))
+    lines.append(f"element vertex {n_vertices}")
+    for name in PLY_VERTEX_DTYPE.names:
+        lines.append(f"property {_PLY_TYPE_NAMES[PLY_VERTEX_DTYPE[name].str]} {name}")
+    lines.append("end_header")
+    return ("\n".join(lines) + "\n").encode("ascii")
+
+
+def _write_ply(facets: Facets, path: Path) -> None:
+    # Written with NumPy rather than open3d: open3d's PLY writer only knows x/y/z, normals
+    # and colours and cannot store custom per-vertex properties (ids, covariances).
+    vertices = _ply_vertices(facets)
+    with open(path, "wb") as handle:
+        handle.write(_ply_header(facets, len(vertices)))
+        handle.write(vertices.tobytes())
+
+
+def _write_text(text: str, path: Path) -> None:
+    with open(path, "w", encoding="utf-8", newline="") as handle:
+        handle.write(text)
+
+
+# --------------------------------------------------------------------------- public
+
+
+def write_facets_csv(facets: Facets, path: str | os.PathLike[str]) -> Path:
+    """Write the facet table as CSV, atomically.
+
+    Parameters
+    ----------
+    facets : Facets
+        M facets; coordinates in ``facets.crs`` (may be ``None`` for the CSV).
+    path : path-like
+        Target file; its folder must exist.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.  One header line plus M rows (header only when M = 0); columns as in
+        :data:`CSV_COLUMNS`, ``reconstructed`` as 0/1, ``surface`` as its label.
+    """
+    final = Path(path)
+    text = _csv_text(facets)
+    with atomic_path(final) as tmp:
+        _write_text(text, tmp)
+    return final
+
+
+def write_facets_geojson(facets: Facets, path: str | os.PathLike[str]) -> Path:
+    """Write the facet outlines as an RFC 7946 GeoJSON FeatureCollection, atomically.
+
+    Each Feature has ``id`` = facet id, the CSV columns plus ``z_min_m`` / ``z_max_m``
+    (outline height range in the source CRS's vertical datum) and ``height_datum`` (the
+    name of that datum) as properties.  Non-finite numbers become ``null``.
+
+    Geometry
+        The outline as a Polygon, exterior ring closed and counter-clockwise in lon/lat
+        (RFC 7946 right-hand rule).  An outline that is a sliver thinner than 1 cm when
+        seen from above — a vertical facade — is written as a closed LineString of the
+        same positions instead: a zero-area Polygon is invalid (OGC/GEOS) and makes QGIS
+        processing tools stop, whereas the LineString draws as the facade's trace on the
+        map.  QGIS lists such a file as two sub-layers (polygons and lines).
+    Positions
+        ``[lon, lat, h]`` with ``h`` the WGS84 ellipsoidal height (m) when
+        :func:`~pcassoc.geodesy.crs.to_wgs84` can transform heights accurately offline,
+        otherwise ``[lon, lat]`` only (e.g. NAP without the geoid grid, or a 2-D CRS)
+        — never a height silently tens of metres off.  Lon/lat rounded to 1e-8 degree,
+        heights to 1e-4 m.  The foreign members ``coordinate_height`` (what the third
+        coordinate is, or ``null``) and ``height_datum`` say which case applies.  There is
+        no ``crs`` member: RFC 7946 fixes WGS84.
+
+    Raises
+    ------
+    CrsError
+        When ``facets.crs`` is None, or an outline cannot be transformed to WGS84.
+    """
+    final = Path(path)
+    text = _geojson_text(facets)
+    with atomic_path(final) as tmp:
+        _write_text(text, tmp)
+    return final
+
+
+def write_facet_points_ply(facets: Facets, path: str | os.PathLike[str]) -> Path:
+    """Write the member points as a binary little-endian PLY, atomically.
+
+    One vertex per member point with properties (in this order) ``x y z`` (double,
+    ``facets.crs`` metres), ``facet_id object_id`` (int), ``surface`` (uchar,
+    :class:`~pcassoc.constants.Surface` code), ``reconstructed`` (uchar 0/1) and the
+    covariance ``cxx cxy cxz cyy cyz czz`` (double, m²).  The header carries the CRS as a
+    comment.  open3d's ``read_point_cloud`` reads the coordinates, trimesh's ``load``
+    gives a PointCloud; ``np.fromfile`` with :data:`PLY_VERTEX_DTYPE` after the header
+    reads everything.
+
+    Raises
+    ------
+    InputError
+        When a facet or object id does not fit a 32-bit integer.
+    """
+    final = Path(path)
+    with atomic_path(final) as tmp:
+        _write_ply(facets, tmp)
+    return final
+
+
+def write_facets(facets: Facets, out_dir: str | os.PathLike[str]) -> dict[str, Path]:
+    """Write ``facets.csv``, ``facets.geojson`` and ``facet_points.ply`` into ``out_dir``.
+
+    All content is produced before anything is renamed into place, so a failure (e.g. a
+    :class:`~pcassoc.errors.CrsError` because ``facets.crs`` is None) leaves ``out_dir``
+    as it was: no new, partial or temporary files.
+
+    Parameters
+    ----------
+    facets : Facets
+    out_dir : path-like
+        Output folder, created when missing.
+
+    Returns
+    -------
+    dict
+        ``{"csv": path, "geojson": path, "ply": path}``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> e, i = np.zeros(0), np.zeros(0, dtype=np.int64)
+    >>> empty = Facets(i, i, np.zeros(0, np.uint8), np.zeros((0, 3)), e, np.zeros((0, 3)),
+    ...                e, i, e, np.zeros(0, bool), (), np.zeros((0, 3)), i,
+    ...                np.zeros((0, 3, 3)), i, pyproj.CRS("EPSG:7415"))
+    >>> paths = write_facets(empty, tempfile.mkdtemp())
+    >>> sorted(paths)
+    ['csv', 'geojson', 'ply']
+    >>> paths["csv"].read_text().split(",")[:3]
+    ['facet_id', 'object_id', 'surface']
+    """
+    folder = Path(out_dir)
+    csv_text = _csv_text(facets)
+    geojson_text = _geojson_text(facets)  # raises CrsError before any file exists
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = {"csv": folder / FACETS_CSV, "geojson": folder / FACETS_GEOJSON,
+             "ply": folder / FACET_POINTS_PLY}
+    with contextlib.ExitStack() as stack:
+        # Each context renames its file on exit; an error in any writer removes every
+        # temporary file and renames none.
+        tmp = {key: stack.enter_context(atomic_path(path)) for key, path in paths.items()}
+        _write_text(csv_text, tmp["csv"])
+        _write_text(geojson_text, tmp["geojson"])
+        _write_ply(facets, tmp["ply"])
+    logger.info("wrote %d facets and %d member points to %s", len(facets),
+                len(facets.point_xyz), folder)
+    return paths

@@ -1,0 +1,313 @@
+"""From a classified LiDAR cloud to planar facets: roofs, facades, ground.
+
+Steps: building points (class 6) are clustered into objects in plan view; each object is
+segmented into planes (RANSAC + least squares, connected parts); planes are labelled roof
+/ facade / other from their normal; ground points (class 2) are segmented per square
+cell; walls the scan hardly saw are reconstructed under roof edges; every member point
+gets a covariance.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+import shapely
+from scipy.spatial import cKDTree
+from tqdm import tqdm
+
+from ..constants import DEFAULT_LIDAR_SIGMA_M, LAS_CLASS_BUILDING, LAS_CLASS_GROUND, Surface
+from ..errors import InputError
+from ..types import Facets, Points
+from .clustering import cluster_objects
+from .covariance import isotropic_covariance, plane_covariance, scanned_member_covariance
+from .facades import RoofFacet, WallParams, reconstruct_facades
+from .outline import alpha_outline
+from .planes import plane_basis, segment_planes
+
+__all__ = ["FacetParams", "extract_facets"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class FacetParams:
+    """Options of :func:`extract_facets` (metres, degrees).
+
+    Attributes
+    ----------
+    cluster_cell_m : float
+        Plan-view raster cell for building clustering; gaps wider than ~2 cells split
+        buildings.
+    min_object_points : int
+        Smallest building cluster kept.
+    distance_m : float
+        RANSAC inlier distance (about 2 sigma of the LiDAR noise).
+    min_facet_points : int
+        Smallest facet kept.
+    normal_angle_deg : float
+        Agreement needed between a point's local normal and its facet's normal.
+    facade_max_tilt_deg : float
+        A plane within this angle of vertical is a facade.
+    roof_max_slope_deg : float
+        A plane sloping at most this much is a roof (steeper non-facade planes: other).
+    ground_cell_m : float
+        Ground is segmented in square cells of this size.
+    alpha_m : float
+        Longest triangle edge of outline alpha shapes (at least 3 point spacings).
+    reconstruct_facades : bool
+        Build walls under roof edges where the scan has no facade.
+    covariance : {"anisotropic", "isotropic"}
+        Member-point covariance model (see :mod:`pcassoc.facets.covariance`).
+    seed : int
+        RANSAC seed; the same input and seed give the same facets.
+    walls : WallParams
+        Options of facade reconstruction.
+    """
+
+    cluster_cell_m: float = 0.5
+    min_object_points: int = 50
+    distance_m: float = 0.2
+    min_facet_points: int = 30
+    normal_angle_deg: float = 25.0
+    facade_max_tilt_deg: float = 15.0
+    roof_max_slope_deg: float = 70.0
+    ground_cell_m: float = 25.0
+    alpha_m: float = 1.5
+    reconstruct_facades: bool = True
+    covariance: str = "anisotropic"
+    seed: int = 0
+    walls: WallParams = WallParams()
+
+    def __post_init__(self) -> None:
+        if self.covariance not in ("anisotropic", "isotropic"):
+            raise InputError(
+                f"covariance: expected 'anisotropic' or 'isotropic', got {self.covariance!r}"
+            )
+        for name in ("cluster_cell_m", "distance_m", "ground_cell_m", "alpha_m"):
+            if not getattr(self, name) > 0:
+                raise InputError(f"{name}: expected a value > 0, got {getattr(self, name)}")
+
+
+@dataclass
+class _Row:
+    object_id: int
+    surface: Surface
+    normal: np.ndarray
+    offset_m: float
+    outline: np.ndarray
+    area_m2: float
+    rmse_m: float
+    reconstructed: bool
+    member_xyz: np.ndarray
+    member_cov: np.ndarray
+    member_source: np.ndarray
+
+
+def _surface_of(normal: np.ndarray, params: FacetParams) -> Surface:
+    nz = abs(float(normal[2]))
+    if nz <= np.sin(np.radians(params.facade_max_tilt_deg)):
+        return Surface.FACADE
+    if nz >= np.cos(np.radians(params.roof_max_slope_deg)):
+        return Surface.ROOF
+    return Surface.OTHER
+
+
+def _outline(xyz: np.ndarray, normal: np.ndarray, alpha_m: float) -> tuple[np.ndarray, float]:
+    """Outline (K, 3) in the plane and its area for a facet's member points."""
+    basis = plane_basis(normal)
+    centre = xyz.mean(axis=0)
+    uv = (xyz - centre) @ basis.T
+    # alpha at least three typical spacings, so sparse facets keep one outline
+    spacing = float(np.median(cKDTree(uv).query(uv, k=2)[0][:, 1])) if len(uv) > 1 else alpha_m
+    polygon = alpha_outline(uv, max(alpha_m, 3.0 * spacing), simplify_m=0.1)
+    if polygon is None:
+        hull = shapely.MultiPoint(uv).convex_hull
+        if not isinstance(hull, shapely.Polygon):
+            return np.repeat(centre[None], 3, axis=0), 0.0
+        polygon = hull
+    polygon = shapely.geometry.polygon.orient(polygon, 1.0)
+    ring = np.asarray(polygon.exterior.coords)[:-1]
+    # project the outline exactly onto the plane
+    outline = centre + ring @ basis
+    return outline, float(polygon.area)
+
+
+def _orient_facade(normal: np.ndarray, offset: float, centroid: np.ndarray,
+                   roof_tree: cKDTree | None) -> tuple[np.ndarray, float]:
+    """Flip a facade normal to point away from its building's roof."""
+    if roof_tree is None:
+        return normal, offset
+    horizontal = normal[:2] / max(np.linalg.norm(normal[:2]), 1e-12)
+    ahead = len(roof_tree.query_ball_point(centroid[:2] + 1.0 * horizontal, 0.75))
+    behind = len(roof_tree.query_ball_point(centroid[:2] - 1.0 * horizontal, 0.75))
+    if ahead > behind:
+        return -normal, -offset
+    return normal, offset
+
+
+def _member_cov(points: Points, members: np.ndarray, normal: np.ndarray, rmse: float,
+                area: float, params: FacetParams) -> np.ndarray:
+    if params.covariance == "isotropic":
+        return isotropic_covariance(points.sigma_m[members])
+    basis = np.vstack([plane_basis(normal), normal])
+    spacing = np.sqrt(area / len(members)) if area > 0 else 0.0
+    return scanned_member_covariance(basis, rmse, spacing, points.sigma_m[members])
+
+
+def _segment_group(points: Points, index: np.ndarray, object_id: int, seed: int,
+                   params: FacetParams, ground: bool) -> list[_Row]:
+    rows = []
+    segments = segment_planes(
+        points.xyz[index],
+        distance_m=params.distance_m,
+        min_points=params.min_facet_points,
+        normal_angle_deg=params.normal_angle_deg,
+        seed=seed,
+    )
+    for members_local, fit in segments:
+        members = index[members_local]
+        surface = _surface_of(fit.normal, params)
+        if ground:
+            surface = Surface.GROUND if surface == Surface.ROOF else Surface.OTHER
+        outline, area = _outline(points.xyz[members], fit.normal, params.alpha_m)
+        rows.append(
+            _Row(
+                object_id if not ground else -1,
+                surface,
+                fit.normal,
+                fit.offset_m,
+                outline,
+                area,
+                fit.rmse_m,
+                False,
+                points.xyz[members],
+                _member_cov(points, members, fit.normal, fit.rmse_m, area, params),
+                members,
+            )
+        )
+    return rows
+
+
+def extract_facets(
+    points: Points, params: FacetParams = FacetParams(), *, progress: bool = False
+) -> Facets:
+    """Planar facets of buildings and ground, with per-point covariances.
+
+    Parameters
+    ----------
+    points : Points
+        Classified cloud in a projected CRS (metres); class 6 is building, class 2 ground,
+        other classes are ignored.
+    params : FacetParams
+        Segmentation options; ``params.seed`` makes the result reproducible.
+    progress : bool
+        Show a progress bar over buildings (stderr).
+
+    Returns
+    -------
+    Facets
+        Building facets object by object (roofs, scanned facades, others, in discovery
+        order), then ground facets, then reconstructed facades; ``facet_id`` is the row
+        number.
+
+    Raises
+    ------
+    InputError
+        When the cloud has neither building nor ground points.
+
+    Examples
+    --------
+    >>> facets = extract_facets(points)  # doctest: +SKIP
+    >>> facets.surface_labels()[:3]  # doctest: +SKIP
+    array(['roof', 'roof', 'facade'], dtype='<U6')
+    """
+    building = np.flatnonzero(points.classification == LAS_CLASS_BUILDING)
+    ground = np.flatnonzero(points.classification == LAS_CLASS_GROUND)
+    if len(building) == 0 and len(ground) == 0:
+        raise InputError(
+            "the point cloud has no building (class 6) or ground (class 2) points; "
+            "facets need a classified cloud"
+        )
+    labels = cluster_objects(points.xyz[building, :2], params.cluster_cell_m,
+                             params.min_object_points)
+    n_objects = int(labels.max()) + 1 if len(labels) else 0
+    order = np.argsort(labels, kind="stable")
+    bounds = np.searchsorted(labels[order], np.arange(n_objects + 1))
+    rows: list[_Row] = []
+    for object_id in tqdm(range(n_objects), desc="buildings", unit="bldg", disable=not progress):
+        index = building[order[bounds[object_id]:bounds[object_id + 1]]]
+        rows.extend(_segment_group(points, index, object_id, params.seed + object_id, params,
+                                   ground=False))
+
+    # facades point outwards: away from their building's roof points
+    roof_rows = [r for r in rows if r.surface == Surface.ROOF]
+    for row in rows:
+        if row.surface == Surface.FACADE:
+            same = [r.member_xyz[:, :2] for r in roof_rows if r.object_id == row.object_id]
+            tree = cKDTree(np.concatenate(same)) if same else None
+            row.normal, row.offset_m = _orient_facade(row.normal, row.offset_m,
+                                                      row.member_xyz.mean(axis=0), tree)
+
+    # ground, cell by cell (ground is planar only locally)
+    if len(ground):
+        cell = np.floor((points.xyz[ground, :2] - points.xyz[ground, :2].min(axis=0))
+                        / params.ground_cell_m).astype(np.int64)
+        key = cell[:, 0] * (cell[:, 1].max() + 1) + cell[:, 1]
+        g_order = np.argsort(key, kind="stable")
+        _, starts = np.unique(key[g_order], return_index=True)
+        for number, (lo, hi) in enumerate(zip(starts, list(starts[1:]) + [len(ground)])):
+            index = ground[g_order[lo:hi]]
+            rows.extend(_segment_group(points, index, -1, params.seed + 1_000_000 + number,
+                                       params, ground=True))
+
+    if params.reconstruct_facades:
+        walls_params = replace(params.walls, lidar_sigma_m=float(np.median(points.sigma_m))
+                               if len(points) else DEFAULT_LIDAR_SIGMA_M)
+        scanned = [(r.object_id, r.normal, r.offset_m) for r in rows if r.surface == Surface.FACADE]
+        walls = reconstruct_facades(
+            [RoofFacet(r.object_id, r.normal, r.offset_m, r.member_xyz) for r in roof_rows],
+            points.xyz[ground],
+            scanned,
+            walls_params,
+        )
+        for wall in walls:
+            cov = wall.sample_cov
+            if params.covariance == "isotropic":
+                cov = isotropic_covariance(np.full(len(wall.sample_xyz), wall.sigma_across_m))
+            rows.append(
+                _Row(wall.object_id, Surface.FACADE, wall.normal, wall.offset_m, wall.polygon,
+                     wall.area_m2, wall.sigma_across_m, True, wall.sample_xyz, cov,
+                     np.full(len(wall.sample_xyz), -1, dtype=np.int64))
+            )
+    log.info("%d facets from %d objects", len(rows), n_objects)
+    return _assemble(rows, points, params)
+
+
+def _assemble(rows: list[_Row], points: Points, params: FacetParams) -> Facets:
+    m = len(rows)
+    n_members = np.array([len(r.member_xyz) for r in rows], dtype=np.int64)
+    def stack(values, shape):  # noqa: E306
+        return np.array(values, dtype=np.float64).reshape(shape)
+    return Facets(
+        facet_id=np.arange(m, dtype=np.int64),
+        object_id=np.array([r.object_id for r in rows], dtype=np.int64),
+        surface=np.array([int(r.surface) for r in rows], dtype=np.uint8),
+        normal=stack([r.normal for r in rows], (m, 3)),
+        offset_m=stack([r.offset_m for r in rows], (m,)),
+        centroid=stack([r.outline.mean(axis=0) if r.reconstructed else r.member_xyz.mean(axis=0)
+                        for r in rows], (m, 3)),
+        area_m2=stack([r.area_m2 for r in rows], (m,)),
+        n_points=n_members,
+        rmse_m=stack([r.rmse_m for r in rows], (m,)),
+        reconstructed=np.array([r.reconstructed for r in rows], dtype=bool),
+        outline=tuple(r.outline for r in rows),
+        point_xyz=np.concatenate([r.member_xyz for r in rows]) if m else np.zeros((0, 3)),
+        point_facet=np.repeat(np.arange(m, dtype=np.int64), n_members),
+        point_cov=np.concatenate([r.member_cov for r in rows]) if m else np.zeros((0, 3, 3)),
+        point_source=np.concatenate([r.member_source for r in rows]).astype(np.int64)
+        if m else np.zeros(0, np.int64),
+        crs=points.crs,
+        params=asdict(params),
+    )

@@ -1,0 +1,314 @@
+"""Facades reconstructed from roof outlines where the airborne scan saw too little wall.
+
+Airborne LiDAR looks down: many walls get few or no points, yet radar scatterers sit on
+walls.  Each roof facet's outline edge is tested for a height drop outside it (to the
+ground, or to a lower roof); where the drop exceeds a storey, a vertical wall is built
+under the edge, from the roof plane down to the lower surface.  Coplanar pieces of one
+object (the two halves of a gable wall) are merged.  Candidate points are sampled on the
+wall with covariances that carry the uncertainty of the edge position.
+
+Edge position.  The outline of a point set lies inside the true roof edge by up to a
+point spacing.  The points of the roof within a band of depth ``B`` behind the edge are
+uniformly spread over [e - B, e] across it (e: the true edge), so ``e = 2 mean + B``
+estimates the edge without bias, with standard deviation ``2 std / sqrt(n)``, using all
+band points rather than the few outermost ones (which noise pushes outwards).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from scipy.spatial import cKDTree
+
+from .covariance import plane_covariance
+from .outline import alpha_outline
+
+__all__ = ["RoofFacet", "WallFacet", "WallParams", "reconstruct_facades"]
+
+
+#: How far outside the current edge estimate roof points still count, metres: wide enough
+#: for horizontal LiDAR noise (3 sigma of 0.1 m), so the band mean stays unbiased.
+_OUTSIDE_ALLOWANCE_M = 0.3
+
+
+@dataclass(frozen=True)
+class RoofFacet:
+    """A segmented roof: plane ``normal · x + offset_m = 0`` and its member points (K, 3)."""
+
+    object_id: int
+    normal: np.ndarray
+    offset_m: float
+    xyz: np.ndarray
+
+
+@dataclass(frozen=True)
+class WallFacet:
+    """A reconstructed vertical wall with points sampled on it.
+
+    ``polygon`` (K, 3) is the wall outline; ``sample_xyz`` (S, 3) and ``sample_cov``
+    (S, 3, 3) the candidate points and their covariances; ``sigma_across_m`` the 1-sigma
+    uncertainty of the wall plane along its normal.
+    """
+
+    object_id: int
+    normal: np.ndarray
+    offset_m: float
+    polygon: np.ndarray
+    area_m2: float
+    sample_xyz: np.ndarray
+    sample_cov: np.ndarray
+    sigma_across_m: float
+
+
+@dataclass(frozen=True)
+class WallParams:
+    """Options of facade reconstruction (metres, degrees)."""
+
+    min_wall_height_m: float = 1.5
+    min_edge_m: float = 2.0
+    outline_simplify_m: float = 0.3
+    alpha_m: float = 1.5
+    band_m: float = 0.5
+    probe_m: float = 0.75
+    probe_radius_m: float = 0.5
+    ground_radius_m: float = 4.0
+    merge_angle_deg: float = 10.0
+    merge_offset_m: float = 0.5
+    scanned_match_angle_deg: float = 10.0
+    scanned_match_offset_m: float = 0.5
+    sample_spacing_m: float = 0.5
+    lidar_sigma_m: float = 0.1
+
+
+@dataclass
+class _Piece:
+    """One roof edge with a drop outside it: the seed of a wall."""
+
+    roof: RoofFacet
+    start: np.ndarray  # (2,) xy of the outline edge, counter-clockwise
+    end: np.ndarray
+    bottom: float  # height of the lower surface outside, metres
+
+
+def _roof_height(roof: RoofFacet, xy: np.ndarray) -> np.ndarray:
+    n = roof.normal
+    return -(n[0] * xy[..., 0] + n[1] * xy[..., 1] + roof.offset_m) / n[2]
+
+
+def _pieces_of_roof(
+    roof: RoofFacet,
+    roof_tree: cKDTree,
+    roof_z: np.ndarray,
+    ground_tree: cKDTree | None,
+    ground_z: np.ndarray,
+    fallback_ground_z: float,
+    params: WallParams,
+) -> list[_Piece]:
+    xy = roof.xyz[:, :2]
+    origin = xy.mean(axis=0)
+    polygon = alpha_outline(xy - origin, params.alpha_m, params.outline_simplify_m)
+    if polygon is None:
+        return []
+    ring = np.asarray(shapely.geometry.polygon.orient(polygon, 1.0).exterior.coords)[:-1] + origin
+    pieces = []
+    for a, b in zip(ring, np.roll(ring, -1, axis=0)):
+        length = float(np.hypot(*(b - a)))
+        if length < params.min_edge_m:
+            continue
+        t = (b - a) / length
+        outward = np.array([t[1], -t[0]])  # exterior ring is counter-clockwise
+        s = np.arange(0.5, length - 0.49, 1.0)
+        on_edge = a + s[:, None] * t
+        probe = on_edge + params.probe_m * outward
+        # a lower surface outside the edge: another roof, or else the ground
+        neighbours = roof_tree.query_ball_point(probe, params.probe_radius_m)
+        lower = np.empty(len(s))
+        for i, hits in enumerate(neighbours):
+            if len(hits) >= 2:
+                lower[i] = np.median(roof_z[hits])
+            elif ground_tree is not None:
+                near = ground_tree.query_ball_point(probe[i], params.ground_radius_m)
+                lower[i] = np.median(ground_z[near]) if near else fallback_ground_z
+            else:
+                lower[i] = fallback_ground_z
+        drop = _roof_height(roof, on_edge) - lower
+        wall = drop >= params.min_wall_height_m
+        if np.mean(wall) < 0.6:
+            continue
+        pieces.append(_Piece(roof, a, b, float(np.median(lower[wall]))))
+    return pieces
+
+
+def _direction(start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    return (end - start) / np.linalg.norm(end - start)
+
+
+def _merge(pieces: list[_Piece], params: WallParams) -> list[list[_Piece]]:
+    """Group nearly collinear pieces of one object (greedy, in order: deterministic)."""
+    groups: list[list[_Piece]] = []
+    cos_merge = np.cos(np.radians(params.merge_angle_deg))
+    for piece in pieces:
+        t = _direction(piece.start, piece.end)
+        mid = (piece.start + piece.end) / 2
+        for group in groups:
+            g = group[0]
+            g_t = _direction(g.start, g.end)
+            g_outward = np.array([g_t[1], -g_t[0]])
+            if (
+                g.roof.object_id == piece.roof.object_id
+                and t @ g_t >= cos_merge
+                and abs((mid - g.start) @ g_outward) <= params.merge_offset_m
+            ):
+                group.append(piece)
+                break
+        else:
+            groups.append([piece])
+    return groups
+
+
+def _fit_edge_line(
+    group: list[_Piece], anchor: np.ndarray, t: np.ndarray, band_m: float
+) -> tuple[float, float, float, float]:
+    """Refine a wall line from the roof points behind it (see the module doc).
+
+    Within a band [line(s) - B, line(s) + 0.3 m] around the current line estimate, the
+    across-edge coordinate ``w`` of roof points is uniform on [line(s) - B, e(s)], with
+    the true edge e(s) = e0 + k s linear along the edge; so a least-squares line fit(s)
+    through (s, w) gives e(s) = 2 fit(s) - line(s) + B, iterated.  Returns e0, k, and the 1-sigma of e0 and of e at the
+    ends of the wall (metres, and metres per metre for k).
+    """
+    outward = np.array([t[1], -t[0]])
+    s_parts, w_parts = [], []
+    for piece in group:
+        rel = piece.roof.xyz[:, :2] - anchor
+        s, w = rel @ t, rel @ outward
+        s0, s1 = sorted(((piece.start - anchor) @ t, (piece.end - anchor) @ t))
+        keep = (s >= s0 + 0.5) & (s <= s1 - 0.5)
+        s_parts.append(s[keep])
+        w_parts.append(w[keep])
+    s_all, w_all = np.concatenate(s_parts), np.concatenate(w_parts)
+    e0, k = 0.0, 0.0
+    sigma_e0 = band_m / np.sqrt(12.0)
+    for _ in range(3):  # re-centre the band on the current line estimate
+        line = e0 + k * s_all
+        sel = (w_all >= line - band_m) & (w_all <= line + _OUTSIDE_ALLOWANCE_M)
+        if sel.sum() < 10:
+            break
+        design = np.column_stack([np.ones(sel.sum()), s_all[sel]])
+        (c0, k_new), *_ = np.linalg.lstsq(design, w_all[sel], rcond=None)
+        residual = w_all[sel] - design @ np.array([c0, k_new])
+        # E[w | s] = (line(s) - B + e(s)) / 2, hence e(s) = 2 fit(s) - line(s) + B
+        e0, k = float(2.0 * c0 - e0 + band_m), float(2.0 * k_new - k)
+        variance = residual.var() * np.linalg.inv(design.T @ design)
+        sigma_e0 = float(2.0 * np.sqrt(variance[0, 0]))
+    return e0, k, sigma_e0, 0.0
+
+
+def _wall_from_group(group: list[_Piece], params: WallParams) -> WallFacet | None:
+    lengths = np.array([np.linalg.norm(p.end - p.start) for p in group])
+    directions = np.array([_direction(p.start, p.end) for p in group])
+    t0 = (directions * lengths[:, None]).sum(axis=0)
+    t0 /= np.linalg.norm(t0)
+    anchor = np.average([(p.start + p.end) / 2 for p in group], axis=0, weights=lengths)
+    e0, k, sigma_e, _ = _fit_edge_line(group, anchor, t0, params.band_m)
+    # the refined line: anchor + e0 * outward at s = 0, rotated by atan(k)
+    outward0 = np.array([t0[1], -t0[0]])
+    origin = anchor + e0 * outward0
+    t = t0 + k * outward0
+    t /= np.linalg.norm(t)
+    normal = np.array([t[1], -t[0], 0.0])
+    offset = float(-(normal[:2] @ origin))
+    # outline in (u along the wall, z) coordinates: convex hull of all pieces
+    uz = []
+    for p in group:
+        for xy in (p.start, p.end):
+            u = float((xy - origin) @ t)
+            on_line = origin + u * t
+            uz.extend([(u, p.bottom), (u, float(_roof_height(p.roof, on_line)))])
+    hull = shapely.MultiPoint(uz).convex_hull
+    if not isinstance(hull, shapely.Polygon) or hull.area < 1.0:
+        return None
+    hull = shapely.geometry.polygon.orient(hull, 1.0)
+    ring = np.asarray(hull.exterior.coords)[:-1]
+    polygon = np.column_stack(
+        [origin[0] + ring[:, 0] * t[0], origin[1] + ring[:, 0] * t[1], ring[:, 1]]
+    )
+    # candidate points on a regular grid inside the wall
+    (u0, z0, u1, z1) = hull.bounds
+    h = params.sample_spacing_m
+    gu, gz = np.meshgrid(np.arange(u0 + h / 2, u1, h), np.arange(z0 + h / 2, z1, h))
+    gu, gz = gu.ravel(), gz.ravel()
+    inside = shapely.contains_xy(hull, gu, gz)
+    gu, gz = gu[inside], gz[inside]
+    samples = np.column_stack([origin[0] + gu * t[0], origin[1] + gu * t[1], gz])
+    sigma_across = float(np.hypot(sigma_e, params.lidar_sigma_m))
+    sigma_in_plane = float(np.sqrt(h**2 / 12.0 + params.lidar_sigma_m**2))
+    basis = np.vstack([np.array([t[0], t[1], 0.0]), np.array([0.0, 0.0, 1.0]), normal])
+    cov = plane_covariance(basis, sigma_in_plane, sigma_in_plane, sigma_across)
+    return WallFacet(
+        group[0].roof.object_id,
+        normal,
+        offset,
+        polygon,
+        float(hull.area),
+        samples,
+        np.broadcast_to(cov, (len(samples), 3, 3)).copy(),
+        sigma_across,
+    )
+
+
+def reconstruct_facades(
+    roofs: list[RoofFacet],
+    ground_xyz: np.ndarray,
+    scanned_facades: list[tuple[int, np.ndarray, float]],
+    params: WallParams = WallParams(),
+) -> list[WallFacet]:
+    """Walls under roof edges that have a height drop outside and no scanned facade.
+
+    Parameters
+    ----------
+    roofs : list of RoofFacet
+        All segmented roofs of the scene (their points also tell which side of an edge
+        carries another, lower roof).
+    ground_xyz : (G, 3) float64
+        Ground points, metres; the wall foot is their median height near the edge.
+    scanned_facades : list of (object_id, normal (3,), offset_m)
+        Facades found in the scan; a reconstructed wall matching one is dropped.
+    params : WallParams
+
+    Returns
+    -------
+    list of WallFacet, in the order of ``roofs`` (deterministic).
+    """
+    if not roofs:
+        return []
+    roof_xyz = np.concatenate([r.xyz for r in roofs])
+    roof_tree = cKDTree(roof_xyz[:, :2])
+    ground_tree = cKDTree(ground_xyz[:, :2]) if len(ground_xyz) else None
+    fallback = float(np.median(ground_xyz[:, 2])) if len(ground_xyz) else float(roof_xyz[:, 2].min())
+    by_object: dict[int, list[_Piece]] = {}
+    ground_z = ground_xyz[:, 2] if len(ground_xyz) else np.zeros(0)
+    for roof in roofs:
+        pieces = _pieces_of_roof(
+            roof, roof_tree, roof_xyz[:, 2], ground_tree, ground_z, fallback, params
+        )
+        by_object.setdefault(roof.object_id, []).extend(pieces)
+    cos_match = np.cos(np.radians(params.scanned_match_angle_deg))
+    walls = []
+    for object_id, pieces in by_object.items():
+        for group in _merge(pieces, params):
+            wall = _wall_from_group(group, params)
+            if wall is None:
+                continue
+            centre = wall.polygon.mean(axis=0)
+            duplicate = any(
+                oid == object_id
+                and normal @ wall.normal >= cos_match
+                and abs(normal @ centre + offset) <= params.scanned_match_offset_m
+                for oid, normal, offset in scanned_facades
+            )
+            if not duplicate:
+                walls.append(wall)
+    return walls

@@ -1,0 +1,71 @@
+"""Outline polygons of planar point sets (alpha shapes).
+
+A Delaunay triangulation (scipy/Qhull) of the points in the plane, minus triangles with an
+edge longer than ``alpha_m``, is a valid polygon coverage; shapely's coverage union turns
+it into the outline.  shapely's own ``concave_hull`` takes only a relative ratio, which
+cannot be tied to the point spacing in metres.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from scipy.spatial import Delaunay, QhullError
+
+__all__ = ["alpha_outline"]
+
+
+def alpha_outline(
+    uv: np.ndarray, alpha_m: float, simplify_m: float = 0.0
+) -> shapely.Polygon | None:
+    """Largest polygon of the alpha shape of 2-D points.
+
+    Parameters
+    ----------
+    uv : (N, 2) float64
+        In-plane coordinates, metres (centre them first for precision).
+    alpha_m : float
+        Longest triangle edge kept, metres (a few times the point spacing).
+    simplify_m : float
+        Douglas-Peucker tolerance applied to the result, metres (0: none).
+
+    Returns
+    -------
+    shapely.Polygon or None
+        The largest connected polygon (holes kept), or None for fewer than 3 points or
+        when no triangle is short enough.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = np.stack(np.meshgrid(np.arange(5.0), np.arange(3.0)), -1).reshape(-1, 2)
+    >>> round(alpha_outline(g, 1.5).area, 6)
+    8.0
+    """
+    if len(uv) < 3:
+        return None
+    try:
+        triangulation = Delaunay(uv)
+    except QhullError:
+        try:
+            triangulation = Delaunay(uv, qhull_options="QJ")
+        except QhullError:
+            return None
+    corners = uv[triangulation.simplices]  # (T, 3, 2)
+    edges = corners - np.roll(corners, 1, axis=1)
+    longest = np.sqrt((edges**2).sum(axis=2)).max(axis=1)
+    cross = (corners[:, 1, 0] - corners[:, 0, 0]) * (corners[:, 2, 1] - corners[:, 0, 1]) - (
+        corners[:, 1, 1] - corners[:, 0, 1]
+    ) * (corners[:, 2, 0] - corners[:, 0, 0])
+    keep = (longest <= alpha_m) & (np.abs(cross) > 1e-12)
+    if not keep.any():
+        return None
+    triangles = shapely.polygons(corners[keep])
+    union = shapely.coverage_union_all(triangles)
+    if simplify_m > 0:
+        union = shapely.simplify(union, simplify_m, preserve_topology=True)
+    parts = list(union.geoms) if hasattr(union, "geoms") else [union]
+    parts = [p for p in parts if isinstance(p, shapely.Polygon) and not p.is_empty]
+    if not parts:
+        return None
+    return max(parts, key=lambda p: p.area)

@@ -1,0 +1,189 @@
+"""Plane fitting and RANSAC plane segmentation of one object's points.
+
+RANSAC hypotheses come from open3d's ``segment_plane`` (C++, seeded through
+``open3d.utility.random.seed``: the same seed gives the same planes whatever the thread
+count, checked here).  Each hypothesis is then refined by a least-squares (PCA) fit,
+restricted to points whose local normal agrees with the plane, and split into spatially
+connected parts, so one infinite plane never merges two roofs that happen to be coplanar.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import cKDTree
+
+from .._open3d import open3d
+
+__all__ = ["PlaneFit", "fit_plane", "estimate_normals", "segment_planes"]
+
+
+@dataclass(frozen=True)
+class PlaneFit:
+    """A least-squares plane ``normal · x + offset_m = 0`` (unit normal)."""
+
+    normal: np.ndarray
+    offset_m: float
+    centroid: np.ndarray
+    rmse_m: float
+
+
+def fit_plane(xyz: np.ndarray) -> PlaneFit:
+    """Total-least-squares plane through (N, 3) points (N >= 3), metres.
+
+    The normal is the eigenvector of the smallest eigenvalue of the scatter matrix; its
+    sign is chosen with non-negative z (ties: non-negative x, then y), so that repeated
+    fits of the same points give the same normal.
+    """
+    centroid = xyz.mean(axis=0)
+    centred = xyz - centroid
+    _, vectors = np.linalg.eigh(centred.T @ centred)
+    normal = vectors[:, 0]
+    for axis in (2, 0, 1):
+        if abs(normal[axis]) > 1e-12:
+            if normal[axis] < 0:
+                normal = -normal
+            break
+    distance = centred @ normal
+    return PlaneFit(normal, float(-normal @ centroid), centroid, float(np.sqrt(np.mean(distance**2))))
+
+
+def estimate_normals(xyz: np.ndarray, k: int = 16) -> np.ndarray:
+    """Unit normals (N, 3) from PCA of the ``k`` nearest neighbours (sign arbitrary).
+
+    Uses open3d's ``estimate_normals`` (parallel C++; per-point results do not depend on
+    thread count).  Coordinates are centred first: open3d works in float64, but centring
+    keeps the covariance well conditioned at national-grid coordinates.
+    """
+    if len(xyz) < 3:
+        return np.tile([0.0, 0.0, 1.0], (len(xyz), 1))
+    o3d = open3d()
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(xyz - xyz.mean(axis=0)))
+    cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(min(k, len(xyz))))
+    return np.asarray(cloud.normals)
+
+
+def _connected_parts(uv: np.ndarray, cell_m: float) -> np.ndarray:
+    """Labels (N,) of 8-connected parts of a 2-D point set on a raster of ``cell_m``."""
+    ij = np.floor((uv - uv.min(axis=0)) / cell_m).astype(np.int64)
+    occupied = np.zeros(tuple(ij.max(axis=0) + 1), dtype=bool)
+    occupied[ij[:, 0], ij[:, 1]] = True
+    labels, _ = ndimage.label(occupied, structure=np.ones((3, 3), dtype=bool))
+    return labels[ij[:, 0], ij[:, 1]].astype(np.int64) - 1
+
+
+def plane_basis(normal: np.ndarray) -> np.ndarray:
+    """(2, 3) orthonormal in-plane axes (u, v); for vertical planes u is horizontal."""
+    reference = np.array([0.0, 0.0, 1.0]) if abs(normal[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    u = np.cross(reference, normal)
+    u /= np.linalg.norm(u)
+    v = np.cross(normal, u)
+    return np.vstack([u, v])
+
+
+def segment_planes(
+    xyz: np.ndarray,
+    *,
+    distance_m: float,
+    min_points: int,
+    normal_angle_deg: float = 25.0,
+    connect_cell_m: float = 1.0,
+    iterations: int = 1000,
+    max_planes: int = 100,
+    max_failures: int = 3,
+    seed: int = 0,
+) -> list[tuple[np.ndarray, PlaneFit]]:
+    """Split (N, 3) points into planar segments.
+
+    Parameters
+    ----------
+    xyz : (N, 3) float64
+        Points of one object (or one ground cell), metres.
+    distance_m : float
+        RANSAC inlier distance to the plane.
+    min_points : int
+        Smallest segment kept.
+    normal_angle_deg : float
+        A point joins a plane only if its local normal is within this angle of the
+        plane's normal (keeps ridge and eave points of crossing planes apart).
+    connect_cell_m : float
+        Raster cell size in the plane used to split a plane into connected parts.
+    iterations, max_planes, max_failures, seed
+        RANSAC iterations per hypothesis; stop after ``max_planes`` segments or
+        ``max_failures`` consecutive hypotheses that gave no segment.
+
+    Returns
+    -------
+    list of (indices, PlaneFit)
+        Indices into ``xyz`` of each segment's members (sorted) with its plane, in
+        discovery order.
+    """
+    o3d = open3d()
+    n = len(xyz)
+    if n < max(min_points, 3):
+        return []
+    origin = xyz.mean(axis=0)
+    local = xyz - origin
+    normals = estimate_normals(xyz)
+    cos_normal = np.cos(np.radians(normal_angle_deg))
+    remaining = np.arange(n)
+    segments: list[tuple[np.ndarray, PlaneFit]] = []
+    failures = 0
+    attempt = 0
+    while len(remaining) >= min_points and len(segments) < max_planes and failures < max_failures:
+        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(local[remaining]))
+        o3d.utility.random.seed(int(seed * 1_000_003 + attempt) % (2**31))
+        attempt += 1
+        model, inliers = cloud.segment_plane(distance_m, 3, iterations)
+        inliers = np.asarray(inliers, dtype=np.int64)
+        if len(inliers) < min_points:
+            failures += 1
+            break
+        candidate = remaining[inliers]
+        # refine: least squares on the inliers, then re-select by distance and normal
+        fit = fit_plane(local[candidate])
+        distance = np.abs(local[remaining] @ fit.normal + fit.offset_m)
+        agree = np.abs(normals[remaining] @ fit.normal) >= cos_normal
+        selected = remaining[(distance <= distance_m) & agree]
+        taken_any = False
+        if len(selected) >= min_points:
+            uv = local[selected] @ plane_basis(fit.normal).T
+            parts = _connected_parts(uv, connect_cell_m)
+            for part in np.unique(parts):
+                members = selected[parts == part]
+                if len(members) < min_points:
+                    continue
+                part_fit = fit_plane(local[members])
+                # members outside the final band (rare) go back to the pool
+                band = np.abs(local[members] @ part_fit.normal + part_fit.offset_m) <= distance_m
+                members = np.sort(members[band])
+                if len(members) < min_points:
+                    continue
+                part_fit = fit_plane(local[members])
+                global_fit = PlaneFit(
+                    part_fit.normal,
+                    part_fit.offset_m - float(part_fit.normal @ origin),
+                    part_fit.centroid + origin,
+                    part_fit.rmse_m,
+                )
+                segments.append((members, global_fit))
+                taken_any = True
+        if taken_any:
+            failures = 0
+            taken = np.concatenate([s[0] for s in segments])
+            remaining = np.setdiff1d(remaining, taken, assume_unique=False)
+        else:
+            failures += 1
+            # drop this hypothesis' inliers from the pool for the next draw, so RANSAC
+            # does not return the same unusable plane again
+            remaining = np.setdiff1d(remaining, candidate)
+    return segments
+
+
+def nearest_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance (len(a),) from each point of ``a`` to its nearest point of ``b``."""
+    if len(b) == 0:
+        return np.full(len(a), np.inf)
+    return cKDTree(b).query(a)[0]
