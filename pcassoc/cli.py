@@ -1,5 +1,130 @@
-"""The ``pcassoc`` command (placeholder until the CLI lands)."""
+"""The ``pcassoc`` command: thin typer wrappers over the library.
+
+Each command parses its options, calls one library function, writes its outputs and
+prints a short report.  A :class:`~pcassoc.errors.PcassocError` (or an OS error such as a
+missing file) becomes one line on stderr and exit code 1; usage errors exit with 2.
+``--debug`` shows the full traceback instead.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from . import __version__
+from .errors import PcassocError
+
+app = typer.Typer(
+    name="pcassoc",
+    help="Link radar persistent scatterers to the LiDAR points and building facets they "
+    "come from.",
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+_state = {"debug": False, "quiet": False}
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"pcassoc {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    verbose: Annotated[int, typer.Option("-v", "--verbose", count=True,
+                                         help="More log output (-vv for debug logs).")] = 0,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q",
+                                        help="No progress bars or reports.")] = False,
+    debug: Annotated[bool, typer.Option("--debug",
+                                        help="Show tracebacks on errors.")] = False,
+    version: Annotated[Optional[bool], typer.Option("--version", callback=_version,
+                                                    is_eager=True,
+                                                    help="Print the version and exit.")] = None,
+) -> None:
+    """pcassoc: which real-world object does each radar scatterer come from?"""
+    _state["debug"] = debug
+    _state["quiet"] = quiet
+    level = logging.WARNING - 10 * verbose if not quiet else logging.ERROR
+    logging.basicConfig(level=max(level, logging.DEBUG), stream=sys.stderr,
+                        format="%(levelname)s %(name)s: %(message)s")
+
+
+def _say(text: str) -> None:
+    if not _state["quiet"]:
+        typer.echo(text)
+
+
+@app.command()
+def facets(
+    lidar: Annotated[list[Path], typer.Option("--lidar", help="LAS/LAZ tile(s); repeat for "
+                                              "several tiles.", show_default=False)],
+    out: Annotated[Path, typer.Option("--out", help="Output folder.")],
+    lidar_crs: Annotated[Optional[str], typer.Option(
+        "--lidar-crs", help="CRS of the tiles, overriding theirs (e.g. EPSG:7415 for AHN, "
+        "whose tiles carry none).")] = None,
+    voxel: Annotated[float, typer.Option("--voxel", help="Voxel downsampling edge, metres "
+                                         "(0: off).")] = 0.0,
+    sigma_lidar: Annotated[float, typer.Option("--sigma-lidar", help="1-sigma LiDAR point "
+                                               "precision, metres.")] = 0.1,
+    covariance: Annotated[str, typer.Option("--covariance", help="Member covariance model: "
+                                            "anisotropic or isotropic.")] = "anisotropic",
+    no_reconstruct: Annotated[bool, typer.Option("--no-reconstruct", help="Do not build "
+                                                 "facades from roof outlines.")] = False,
+    seed: Annotated[int, typer.Option("--seed", help="RANSAC seed.")] = 0,
+) -> None:
+    """Extract building and ground facets from LiDAR tiles.
+
+    Writes OUT/facets.csv, OUT/facets.geojson (RFC 7946) and OUT/facet_points.ply.
+    """
+    from .export import write_facets
+    from .facets import FacetParams, extract_facets, voxel_downsample
+    from .io import read_lidar
+    from .report import facets_summary
+
+    progress = not _state["quiet"]
+    points = read_lidar(lidar, crs=lidar_crs, sigma_m=sigma_lidar, progress=progress)
+    points = voxel_downsample(points, voxel)
+    params = FacetParams(covariance=covariance, reconstruct_facades=not no_reconstruct,
+                         seed=seed)
+    result = extract_facets(points, params, progress=progress)
+    outputs = write_facets(result, out)
+    _say(facets_summary(result))
+    for path in outputs.values():
+        _say(f"wrote {path}")
+
+
+@app.command()
+def run(
+    pipeline: Annotated[Path, typer.Argument(help="Pipeline TOML file (see pipelines/).")],
+) -> None:
+    """Run a declarative pipeline file end to end."""
+    from .pipeline import run_pipeline
+
+    result = run_pipeline(pipeline, progress=not _state["quiet"])
+    _say(result.report)
+    for path in result.outputs.values():
+        _say(f"wrote {path}")
+    _say(f"outputs are in {next(iter(result.outputs.values())).parent}")
 
 
 def main() -> None:
-    raise SystemExit("pcassoc: CLI not ready yet")
+    """Entry point of the ``pcassoc`` console script."""
+    try:
+        app()
+    except (PcassocError, OSError) as error:
+        if _state["debug"]:
+            raise
+        message = str(error).splitlines()[0] if str(error) else type(error).__name__
+        typer.echo(f"pcassoc: error: {message}", err=True)
+        sys.exit(1)
+    except KeyboardInterrupt:
+        typer.echo("pcassoc: interrupted", err=True)
+        sys.exit(130)
