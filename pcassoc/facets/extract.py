@@ -120,7 +120,8 @@ def _outline(xyz: np.ndarray, normal: np.ndarray, alpha_m: float) -> tuple[np.nd
     centre = xyz.mean(axis=0)
     uv = (xyz - centre) @ basis.T
     # alpha at least three typical spacings, so sparse facets keep one outline
-    spacing = float(np.median(cKDTree(uv).query(uv, k=2)[0][:, 1])) if len(uv) > 1 else alpha_m
+    hull_area = shapely.MultiPoint(uv).convex_hull.area
+    spacing = float(np.sqrt(hull_area / len(uv))) if hull_area > 0 else alpha_m
     polygon = alpha_outline(uv, max(alpha_m, 3.0 * spacing), simplify_m=0.1)
     if polygon is None:
         hull = shapely.MultiPoint(uv).convex_hull

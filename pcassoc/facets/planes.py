@@ -1,10 +1,14 @@
 """Plane fitting and RANSAC plane segmentation of one object's points.
 
-RANSAC hypotheses come from open3d's ``segment_plane`` (C++, seeded through
-``open3d.utility.random.seed``: the same seed gives the same planes whatever the thread
-count, checked here).  Each hypothesis is then refined by a least-squares (PCA) fit,
-restricted to points whose local normal agrees with the plane, and split into spatially
-connected parts, so one infinite plane never merges two roofs that happen to be coplanar.
+RANSAC with one-point hypotheses: each hypothesis is the tangent plane of a sampled point
+(its normal from open3d's k-nearest-neighbour PCA), scored by the points within the
+inlier distance *whose own normal agrees* — so a plane slicing through a ridge or an eave
+scores poorly.  All hypotheses are scored at once on a random subset (one matrix
+product).  open3d's ``segment_plane`` was tried first: it is deterministic with
+``open3d.utility.random.seed``, but took ~60 ms per plane on a real AHN building (this
+does it in a few ms) and ignores normals.  Each winning hypothesis is refined by least
+squares (PCA) and split into spatially connected parts, so one infinite plane never
+merges two roofs that happen to be coplanar.
 """
 
 from __future__ import annotations
@@ -13,7 +17,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
-from scipy.spatial import cKDTree
 
 from .._open3d import open3d
 
@@ -83,6 +86,35 @@ def plane_basis(normal: np.ndarray) -> np.ndarray:
     return np.vstack([u, v])
 
 
+def _narrow_width(xyz: np.ndarray, normal: np.ndarray) -> float:
+    """Width (m) of a uniform strip with the same smaller in-plane spread as ``xyz``."""
+    uv = (xyz - xyz.mean(axis=0)) @ plane_basis(normal).T
+    smallest = np.linalg.eigvalsh(uv.T @ uv / len(uv))[0]
+    return float(np.sqrt(12.0 * max(smallest, 0.0)))
+
+
+def _best_hypothesis(
+    local: np.ndarray,
+    normals: np.ndarray,
+    remaining: np.ndarray,
+    rng: np.random.Generator,
+    distance_m: float,
+    cos_normal: float,
+    hypotheses: int,
+    subset: int = 4096,
+) -> tuple[np.ndarray, float]:
+    """The tangent plane, among ``hypotheses`` sampled points, with most agreeing inliers."""
+    scored = remaining if len(remaining) <= subset else np.sort(
+        rng.choice(remaining, subset, replace=False))
+    seeds = rng.choice(remaining, min(hypotheses, len(remaining)), replace=False)
+    plane_normals = normals[seeds]  # (H, 3)
+    offsets = -np.einsum("ij,ij->i", plane_normals, local[seeds])
+    near = np.abs(local[scored] @ plane_normals.T + offsets) <= distance_m  # (S, H)
+    agree = np.abs(normals[scored] @ plane_normals.T) >= cos_normal
+    best = int(np.argmax((near & agree).sum(axis=0)))
+    return plane_normals[best], float(offsets[best])
+
+
 def segment_planes(
     xyz: np.ndarray,
     *,
@@ -90,7 +122,8 @@ def segment_planes(
     min_points: int,
     normal_angle_deg: float = 25.0,
     connect_cell_m: float = 1.0,
-    iterations: int = 1000,
+    hypotheses: int = 256,
+    min_width_m: float = 1.0,
     max_planes: int = 100,
     max_failures: int = 3,
     seed: int = 0,
@@ -110,9 +143,13 @@ def segment_planes(
         plane's normal (keeps ridge and eave points of crossing planes apart).
     connect_cell_m : float
         Raster cell size in the plane used to split a plane into connected parts.
-    iterations, max_planes, max_failures, seed
-        RANSAC iterations per hypothesis; stop after ``max_planes`` segments or
-        ``max_failures`` consecutive hypotheses that gave no segment.
+    min_width_m : float
+        Segments narrower than this (uniform-width equivalent of their smaller in-plane
+        spread) are strips of mixed-normal points along ridges and eaves, and are dropped.
+    hypotheses, max_planes, max_failures, seed
+        Tangent-plane hypotheses scored per plane found; stop after ``max_planes``
+        segments or ``max_failures`` consecutive draws that gave no segment.  ``seed``
+        seeds the hypothesis sampling: the same input and seed give the same segments.
 
     Returns
     -------
@@ -120,10 +157,10 @@ def segment_planes(
         Indices into ``xyz`` of each segment's members (sorted) with its plane, in
         discovery order.
     """
-    o3d = open3d()
     n = len(xyz)
     if n < max(min_points, 3):
         return []
+    rng = np.random.default_rng(seed)
     origin = xyz.mean(axis=0)
     local = xyz - origin
     normals = estimate_normals(xyz)
@@ -131,13 +168,12 @@ def segment_planes(
     remaining = np.arange(n)
     segments: list[tuple[np.ndarray, PlaneFit]] = []
     failures = 0
-    attempt = 0
     while len(remaining) >= min_points and len(segments) < max_planes and failures < max_failures:
-        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(local[remaining]))
-        o3d.utility.random.seed(int(seed * 1_000_003 + attempt) % (2**31))
-        attempt += 1
-        model, inliers = cloud.segment_plane(distance_m, 3, iterations)
-        inliers = np.asarray(inliers, dtype=np.int64)
+        normal, offset = _best_hypothesis(local, normals, remaining, rng, distance_m,
+                                          cos_normal, hypotheses)
+        distance = np.abs(local[remaining] @ normal + offset)
+        agree = np.abs(normals[remaining] @ normal) >= cos_normal
+        inliers = np.flatnonzero((distance <= distance_m) & agree)
         if len(inliers) < min_points:
             failures += 1
             break
@@ -162,6 +198,8 @@ def segment_planes(
                 if len(members) < min_points:
                     continue
                 part_fit = fit_plane(local[members])
+                if _narrow_width(local[members], part_fit.normal) < min_width_m:
+                    continue  # a strip along a ridge or an eave, not a facet
                 global_fit = PlaneFit(
                     part_fit.normal,
                     part_fit.offset_m - float(part_fit.normal @ origin),
@@ -181,9 +219,3 @@ def segment_planes(
             remaining = np.setdiff1d(remaining, candidate)
     return segments
 
-
-def nearest_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance (len(a),) from each point of ``a`` to its nearest point of ``b``."""
-    if len(b) == 0:
-        return np.full(len(a), np.inf)
-    return cKDTree(b).query(a)[0]
