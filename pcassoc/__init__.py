@@ -11,6 +11,9 @@ from .errors import (
     LidarFileError,
     PcassocError,
 )
+from .export import write_facets
+from .facets import FacetParams, WallParams, extract_facets, voxel_downsample
+from .io import read_lidar
 from .types import Facets, Points
 
 __version__ = "0.1.0"
@@ -19,11 +22,17 @@ __all__ = [
     "ConfigError",
     "ConvergenceError",
     "CrsError",
+    "FacetParams",
     "Facets",
     "InputError",
     "LidarFileError",
     "PcassocError",
     "Points",
     "Surface",
+    "WallParams",
     "__version__",
+    "extract_facets",
+    "read_lidar",
+    "voxel_downsample",
+    "write_facets",
 ]

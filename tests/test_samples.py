@@ -69,8 +69,9 @@ def test_scene_contents(scene):
     x0, y0, x1, y1 = truth["bounds_m"]
     assert (x1 - x0, y1 - y0) == (160.0, 160.0)
     assert np.all((scene.xyz[:, 0] >= x0 - 1) & (scene.xyz[:, 0] <= x1 + 1))
-    assert 0.2 < scene.xyz[scene.classification == 2, 2].min() < scene.xyz[
-        scene.classification == 2, 2].max() < 0.9
+    ground_z = scene.xyz[scene.classification == 2, 2]
+    sigma = truth["facets"][0]["noise_sigma_m"]
+    assert 0.3 - 4 * sigma <= ground_z.min() < 0.35 and 0.75 < ground_z.max() <= 0.8 + 4 * sigma
     assert set(np.unique(scene.classification)) == {1, 2, 5, 6}
 
 
@@ -84,7 +85,8 @@ def test_truth_ids_and_counts_are_consistent(scene):
     assert scene.truth_facet.min() == -1 and scene.truth_facet.dtype == np.int32
     surface = np.array([f["surface"] for f in facets])[np.maximum(scene.truth_facet, 0)]
     on_facet = scene.truth_facet >= 0
-    np.testing.assert_array_equal(scene.classification[on_facet] == 2, surface[on_facet] == "ground")
+    np.testing.assert_array_equal(scene.classification[on_facet] == 2,
+                                  surface[on_facet] == "ground")
     assert set(np.unique(scene.classification[on_facet & (surface != "ground")])) == {6}
     assert set(np.unique(scene.classification[~on_facet])) == {1, 5}
     assert json.loads(json.dumps(scene.truth)) == scene.truth
@@ -180,10 +182,13 @@ def test_urban_tile_small():
     np.testing.assert_array_equal(tile.xyz, again.xyz)
     assert len(tile.xyz) > 100_000
     assert {2, 6} <= set(np.unique(tile.classification))
-    counts = np.bincount(tile.truth_facet[tile.truth_facet >= 0], minlength=len(tile.truth["facets"]))
+    on_facet = tile.truth_facet[tile.truth_facet >= 0]
+    counts = np.bincount(on_facet, minlength=len(tile.truth["facets"]))
     assert [f["n_points"] for f in tile.truth["facets"]] == counts.tolist()
-    area = 100.0 * 100.0
-    assert 12.0 < np.count_nonzero(tile.classification != 6) / area * 1.2 and len(tile.xyz) / area < 25.0
+    for f in tile.truth["facets"]:
+        if f["surface"] != "facade":
+            assert 0.8 * 15.0 <= f["n_points"] / f["area_m2"] <= 1.2 * 15.0, f["facet_id"]
+    assert 12.0 < len(tile.xyz) / 100.0**2 < 25.0
 
 
 def test_urban_tile_buildings_are_detached():
@@ -231,3 +236,10 @@ def test_committed_sample_is_up_to_date(scene):
     assert stored.truth == scene.truth
     assert np.abs(stored.xyz - scene.xyz).max() <= 0.0005 + 1e-9
     np.testing.assert_array_equal(stored.truth_facet, scene.truth_facet)
+
+
+@pytest.mark.slow
+def test_urban_tile_one_square_kilometre():
+    tile = make_delft.urban_tile(size_m=1000.0, density_per_m2=15.0)
+    assert 14e6 < len(tile.xyz) < 25e6
+    assert len(tile.truth["objects"]) > 1000

@@ -71,8 +71,8 @@ class FacetParams:
     distance_m: float = 0.2
     min_facet_points: int = 30
     normal_angle_deg: float = 25.0
-    facade_max_tilt_deg: float = 15.0
-    roof_max_slope_deg: float = 70.0
+    facade_max_tilt_deg: float = 10.0
+    roof_max_slope_deg: float = 80.0
     ground_cell_m: float = 25.0
     alpha_m: float = 1.5
     reconstruct_facades: bool = True
@@ -191,6 +191,18 @@ def _segment_group(points: Points, index: np.ndarray, object_id: int, seed: int,
     return rows
 
 
+def _require_metric(points: Points) -> None:
+    if points.crs is None:
+        return
+    horizontal = points.crs.sub_crs_list[0] if points.crs.is_compound else points.crs
+    unit = horizontal.axis_info[0] if horizontal.axis_info else None
+    if unit is not None and abs(unit.unit_conversion_factor - 1.0) > 1e-12:
+        raise InputError(
+            f"the points are in {points.crs.name!r}, whose unit is {unit.unit_name!r}; facets "
+            "need metres: reproject first (pcassoc.geodesy.reproject_points)"
+        )
+
+
 def extract_facets(
     points: Points, params: FacetParams = FacetParams(), *, progress: bool = False
 ) -> Facets:
@@ -224,6 +236,7 @@ def extract_facets(
     >>> facets.surface_labels()[:3]  # doctest: +SKIP
     array(['roof', 'roof', 'facade'], dtype='<U6')
     """
+    _require_metric(points)
     building = np.flatnonzero(points.classification == LAS_CLASS_BUILDING)
     ground = np.flatnonzero(points.classification == LAS_CLASS_GROUND)
     if len(building) == 0 and len(ground) == 0:

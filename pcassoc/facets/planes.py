@@ -198,6 +198,12 @@ def segment_planes(
                 if len(members) < min_points:
                     continue
                 part_fit = fit_plane(local[members])
+                # the refit moves the plane a little: keep only members within the band of
+                # the final plane (the plane stays the fit of this superset)
+                band = np.abs(local[members] @ part_fit.normal + part_fit.offset_m) <= distance_m
+                members = members[band]
+                if len(members) < min_points:
+                    continue
                 if _narrow_width(local[members], part_fit.normal) < min_width_m:
                     continue  # a strip along a ridge or an eave, not a facet
                 global_fit = PlaneFit(

@@ -6,5 +6,7 @@ from .crs import (
     to_wgs84,
     transformer,
 )
+from .reproject import reproject_points
 
-__all__ = ["crs_from_user_input", "require_projected", "to_wgs84", "transformer"]
+__all__ = ["crs_from_user_input", "reproject_points", "require_projected", "to_wgs84",
+           "transformer"]
