@@ -119,6 +119,13 @@ def load_pipeline(path: str | Path) -> dict[str, Any]:
 def run_pipeline(path: str | Path, *, progress: bool = False) -> PipelineResult:
     """Run a pipeline file end to end; see the module doc for its format."""
     config = load_pipeline(path)
+    # build every stage's options before reading anything: a bad value fails fast
+    try:
+        params = FacetParams(
+            **config.get("facets", {}), walls=WallParams(**config.get("walls", {}))
+        )
+    except ValueError as error:
+        raise ConfigError(f"{path}: [facets]: {error}") from None
     lidar = config["lidar"]
     points = read_lidar(
         lidar["paths"],
@@ -129,12 +136,6 @@ def run_pipeline(path: str | Path, *, progress: bool = False) -> PipelineResult:
     )
     voxel_m = float(config.get("downsample", {}).get("voxel_m", 0.0))
     points = voxel_downsample(points, voxel_m)
-    try:
-        params = FacetParams(
-            **config.get("facets", {}), walls=WallParams(**config.get("walls", {}))
-        )
-    except ValueError as error:
-        raise ConfigError(f"{path}: [facets]: {error}") from None
     facets = extract_facets(points, params, progress=progress)
     outputs = write_facets(facets, config["output"]["dir"])
     report = facets_summary(facets)

@@ -1,0 +1,5 @@
+"""``python -m pcassoc`` runs the command line."""
+
+from .cli import main
+
+main()
