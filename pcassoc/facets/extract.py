@@ -119,10 +119,13 @@ def _outline(xyz: np.ndarray, normal: np.ndarray, alpha_m: float) -> tuple[np.nd
     basis = plane_basis(normal)
     centre = xyz.mean(axis=0)
     uv = (xyz - centre) @ basis.T
+    polygon = alpha_outline(uv, alpha_m, simplify_m=0.1)
     # alpha at least three typical spacings, so sparse facets keep one outline
-    hull_area = shapely.MultiPoint(uv).convex_hull.area
-    spacing = float(np.sqrt(hull_area / len(uv))) if hull_area > 0 else alpha_m
-    polygon = alpha_outline(uv, max(alpha_m, 3.0 * spacing), simplify_m=0.1)
+    spacing = np.sqrt(polygon.area / len(uv)) if polygon is not None and polygon.area > 0 else None
+    if spacing is None or 3.0 * spacing > alpha_m:
+        hull = shapely.MultiPoint(uv).convex_hull
+        spacing = np.sqrt(hull.area / len(uv)) if hull.area > 0 else alpha_m
+        polygon = alpha_outline(uv, max(alpha_m, 3.0 * float(spacing)), simplify_m=0.1)
     if polygon is None:
         hull = shapely.MultiPoint(uv).convex_hull
         if not isinstance(hull, shapely.Polygon):
@@ -189,6 +192,26 @@ def _segment_group(points: Points, index: np.ndarray, object_id: int, seed: int,
             )
         )
     return rows
+
+
+def _building_axes(rows: list[_Row]) -> dict[int, float]:
+    """Dominant axis (rad, mod 90°) of each building from its pitched roofs and facades.
+
+    Slope directions of pitched roofs and normals of scanned facades, weighted by area,
+    averaged as angles mod 90° (the mean of 4θ on the circle).  Objects without such
+    evidence (a flat roof only) get no axis.
+    """
+    sums: dict[int, complex] = {}
+    for row in rows:
+        if row.object_id < 0 or row.surface not in (Surface.ROOF, Surface.FACADE):
+            continue
+        horizontal = row.normal[:2]
+        norm = float(np.linalg.norm(horizontal))
+        if norm < np.sin(np.radians(5.0)):
+            continue
+        theta = np.arctan2(horizontal[1], horizontal[0])
+        sums[row.object_id] = sums.get(row.object_id, 0j) + row.area_m2 * np.exp(4j * theta)
+    return {k: float(np.angle(v) / 4.0) for k, v in sums.items() if abs(v) > 0}
 
 
 def _require_metric(points: Points) -> None:
@@ -285,6 +308,7 @@ def extract_facets(
             points.xyz[ground],
             scanned,
             walls_params,
+            _building_axes(rows),
         )
         for wall in walls:
             cov = wall.sample_cov

@@ -79,6 +79,7 @@ class WallParams:
     scanned_match_angle_deg: float = 10.0
     scanned_match_offset_m: float = 0.5
     sample_spacing_m: float = 0.5
+    snap_tolerance_deg: float = 7.0
     lidar_sigma_m: float = 0.1
 
 
@@ -169,15 +170,25 @@ def _merge(pieces: list[_Piece], params: WallParams) -> list[list[_Piece]]:
 
 
 def _fit_edge_line(
-    group: list[_Piece], anchor: np.ndarray, t: np.ndarray, band_m: float
-) -> tuple[float, float, float, float]:
+    group: list[_Piece], anchor: np.ndarray, t: np.ndarray, band_m: float,
+    fixed_direction: bool = False,
+) -> tuple[float, float, float]:
     """Refine a wall line from the roof points behind it (see the module doc).
 
     Within a band [line(s) - B, line(s) + 0.3 m] around the current line estimate, the
     across-edge coordinate ``w`` of roof points is uniform on [line(s) - B, e(s)], with
     the true edge e(s) = e0 + k s linear along the edge; so a least-squares line fit(s)
-    through (s, w) gives e(s) = 2 fit(s) - line(s) + B, iterated.  Returns e0, k, and the 1-sigma of e0 and of e at the
-    ends of the wall (metres, and metres per metre for k).
+    through (s, w) gives e(s) = 2 fit(s) - line(s) + B, iterated.  With
+    ``fixed_direction`` only e0 is estimated (k = 0 along ``t``).
+
+    Returns
+    -------
+    e0 : float
+        Offset of the edge along the outward normal of ``t`` at ``anchor``, metres.
+    k : float
+        Rotation of the edge relative to ``t``, metres per metre.
+    sigma_e0 : float
+        1-sigma of e0, metres.
     """
     outward = np.array([t[1], -t[0]])
     s_parts, w_parts = [], []
@@ -196,23 +207,56 @@ def _fit_edge_line(
         sel = (w_all >= line - band_m) & (w_all <= line + _OUTSIDE_ALLOWANCE_M)
         if sel.sum() < 10:
             break
-        design = np.column_stack([np.ones(sel.sum()), s_all[sel]])
-        (c0, k_new), *_ = np.linalg.lstsq(design, w_all[sel], rcond=None)
-        residual = w_all[sel] - design @ np.array([c0, k_new])
+        columns = [np.ones(sel.sum())] if fixed_direction else [np.ones(sel.sum()), s_all[sel]]
+        design = np.column_stack(columns)
+        solution, *_ = np.linalg.lstsq(design, w_all[sel], rcond=None)
+        residual = w_all[sel] - design @ solution
         # E[w | s] = (line(s) - B + e(s)) / 2, hence e(s) = 2 fit(s) - line(s) + B
-        e0, k = float(2.0 * c0 - e0 + band_m), float(2.0 * k_new - k)
+        e0 = float(2.0 * solution[0] - e0 + band_m)
+        if not fixed_direction:
+            k = float(2.0 * solution[1] - k)
         variance = residual.var() * np.linalg.inv(design.T @ design)
         sigma_e0 = float(2.0 * np.sqrt(variance[0, 0]))
-    return e0, k, sigma_e0, 0.0
+    return e0, k, sigma_e0
 
 
-def _wall_from_group(group: list[_Piece], params: WallParams) -> WallFacet | None:
+def _snap_direction(t: np.ndarray, axes_rad: list[float], tolerance_deg: float) -> np.ndarray | None:
+    """``t`` turned onto the nearest of the building axes (mod 90°), if within tolerance."""
+    angle = np.arctan2(t[1], t[0])
+    for axis in axes_rad:
+        # difference folded into [-45°, 45°)
+        delta = (angle - axis + np.pi / 4) % (np.pi / 2) - np.pi / 4
+        if abs(delta) <= np.radians(tolerance_deg):
+            snapped = angle - delta
+            return np.array([np.cos(snapped), np.sin(snapped)])
+    return None
+
+
+def _roof_axis(roof: RoofFacet) -> float | None:
+    """Azimuth (rad) of a pitched roof's slope direction; None for a flat roof."""
+    horizontal = roof.normal[:2]
+    if np.linalg.norm(horizontal) < np.sin(np.radians(5.0)):
+        return None
+    return float(np.arctan2(horizontal[1], horizontal[0]))
+
+
+def _wall_from_group(
+    group: list[_Piece], params: WallParams, axes_rad: tuple[float, ...] = ()
+) -> WallFacet | None:
     lengths = np.array([np.linalg.norm(p.end - p.start) for p in group])
     directions = np.array([_direction(p.start, p.end) for p in group])
     t0 = (directions * lengths[:, None]).sum(axis=0)
     t0 /= np.linalg.norm(t0)
     anchor = np.average([(p.start + p.end) / 2 for p in group], axis=0, weights=lengths)
-    e0, k, sigma_e, _ = _fit_edge_line(group, anchor, t0, params.band_m)
+    # rectilinear buildings: walls run along or across the slope of their roofs, or along
+    # the building's axes; snapping to them fixes the direction the short edges of a
+    # sparse scan cannot
+    axes = [a for a in (_roof_axis(p.roof) for p in group) if a is not None] + list(axes_rad)
+    snapped = _snap_direction(t0, axes, params.snap_tolerance_deg)
+    if snapped is not None:
+        t0 = snapped
+    e0, k, sigma_e = _fit_edge_line(group, anchor, t0, params.band_m,
+                                    fixed_direction=snapped is not None)
     # the refined line: anchor + e0 * outward at s = 0, rotated by atan(k)
     outward0 = np.array([t0[1], -t0[0]])
     origin = anchor + e0 * outward0
@@ -264,6 +308,7 @@ def reconstruct_facades(
     ground_xyz: np.ndarray,
     scanned_facades: list[tuple[int, np.ndarray, float]],
     params: WallParams = WallParams(),
+    building_axes_rad: dict[int, float] | None = None,
 ) -> list[WallFacet]:
     """Walls under roof edges that have a height drop outside and no scanned facade.
 
@@ -277,6 +322,10 @@ def reconstruct_facades(
     scanned_facades : list of (object_id, normal (3,), offset_m)
         Facades found in the scan; a reconstructed wall matching one is dropped.
     params : WallParams
+    building_axes_rad : dict of int to float, optional
+        Dominant axis azimuth (rad, mod 90°) per object; wall directions within
+        ``params.snap_tolerance_deg`` of an axis (or of their roof's slope direction) are
+        snapped to it.
 
     Returns
     -------
@@ -299,7 +348,8 @@ def reconstruct_facades(
     walls = []
     for object_id, pieces in by_object.items():
         for group in _merge(pieces, params):
-            wall = _wall_from_group(group, params)
+            axis = (building_axes_rad or {}).get(object_id)
+            wall = _wall_from_group(group, params, () if axis is None else (axis,))
             if wall is None:
                 continue
             centre = wall.polygon.mean(axis=0)

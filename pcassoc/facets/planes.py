@@ -165,6 +165,7 @@ def segment_planes(
     local = xyz - origin
     normals = estimate_normals(xyz)
     cos_normal = np.cos(np.radians(normal_angle_deg))
+    available = np.ones(n, dtype=bool)
     remaining = np.arange(n)
     segments: list[tuple[np.ndarray, PlaneFit]] = []
     failures = 0
@@ -178,6 +179,7 @@ def segment_planes(
             failures += 1
             break
         candidate = remaining[inliers]
+        n_before = len(segments)
         # refine: least squares on the inliers, then re-select by distance and normal
         fit = fit_plane(local[candidate])
         distance = np.abs(local[remaining] @ fit.normal + fit.offset_m)
@@ -187,7 +189,7 @@ def segment_planes(
         if len(selected) >= min_points:
             uv = local[selected] @ plane_basis(fit.normal).T
             parts = _connected_parts(uv, connect_cell_m)
-            for part in np.unique(parts):
+            for part in range(int(parts.max()) + 1):
                 members = selected[parts == part]
                 if len(members) < min_points:
                     continue
@@ -216,12 +218,13 @@ def segment_planes(
                 taken_any = True
         if taken_any:
             failures = 0
-            taken = np.concatenate([s[0] for s in segments])
-            remaining = np.setdiff1d(remaining, taken, assume_unique=False)
+            for members, _ in segments[n_before:]:
+                available[members] = False
         else:
             failures += 1
             # drop this hypothesis' inliers from the pool for the next draw, so RANSAC
             # does not return the same unusable plane again
-            remaining = np.setdiff1d(remaining, candidate)
+            available[candidate] = False
+        remaining = np.flatnonzero(available)
     return segments
 

@@ -63,16 +63,15 @@ def voxel_downsample(points: Points, voxel_m: float) -> Points:
     keys = (points.classification.astype(np.int64) << (3 * _AXIS_BITS)) | (
         (cell[:, 0] << (2 * _AXIS_BITS)) | (cell[:, 1] << _AXIS_BITS) | cell[:, 2]
     )
-    _, first, inverse, counts = np.unique(
-        keys, return_index=True, return_inverse=True, return_counts=True
-    )
-    inverse = inverse.ravel()
-    n_cells = len(counts)
-    mean = np.empty((n_cells, 3))
-    for axis in range(3):
-        mean[:, axis] = np.bincount(inverse, weights=points.xyz[:, axis], minlength=n_cells)
-    mean /= counts[:, None]
-    sigma = np.bincount(inverse, weights=points.sigma_m, minlength=n_cells) / counts
+    # one stable sort gives the groups, their first points and (by reduceat) their sums;
+    # cheaper than np.unique with inverse indices plus bincount
+    order = np.argsort(keys, kind="stable")
+    sorted_keys = keys[order]
+    starts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
+    counts = np.diff(np.r_[starts, len(keys)])
+    first = order[starts]
+    mean = np.add.reduceat(points.xyz[order], starts, axis=0) / counts[:, None]
+    sigma = np.add.reduceat(points.sigma_m[order], starts) / counts
     return Points(
         mean,
         points.classification[first],

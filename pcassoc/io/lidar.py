@@ -56,6 +56,8 @@ _MIN_HEADER_SIZE = 227
 _LAS14_HEADER_SIZE = 375
 _VLR_HEADER_SIZE = 54
 _EVLR_HEADER_SIZE = 60
+#: Largest fixed LAZ chunk accepted beyond the file's point count (laszip writes 50 000).
+_MAX_CHUNK_POINTS = 10_000_000
 #: What laspy and lazrs raise on a corrupt or truncated file (lazrs.LazrsError is a
 #: RuntimeError; numpy raises ValueError on a partial record buffer).
 _READ_ERRORS = (
@@ -125,14 +127,97 @@ def _check_raw_header(path: Path) -> bool:
         )
     if minor >= 4 and header_size >= _LAS14_HEADER_SIZE and len(head) >= _LAS14_HEADER_SIZE:
         evlr_start, n_evlrs = struct.unpack_from("<QI", head, 235)
-        if n_evlrs and (evlr_start > size
-                        or n_evlrs * _EVLR_HEADER_SIZE > size - evlr_start):
-            raise LidarFileError(
-                f"{path}: corrupt or truncated: {n_evlrs} extended records announced at "
-                f"byte {evlr_start}, the file has {size} bytes"
-            )
+        if n_evlrs:
+            _check_evlrs(path, evlr_start, n_evlrs, size)
     # LAZ sets bit 7 of the point format (old writers bit 6)
-    return bool(head[104] & 0xC0)
+    compressed = bool(head[104] & 0xC0)
+    if compressed:
+        point_count = struct.unpack_from("<I", head, 107)[0]
+        if minor >= 4 and len(head) >= _LAS14_HEADER_SIZE:
+            point_count = max(point_count, struct.unpack_from("<Q", head, 247)[0])
+        _check_laszip_record(path, header_size, n_vlrs, offset, point_count)
+        _check_chunk_table(path, offset, size)
+    return compressed
+
+
+def _check_evlrs(path: Path, start: int, count: int, size: int) -> None:
+    """Check that the extended records (LAS 1.4) lie inside the file."""
+    if start > size or count * _EVLR_HEADER_SIZE > size - start:
+        raise LidarFileError(
+            f"{path}: corrupt or truncated: {count} extended records announced at byte "
+            f"{start}, the file has {size} bytes"
+        )
+    position = start
+    with open(path, "rb") as handle:
+        for number in range(count):
+            handle.seek(position + 20)
+            (length,) = struct.unpack("<Q", handle.read(8))
+            position += _EVLR_HEADER_SIZE + length
+            if position > size:
+                raise LidarFileError(
+                    f"{path}: corrupt or truncated: extended record {number + 1} of {count} "
+                    f"ends at byte {position}, the file has {size} bytes"
+                )
+
+
+def _check_laszip_record(path: Path, header_size: int, n_vlrs: int, offset: int,
+                         point_count: int) -> None:
+    """Find the laszip VLR and check its chunk size (lazrs allocates from it)."""
+    with open(path, "rb") as handle:
+        handle.seek(header_size)
+        vlrs = handle.read(offset - header_size)
+    position = 0
+    for _ in range(n_vlrs):
+        if position + _VLR_HEADER_SIZE > len(vlrs):
+            break
+        user_id, record_id, length = struct.unpack_from("<16sHH", vlrs, position + 2)
+        data = position + _VLR_HEADER_SIZE
+        if user_id.rstrip(b"\0") == b"laszip encoded" and record_id == 22204:
+            if data + 16 > len(vlrs):
+                break
+            (chunk_size,) = struct.unpack_from("<I", vlrs, data + 12)
+            # 0xFFFFFFFF: variable-size chunks (COPC); a fixed chunk larger than the
+            # whole file and than any writer's choice is corrupt
+            if chunk_size != 0xFFFFFFFF and chunk_size > max(point_count, _MAX_CHUNK_POINTS):
+                raise LidarFileError(
+                    f"{path}: corrupt LAZ file: chunks of {chunk_size} points announced "
+                    f"for {point_count} points"
+                )
+            return
+        position = data + length
+    raise LidarFileError(
+        f"{path}: corrupt LAZ file: the point format is compressed but no complete "
+        "'laszip encoded' record precedes the point data"
+    )
+
+
+def _check_chunk_table(path: Path, offset: int, size: int) -> None:
+    """Check the LAZ chunk table's position and chunk count against the file size.
+
+    lazrs sizes its buffers from these numbers and aborts the whole process when an
+    allocation fails, so a corrupt table must be caught before lazrs sees it.
+    """
+    with open(path, "rb") as handle:
+        handle.seek(offset)
+        raw = handle.read(8)
+        if len(raw) < 8:
+            raise LidarFileError(f"{path}: truncated: the LAZ point data is missing")
+        (table,) = struct.unpack("<q", raw)
+        if table == -1:  # written by a non-seeking writer; the position is at the end
+            return
+        if not offset + 8 <= table <= size - 8:
+            raise LidarFileError(
+                f"{path}: corrupt or truncated LAZ file: its chunk table is announced at "
+                f"byte {table}, the point data spans bytes {offset} … {size}"
+            )
+        handle.seek(table)
+        _version, n_chunks = struct.unpack("<II", handle.read(8))
+    # every chunk holds at least one compressed byte
+    if n_chunks > size - offset:
+        raise LidarFileError(
+            f"{path}: corrupt LAZ file: its chunk table announces {n_chunks} chunks in "
+            f"{size - offset} bytes of point data"
+        )
 
 
 def _declared_crs(header: laspy.LasHeader, path: Path) -> tuple[pyproj.CRS | None, list[str]]:
@@ -215,7 +300,9 @@ def _inspect(path: Path, user_crs: pyproj.CRS | None,
     return _Tile(path, point_count, crs)
 
 
-def _chunks(tile: _Tile, backend: tuple[laspy.LazBackend, ...]) -> Iterator:
+def _chunks(
+    tile: _Tile, backend: tuple[laspy.LazBackend, ...]
+) -> Iterator[laspy.ScaleAwarePointRecord]:
     """Decoded point records of a tile, at most ``_CHUNK_POINTS`` at a time."""
     try:
         with laspy.open(os.fspath(tile.path), laz_backend=backend) as reader:
@@ -290,6 +377,13 @@ def _precision(value: object, name: str) -> float:
     if not (np.isfinite(sigma) and sigma > 0):
         raise InputError(f"{name}: expected a finite precision > 0 m, got {value!r}")
     return sigma
+
+
+def _names(files: Sequence[Path], most: int = 3) -> str:
+    """The files for a message: all of a few, the first ``most`` of many."""
+    if len(files) <= most:
+        return ", ".join(map(str, files))
+    return f"{len(files)} tiles ({', '.join(map(str, files[:most]))}, …)"
 
 
 def _check_bbox(bbox: Sequence[float]) -> tuple[float, float, float, float]:
@@ -389,7 +483,8 @@ def read_lidar(
         seen[key] = path
     default_sigma = _precision(sigma_m, "sigma_m")
     overrides = {
-        int(_class_codes(code, "sigma_by_class")[0]): _precision(value, f"sigma for class {code}")
+        int(_class_codes(code, "sigma_by_class")[0]):
+            _precision(value, f"sigma_by_class: sigma for class {code}")
         for code, value in (sigma_by_class or {}).items()
     }
     wanted = None if classes is None else _class_codes(classes, "classes")
@@ -418,7 +513,7 @@ def read_lidar(
     xyz = np.concatenate(xyz_parts)
     if len(xyz) == 0:
         raise InputError(
-            f"no points left in {', '.join(map(str, files))} after the filters "
+            f"no points left in {_names(files)} after the filters "
             f"(classes={None if wanted is None else wanted.tolist()}, bbox={box}); "
             "check the class codes and that the box is in the tiles' CRS"
         )

@@ -13,7 +13,7 @@ def test_edge_line_estimator_is_unbiased_through_noise():
         xy = rng.random((960, 2)) * [10, 8] + rng.normal(0, 0.05, (960, 2))
         roof = RoofFacet(0, np.array([0, 0, 1.0]), 0.0, np.column_stack([xy, np.zeros(960)]))
         piece = _Piece(roof, np.array([10, 7.8]), np.array([0, 7.8]), 0.0)
-        e0, k, sigma, _ = _fit_edge_line([piece], np.array([5, 7.8]), np.array([-1.0, 0]), 0.5)
+        e0, k, sigma = _fit_edge_line([piece], np.array([5, 7.8]), np.array([-1.0, 0]), 0.5)
         errors.append(e0 - 0.2)
     errors = np.array(errors)
     assert abs(errors.mean()) < 0.015
