@@ -1,7 +1,8 @@
 """Data as columns of arrays: small frozen dataclasses validated on construction.
 
-The last axis of every coordinate array holds x, y, z (metres, in the container's
-``crs``).  Arrays are not copied on construction; treat them as read-only.
+The last axis of every coordinate array holds x, y, z in the container's ``crs`` (metres
+for every projected CRS pcassoc computes in; a feet CRS read from a file stays in feet
+until reprojected, and facet extraction refuses it).  Arrays are not copied on construction; treat them as read-only.
 """
 
 from __future__ import annotations
@@ -32,7 +33,8 @@ class Points:
     Attributes
     ----------
     xyz : (N, 3) float64
-        Coordinates in ``crs``, metres (x east, y north, z height).
+        Coordinates in ``crs`` and its units (x east, y north, z height); metres for
+        everything downstream of reading.
     classification : (N,) uint8
         ASPRS class codes (2 ground, 6 building, ...).
     sigma_m : (N,) float64

@@ -36,7 +36,7 @@ def voxel_downsample(points: Points, voxel_m: float) -> Points:
         One point per occupied (voxel, class) cell, ordered by cell key (deterministic).
         Its sigma is the mean sigma of the merged points (a mean of n points is more
         precise, but LiDAR errors within a few decimetres are correlated, so no 1/sqrt(n)
-        is applied).  Its tile is the tile of the cell's first point.
+        is applied).  Its tile is the tile of one of the cell's points (the same for the same input).
 
     Examples
     --------
@@ -63,14 +63,17 @@ def voxel_downsample(points: Points, voxel_m: float) -> Points:
     keys = (points.classification.astype(np.int64) << (3 * _AXIS_BITS)) | (
         (cell[:, 0] << (2 * _AXIS_BITS)) | (cell[:, 1] << _AXIS_BITS) | cell[:, 2]
     )
-    # one stable sort gives the groups, their first points and (by reduceat) their sums;
+    # one sort gives the groups, their first points and (by reduceat) their sums;
     # cheaper than np.unique with inverse indices plus bincount
-    order = np.argsort(keys, kind="stable")
+    order = np.argsort(keys)  # introsort: deterministic for the same input, 2x a stable sort
     sorted_keys = keys[order]
     starts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
     counts = np.diff(np.r_[starts, len(keys)])
     first = order[starts]
-    mean = np.add.reduceat(points.xyz[order], starts, axis=0) / counts[:, None]
+    # column by column: reduceat over contiguous 1-D arrays is 2x reduceat over rows
+    mean = np.column_stack(
+        [np.add.reduceat(points.xyz[order, axis], starts) for axis in range(3)]
+    ) / counts[:, None]
     sigma = np.add.reduceat(points.sigma_m[order], starts) / counts
     return Points(
         mean,

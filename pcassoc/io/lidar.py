@@ -340,18 +340,22 @@ def _read_points(
             xmin, ymin, xmax, ymax = bbox
             keep &= ((xyz[:, 0] >= xmin) & (xyz[:, 0] <= xmax)
                      & (xyz[:, 1] >= ymin) & (xyz[:, 1] <= ymax))
-        xyz_parts.append(xyz[keep])
-        class_parts.append(classification[keep])
+        if classes is None and bbox is None:  # nothing filtered: no copy
+            xyz_parts.append(xyz)
+            class_parts.append(classification)
+        else:
+            xyz_parts.append(xyz[keep])
+            class_parts.append(classification[keep])
     if n_read != tile.point_count:
         raise LidarFileError(
             f"{tile.path}: truncated: the header announces {tile.point_count} points, the "
             f"file holds {n_read}"
         )
-    xyz = np.concatenate(xyz_parts)
+    xyz = xyz_parts[0] if len(xyz_parts) == 1 else np.concatenate(xyz_parts)
     if not np.isfinite(xyz).all():
         raise LidarFileError(f"{tile.path}: coordinates contain NaN or infinity")
     log.info("%s: %d points read, %d kept", tile.path, n_read, len(xyz))
-    return xyz, np.concatenate(class_parts)
+    return xyz, class_parts[0] if len(class_parts) == 1 else np.concatenate(class_parts)
 
 
 def _class_codes(values: Iterable[int] | int, name: str) -> np.ndarray:
@@ -510,14 +514,14 @@ def read_lidar(
         xyz_parts.append(xyz)
         class_parts.append(classification)
         tile_parts.append(np.full(len(xyz), number, dtype=np.int32))
-    xyz = np.concatenate(xyz_parts)
+    xyz = xyz_parts[0] if len(xyz_parts) == 1 else np.concatenate(xyz_parts)
     if len(xyz) == 0:
         raise InputError(
             f"no points left in {_names(files)} after the filters "
             f"(classes={None if wanted is None else wanted.tolist()}, bbox={box}); "
             "check the class codes and that the box is in the tiles' CRS"
         )
-    classification = np.concatenate(class_parts)
+    classification = class_parts[0] if len(class_parts) == 1 else np.concatenate(class_parts)
     sigma = np.full(len(xyz), default_sigma)
     for code, value in overrides.items():
         sigma[classification == code] = value
