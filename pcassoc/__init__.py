@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from importlib import metadata as _metadata
+
 from .constants import Surface
 from .errors import (
     ConfigError,
@@ -16,7 +18,10 @@ from .facets import FacetParams, WallParams, extract_facets, voxel_downsample
 from .io import read_lidar
 from .types import Facets, Points
 
-__version__ = "0.1.0"
+try:
+    __version__ = _metadata.version("pcassoc")
+except _metadata.PackageNotFoundError:  # running from a source tree without installing
+    __version__ = "0+unknown"
 
 __all__ = [
     "ConfigError",

@@ -10,13 +10,23 @@ from __future__ import annotations
 
 import logging
 import sys
+from enum import Enum
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 
 from . import __version__
-from .errors import PcassocError
+from .constants import DEFAULT_LIDAR_SIGMA_M
+from .errors import InputError, PcassocError
+
+
+class Covariance(str, Enum):
+    """Member covariance models (see pcassoc.facets.covariance)."""
+
+    anisotropic = "anisotropic"
+    isotropic = "isotropic"
+
 
 app = typer.Typer(
     name="pcassoc",
@@ -73,9 +83,9 @@ def facets(
     voxel: Annotated[float, typer.Option("--voxel", help="Voxel downsampling edge, metres "
                                          "(0: off).")] = 0.0,
     sigma_lidar: Annotated[float, typer.Option("--sigma-lidar", help="1-sigma LiDAR point "
-                                               "precision, metres.")] = 0.1,
-    covariance: Annotated[str, typer.Option("--covariance", help="Member covariance model: "
-                                            "anisotropic or isotropic.")] = "anisotropic",
+                                               "precision, metres.")] = DEFAULT_LIDAR_SIGMA_M,
+    covariance: Annotated[Covariance, typer.Option("--covariance", help="Member covariance "
+                                                   "model.")] = Covariance.anisotropic,
     no_reconstruct: Annotated[bool, typer.Option("--no-reconstruct", help="Do not build "
                                                  "facades from roof outlines.")] = False,
     seed: Annotated[int, typer.Option("--seed", help="RANSAC seed.")] = 0,
@@ -90,10 +100,13 @@ def facets(
     from .report import facets_summary
 
     progress = not _state["quiet"]
+    # options first: a bad value fails before any tile is read
+    params = FacetParams(covariance=covariance.value, reconstruct_facades=not no_reconstruct,
+                         seed=seed)
+    if not voxel >= 0:
+        raise InputError(f"--voxel: expected a voxel size >= 0 m, got {voxel}")
     points = read_lidar(lidar, crs=lidar_crs, sigma_m=sigma_lidar, progress=progress)
     points = voxel_downsample(points, voxel)
-    params = FacetParams(covariance=covariance, reconstruct_facades=not no_reconstruct,
-                         seed=seed)
     result = extract_facets(points, params, progress=progress)
     outputs = write_facets(result, out)
     _say(facets_summary(result))
@@ -128,3 +141,10 @@ def main() -> None:
     except KeyboardInterrupt:
         typer.echo("pcassoc: interrupted", err=True)
         sys.exit(130)
+    except Exception as error:  # a bug or an unforeseen input: still one line, no traceback
+        if _state["debug"]:
+            raise
+        typer.echo(f"pcassoc: internal error: {type(error).__name__}: "
+                   f"{str(error).splitlines()[0] if str(error) else ''} "
+                   "(rerun with --debug for the traceback)", err=True)
+        sys.exit(1)

@@ -25,11 +25,13 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .constants import DEFAULT_LIDAR_SIGMA_M
 from .errors import ConfigError
 from .export import write_facets
 from .facets import FacetParams, WallParams, extract_facets, voxel_downsample
@@ -56,7 +58,9 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
                  else (int,) if f.type in ("int", int) else _NUMBER, False)
         for f in dataclasses.fields(FacetParams) if f.name != "walls"
     },
-    "walls": {f.name: (_NUMBER, False) for f in dataclasses.fields(WallParams)},
+    # lidar_sigma_m is derived from the points' own precision ([lidar] sigma_m)
+    "walls": {f.name: (_NUMBER, False) for f in dataclasses.fields(WallParams)
+              if f.name != "lidar_sigma_m"},
     "output": {"dir": ((str,), True)},
 }
 _REQUIRED_SECTIONS = ("lidar", "output")
@@ -110,6 +114,16 @@ def load_pipeline(path: str | Path) -> dict[str, Any]:
     lidar_paths = config["lidar"]["paths"]
     if not lidar_paths or not all(isinstance(p, str) for p in lidar_paths):
         raise ConfigError(f"{path}: lidar.paths must be a non-empty list of file paths")
+    sigma = config["lidar"].get("sigma_m", DEFAULT_LIDAR_SIGMA_M)
+    if not (math.isfinite(sigma) and sigma > 0):
+        raise ConfigError(f"{path}: lidar.sigma_m must be a precision > 0 m, got {sigma}")
+    classes = config["lidar"].get("classes", [])
+    if not all(isinstance(c, int) and not isinstance(c, bool) and 0 <= c <= 255
+               for c in classes):
+        raise ConfigError(f"{path}: lidar.classes must be ASPRS class codes 0-255, got {classes}")
+    voxel = config.get("downsample", {}).get("voxel_m", 0.0)
+    if not (math.isfinite(voxel) and voxel >= 0):
+        raise ConfigError(f"{path}: downsample.voxel_m must be >= 0 m, got {voxel}")
     base = path.resolve().parent
     config["lidar"]["paths"] = [str((base / p).resolve()) for p in lidar_paths]
     config["output"]["dir"] = str((base / config["output"]["dir"]).resolve())
@@ -124,14 +138,14 @@ def run_pipeline(path: str | Path, *, progress: bool = False) -> PipelineResult:
         params = FacetParams(
             **config.get("facets", {}), walls=WallParams(**config.get("walls", {}))
         )
-    except ValueError as error:
-        raise ConfigError(f"{path}: [facets]: {error}") from None
+    except (ValueError, TypeError) as error:
+        raise ConfigError(f"{path}: [facets]/[walls]: {error}") from None
     lidar = config["lidar"]
     points = read_lidar(
         lidar["paths"],
         crs=lidar.get("crs"),
         classes=lidar.get("classes"),
-        sigma_m=float(lidar.get("sigma_m", 0.1)),
+        sigma_m=float(lidar.get("sigma_m", DEFAULT_LIDAR_SIGMA_M)),
         progress=progress,
     )
     voxel_m = float(config.get("downsample", {}).get("voxel_m", 0.0))

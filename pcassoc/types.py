@@ -61,7 +61,14 @@ class Points:
             _check_shape(f"Points.{name}", getattr(self, name), (n,))
         if self.xyz.dtype != np.float64:
             raise InputError(f"Points.xyz: expected float64, got {self.xyz.dtype}")
-        if n and not np.all(self.sigma_m > 0):
+        if self.classification.dtype != np.uint8:
+            raise InputError(
+                f"Points.classification: expected uint8 class codes, got {self.classification.dtype}"
+            )
+        if n and not np.isfinite(self.xyz).all():
+            bad = int(np.flatnonzero(~np.isfinite(self.xyz).all(axis=1))[0])
+            raise InputError(f"Points.xyz: point {bad} has a NaN or infinite coordinate")
+        if n and not np.all(np.isfinite(self.sigma_m) & (self.sigma_m > 0)):
             raise InputError("Points.sigma_m: every precision must be > 0 m")
 
     def __len__(self) -> int:

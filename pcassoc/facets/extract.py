@@ -19,75 +19,18 @@ from tqdm import tqdm
 
 from ..constants import DEFAULT_LIDAR_SIGMA_M, LAS_CLASS_BUILDING, LAS_CLASS_GROUND, Surface
 from ..errors import InputError
+from ..geodesy import horizontal_unit_m, vertical_unit_m
 from ..types import Facets, Points
 from .clustering import cluster_objects
 from .covariance import isotropic_covariance, plane_covariance, scanned_member_covariance
-from .facades import RoofFacet, WallParams, reconstruct_facades
+from .facades import RoofFacet, ScannedFacade, reconstruct_facades
+from .options import FacetParams
 from .outline import alpha_outline
 from .planes import plane_basis, segment_planes
 
-__all__ = ["FacetParams", "extract_facets"]
+__all__ = ["extract_facets"]
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class FacetParams:
-    """Options of :func:`extract_facets` (metres, degrees).
-
-    Attributes
-    ----------
-    cluster_cell_m : float
-        Plan-view raster cell for building clustering; gaps wider than ~2 cells split
-        buildings.
-    min_object_points : int
-        Smallest building cluster kept.
-    distance_m : float
-        RANSAC inlier distance (about 2 sigma of the LiDAR noise).
-    min_facet_points : int
-        Smallest facet kept.
-    normal_angle_deg : float
-        Agreement needed between a point's local normal and its facet's normal.
-    facade_max_tilt_deg : float
-        A plane within this angle of vertical is a facade.
-    roof_max_slope_deg : float
-        A plane sloping at most this much is a roof (steeper non-facade planes: other).
-    ground_cell_m : float
-        Ground is segmented in square cells of this size.
-    alpha_m : float
-        Longest triangle edge of outline alpha shapes (at least 3 point spacings).
-    reconstruct_facades : bool
-        Build walls under roof edges where the scan has no facade.
-    covariance : {"anisotropic", "isotropic"}
-        Member-point covariance model (see :mod:`pcassoc.facets.covariance`).
-    seed : int
-        RANSAC seed; the same input and seed give the same facets.
-    walls : WallParams
-        Options of facade reconstruction.
-    """
-
-    cluster_cell_m: float = 0.5
-    min_object_points: int = 50
-    distance_m: float = 0.2
-    min_facet_points: int = 30
-    normal_angle_deg: float = 25.0
-    facade_max_tilt_deg: float = 10.0
-    roof_max_slope_deg: float = 80.0
-    ground_cell_m: float = 25.0
-    alpha_m: float = 1.5
-    reconstruct_facades: bool = True
-    covariance: str = "anisotropic"
-    seed: int = 0
-    walls: WallParams = WallParams()
-
-    def __post_init__(self) -> None:
-        if self.covariance not in ("anisotropic", "isotropic"):
-            raise InputError(
-                f"covariance: expected 'anisotropic' or 'isotropic', got {self.covariance!r}"
-            )
-        for name in ("cluster_cell_m", "distance_m", "ground_cell_m", "alpha_m"):
-            if not getattr(self, name) > 0:
-                raise InputError(f"{name}: expected a value > 0, got {getattr(self, name)}")
 
 
 @dataclass
@@ -97,6 +40,7 @@ class _Row:
     normal: np.ndarray
     offset_m: float
     outline: np.ndarray
+    centroid: np.ndarray
     area_m2: float
     rmse_m: float
     reconstructed: bool
@@ -114,10 +58,12 @@ def _surface_of(normal: np.ndarray, params: FacetParams) -> Surface:
     return Surface.OTHER
 
 
-def _outline(xyz: np.ndarray, normal: np.ndarray, alpha_m: float) -> tuple[np.ndarray, float]:
-    """Outline (K, 3) in the plane and its area for a facet's member points."""
+def _outline(xyz: np.ndarray, normal: np.ndarray, offset_m: float,
+             alpha_m: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Outline (K, 3) in the plane, centroid (3,) on the plane and area of a facet."""
     basis = plane_basis(normal)
     centre = xyz.mean(axis=0)
+    centre = centre - (normal @ centre + offset_m) * normal  # onto the final plane
     uv = (xyz - centre) @ basis.T
     polygon = alpha_outline(uv, alpha_m, simplify_m=0.1)
     # alpha at least three typical spacings, so sparse facets keep one outline
@@ -129,26 +75,41 @@ def _outline(xyz: np.ndarray, normal: np.ndarray, alpha_m: float) -> tuple[np.nd
     if polygon is None:
         hull = shapely.MultiPoint(uv).convex_hull
         if not isinstance(hull, shapely.Polygon):
-            return np.repeat(centre[None], 3, axis=0), 0.0
+            return np.repeat(centre[None], 3, axis=0), centre, 0.0
         polygon = hull
     polygon = shapely.geometry.polygon.orient(polygon, 1.0)
     ring = np.asarray(polygon.exterior.coords)[:-1]
-    # project the outline exactly onto the plane
+    # the outline and the area centroid, exactly on the plane
     outline = centre + ring @ basis
-    return outline, float(polygon.area)
+    centroid = centre + np.array([polygon.centroid.x, polygon.centroid.y]) @ basis
+    return outline, centroid, float(polygon.area)
 
 
 def _orient_facade(normal: np.ndarray, offset: float, centroid: np.ndarray,
-                   roof_tree: cKDTree | None) -> tuple[np.ndarray, float]:
-    """Flip a facade normal to point away from its building's roof."""
+                   roof_tree: cKDTree | None, roof_xyz: np.ndarray) -> tuple[np.ndarray, float]:
+    """Flip a facade normal to point outwards: towards the lower side of the wall.
+
+    One metre to each side of the wall, the median height of roof points (any building)
+    is compared; a side with no roof is open ground, the lowest of all.  A wall between
+    a tower and a nave thus faces the nave.  With no roof on either side, the normal
+    points away from the nearest roof points; with no roofs at all it is left as fitted.
+    """
     if roof_tree is None:
         return normal, offset
     horizontal = normal[:2] / max(np.linalg.norm(normal[:2]), 1e-12)
-    ahead = len(roof_tree.query_ball_point(centroid[:2] + 1.0 * horizontal, 0.75))
-    behind = len(roof_tree.query_ball_point(centroid[:2] - 1.0 * horizontal, 0.75))
-    if ahead > behind:
-        return -normal, -offset
-    return normal, offset
+
+    def side_height(sign: float) -> float:
+        hits = roof_tree.query_ball_point(centroid[:2] + sign * horizontal, 0.75)
+        return float(np.median(roof_xyz[hits, 2])) if len(hits) >= 2 else -np.inf
+
+    ahead, behind = side_height(1.0), side_height(-1.0)
+    if ahead == behind:  # both open (or equal): away from the closest roof points
+        _, nearest = roof_tree.query(centroid[:2], k=min(20, len(roof_xyz)))
+        away = centroid[:2] - roof_xyz[np.atleast_1d(nearest), :2].mean(axis=0)
+        flip = float(away @ horizontal) < 0
+    else:
+        flip = ahead > behind
+    return (-normal, -offset) if flip else (normal, offset)
 
 
 def _member_cov(points: Points, members: np.ndarray, normal: np.ndarray, rmse: float,
@@ -175,7 +136,8 @@ def _segment_group(points: Points, index: np.ndarray, object_id: int, seed: int,
         surface = _surface_of(fit.normal, params)
         if ground:
             surface = Surface.GROUND if surface == Surface.ROOF else Surface.OTHER
-        outline, area = _outline(points.xyz[members], fit.normal, params.alpha_m)
+        outline, centroid, area = _outline(points.xyz[members], fit.normal, fit.offset_m,
+                                           params.alpha_m)
         rows.append(
             _Row(
                 object_id if not ground else -1,
@@ -183,6 +145,7 @@ def _segment_group(points: Points, index: np.ndarray, object_id: int, seed: int,
                 fit.normal,
                 fit.offset_m,
                 outline,
+                centroid,
                 area,
                 fit.rmse_m,
                 False,
@@ -217,11 +180,10 @@ def _building_axes(rows: list[_Row]) -> dict[int, float]:
 def _require_metric(points: Points) -> None:
     if points.crs is None:
         return
-    horizontal = points.crs.sub_crs_list[0] if points.crs.is_compound else points.crs
-    unit = horizontal.axis_info[0] if horizontal.axis_info else None
-    if unit is not None and abs(unit.unit_conversion_factor - 1.0) > 1e-12:
+    vertical = vertical_unit_m(points.crs)
+    if horizontal_unit_m(points.crs) != 1.0 or (vertical is not None and vertical != 1.0):
         raise InputError(
-            f"the points are in {points.crs.name!r}, whose unit is {unit.unit_name!r}; facets "
+            f"the points are in {points.crs.name!r}, whose units are not metres; facets "
             "need metres: reproject first (pcassoc.geodesy.reproject_points)"
         )
 
@@ -278,14 +240,14 @@ def extract_facets(
         rows.extend(_segment_group(points, index, object_id, params.seed + object_id, params,
                                    ground=False))
 
-    # facades point outwards: away from their building's roof points
+    # facades point outwards, to the lower side of the wall
     roof_rows = [r for r in rows if r.surface == Surface.ROOF]
+    roof_xyz = np.concatenate([r.member_xyz for r in roof_rows]) if roof_rows else np.zeros((0, 3))
+    roof_tree = cKDTree(roof_xyz[:, :2]) if len(roof_xyz) else None
     for row in rows:
         if row.surface == Surface.FACADE:
-            same = [r.member_xyz[:, :2] for r in roof_rows if r.object_id == row.object_id]
-            tree = cKDTree(np.concatenate(same)) if same else None
-            row.normal, row.offset_m = _orient_facade(row.normal, row.offset_m,
-                                                      row.member_xyz.mean(axis=0), tree)
+            row.normal, row.offset_m = _orient_facade(row.normal, row.offset_m, row.centroid,
+                                                      roof_tree, roof_xyz)
 
     # ground, cell by cell (ground is planar only locally)
     if len(ground):
@@ -302,7 +264,8 @@ def extract_facets(
     if params.reconstruct_facades:
         walls_params = replace(params.walls, lidar_sigma_m=float(np.median(points.sigma_m))
                                if len(points) else DEFAULT_LIDAR_SIGMA_M)
-        scanned = [(r.object_id, r.normal, r.offset_m) for r in rows if r.surface == Surface.FACADE]
+        scanned = [ScannedFacade(r.object_id, r.normal, r.offset_m, r.outline)
+                   for r in rows if r.surface == Surface.FACADE]
         walls = reconstruct_facades(
             [RoofFacet(r.object_id, r.normal, r.offset_m, r.member_xyz) for r in roof_rows],
             points.xyz[ground],
@@ -316,7 +279,7 @@ def extract_facets(
                 cov = isotropic_covariance(np.full(len(wall.sample_xyz), wall.sigma_across_m))
             rows.append(
                 _Row(wall.object_id, Surface.FACADE, wall.normal, wall.offset_m, wall.polygon,
-                     wall.area_m2, wall.sigma_across_m, True, wall.sample_xyz, cov,
+                     wall.centroid, wall.area_m2, wall.sigma_across_m, True, wall.sample_xyz, cov,
                      np.full(len(wall.sample_xyz), -1, dtype=np.int64))
             )
     log.info("%d facets from %d objects", len(rows), n_objects)
@@ -334,8 +297,7 @@ def _assemble(rows: list[_Row], points: Points, params: FacetParams) -> Facets:
         surface=np.array([int(r.surface) for r in rows], dtype=np.uint8),
         normal=stack([r.normal for r in rows], (m, 3)),
         offset_m=stack([r.offset_m for r in rows], (m,)),
-        centroid=stack([r.outline.mean(axis=0) if r.reconstructed else r.member_xyz.mean(axis=0)
-                        for r in rows], (m, 3)),
+        centroid=stack([r.centroid for r in rows], (m, 3)),
         area_m2=stack([r.area_m2 for r in rows], (m,)),
         n_points=n_members,
         rmse_m=stack([r.rmse_m for r in rows], (m,)),

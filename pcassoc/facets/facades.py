@@ -16,6 +16,7 @@ band points rather than the few outermost ones (which noise pushes outwards).
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,10 +24,16 @@ import shapely
 from scipy.spatial import cKDTree
 
 from .covariance import plane_covariance
+from .options import WallParams
 from .outline import alpha_outline
 
-__all__ = ["RoofFacet", "WallFacet", "WallParams", "reconstruct_facades"]
+__all__ = ["RoofFacet", "ScannedFacade", "WallFacet", "reconstruct_facades"]
 
+log = logging.getLogger(__name__)
+
+
+#: Share of a wall's length a scanned facade must cover to make the reconstruction redundant.
+_COVERED_SHARE = 0.5
 
 #: How far outside the current edge estimate roof points still count, metres: wide enough
 #: for horizontal LiDAR noise (3 sigma of 0.1 m), so the band mean stays unbiased.
@@ -44,10 +51,35 @@ class RoofFacet:
 
 
 @dataclass(frozen=True)
+class ScannedFacade:
+    """A facade segmented from the scan: plane and outline (K, 3)."""
+
+    object_id: int
+    normal: np.ndarray
+    offset_m: float
+    outline: np.ndarray
+
+
+def _covers(facade: ScannedFacade, wall: "WallFacet", params: WallParams,
+            cos_match: float) -> bool:
+    """Whether a scanned facade lies on the wall's plane and covers most of its length."""
+    if abs(facade.normal @ wall.normal) < cos_match:
+        return False
+    if abs(facade.normal @ wall.centroid + facade.offset_m) > params.scanned_match_offset_m:
+        return False
+    along = np.array([-wall.normal[1], wall.normal[0], 0.0])
+    wall_u = wall.polygon @ along
+    scan_u = facade.outline @ along
+    overlap = min(wall_u.max(), scan_u.max()) - max(wall_u.min(), scan_u.min())
+    return overlap >= _COVERED_SHARE * (wall_u.max() - wall_u.min())
+
+
+@dataclass(frozen=True)
 class WallFacet:
     """A reconstructed vertical wall with points sampled on it.
 
-    ``polygon`` (K, 3) is the wall outline; ``sample_xyz`` (S, 3) and ``sample_cov``
+    ``polygon`` (K, 3) is the wall outline and ``centroid`` (3,) its area centroid;
+    ``sample_xyz`` (S, 3) and ``sample_cov``
     (S, 3, 3) the candidate points and their covariances; ``sigma_across_m`` the 1-sigma
     uncertainty of the wall plane along its normal.
     """
@@ -56,31 +88,11 @@ class WallFacet:
     normal: np.ndarray
     offset_m: float
     polygon: np.ndarray
+    centroid: np.ndarray
     area_m2: float
     sample_xyz: np.ndarray
     sample_cov: np.ndarray
     sigma_across_m: float
-
-
-@dataclass(frozen=True)
-class WallParams:
-    """Options of facade reconstruction (metres, degrees)."""
-
-    min_wall_height_m: float = 1.5
-    min_edge_m: float = 2.0
-    outline_simplify_m: float = 0.3
-    alpha_m: float = 1.5
-    band_m: float = 0.5
-    probe_m: float = 0.75
-    probe_radius_m: float = 0.5
-    ground_radius_m: float = 4.0
-    merge_angle_deg: float = 10.0
-    merge_offset_m: float = 0.5
-    scanned_match_angle_deg: float = 10.0
-    scanned_match_offset_m: float = 0.5
-    sample_spacing_m: float = 0.5
-    snap_tolerance_deg: float = 7.0
-    lidar_sigma_m: float = 0.1
 
 
 @dataclass
@@ -100,7 +112,9 @@ def _roof_height(roof: RoofFacet, xy: np.ndarray) -> np.ndarray:
 
 def _pieces_of_roof(
     roof: RoofFacet,
+    roof_number: int,
     roof_tree: cKDTree,
+    roof_of_point: np.ndarray,
     roof_z: np.ndarray,
     ground_tree: cKDTree | None,
     ground_z: np.ndarray,
@@ -127,6 +141,8 @@ def _pieces_of_roof(
         neighbours = roof_tree.query_ball_point(probe, params.probe_radius_m)
         lower = np.empty(len(s))
         for i, hits in enumerate(neighbours):
+            # other roofs only: a simplified outline can cut into this roof's own points
+            hits = [h for h in hits if roof_of_point[h] != roof_number]
             if len(hits) >= 2:
                 lower[i] = np.median(roof_z[hits])
             elif ground_tree is not None:
@@ -147,10 +163,17 @@ def _direction(start: np.ndarray, end: np.ndarray) -> np.ndarray:
 
 
 def _merge(pieces: list[_Piece], params: WallParams) -> list[list[_Piece]]:
-    """Group nearly collinear pieces of one object (greedy, in order: deterministic)."""
+    """Group nearly collinear pieces of one object.
+
+    Greedy, longest piece first (stable order: deterministic): a group is judged by its
+    longest piece, whose line is the best known, so a short slanted corner piece never
+    decides where the long edge beside it belongs.
+    """
     groups: list[list[_Piece]] = []
     cos_merge = np.cos(np.radians(params.merge_angle_deg))
-    for piece in pieces:
+    lengths = [float(np.linalg.norm(p.end - p.start)) for p in pieces]
+    for index in np.argsort(-np.asarray(lengths), kind="stable"):
+        piece = pieces[index]
         t = _direction(piece.start, piece.end)
         mid = (piece.start + piece.end) / 2
         for group in groups:
@@ -291,11 +314,14 @@ def _wall_from_group(
     sigma_in_plane = float(np.sqrt(h**2 / 12.0 + params.lidar_sigma_m**2))
     basis = np.vstack([np.array([t[0], t[1], 0.0]), np.array([0.0, 0.0, 1.0]), normal])
     cov = plane_covariance(basis, sigma_in_plane, sigma_in_plane, sigma_across)
+    centre_u, centre_z = hull.centroid.x, hull.centroid.y
+    centroid = np.array([origin[0] + centre_u * t[0], origin[1] + centre_u * t[1], centre_z])
     return WallFacet(
         group[0].roof.object_id,
         normal,
         offset,
         polygon,
+        centroid,
         float(hull.area),
         samples,
         np.broadcast_to(cov, (len(samples), 3, 3)).copy(),
@@ -306,7 +332,7 @@ def _wall_from_group(
 def reconstruct_facades(
     roofs: list[RoofFacet],
     ground_xyz: np.ndarray,
-    scanned_facades: list[tuple[int, np.ndarray, float]],
+    scanned_facades: list[ScannedFacade],
     params: WallParams = WallParams(),
     building_axes_rad: dict[int, float] | None = None,
 ) -> list[WallFacet]:
@@ -319,8 +345,9 @@ def reconstruct_facades(
         carries another, lower roof).
     ground_xyz : (G, 3) float64
         Ground points, metres; the wall foot is their median height near the edge.
-    scanned_facades : list of (object_id, normal (3,), offset_m)
-        Facades found in the scan; a reconstructed wall matching one is dropped.
+    scanned_facades : list of ScannedFacade
+        Facades found in the scan; a reconstructed wall on the same plane whose length
+        they cover for the most part is dropped.
     params : WallParams
     building_axes_rad : dict of int to float, optional
         Dominant axis azimuth (rad, mod 90°) per object; wall directions within
@@ -334,14 +361,21 @@ def reconstruct_facades(
     if not roofs:
         return []
     roof_xyz = np.concatenate([r.xyz for r in roofs])
+    roof_of_point = np.repeat(np.arange(len(roofs)), [len(r.xyz) for r in roofs])
     roof_tree = cKDTree(roof_xyz[:, :2])
     ground_tree = cKDTree(ground_xyz[:, :2]) if len(ground_xyz) else None
-    fallback = float(np.median(ground_xyz[:, 2])) if len(ground_xyz) else float(roof_xyz[:, 2].min())
+    if len(ground_xyz):
+        fallback = float(np.median(ground_xyz[:, 2]))
+    else:
+        # no ground class: walls cannot be footed; the lowest roof gets none
+        log.warning("no ground points: facades are reconstructed only above lower roofs")
+        fallback = float(roof_xyz[:, 2].min())
     by_object: dict[int, list[_Piece]] = {}
     ground_z = ground_xyz[:, 2] if len(ground_xyz) else np.zeros(0)
-    for roof in roofs:
+    for number, roof in enumerate(roofs):
         pieces = _pieces_of_roof(
-            roof, roof_tree, roof_xyz[:, 2], ground_tree, ground_z, fallback, params
+            roof, number, roof_tree, roof_of_point, roof_xyz[:, 2], ground_tree, ground_z,
+            fallback, params,
         )
         by_object.setdefault(roof.object_id, []).extend(pieces)
     cos_match = np.cos(np.radians(params.scanned_match_angle_deg))
@@ -352,12 +386,9 @@ def reconstruct_facades(
             wall = _wall_from_group(group, params, () if axis is None else (axis,))
             if wall is None:
                 continue
-            centre = wall.polygon.mean(axis=0)
             duplicate = any(
-                oid == object_id
-                and normal @ wall.normal >= cos_match
-                and abs(normal @ centre + offset) <= params.scanned_match_offset_m
-                for oid, normal, offset in scanned_facades
+                facade.object_id == object_id and _covers(facade, wall, params, cos_match)
+                for facade in scanned_facades
             )
             if not duplicate:
                 walls.append(wall)

@@ -16,9 +16,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from .._open3d import open3d
+from .clustering import connected_parts
 
 __all__ = ["PlaneFit", "fit_plane", "estimate_normals", "segment_planes"]
 
@@ -66,15 +66,6 @@ def estimate_normals(xyz: np.ndarray, k: int = 16) -> np.ndarray:
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(xyz - xyz.mean(axis=0)))
     cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(min(k, len(xyz))))
     return np.asarray(cloud.normals)
-
-
-def _connected_parts(uv: np.ndarray, cell_m: float) -> np.ndarray:
-    """Labels (N,) of 8-connected parts of a 2-D point set on a raster of ``cell_m``."""
-    ij = np.floor((uv - uv.min(axis=0)) / cell_m).astype(np.int64)
-    occupied = np.zeros(tuple(ij.max(axis=0) + 1), dtype=bool)
-    occupied[ij[:, 0], ij[:, 1]] = True
-    labels, _ = ndimage.label(occupied, structure=np.ones((3, 3), dtype=bool))
-    return labels[ij[:, 0], ij[:, 1]].astype(np.int64) - 1
 
 
 def plane_basis(normal: np.ndarray) -> np.ndarray:
@@ -176,8 +167,8 @@ def segment_planes(
         agree = np.abs(normals[remaining] @ normal) >= cos_normal
         inliers = np.flatnonzero((distance <= distance_m) & agree)
         if len(inliers) < min_points:
-            failures += 1
-            break
+            failures += 1  # an unlucky draw (e.g. mostly clutter): draw again
+            continue
         candidate = remaining[inliers]
         n_before = len(segments)
         # refine: least squares on the inliers, then re-select by distance and normal
@@ -188,7 +179,7 @@ def segment_planes(
         taken_any = False
         if len(selected) >= min_points:
             uv = local[selected] @ plane_basis(fit.normal).T
-            parts = _connected_parts(uv, connect_cell_m)
+            parts = connected_parts(uv, connect_cell_m)
             for part in range(int(parts.max()) + 1):
                 members = selected[parts == part]
                 if len(members) < min_points:

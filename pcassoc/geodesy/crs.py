@@ -18,7 +18,15 @@ from pyproj.exceptions import CRSError as _PyprojCRSError
 from ..constants import WGS84_3D_CRS
 from ..errors import CrsError
 
-__all__ = ["crs_from_user_input", "require_projected", "transformer", "to_wgs84"]
+__all__ = [
+    "crs_from_user_input",
+    "horizontal_crs",
+    "horizontal_unit_m",
+    "require_projected",
+    "to_wgs84",
+    "transformer",
+    "vertical_unit_m",
+]
 
 
 def crs_from_user_input(value: object, where: str = "CRS") -> pyproj.CRS:
@@ -37,9 +45,29 @@ def crs_from_user_input(value: object, where: str = "CRS") -> pyproj.CRS:
         raise CrsError(f"{where}: not a CRS pyproj understands: {value!r} ({error})") from None
 
 
+def horizontal_crs(crs: pyproj.CRS) -> pyproj.CRS:
+    """The horizontal part of a compound CRS, or the CRS itself."""
+    return crs.sub_crs_list[0] if crs.is_compound else crs
+
+
+def vertical_unit_m(crs: pyproj.CRS) -> float | None:
+    """Metres per unit of the vertical axis, or None for a 2-D CRS."""
+    if crs.is_compound:
+        return float(crs.sub_crs_list[1].axis_info[0].unit_conversion_factor)
+    if len(crs.axis_info) == 3:
+        return float(crs.axis_info[2].unit_conversion_factor)
+    return None
+
+
+def horizontal_unit_m(crs: pyproj.CRS) -> float:
+    """Metres per unit of the horizontal axes (1 for metres, 0.3048 for feet)."""
+    axes = horizontal_crs(crs).axis_info
+    return float(axes[0].unit_conversion_factor) if axes else 1.0
+
+
 def require_projected(crs: pyproj.CRS, where: str) -> None:
     """Raise :class:`CrsError` unless ``crs`` has a projected (metric) horizontal part."""
-    horizontal = crs.sub_crs_list[0] if crs.is_compound else crs
+    horizontal = horizontal_crs(crs)
     if not horizontal.is_projected:
         raise CrsError(
             f"{where}: coordinates are in {crs.name!r}, a geographic CRS (degrees); "
@@ -72,10 +100,10 @@ def _cached_transformer(source_wkt: str, target_wkt: str) -> pyproj.Transformer:
 
 
 def _is_ballpark(transformer: pyproj.Transformer) -> bool:
-    description = (transformer.description or "").lower()
-    return "ballpark" in description or (
-        transformer.accuracy is not None and transformer.accuracy < 0 and "ballpark" in description
-    )
+    # PROJ names such steps "Ballpark geographic offset" / "ballpark vertical
+    # transformation"; their accuracy is unknown (-1), like many exact conversions, so the
+    # name is the reliable mark
+    return "ballpark" in (transformer.description or "").lower()
 
 
 def transformer(source: pyproj.CRS, target: pyproj.CRS) -> pyproj.Transformer:
@@ -110,7 +138,7 @@ def to_wgs84(xyz: np.ndarray, crs: pyproj.CRS) -> tuple[np.ndarray, np.ndarray |
     if t is not None and crs.is_compound or (t is not None and len(crs.axis_info) == 3):
         lon, lat, h = t.transform(xyz[:, 0], xyz[:, 1], xyz[:, 2])
         return np.column_stack([lon, lat]), np.asarray(h)
-    horizontal = crs.sub_crs_list[0] if crs.is_compound else crs
+    horizontal = horizontal_crs(crs)
     t2 = transformer(horizontal, pyproj.CRS.from_user_input("EPSG:4326"))
     lon, lat = t2.transform(xyz[:, 0], xyz[:, 1])
     return np.column_stack([lon, lat]), None

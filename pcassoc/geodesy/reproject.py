@@ -30,30 +30,18 @@ import pyproj
 
 from ..errors import CrsError
 from ..types import Points
-from .crs import crs_from_user_input, require_projected, transformer
+from .crs import (
+    crs_from_user_input,
+    horizontal_crs,
+    horizontal_unit_m,
+    require_projected,
+    transformer,
+    vertical_unit_m,
+)
 
 __all__ = ["reproject_points"]
 
 log = logging.getLogger(__name__)
-
-
-def _horizontal(crs: pyproj.CRS) -> pyproj.CRS:
-    return crs.sub_crs_list[0] if crs.is_compound else crs
-
-
-def _vertical_unit_m(crs: pyproj.CRS) -> float | None:
-    """Metres per unit of the vertical axis, or None for a 2-D CRS."""
-    if crs.is_compound:
-        return float(crs.sub_crs_list[1].axis_info[0].unit_conversion_factor)
-    if len(crs.axis_info) == 3:
-        return float(crs.axis_info[2].unit_conversion_factor)
-    return None
-
-
-def _horizontal_unit_m(crs: pyproj.CRS) -> float:
-    """Metres per unit of the horizontal axes."""
-    axes = _horizontal(crs).axis_info
-    return float(axes[0].unit_conversion_factor) if axes else 1.0
 
 
 def reproject_points(points: Points, target_crs: object) -> Points:
@@ -107,7 +95,7 @@ def reproject_points(points: Points, target_crs: object) -> Points:
     if source.equals(target):
         return points
     xyz = points.xyz
-    source_v, target_v = _vertical_unit_m(source), _vertical_unit_m(target)
+    source_v, target_v = vertical_unit_m(source), vertical_unit_m(target)
     if source_v is not None and target_v is not None:
         x, y, z = transformer(source, target).transform(xyz[:, 0], xyz[:, 1], xyz[:, 2])
     elif source_v is None and target_v is not None:
@@ -117,9 +105,9 @@ def reproject_points(points: Points, target_crs: object) -> Points:
             "CRS (e.g. crs='EPSG:2992+6360') or reproject to a 2-D CRS"
         )
     else:
-        x, y = transformer(_horizontal(source), target).transform(xyz[:, 0], xyz[:, 1])
-        z_unit_m = _horizontal_unit_m(source) if source_v is None else source_v
-        z = xyz[:, 2] * (z_unit_m / _horizontal_unit_m(target))
+        x, y = transformer(horizontal_crs(source), target).transform(xyz[:, 0], xyz[:, 1])
+        z_unit_m = horizontal_unit_m(source) if source_v is None else source_v
+        z = xyz[:, 2] * (z_unit_m / horizontal_unit_m(target))
         if source_v is not None:
             log.info("heights keep the vertical datum of %r (rescaled to the unit of %r)",
                      source.sub_crs_list[1].name if source.is_compound else source.name,

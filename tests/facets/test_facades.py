@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from pcassoc.facets.facades import RoofFacet, WallParams, reconstruct_facades
+from pcassoc.facets.facades import RoofFacet, ScannedFacade, reconstruct_facades
+from pcassoc.facets.options import WallParams
 from pcassoc.facets.facades import _fit_edge_line, _Piece
 
 
@@ -50,10 +51,16 @@ def test_scanned_facade_suppresses_reconstruction():
     rng = np.random.default_rng(2)
     xy = rng.random((4000, 2)) * [20, 15]
     roof = RoofFacet(0, np.array([0, 0, 1.0]), -10.0, np.column_stack([xy, np.full(4000, 10.0)]))
-    scanned = [(0, np.array([0, -1.0, 0]), 0.0)]  # the wall y = 0, seen by the scan
+    # the wall y = 0, seen by the scan over its whole length
+    seen = np.array([[0.0, 0, 0], [20, 0, 0], [20, 0, 10], [0, 0, 10]])
+    scanned = [ScannedFacade(0, np.array([0, -1.0, 0]), 0.0, seen)]
     ground = np.column_stack([rng.random((5000, 2)) * [40, 35] - [10, 10], np.zeros(5000)])
     ground = ground[~((ground[:, 0] > 0) & (ground[:, 0] < 20) & (ground[:, 1] > 0)
                       & (ground[:, 1] < 15))]
     walls = reconstruct_facades([roof], ground, scanned)
     assert len(walls) == 3
     assert not any(w.normal[1] < -0.9 for w in walls)
+    # a patch covering a quarter of that wall does not replace the reconstruction
+    patch = [ScannedFacade(0, np.array([0, -1.0, 0]), 0.0, seen * [0.25, 1, 1])]
+    walls = reconstruct_facades([roof], ground, patch)
+    assert len(walls) == 4

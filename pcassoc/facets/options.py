@@ -1,0 +1,131 @@
+"""Options of facet extraction and facade reconstruction, validated on construction.
+
+Every length (``*_m``) must be finite and > 0 (``outline_simplify_m`` may be 0), every
+angle (``*_deg``) in (0°, 90°], point counts at least 3 (a plane needs three points) and
+the seed a non-negative integer; anything else is an :class:`~pcassoc.errors.InputError`
+naming the field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+from ..constants import DEFAULT_LIDAR_SIGMA_M
+from ..errors import InputError
+
+__all__ = ["COVARIANCE_MODELS", "FacetParams", "WallParams"]
+
+#: Member covariance models of :class:`FacetParams`.
+COVARIANCE_MODELS = ("anisotropic", "isotropic")
+
+_MAY_BE_ZERO = {"outline_simplify_m"}
+
+
+def _check_fields(options: object) -> None:
+    for field in dataclasses.fields(options):
+        name, value = field.name, getattr(options, field.name)
+        if name.endswith("_m"):
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and (
+                math.isfinite(value) and (value > 0 or (name in _MAY_BE_ZERO and value == 0)))
+            if not ok:
+                bound = ">= 0" if name in _MAY_BE_ZERO else "> 0"
+                raise InputError(f"{name}: expected a length {bound} m, got {value!r}")
+        elif name.endswith("_deg"):
+            if not (isinstance(value, (int, float)) and 0 < value <= 90):
+                raise InputError(f"{name}: expected an angle in (0, 90] degrees, got {value!r}")
+        elif name.endswith("_points"):
+            if not (isinstance(value, int) and not isinstance(value, bool) and value >= 3):
+                raise InputError(f"{name}: expected a whole number >= 3, got {value!r}")
+        elif name == "seed":
+            if not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
+                raise InputError(f"seed: expected a whole number >= 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class WallParams:
+    """Options of facade reconstruction (metres, degrees).
+
+    ``lidar_sigma_m`` is set by :func:`~pcassoc.facets.extract_facets` from the points'
+    own precision.
+    """
+
+    min_wall_height_m: float = 1.5
+    min_edge_m: float = 2.0
+    outline_simplify_m: float = 0.3
+    alpha_m: float = 1.5
+    band_m: float = 0.5
+    probe_m: float = 0.75
+    probe_radius_m: float = 0.5
+    ground_radius_m: float = 4.0
+    merge_angle_deg: float = 10.0
+    merge_offset_m: float = 0.5
+    scanned_match_angle_deg: float = 10.0
+    scanned_match_offset_m: float = 0.5
+    sample_spacing_m: float = 0.5
+    snap_tolerance_deg: float = 7.0
+    lidar_sigma_m: float = DEFAULT_LIDAR_SIGMA_M
+
+    def __post_init__(self) -> None:
+        _check_fields(self)
+
+
+
+@dataclass(frozen=True)
+class FacetParams:
+    """Options of :func:`extract_facets` (metres, degrees).
+
+    Attributes
+    ----------
+    cluster_cell_m : float
+        Plan-view raster cell for building clustering; gaps wider than ~2 cells split
+        buildings.
+    min_object_points : int
+        Smallest building cluster kept.
+    distance_m : float
+        RANSAC inlier distance (about 2 sigma of the LiDAR noise).
+    min_facet_points : int
+        Smallest facet kept.
+    normal_angle_deg : float
+        Agreement needed between a point's local normal and its facet's normal.
+    facade_max_tilt_deg : float
+        A plane within this angle of vertical is a facade.
+    roof_max_slope_deg : float
+        A plane sloping at most this much is a roof (steeper non-facade planes: other).
+    ground_cell_m : float
+        Ground is segmented in square cells of this size.
+    alpha_m : float
+        Longest triangle edge of outline alpha shapes (at least 3 point spacings).
+    reconstruct_facades : bool
+        Build walls under roof edges where the scan has no facade.
+    covariance : {"anisotropic", "isotropic"}
+        Member-point covariance model (see :mod:`pcassoc.facets.covariance`).
+    seed : int
+        RANSAC seed; the same input and seed give the same facets.
+    walls : WallParams
+        Options of facade reconstruction.
+    """
+
+    cluster_cell_m: float = 0.5
+    min_object_points: int = 50
+    distance_m: float = 0.2
+    min_facet_points: int = 30
+    normal_angle_deg: float = 25.0
+    facade_max_tilt_deg: float = 10.0
+    roof_max_slope_deg: float = 80.0
+    ground_cell_m: float = 25.0
+    alpha_m: float = 1.5
+    reconstruct_facades: bool = True
+    covariance: str = "anisotropic"
+    seed: int = 0
+    walls: WallParams = WallParams()
+
+    def __post_init__(self) -> None:
+        if self.covariance not in COVARIANCE_MODELS:
+            raise InputError(
+                f"covariance: expected 'anisotropic' or 'isotropic', got {self.covariance!r}"
+            )
+        _check_fields(self)
+        if not isinstance(self.walls, WallParams):
+            raise InputError(f"walls: expected WallParams, got {type(self.walls).__name__}")
