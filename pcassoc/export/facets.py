@@ -440,8 +440,10 @@ def write_facets(facets: Facets, out_dir: str | os.PathLike[str]) -> dict[str, P
     """Write ``facets.csv``, ``facets.geojson`` and ``facet_points.ply`` into ``out_dir``.
 
     All content is produced before anything is renamed into place, so a failure (e.g. a
-    :class:`~pcassoc.errors.CrsError` because ``facets.crs`` is None) leaves ``out_dir``
-    as it was: no new, partial or temporary files.
+    :class:`~pcassoc.errors.CrsError` because ``facets.crs`` is None, or a full disk)
+    leaves ``out_dir`` as it was: no new, partial or temporary files.  Each file is
+    replaced atomically; the three renames are not one transaction, so a crash between
+    them can leave a new file beside older ones (never a partial file).
 
     Parameters
     ----------

@@ -26,7 +26,7 @@ from .covariance import isotropic_covariance, plane_covariance, scanned_member_c
 from .facades import RoofFacet, ScannedFacade, reconstruct_facades
 from .options import FacetParams
 from .outline import alpha_outline
-from .planes import plane_basis, segment_planes
+from .planes import horizontal_azimuth, plane_basis, segment_planes
 
 __all__ = ["extract_facets"]
 
@@ -168,11 +168,9 @@ def _building_axes(rows: list[_Row]) -> dict[int, float]:
     for row in rows:
         if row.object_id < 0 or row.surface not in (Surface.ROOF, Surface.FACADE):
             continue
-        horizontal = row.normal[:2]
-        norm = float(np.linalg.norm(horizontal))
-        if norm < np.sin(np.radians(5.0)):
+        theta = horizontal_azimuth(row.normal)
+        if theta is None:
             continue
-        theta = np.arctan2(horizontal[1], horizontal[0])
         sums[row.object_id] = sums.get(row.object_id, 0j) + row.area_m2 * np.exp(4j * theta)
     return {k: float(np.angle(v) / 4.0) for k, v in sums.items() if abs(v) > 0}
 

@@ -26,6 +26,7 @@ from scipy.spatial import cKDTree
 from .covariance import plane_covariance
 from .options import WallParams
 from .outline import alpha_outline
+from .planes import horizontal_azimuth
 
 __all__ = ["RoofFacet", "ScannedFacade", "WallFacet", "reconstruct_facades"]
 
@@ -255,14 +256,6 @@ def _snap_direction(t: np.ndarray, axes_rad: list[float], tolerance_deg: float) 
     return None
 
 
-def _roof_axis(roof: RoofFacet) -> float | None:
-    """Azimuth (rad) of a pitched roof's slope direction; None for a flat roof."""
-    horizontal = roof.normal[:2]
-    if np.linalg.norm(horizontal) < np.sin(np.radians(5.0)):
-        return None
-    return float(np.arctan2(horizontal[1], horizontal[0]))
-
-
 def _wall_from_group(
     group: list[_Piece], params: WallParams, axes_rad: tuple[float, ...] = ()
 ) -> WallFacet | None:
@@ -274,7 +267,7 @@ def _wall_from_group(
     # rectilinear buildings: walls run along or across the slope of their roofs, or along
     # the building's axes; snapping to them fixes the direction the short edges of a
     # sparse scan cannot
-    axes = [a for a in (_roof_axis(p.roof) for p in group) if a is not None] + list(axes_rad)
+    axes = [a for a in (horizontal_azimuth(p.roof.normal) for p in group) if a is not None] + list(axes_rad)
     snapped = _snap_direction(t0, axes, params.snap_tolerance_deg)
     if snapped is not None:
         t0 = snapped

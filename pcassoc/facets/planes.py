@@ -77,6 +77,18 @@ def plane_basis(normal: np.ndarray) -> np.ndarray:
     return np.vstack([u, v])
 
 
+def horizontal_azimuth(normal: np.ndarray, min_tilt_deg: float = 5.0) -> float | None:
+    """Azimuth (rad, from +x towards +y) of a normal's horizontal part.
+
+    None when the normal is within ``min_tilt_deg`` of vertical (a flat roof has no
+    direction).  For a pitched roof this is its slope direction, for a wall its facing.
+    """
+    horizontal = normal[:2]
+    if np.linalg.norm(horizontal) < np.sin(np.radians(min_tilt_deg)):
+        return None
+    return float(np.arctan2(horizontal[1], horizontal[0]))
+
+
 def _narrow_width(xyz: np.ndarray, normal: np.ndarray) -> float:
     """Width (m) of a uniform strip with the same smaller in-plane spread as ``xyz``."""
     uv = (xyz - xyz.mean(axis=0)) @ plane_basis(normal).T
