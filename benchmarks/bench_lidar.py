@@ -5,7 +5,7 @@ it as LAZ once (cached under benchmarks/.cache/), then times in the same process
 
 - laspy's own parallel LAZ decode of x, y, z and classification (the baseline),
 - ``pcassoc.read_lidar`` of the same file,
-- ``pcassoc.voxel_downsample`` at 0.25 m,
+- ``pcassoc.voxel_downsample`` at 0.25 m, and open3d's ``voxel_down_sample`` beside it,
 - ``pcassoc.extract_facets`` on the downsampled cloud,
 
 and prints points/s for each with the ratio of pcassoc's read to laspy's decode.
@@ -78,10 +78,18 @@ def main() -> None:
 
     _, t_laspy = _timed("laspy decode (baseline)", n, laspy_decode)
     points, t_read = _timed("pcassoc.read_lidar", n, lambda: read_lidar(path))
-    down, _ = _timed(f"voxel_downsample {args.voxel_m} m", n,
-                     lambda: voxel_downsample(points, args.voxel_m))
+    down, t_voxel = _timed(f"voxel_downsample {args.voxel_m} m", n,
+                           lambda: voxel_downsample(points, args.voxel_m))
+
+    def open3d_voxel():  # the alternative: open3d's voxel grid (no per-class attributes)
+        o3d = open3d()
+        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points.xyz - points.xyz.min(0)))
+        return cloud.voxel_down_sample(args.voxel_m)
+
+    _, t_o3d = _timed(f"open3d voxel_down_sample", n, open3d_voxel)
     facets, _ = _timed("extract_facets", len(down), lambda: extract_facets(down))
     print(f"read / laspy decode: {t_read / t_laspy:.2f}x")
+    print(f"voxel_downsample / open3d voxel_down_sample: {t_voxel / t_o3d:.2f}x")
     print(f"{len(down):,} points after downsampling, {len(facets):,} facets")
     print(f"peak RSS {_peak_rss_gib():.2f} GiB")
 

@@ -95,6 +95,7 @@ class Facets:
     Attributes
     ----------
     facet_id : (M,) int64
+        Facet number (its row, 0 … M-1).
     object_id : (M,) int64
         Building (cluster) id; -1 for ground and unassigned facets.
     surface : (M,) uint8
@@ -102,9 +103,11 @@ class Facets:
     normal : (M, 3) float64
         Unit normals; roofs and ground point up, facades point outwards (horizontal).
     offset_m : (M,) float64
-    centroid : (M, 3) float64, metres.
+        Plane offset d of ``n · x + d = 0``, metres (measured from the CRS origin).
+    centroid : (M, 3) float64
+        Area centroid of the outline, on the plane, metres.
     area_m2 : (M,) float64
-        Area of the outline polygon.
+        Area of the outline polygon, m², holes excluded.
     n_points : (M,) int64
         Number of member points (scanned or, for reconstructed facets, sampled).
     rmse_m : (M,) float64
@@ -113,7 +116,8 @@ class Facets:
     reconstructed : (M,) bool
         True for facades built from roof outlines rather than scanned points.
     outline : tuple of M (K_i, 3) float64 arrays
-        Closed outline polygon of each facet, in its plane (first vertex not repeated).
+        Exterior ring of each facet's outline, in its plane, metres (counter-clockwise
+        seen from the normal side, first vertex not repeated; holes are not stored).
     point_xyz : (P, 3) float64
         Member points (scanned LiDAR points, or points sampled on reconstructed facets).
     point_facet : (P,) int64

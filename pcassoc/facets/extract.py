@@ -215,9 +215,22 @@ def extract_facets(
 
     Examples
     --------
-    >>> facets = extract_facets(points)  # doctest: +SKIP
-    >>> facets.surface_labels()[:3]  # doctest: +SKIP
-    array(['roof', 'roof', 'facade'], dtype='<U6')
+    A flat-roofed 20 m × 10 m box, 9 m high, standing on flat ground:
+
+    >>> import numpy as np, pyproj
+    >>> rng = np.random.default_rng(0)
+    >>> roof = np.column_stack([rng.random((3000, 2)) * [20, 10], np.full(3000, 9.0)])
+    >>> g = rng.random((12000, 2)) * [50, 40] - [15, 15]
+    >>> g = g[~((g[:, 0] > 0) & (g[:, 0] < 20) & (g[:, 1] > 0) & (g[:, 1] < 10))]
+    >>> xyz = np.vstack([roof, np.column_stack([g, np.zeros(len(g))])]) + [84000, 447000, 0]
+    >>> classes = np.r_[np.full(3000, 6), np.full(len(g), 2)].astype(np.uint8)
+    >>> points = Points(xyz, classes, np.full(len(xyz), 0.1), np.zeros(len(xyz), np.int32),
+    ...                 crs=pyproj.CRS("EPSG:7415"))
+    >>> facets = extract_facets(points)
+    >>> sorted(facets.surface_labels()[facets.object_id == 0].tolist())
+    ['facade', 'facade', 'facade', 'facade', 'roof']
+    >>> bool(facets.reconstructed[facets.surface == 3].all())
+    True
     """
     _require_metric(points)
     building = np.flatnonzero(points.classification == LAS_CLASS_BUILDING)
