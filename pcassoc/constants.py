@@ -15,6 +15,9 @@ RD_NAP_CRS = "EPSG:7415"
 LAS_CLASS_GROUND = 2
 LAS_CLASS_BUILDING = 6
 
+#: Speed of light in vacuum, m/s (exact).
+SPEED_OF_LIGHT_M_S = 299_792_458.0
+
 #: Default 1-sigma LiDAR point precision (the paper's value), metres.
 DEFAULT_LIDAR_SIGMA_M = 0.1
 

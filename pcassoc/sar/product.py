@@ -1,0 +1,137 @@
+"""A SAR product's geometry: orbit, timing and sensor, whatever file it came from.
+
+Readers (``pcassoc.sar.products``) fill a :class:`SarProduct`; geocoding works on it.
+Slant range is one-way, metres: ``r = c/2 · (τ0 + pixel / f_s)``; azimuth time is
+``datetime64[ns]`` (UTC): ``t = t0 + line · Δt``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..constants import SPEED_OF_LIGHT_M_S
+from ..errors import InputError
+from .orbit import Orbit
+
+__all__ = ["GeolocationGrid", "SarProduct"]
+
+
+@dataclass(frozen=True)
+class GeolocationGrid:
+    """Annotated tie points of a product (columns of equal length G).
+
+    Attributes
+    ----------
+    azimuth_time : (G,) datetime64[ns]
+        Zero-Doppler azimuth time (UTC), the form ``SarProduct.rdr2geo`` accepts.
+    slant_range : (G,) float64
+        One-way slant range, metres.
+    lat, lon : (G,) float64
+        Geodetic latitude and longitude (WGS84), degrees.
+    height : (G,) float64
+        Ellipsoidal height, metres.
+    line, pixel : (G,) float64
+        Image coordinates of the tie points.
+    """
+
+    azimuth_time: np.ndarray
+    slant_range: np.ndarray
+    lat: np.ndarray
+    lon: np.ndarray
+    height: np.ndarray
+    line: np.ndarray
+    pixel: np.ndarray
+
+    def __getitem__(self, column: str) -> np.ndarray:
+        return getattr(self, column)
+
+    def __len__(self) -> int:
+        return len(self.azimuth_time)
+
+
+@dataclass(frozen=True)
+class SarProduct:
+    """Geometry of one SAR acquisition.
+
+    Attributes
+    ----------
+    sensor : str
+        Sensor / profile name, e.g. ``"ENVISAT-ASAR"``, ``"SENTINEL-1A"``.
+    orbit : Orbit
+        State vectors (ECEF) covering the acquisition.
+    first_line_time : numpy.datetime64
+        Azimuth time of line 0 (UTC, ns).
+    line_interval_s : float
+        Azimuth time between lines, seconds (1/PRF for stripmap).
+    near_range_time_s : float
+        Two-way slant range time of pixel 0, seconds.
+    range_sampling_rate_hz : float
+        Range sampling rate, Hz.
+    wavelength_m : float
+        Radar wavelength, metres.
+    look_side : {"right", "left"}
+    heading_deg : float or None
+        Platform heading, degrees clockwise from north, where annotated.
+    n_lines, n_pixels : int or None
+        Image size, where annotated.
+    geolocation : GeolocationGrid or None
+        Annotated tie points, where the product has them.
+    source : str
+        File the product was read from.
+    metadata : dict
+        Other annotated values, as read (names as in the product).
+    """
+
+    sensor: str
+    orbit: Orbit
+    first_line_time: np.datetime64
+    line_interval_s: float
+    near_range_time_s: float
+    range_sampling_rate_hz: float
+    wavelength_m: float
+    look_side: str = "right"
+    heading_deg: float | None = None
+    n_lines: int | None = None
+    n_pixels: int | None = None
+    geolocation: GeolocationGrid | None = None
+    source: str = ""
+    metadata: dict = field(default_factory=dict, compare=False)
+
+    def __post_init__(self) -> None:
+        where = f"{self.source}: " if self.source else ""
+        if self.look_side not in ("right", "left"):
+            raise InputError(f"{where}look_side: expected 'right' or 'left', got {self.look_side!r}")
+        for name in ("line_interval_s", "near_range_time_s", "range_sampling_rate_hz",
+                     "wavelength_m"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise InputError(f"{where}{name}: expected a value > 0, got {value!r}")
+
+    # --- image coordinates <-> time and range -----------------------------------------
+    def line_to_time(self, line: np.ndarray) -> np.ndarray:
+        """Azimuth time (datetime64[ns]) of (fractional) lines."""
+        ns = np.round(np.asarray(line, dtype=np.float64) * self.line_interval_s * 1e9)
+        return self.first_line_time + ns.astype(np.int64).astype("timedelta64[ns]")
+
+    def time_to_line(self, azimuth_time: np.ndarray) -> np.ndarray:
+        """Fractional line of azimuth times (datetime64)."""
+        delta = np.asarray(azimuth_time, dtype="datetime64[ns]") - self.first_line_time
+        return delta.astype(np.int64) * 1e-9 / self.line_interval_s
+
+    def pixel_to_range(self, pixel: np.ndarray) -> np.ndarray:
+        """One-way slant range (m) of (fractional) pixels."""
+        pixel = np.asarray(pixel, dtype=np.float64)
+        return 0.5 * SPEED_OF_LIGHT_M_S * (self.near_range_time_s + pixel / self.range_sampling_rate_hz)
+
+    def range_to_pixel(self, slant_range_m: np.ndarray) -> np.ndarray:
+        """Fractional pixel of one-way slant ranges (m)."""
+        two_way = 2.0 * np.asarray(slant_range_m, dtype=np.float64) / SPEED_OF_LIGHT_M_S
+        return (two_way - self.near_range_time_s) * self.range_sampling_rate_hz
+
+    def geolocation_grid(self) -> GeolocationGrid:
+        """The annotated tie points; InputError when the product has none."""
+        if self.geolocation is None:
+            raise InputError(f"{self.source or 'product'}: has no geolocation grid")
+        return self.geolocation
