@@ -13,6 +13,7 @@ import numpy as np
 
 from ..constants import SPEED_OF_LIGHT_M_S
 from ..errors import InputError
+from .geocoding import geo2rdr, rdr2geo
 from .orbit import Orbit
 
 __all__ = ["GeolocationGrid", "SarProduct"]
@@ -129,6 +130,20 @@ class SarProduct:
         """Fractional pixel of one-way slant ranges (m)."""
         two_way = 2.0 * np.asarray(slant_range_m, dtype=np.float64) / SPEED_OF_LIGHT_M_S
         return (two_way - self.near_range_time_s) * self.range_sampling_rate_hz
+
+    # --- geocoding --------------------------------------------------------------------
+    def rdr2geo(self, azimuth_time: np.ndarray, slant_range: np.ndarray,
+                height: np.ndarray) -> np.ndarray:
+        """ECEF (N, 3) m of zero-Doppler azimuth times (datetime64), one-way slant ranges
+        (m) and ellipsoidal heights (m); see :func:`pcassoc.sar.geocoding.rdr2geo`."""
+        t = self.orbit.seconds(np.asarray(azimuth_time, dtype="datetime64[ns]"))
+        return rdr2geo(self.orbit, t, slant_range, height, self.look_side)
+
+    def geo2rdr(self, xyz_ecef: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Zero-Doppler azimuth time (datetime64[ns]) and one-way slant range (m) of ECEF
+        points (N, 3); see :func:`pcassoc.sar.geocoding.geo2rdr`."""
+        t, r = geo2rdr(self.orbit, xyz_ecef)
+        return self.orbit.datetimes(t), r
 
     def geolocation_grid(self) -> GeolocationGrid:
         """The annotated tie points; InputError when the product has none."""
