@@ -1,0 +1,19 @@
+"""Timing corrections of radar coordinates (method.md §1), each a separate function."""
+
+from .atmosphere import (
+    ionospheric_slant_delay_m,
+    saastamoinen_zenith_delay_m,
+    standard_atmosphere,
+    tropospheric_slant_delay_m,
+)
+from .timing import bistatic_azimuth_shift_s, lo_drift_ppm, lo_drift_scale
+
+__all__ = [
+    "bistatic_azimuth_shift_s",
+    "ionospheric_slant_delay_m",
+    "lo_drift_ppm",
+    "lo_drift_scale",
+    "saastamoinen_zenith_delay_m",
+    "standard_atmosphere",
+    "tropospheric_slant_delay_m",
+]

@@ -1,0 +1,62 @@
+"""Instrument timing corrections: ENVISAT ASAR bistatic azimuth shift and LO drift.
+
+Bistatic shift.  ASAR's annotated azimuth time of a target is not its zero-Doppler time:
+the processor assumed the echo left and returned at one instant, while the satellite moved
+on during the two-way travel time.  The offset is about half the two-way time,
+``t_bi = r / c``, per target, so it grows with range: for IS2 (r ≈ 830–875 km,
+v_fp ≈ 6.6 km/s) 18.4–19.3 m along track.
+
+Local-oscillator drift.  ASAR's clock drifted; Marinkovic & Larsen (2015) give, in ppm,
+``δ(Δy) = 0.7037 + 0.3266 Δy − 0.01481 Δy² + 0.00348 Δy³`` with Δy the time in years since
+2008-01-01.  Every instrument timing (range time to the first sample, range sampling
+interval, line interval) is scaled by (1 + δ); on range this is ≈ δ · r (≈ 0.3 m per year).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...constants import SPEED_OF_LIGHT_M_S
+
+__all__ = ["bistatic_azimuth_shift_s", "lo_drift_ppm", "lo_drift_scale"]
+
+_LO_DRIFT_EPOCH = np.datetime64("2008-01-01T00:00:00", "ns")
+_LO_DRIFT_PPM_COEFFICIENTS = (0.7037, 0.3266, -0.01481, 0.00348)
+_SECONDS_PER_YEAR = 365.25 * 86400.0
+
+
+def bistatic_azimuth_shift_s(slant_range_m: np.ndarray) -> np.ndarray:
+    """Azimuth time offset (s) between the annotated and the zero-Doppler time, r / c.
+
+    Subtract it from the annotated azimuth time (ASAR) to get zero-Doppler time.
+
+    Parameters
+    ----------
+    slant_range_m : array_like
+        One-way slant range of each target, metres.
+
+    Examples
+    --------
+    >>> round(float(bistatic_azimuth_shift_s(850e3)) * 6600.0, 2)  # metres at v_fp 6.6 km/s
+    18.71
+    """
+    return np.asarray(slant_range_m, dtype=np.float64) / SPEED_OF_LIGHT_M_S
+
+
+def lo_drift_ppm(epoch: np.ndarray) -> np.ndarray:
+    """ASAR local-oscillator drift δ in ppm at acquisition times (datetime64).
+
+    Examples
+    --------
+    >>> float(lo_drift_ppm(np.datetime64("2008-01-01")))
+    0.7037
+    """
+    years = (np.asarray(epoch, dtype="datetime64[ns]") - _LO_DRIFT_EPOCH).astype(np.int64) * 1e-9
+    dy = years / _SECONDS_PER_YEAR
+    c0, c1, c2, c3 = _LO_DRIFT_PPM_COEFFICIENTS
+    return c0 + dy * (c1 + dy * (c2 + dy * c3))
+
+
+def lo_drift_scale(epoch: np.ndarray) -> np.ndarray:
+    """Factor (1 + δ) by which ASAR's annotated timings are to be scaled at ``epoch``."""
+    return 1.0 + lo_drift_ppm(epoch) * 1e-6
