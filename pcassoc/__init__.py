@@ -12,10 +12,13 @@ from .errors import (
     InputError,
     LidarFileError,
     PcassocError,
+    ProductError,
 )
 from .export import write_facets
 from .facets import FacetParams, WallParams, extract_facets, voxel_downsample
 from .io import read_lidar
+from .sar.product import GeolocationGrid, SarProduct
+from .sar.products import open_product
 from .types import Facets, Points
 
 try:
@@ -29,14 +32,18 @@ __all__ = [
     "CrsError",
     "FacetParams",
     "Facets",
+    "GeolocationGrid",
     "InputError",
     "LidarFileError",
     "PcassocError",
     "Points",
+    "ProductError",
+    "SarProduct",
     "Surface",
     "WallParams",
     "__version__",
     "extract_facets",
+    "open_product",
     "read_lidar",
     "voxel_downsample",
     "write_facets",

@@ -29,5 +29,9 @@ class ConfigError(InputError):
     """A pipeline file or option has an unknown key, a missing key or a wrong type."""
 
 
+class ProductError(InputError):
+    """A SAR product, annotation or orbit file is missing, unreadable or incomplete."""
+
+
 class ConvergenceError(PcassocError, ArithmeticError):
     """An iterative solver did not converge."""

@@ -29,3 +29,12 @@ def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
         pytest.skip(f"real test data not available: {SHARED_DATA} (a clone without ../shared/)")
     return SHARED_DATA
+
+
+def one_line(err: pytest.ExceptionInfo, *parts: str) -> str:
+    """The error's message, checked to be one line containing every part."""
+    message = str(err.value)
+    assert "\n" not in message
+    for part in parts:
+        assert part in message, message
+    return message

@@ -28,7 +28,8 @@ CASES = {
     # 2-D projected CRS: z has no declared datum, so no height is written.
     "rd_new": ("EPSG:28992", 85000.0, 446000.0, False),
     # RD New + NAP: no NAP geoid grid offline, heights omitted (never silently wrong).
-    "rd_nap": ("EPSG:7415", 85000.0, 446000.0, False),
+    # the shipped NSGI grids give RD New + NAP an accurate route to ellipsoidal heights
+    "rd_nap": ("EPSG:7415", 85000.0, 446000.0, True),
     # 2-D UTM: like RD New, no vertical axis.
     "utm31": ("EPSG:32631", 500000.0, 5700000.0, False),
     # 3-D UTM with ellipsoidal height: heights pass through unchanged.
@@ -178,18 +179,25 @@ def test_geojson_is_rfc7946(tmp_path, case):
 def test_geojson_positions_match_pyproj(tmp_path, case):
     facets, heights = case
     data = json.loads(write_facets_geojson(facets, tmp_path / "f.geojson").read_text())
-    to_lonlat = pyproj.Transformer.from_crs(facets.crs, "EPSG:4326", always_xy=True)
+    compound = facets.crs.is_compound
+    # a compound CRS (RD New + NAP) goes to 3-D WGS84 through its vertical datum (the
+    # shipped NSGI grids); other CRSs horizontally, their ellipsoidal heights unchanged
+    to_wgs84 = pyproj.Transformer.from_crs(facets.crs, "EPSG:4979" if compound else "EPSG:4326",
+                                           always_xy=True)
     for feature, outline in zip(data["features"], facets.outline):
         geometry = feature["geometry"]
         got = np.array(geometry["coordinates"][0] if geometry["type"] == "Polygon"
                        else geometry["coordinates"])[:-1]
-        lon, lat = to_lonlat.transform(outline[:, 0], outline[:, 1])
+        if compound:
+            lon, lat, h = to_wgs84.transform(outline[:, 0], outline[:, 1], outline[:, 2])
+        else:
+            (lon, lat), h = to_wgs84.transform(outline[:, 0], outline[:, 1]), outline[:, 2]
         expected = np.column_stack([lon, lat])
         # The ring may have been reversed for the right-hand rule: compare vertex sets.
         np.testing.assert_allclose(sorted(map(tuple, got[:, :2])),
                                    sorted(map(tuple, expected)), rtol=0, atol=0.6e-8)
-        if heights:  # ellipsoidal source heights pass through unchanged
-            np.testing.assert_allclose(sorted(got[:, 2]), sorted(outline[:, 2]), atol=1e-4)
+        if heights:
+            np.testing.assert_allclose(sorted(got[:, 2]), sorted(h), atol=1e-4)
 
 
 def test_geojson_properties(tmp_path, case):
@@ -198,7 +206,8 @@ def test_geojson_properties(tmp_path, case):
     datum = data["height_datum"]
     if heights:
         assert data["coordinate_height"].startswith("ellipsoidal")
-        assert "ellipsoidal" in datum
+        if not facets.crs.is_compound:
+            assert "ellipsoidal" in datum
     else:
         assert data["coordinate_height"] is None
     if facets.crs.is_compound:

@@ -62,12 +62,18 @@ def test_require_projected_accepts_projected(crs):
 
 # ---------------------------------------------------------------- transformer
 
-def test_transformer_refuses_a_ballpark_vertical_datum_change():
-    if _nsgi_grids_reachable():
-        pytest.skip("the NSGI grids are reachable: PROJ has an accurate RD + NAP route")
-    with pytest.raises(CrsError, match="ballpark") as caught:
-        transformer(RD_NAP, pyproj.CRS("EPSG:4979"))
-    assert "Amersfoort / RD New + NAP height" in str(caught.value)
+def test_transformer_refuses_a_ballpark_route():
+    # NAD83(HARN) -> NAD83 needs NOAA grids that are not available offline: PROJ offers a
+    # ballpark (about 1 m off), which pcassoc refuses rather than applies
+    with pytest.raises(CrsError, match="ballpark"):
+        transformer(pyproj.CRS("EPSG:2994"), pyproj.CRS("EPSG:26910"))
+
+
+def test_rd_nap_route_uses_the_shipped_nsgi_grids():
+    route = transformer(RD_NAP, pyproj.CRS("EPSG:4979"))
+    assert "ballpark" not in route.description.lower()
+    assert "Amersfoort to ETRS89 (9)" in route.description
+    assert "ETRS89 to NAP height (2)" in route.description
 
 
 def test_accurate_transformer_round_trips():
@@ -96,17 +102,12 @@ def test_transformers_are_cached_for_equal_crss():
 
 # ---------------------------------------------------------------- to_wgs84
 
-def test_to_wgs84_rd_nap_gives_lonlat_without_height():
-    if _nsgi_grids_reachable():
-        pytest.skip("the NSGI grids are reachable: a height would be given")
+def test_to_wgs84_rd_nap_gives_ellipsoidal_heights():
     xyz = np.array([[84500.0, 447400.0, 5.0], [84510.0, 447410.0, 30.0]])
     lonlat, height = to_wgs84(xyz, RD_NAP)
-    assert height is None
-    assert lonlat.shape == (2, 2)
-    # Delft: lon 4.36° E, lat 52.01° N (horizontal part only; no height is better than one
-    # tens of metres off)
-    np.testing.assert_allclose(lonlat[0], [4.36, 52.01], atol=0.005)
-    assert lonlat[1, 0] > lonlat[0, 0] and lonlat[1, 1] > lonlat[0, 1]
+    # Delft: lon 4.36° E, lat 52.01° N; the quasi-geoid lies ≈ 43.5 m above the ellipsoid
+    np.testing.assert_allclose(lonlat[0], [4.36032, 52.01048], atol=1e-5)
+    np.testing.assert_allclose(height - xyz[:, 2], 43.505, atol=0.01)
 
 
 def test_to_wgs84_of_a_3d_utm_keeps_ellipsoidal_heights():

@@ -1,0 +1,90 @@
+"""Sensor behaviour as data: one frozen profile per sensor, no ``if sensor == …`` branches.
+
+A profile says which timing corrections a sensor's annotation needs (bistatic azimuth
+shift, local-oscillator drift), whether atmosphere and tide are applied in full or only as
+the deviation from their mean (ASAR products after the 2003-12-12 SWST bias update
+already absorb the mean delay), and its calibration offsets.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["PROFILES", "SensorProfile", "sensor_profile"]
+
+
+@dataclass(frozen=True)
+class SensorProfile:
+    """Timing behaviour and calibration of one sensor.
+
+    Attributes
+    ----------
+    name : str
+    bistatic_azimuth : bool
+        Annotated azimuth times carry the bistatic offset r / c (ASAR).
+    lo_drift : bool
+        Timings drift with the local oscillator (ASAR, Marinkovic & Larsen 2015).
+    atmosphere_mode : {"full", "deviation"}
+        Apply path delays in full, or only their deviation from the mean.
+    deviation_mode_since : numpy.datetime64 or None
+        Acquisitions from this date use ``"deviation"`` whatever ``atmosphere_mode`` says.
+    azimuth_calibration_m, range_calibration_m : float
+        Calibration offsets a_cal, r_cal added to azimuth and range, metres.
+    azimuth_pixel_m, range_pixel_m : float
+        Nominal pixel spacing (azimuth on ground, slant range), metres.
+    """
+
+    name: str
+    bistatic_azimuth: bool = False
+    lo_drift: bool = False
+    atmosphere_mode: str = "full"
+    deviation_mode_since: np.datetime64 | None = None
+    azimuth_calibration_m: float = 0.0
+    range_calibration_m: float = 0.0
+    azimuth_pixel_m: float = 4.0
+    range_pixel_m: float = 8.0
+
+    def __post_init__(self) -> None:
+        if self.atmosphere_mode not in ("full", "deviation"):
+            raise InputError(
+                f"{self.name}: atmosphere_mode must be 'full' or 'deviation', "
+                f"got {self.atmosphere_mode!r}"
+            )
+
+    def correction_mode(self, epoch: np.datetime64) -> str:
+        """'full' or 'deviation' for an acquisition at ``epoch``."""
+        if self.deviation_mode_since is not None and np.datetime64(epoch, "ns") >= np.datetime64(
+                self.deviation_mode_since, "ns"):
+            return "deviation"
+        return self.atmosphere_mode
+
+
+PROFILES: dict[str, SensorProfile] = {
+    profile.name: profile
+    for profile in (
+        # the paper's calibration (Dheenathayalan et al. 2018): a_cal 1.58 m, r_cal 2.84 m
+        SensorProfile("ENVISAT-ASAR", bistatic_azimuth=True, lo_drift=True,
+                      deviation_mode_since=np.datetime64("2003-12-12", "ns"),
+                      azimuth_calibration_m=1.58, range_calibration_m=2.84,
+                      azimuth_pixel_m=4.0, range_pixel_m=7.8),
+        # ERS: same product format; no published bistatic/LO rules are applied here
+        SensorProfile("ERS", azimuth_pixel_m=4.0, range_pixel_m=7.9),
+        # Sentinel-1 IW SLC: annotation times are zero-Doppler; calibration 0 until estimated
+        SensorProfile("SENTINEL-1", azimuth_pixel_m=14.1, range_pixel_m=2.3),
+        # a generic sensor described in a TOML product file
+        SensorProfile("GENERIC"),
+    )
+}
+
+
+def sensor_profile(sensor: str) -> SensorProfile:
+    """The profile of a sensor name as products spell it (``SENTINEL-1A`` → Sentinel-1)."""
+    key = sensor.upper()
+    for name, profile in PROFILES.items():
+        if key == name or key.startswith(name):
+            return profile
+    raise InputError(f"unknown sensor {sensor!r}; known: {', '.join(PROFILES)}")
