@@ -182,11 +182,15 @@ def geo2rdr(
         t = t_new
         if done.all():
             break
+    position, velocity = orbit.interpolate(t)
+    # along-track distance still left to zero Doppler: non-zero at a clipped orbit end
+    # means the true zero-Doppler time lies outside the orbit
+    along_track_m = np.abs(np.einsum("ij,ij->i", xyz - position, velocity)) / np.linalg.norm(
+        velocity, axis=1)
     at_edge = (t <= orbit.start_s) | (t >= orbit.stop_s)
-    failed = ~done | at_edge
+    failed = (~done & ~at_edge) | (along_track_m > 1e-4)
     if failed.any():
         i = int(np.flatnonzero(failed)[0])
         reason = "its zero-Doppler time lies outside the orbit" if at_edge[i] else "no convergence"
         raise ConvergenceError(f"geo2rdr: point {i} ({xyz[i].round(3).tolist()} m ECEF): {reason}")
-    position, _ = orbit.interpolate(t)
     return t, np.linalg.norm(xyz - position, axis=1)

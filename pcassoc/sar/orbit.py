@@ -1,10 +1,22 @@
-"""Satellite orbits from state vectors, interpolated as piecewise cubic Hermite splines.
+"""Satellite orbits from state vectors, interpolated by local Hermite polynomials.
 
-State vectors carry positions *and* velocities; a cubic Hermite spline through both
-(:class:`scipy.interpolate.CubicHermiteSpline`) matches them exactly at the nodes, is C¹,
-and its derivatives give velocity and acceleration consistently — what the zero-Doppler
-solvers need.  Times are float64 seconds from an explicit ``reference_time``
-(``datetime64[ns]``, UTC); frames are ECEF (EPSG:4978), metres.
+State vectors carry positions *and* velocities.  Between two state vectors the orbit is
+the Hermite polynomial that matches position and velocity at the nearest vectors: the two
+around the interval (cubic) for state vectors up to 10 s apart, four (degree 7) for
+sparser ones.  Its derivatives give velocity and acceleration consistently — what the
+zero-Doppler solvers need.
+
+Why the switch: measured on a real Sentinel-1 restituted orbit, the cubic's error grows as
+≈ 2.5e-8 m/s⁴ · Δt⁴ — 0.25 mm at 10 s, but 4 mm at 20 s and ~0.3 m at 60 s (DORIS
+precise orbits) — while leaving one vector out (a 20 s gap) the four-vector polynomial is
+off by only 0.12 mm (an 8-point Lagrange polynomial of positions: 3.5 mm).  At short
+spacing the higher degree buys nothing and amplifies the rounding of the annotated
+positions (1 cm in ENVISAT headers, 4.6 s apart) into mm/s of velocity, which tilts the
+zero-Doppler plane by decimetres at 850 km range.  scipy has no multi-point Hermite
+interpolator, hence the few lines here.
+
+Times are float64 seconds from an explicit ``reference_time`` (``datetime64[ns]``, UTC);
+frames are ECEF (EPSG:4978), metres.
 """
 
 from __future__ import annotations
@@ -12,11 +24,15 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline
 
 from ..errors import InputError
 
 __all__ = ["Orbit"]
+
+#: State vectors per local Hermite polynomial (position and velocity at each) for sparse
+#: orbits, and the spacing up to which two (a cubic) are used instead.
+_HERMITE_NODES = 4
+_CUBIC_MAX_SPACING_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -42,7 +58,8 @@ class Orbit:
     position_m: np.ndarray
     velocity_m_s: np.ndarray
     source: str = ""
-    _spline: CubicHermiteSpline = field(init=False, repr=False, compare=False)
+    _coefficients: np.ndarray = field(init=False, repr=False, compare=False)
+    _scale_s: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         k = len(self.time_s)
@@ -55,8 +72,26 @@ class Orbit:
             raise InputError(f"{where}state vectors contain NaN or infinity")
         if not np.all(np.diff(self.time_s) > 0):
             raise InputError(f"{where}state vector times must be strictly increasing")
-        spline = CubicHermiteSpline(self.time_s, self.position_m, self.velocity_m_s, axis=0)
-        object.__setattr__(self, "_spline", spline)
+        scale = float(np.median(np.diff(self.time_s)))
+        object.__setattr__(self, "_scale_s", scale)
+        object.__setattr__(self, "_coefficients", self._fit_intervals(scale))
+
+    def _fit_intervals(self, scale: float) -> np.ndarray:
+        """(K-1, 2n, 3) coefficients of each interval's polynomial in u = (t - t_i)/scale."""
+        k = len(self.time_s)
+        n = min(2 if scale <= _CUBIC_MAX_SPACING_S else _HERMITE_NODES, k)
+        degrees = np.arange(2 * n)
+        coefficients = np.empty((k - 1, 2 * n, 3))
+        for i in range(k - 1):
+            first = min(max(i - (n // 2 - 1), 0), k - n)
+            nodes = np.arange(first, first + n)
+            u = (self.time_s[nodes] - self.time_s[i]) / scale
+            value_rows = u[:, None] ** degrees
+            slope_rows = np.where(degrees > 0, degrees * u[:, None] ** np.maximum(degrees - 1, 0), 0.0)
+            design = np.vstack([value_rows, slope_rows / scale])
+            target = np.vstack([self.position_m[nodes], self.velocity_m_s[nodes]])
+            coefficients[i] = np.linalg.solve(design, target)
+        return coefficients
 
     @property
     def start_s(self) -> float:
@@ -106,4 +141,17 @@ class Orbit:
                 f"(point {bad}) lies outside the orbit's state vectors "
                 f"{self.datetimes(self.start_s)} … {self.datetimes(self.stop_s)}"
             )
-        return tuple(self._spline(t, nu) for nu in range(derivatives + 1))
+        interval = np.clip(np.searchsorted(self.time_s, t, side="right") - 1, 0,
+                           len(self.time_s) - 2)
+        u = (t - self.time_s[interval]) / self._scale_s
+        c = self._coefficients[interval]  # (N, 2n, 3)
+        out = []
+        for nu in range(derivatives + 1):
+            # Horner on the nu-th derivative of sum_j c_j u^j, rescaled to seconds
+            degree = c.shape[1] - 1
+            value = np.zeros((len(t), 3))
+            for j in range(degree, nu - 1, -1):
+                factor = np.prod(np.arange(j - nu + 1, j + 1)) if nu else 1.0
+                value = value * u[:, None] + factor * c[:, j, :]
+            out.append(value / self._scale_s**nu)
+        return tuple(out)

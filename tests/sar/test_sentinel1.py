@@ -229,15 +229,15 @@ def test_eof_reads(eof_orbit):
 def test_eof_interpolation_drop_every_other(eof_orbit):
     """Interpolate at the dropped times from every other vector (20 s spacing).
 
-    Measured with the cubic Hermite Orbit: 4.09 mm max, 4.00 mm rms (the h⁴/384 · rω⁴
-    bound of a cubic Hermite at h = 20 s is ≈ 4 mm).  A true leave-one-out gives the same.
+    At 20 s spacing the Orbit uses four-vector Hermite polynomials: measured 0.20 mm max
+    (a cubic Hermite, the h⁴/384 · rω⁴ bound, gave 4.09 mm).
     """
     o = eof_orbit
     keep, drop = np.arange(0, len(o.time_s), 2), np.arange(1, len(o.time_s) - 1, 2)
     sparse = Orbit(o.reference_time, o.time_s[keep], o.position_m[keep], o.velocity_m_s[keep])
     position, velocity = sparse.interpolate(o.time_s[drop])
     error = np.linalg.norm(position - o.position_m[drop], axis=1)
-    assert error.max() < 0.006
+    assert error.max() < 0.001
     assert np.linalg.norm(velocity - o.velocity_m_s[drop], axis=1).max() < 1e-4
 
 
