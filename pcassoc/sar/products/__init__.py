@@ -11,8 +11,16 @@ from ..product import SarProduct
 from .doris import read_doris
 from .envisat import read_envisat
 from .sentinel1 import read_eof_orbit, read_sentinel1
+from .toml_product import read_toml_product
 
-__all__ = ["open_product", "read_doris", "read_envisat", "read_eof_orbit", "read_sentinel1"]
+__all__ = [
+    "open_product",
+    "read_doris",
+    "read_envisat",
+    "read_eof_orbit",
+    "read_sentinel1",
+    "read_toml_product",
+]
 
 
 def open_product(path: str | os.PathLike[str], orbit_file: str | os.PathLike[str] | None = None
@@ -20,7 +28,8 @@ def open_product(path: str | os.PathLike[str], orbit_file: str | os.PathLike[str
     """Read any supported product, recognised by its content.
 
     ENVISAT/ERS ``.N1``/``.E1``/``.E2`` (Envisat format), a Sentinel-1 annotation XML, SAFE
-    folder or SAFE zip (``orbit_file``: an optional ``.EOF``), or a DORIS ``.res`` file.
+    folder or SAFE zip (``orbit_file``: an optional ``.EOF``), a DORIS ``.res`` file, or a
+    TOML product description (``.toml``, see :mod:`.toml_product`).
 
     Raises
     ------
@@ -30,6 +39,8 @@ def open_product(path: str | os.PathLike[str], orbit_file: str | os.PathLike[str
     path = Path(path)
     if not path.exists():
         raise ProductError(f"{path}: no such file or folder")
+    if path.suffix.lower() == ".toml":
+        return read_toml_product(path)
     if path.is_dir() or zipfile.is_zipfile(path) or path.suffix.lower() == ".xml":
         return read_sentinel1(path, orbit_file)
     with open(path, "rb") as handle:
