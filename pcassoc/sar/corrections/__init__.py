@@ -6,14 +6,18 @@ from .atmosphere import (
     standard_atmosphere,
     tropospheric_slant_delay_m,
 )
+from .tide import GRID_ROUTE_MIN_POINTS, solid_earth_tide_enu_m, tide_radar_shift_m
 from .timing import bistatic_azimuth_shift_s, lo_drift_ppm, lo_drift_scale
 
 __all__ = [
+    "GRID_ROUTE_MIN_POINTS",
     "bistatic_azimuth_shift_s",
     "ionospheric_slant_delay_m",
     "lo_drift_ppm",
     "lo_drift_scale",
     "saastamoinen_zenith_delay_m",
+    "solid_earth_tide_enu_m",
     "standard_atmosphere",
+    "tide_radar_shift_m",
     "tropospheric_slant_delay_m",
 ]

@@ -1,0 +1,243 @@
+"""Solid-earth tide: the target's tidal displacement and its shift in range and azimuth.
+
+The solid earth deforms under the Moon's and the Sun's attraction by up to ≈ 0.3 m
+vertically and a few centimetres horizontally, with diurnal and semi-diurnal periods.  A
+radar measures the target where it is at the acquisition time, while the ground truth
+(survey, LiDAR) is a tide-free position, so the difference enters the timing as τ_set,
+t_set (method.md §1).  Two steps, two functions:
+
+- :func:`solid_earth_tide_enu_m`: east/north/up displacement of points at one UTC time,
+  from the IERS Conventions model (Dehant's ``dehanttideinel``, in Dennis Milbert's
+  Fortran ``solid.for``: degree 2 and 3 tides, latitude dependence and out-of-phase
+  corrections, frequency-dependent Love numbers), as wrapped by pysolid.  The result is in
+  the conventional tide-free system of ITRF (the permanent tide is included, not removed).
+- :func:`tide_radar_shift_m`: that displacement projected on the range and azimuth
+  directions of a Jacobian J = ∂(e, n, h)/∂(r, a, c) (:mod:`pcassoc.sar.covariance`).
+
+The correction is switchable: these functions only compute.  The caller (a sensor profile
+and the pipeline) decides whether to apply it, and whether in full or as the deviation of
+the epoch from the mean tide (ASAR after the 2003-12-12 SWST update, where the mean is
+already in the annotated timing).
+
+Why pysolid and not pyTMD: pysolid is small, its core is the compiled IERS routine
+itself, and it is what MintPy and the ISCE/OPERA workflows use for InSAR tide
+corrections, so results compare with theirs.  pyTMD is built for ocean tides and loading
+(model files, many dependencies); the solid-earth tide needs none of that.  pysolid's
+licence is GPL-3.0-or-later (package metadata), unlike pcassoc's MIT: it is imported only
+when a tide is computed, so the rest of pcassoc works without it.
+
+Cost: the point route makes one Fortran call per point (≈ 5 µs in the model, ≈ 13 µs
+with the Python loop around it: ≈ 13 ms per 1 000 points, 0.13 s per 10 000).  For more
+than :data:`GRID_ROUTE_MIN_POINTS` points the tide is evaluated once on a regular lat/lon
+grid around them (0.1° by default; the whole Netherlands is ≈ 1 200 nodes, ≈ 6 ms) and
+interpolated bilinearly: the tide varies over thousands of kilometres (degree 2 and 3
+harmonics), so the interpolation error at 0.1° is below a micrometre (measured: 0.1 µm
+over the Netherlands; 40 µm for points spread over the globe, where the grid is
+coarsened to 0.8°).  The model ignores the height of the point (it uses the ellipsoid
+surface), which changes the result by far less than a millimetre.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import logging
+from collections.abc import Callable
+
+import numpy as np
+
+from ...errors import InputError
+
+__all__ = [
+    "GRID_ROUTE_MIN_POINTS",
+    "solid_earth_tide_enu_m",
+    "tide_radar_shift_m",
+]
+
+logger = logging.getLogger(__name__)
+
+#: Above this many points, ``method="auto"`` evaluates on a grid and interpolates.
+GRID_ROUTE_MIN_POINTS = 100
+#: Default grid spacing of the grid route, degrees.
+DEFAULT_GRID_STEP_DEG = 0.1
+# grids are coarsened beyond this many nodes (a scene spanning continents); even 1° keeps
+# the bilinear error below 0.1 mm
+_MAX_GRID_NODES = 250_000
+# solid.for accepts years 1901-2099 and returns nothing (silently) outside
+_YEAR_RANGE = (1901, 2099)
+
+
+def solid_earth_tide_enu_m(lon_deg: np.ndarray, lat_deg: np.ndarray, epoch: object, *,
+                           method: str = "auto",
+                           grid_step_deg: float = DEFAULT_GRID_STEP_DEG) -> np.ndarray:
+    """Solid-earth tide displacement (east, north, up; m) of points at one UTC time.
+
+    Parameters
+    ----------
+    lon_deg, lat_deg : array_like
+        Geodetic longitude and latitude, degrees; shape (N,) or scalars (broadcast).
+    epoch : datetime64, datetime.datetime or ISO string
+        The acquisition time, UTC (an aware ``datetime`` is converted to UTC).  It is
+        rounded to the second, as the model takes whole seconds (≤ 0.03 mm error).
+    method : {"auto", "points", "grid"}
+        ``"points"``: one model evaluation per point.  ``"grid"``: evaluate on a regular
+        grid of ``grid_step_deg`` around the points and interpolate bilinearly.
+        ``"auto"``: grid for more than :data:`GRID_ROUTE_MIN_POINTS` points.
+    grid_step_deg : float
+        Grid spacing of the grid route, degrees (coarsened automatically when the points
+        span so much that the grid would exceed 250 000 nodes).
+
+    Returns
+    -------
+    (N, 3) float64
+        Displacement in the local east, north, up frame of each point, metres.
+
+    Raises
+    ------
+    InputError
+        Latitudes outside [−90, 90], non-finite coordinates, an unknown method, or an
+        epoch outside 1901–2099.
+
+    Examples
+    --------
+    >>> d = solid_earth_tide_enu_m(4.36, 52.01, np.datetime64("2007-02-21T10:00:00"))
+    >>> d.shape
+    (1, 3)
+    >>> bool(np.abs(d[0, 2]) < 0.4 and np.abs(d[0, :2]).max() < 0.15)
+    True
+    """
+    lon, lat = np.broadcast_arrays(np.atleast_1d(np.asarray(lon_deg, dtype=np.float64)),
+                                   np.atleast_1d(np.asarray(lat_deg, dtype=np.float64)))
+    lon, lat = lon.ravel(), lat.ravel()
+    if not (np.isfinite(lon).all() and np.isfinite(lat).all()):
+        raise InputError("lon_deg, lat_deg: contain non-finite values")
+    if (np.abs(lat) > 90.0).any():
+        raise InputError(f"lat_deg: expected degrees in [-90, 90], got values up to "
+                         f"{np.abs(lat).max():.6g}")
+    if method not in ("auto", "points", "grid"):
+        raise InputError(f"method: expected 'auto', 'points' or 'grid', got {method!r}")
+    if not grid_step_deg > 0.0:
+        raise InputError(f"grid_step_deg: expected a positive step, got {grid_step_deg!r}")
+    civil = _civil_time(epoch)
+    lon = (lon + 180.0) % 360.0 - 180.0
+    if lon.size == 0:
+        return np.zeros((0, 3))
+    solid_grid = _solid_grid()
+    if method == "grid" or (method == "auto" and lon.size > GRID_ROUTE_MIN_POINTS):
+        return _tide_on_grid(solid_grid, civil, lon, lat, grid_step_deg)
+    out = np.empty((lon.size, 3))
+    for i, (lo, la) in enumerate(zip(lon, lat, strict=True)):
+        e, n, u = solid_grid(*civil, la, 1.0, 1, lo, 1.0, 1)
+        out[i] = e[0, 0], n[0, 0], u[0, 0]
+    return out
+
+
+def tide_radar_shift_m(displacement_enu: np.ndarray, jacobian: np.ndarray) -> np.ndarray:
+    """Range and azimuth shift (m) of targets displaced by ``displacement_enu``.
+
+    ``shift_r = d · J[:, :, 0]`` and ``shift_a = d · J[:, :, 1]``: the components of the
+    displacement along the ENU directions of increasing range and azimuth.
+
+    Sign: a positive range shift means the target moved **away from the sensor**, so its
+    measured range is longer by that amount than its tide-free range; a positive azimuth
+    shift means it moved along the flight direction (it appears at a later azimuth time).
+    Subtract the shifts from measured radar coordinates to reduce them to the tide-free
+    position, or add them to the radar-coded coordinates of a tide-free (surveyed) point
+    to predict where it is seen.  In time units (paper eq. 1): τ_set = 2 · shift_r / c
+    (two-way), t_set = shift_a / v_fp.
+
+    Parameters
+    ----------
+    displacement_enu : (N, 3) or (3,) array_like
+        East, north, up displacement, metres (:func:`solid_earth_tide_enu_m`).
+    jacobian : (N, 3, 3) or (3, 3) array_like
+        J = ∂(e, n, h)/∂(r, a, c); columns are the ENU directions of range, azimuth and
+        cross range (:func:`pcassoc.sar.covariance.jacobian_from_geometry` or
+        ``jacobian_from_angles``).  One Jacobian is broadcast to all points.
+
+    Returns
+    -------
+    (N, 2) float64
+        Range shift and azimuth shift, metres.
+
+    Examples
+    --------
+    >>> from pcassoc.sar.covariance import jacobian_from_angles
+    >>> J = jacobian_from_angles(196.2, 24.2)       # paper's ASAR track: 24.2° incidence
+    >>> tide_radar_shift_m([0.0, 0.0, 0.1], J).round(4).tolist()  # 10 cm uplift
+    [[-0.0912, 0.0]]
+    """
+    d = np.atleast_2d(np.asarray(displacement_enu, dtype=np.float64))
+    jac = np.asarray(jacobian, dtype=np.float64)
+    if jac.ndim == 2:
+        jac = jac[None]
+    if d.ndim != 2 or d.shape[1] != 3:
+        raise InputError(f"displacement_enu: expected shape (N, 3), got "
+                         f"{np.shape(displacement_enu)}")
+    if jac.ndim != 3 or jac.shape[1:] != (3, 3):
+        raise InputError(f"jacobian: expected shape (N, 3, 3), got {np.shape(jacobian)}")
+    if jac.shape[0] not in (1, d.shape[0]) and d.shape[0] != 1:
+        raise InputError(f"jacobian: {jac.shape[0]} Jacobians for {d.shape[0]} "
+                         "displacements; expected one, or one per displacement")
+    return np.einsum("ni,nij->nj", d, jac[:, :, :2])
+
+
+def _solid_grid() -> Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """pysolid's compiled ``solid_grid`` (imported on first use: pysolid is GPL-3.0+)."""
+    try:
+        from pysolid.solid import solid_grid
+    except ImportError as error:
+        raise ImportError(
+            "the solid-earth tide needs pysolid (GPL-3.0-or-later) with its compiled "
+            f"solid.for: install it with `pip install pcassoc[tide]` (pysolid, GPL-3.0) ({error})"
+        ) from None
+    return solid_grid
+
+
+def _civil_time(epoch: object) -> tuple[int, int, int, int, int, int]:
+    """(year, month, day, hour, minute, second) in UTC, rounded to the second."""
+    if isinstance(epoch, _dt.datetime) and epoch.tzinfo is not None:
+        epoch = epoch.astimezone(_dt.timezone.utc).replace(tzinfo=None)
+    try:
+        t = np.asarray(epoch, dtype="datetime64[ns]")
+    except (TypeError, ValueError) as error:
+        raise InputError(f"epoch: expected a UTC datetime64, datetime or ISO string, got "
+                         f"{epoch!r} ({error})") from None
+    if t.ndim != 0 or np.isnat(t):
+        raise InputError(f"epoch: expected one acquisition time, got {epoch!r}")
+    # round half up to whole seconds, then decompose exactly
+    seconds = (t + np.timedelta64(500_000_000, "ns")).astype("datetime64[s]")
+    civil = seconds.item()
+    if not _YEAR_RANGE[0] <= civil.year <= _YEAR_RANGE[1]:
+        raise InputError(f"epoch: the tide model covers years {_YEAR_RANGE[0]}–"
+                         f"{_YEAR_RANGE[1]}, got {civil.isoformat()}")
+    return civil.year, civil.month, civil.day, civil.hour, civil.minute, civil.second
+
+
+def _tide_on_grid(solid_grid: Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]],
+                  civil: tuple[int, ...], lon: np.ndarray, lat: np.ndarray,
+                  step_deg: float) -> np.ndarray:
+    """Evaluate the tide on a lat/lon grid around the points and interpolate bilinearly."""
+    lat_lo, lat_hi = float(lat.min()), float(lat.max())
+    lon_lo, lon_hi = float(lon.min()), float(lon.max())
+    step = float(step_deg)
+    while True:
+        lat0 = max(-90.0, np.floor(lat_lo / step) * step)
+        lon0 = np.floor(lon_lo / step) * step
+        n_lat = int(np.ceil((lat_hi - lat0) / step + 1e-9)) + 1
+        n_lon = int(np.ceil((lon_hi - lon0) / step + 1e-9)) + 1
+        n_lat, n_lon = max(n_lat, 2), max(n_lon, 2)
+        if n_lat * n_lon <= _MAX_GRID_NODES:
+            break
+        step *= 2.0
+    if step != step_deg:
+        logger.info("solid-earth tide grid coarsened to %.3g° for a %dx%d grid",
+                    step, n_lat, n_lon)
+    # a node a step past the pole (points at ±90°) is evaluated but gets zero weight below
+    east, north, up = solid_grid(*civil, lat0, step, n_lat, lon0, step, n_lon)
+    fields = np.stack([east, north, up], axis=-1)  # (n_lat, n_lon, 3)
+    fi = np.clip((lat - lat0) / step, 0.0, n_lat - 1 - 1e-12)
+    fj = np.clip((lon - lon0) / step, 0.0, n_lon - 1 - 1e-12)
+    i, j = np.floor(fi).astype(np.intp), np.floor(fj).astype(np.intp)
+    wi, wj = (fi - i)[:, None], (fj - j)[:, None]
+    return ((1 - wi) * (1 - wj) * fields[i, j] + (1 - wi) * wj * fields[i, j + 1]
+            + wi * (1 - wj) * fields[i + 1, j] + wi * wj * fields[i + 1, j + 1])

@@ -1,0 +1,136 @@
+"""Solid-earth tide: plausible magnitudes, grid route = point route, radar projection."""
+
+from __future__ import annotations
+
+import datetime as dt
+
+import numpy as np
+import pytest
+
+from pcassoc.errors import InputError
+from pcassoc.sar.corrections.tide import (
+    solid_earth_tide_enu_m,
+    tide_radar_shift_m,
+)
+from pcassoc.sar.covariance import jacobian_from_angles
+
+DELFT_LON, DELFT_LAT = 4.36, 52.01
+DAY = np.datetime64("2007-02-21T00:00:00", "ns") + np.arange(25) * np.timedelta64(1, "h")
+
+
+@pytest.fixture(scope="module")
+def delft_day() -> np.ndarray:
+    """(25, 3) hourly east/north/up tide at Delft over the paper's master date."""
+    return np.vstack([solid_earth_tide_enu_m(DELFT_LON, DELFT_LAT, t) for t in DAY])
+
+
+def test_magnitudes_are_plausible_at_delft(delft_day):
+    assert np.abs(delft_day[:, 2]).max() < 0.4
+    assert np.abs(delft_day[:, :2]).max() < 0.15
+    assert np.abs(delft_day).max() > 0.01  # not a silent zero
+
+
+def test_up_component_has_the_daily_signature(delft_day):
+    up = delft_day[:, 2]
+    assert up.max() - up.min() > 0.1
+    # diurnal / semi-diurnal: the sign of the slope changes at least twice in a day
+    turns = np.count_nonzero(np.diff(np.sign(np.diff(up))) != 0)
+    assert turns >= 2
+
+
+def test_matches_pysolid_time_series_route():
+    # pysolid's other entry point (a day at 60 s steps, own time stepping) at 10:17 UTC
+    from pysolid.solid import solid_point
+
+    secs, e, n, u = solid_point(DELFT_LAT, DELFT_LON, 2007, 2, 21, 60)
+    k = int(np.flatnonzero(secs == 10 * 3600 + 17 * 60)[0])
+    ours = solid_earth_tide_enu_m(DELFT_LON, DELFT_LAT, np.datetime64("2007-02-21T10:17:00"))
+    np.testing.assert_allclose(ours[0], [e[k], n[k], u[k]], atol=1e-6)
+
+
+def test_datetime_inputs_agree():
+    t64 = np.datetime64("2007-02-21T10:17:00")
+    naive = dt.datetime(2007, 2, 21, 10, 17)
+    aware = dt.datetime(2007, 2, 21, 11, 17, tzinfo=dt.timezone(dt.timedelta(hours=1)))
+    ref = solid_earth_tide_enu_m(DELFT_LON, DELFT_LAT, t64)
+    for epoch in (naive, aware, "2007-02-21T10:17:00.2"):
+        np.testing.assert_allclose(solid_earth_tide_enu_m(DELFT_LON, DELFT_LAT, epoch), ref,
+                                   atol=1e-5)
+
+
+def test_grid_route_equals_point_route_in_the_netherlands():
+    rng = np.random.default_rng(7)
+    lon = rng.uniform(3.3, 7.2, 200)
+    lat = rng.uniform(50.75, 53.6, 200)
+    epoch = np.datetime64("2007-02-21T10:00:00")
+    points = solid_earth_tide_enu_m(lon, lat, epoch, method="points")
+    grid = solid_earth_tide_enu_m(lon, lat, epoch, method="grid")
+    auto = solid_earth_tide_enu_m(lon, lat, epoch)  # 200 > 100: the grid route
+    np.testing.assert_allclose(grid, points, atol=1e-3)
+    assert np.abs(grid - points).max() < 1e-5  # in fact micrometres at 0.1°
+    np.testing.assert_array_equal(auto, grid)
+    # the tide really varies across the country, so the comparison is not trivial
+    assert np.ptp(points[:, 2]) > 1e-3
+
+
+def test_grid_route_on_a_single_point_and_a_wide_spread():
+    epoch = np.datetime64("2020-06-01T06:30:00")
+    one = solid_earth_tide_enu_m([5.0], [52.0], epoch, method="grid")
+    np.testing.assert_allclose(one, solid_earth_tide_enu_m(5.0, 52.0, epoch), atol=1e-6)
+    lon = np.array([-179.0, 0.0, 179.0, 10.0])
+    lat = np.array([-89.0, 0.0, 45.0, 89.5])
+    coarse = solid_earth_tide_enu_m(lon, lat, epoch, method="grid")  # coarsened grid
+    np.testing.assert_allclose(coarse, solid_earth_tide_enu_m(lon, lat, epoch), atol=1e-4)
+
+
+def test_projection_on_the_table_one_jacobian():
+    heading, incidence = 196.2, 24.2
+    jac = jacobian_from_angles(heading, incidence)
+    rng = np.random.default_rng(1)
+    d = rng.normal(scale=[0.05, 0.05, 0.2], size=(10, 3))
+    shift = tide_radar_shift_m(d, jac)  # one Jacobian for all
+    a, t = np.radians(heading), np.radians(incidence)
+    e, n, u = d.T
+    expected_range = np.cos(a) * np.sin(t) * e - np.sin(a) * np.sin(t) * n - np.cos(t) * u
+    expected_azimuth = np.sin(a) * e + np.cos(a) * n
+    np.testing.assert_allclose(shift[:, 0], expected_range, atol=1e-12)
+    np.testing.assert_allclose(shift[:, 1], expected_azimuth, atol=1e-12)
+    # pure uplift brings the target closer: range shift = −cos θ · up
+    up_only = tide_radar_shift_m([0.0, 0.0, 0.2], jac)
+    assert up_only[0, 0] == pytest.approx(-np.cos(t) * 0.2)
+    assert up_only[0, 1] == pytest.approx(0.0, abs=1e-15)
+    # one Jacobian per point gives the same
+    per_point = tide_radar_shift_m(d, np.repeat(jac, 10, axis=0))
+    np.testing.assert_allclose(per_point, shift, atol=1e-15)
+
+
+def test_tide_shift_of_a_real_epoch_is_centimetres():
+    jac = jacobian_from_angles(196.2, 24.2)
+    d = solid_earth_tide_enu_m(DELFT_LON, DELFT_LAT, np.datetime64("2007-02-21T21:40:00"))
+    shift = tide_radar_shift_m(d, jac)
+    assert shift.shape == (1, 2)
+    assert np.abs(shift).max() < 0.4
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        (dict(lon_deg=4.0, lat_deg=95.0, epoch="2007-01-01"), "lat_deg"),
+        (dict(lon_deg=np.nan, lat_deg=52.0, epoch="2007-01-01"), "non-finite"),
+        (dict(lon_deg=4.0, lat_deg=52.0, epoch="2150-01-01"), "1901"),
+        (dict(lon_deg=4.0, lat_deg=52.0, epoch="yesterday"), "epoch"),
+        (dict(lon_deg=4.0, lat_deg=52.0, epoch=DAY[:2]), "one acquisition time"),
+        (dict(lon_deg=4.0, lat_deg=52.0, epoch="2007-01-01", method="spline"), "method"),
+    ],
+)
+def test_bad_inputs_raise_clear_errors(kwargs, message):
+    with pytest.raises(InputError, match=message):
+        solid_earth_tide_enu_m(**kwargs)
+
+
+def test_empty_input_and_bad_shapes():
+    assert solid_earth_tide_enu_m([], [], "2007-01-01").shape == (0, 3)
+    with pytest.raises(InputError, match="displacement_enu"):
+        tide_radar_shift_m(np.zeros((4, 2)), np.eye(3))
+    with pytest.raises(InputError, match="jacobian"):
+        tide_radar_shift_m(np.zeros((4, 3)), np.zeros((3, 3, 3)))
