@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pcassoc.errors import InputError
 from pcassoc.sar.corrections import (
     bistatic_azimuth_shift_s,
     ionospheric_slant_delay_m,
@@ -38,6 +39,8 @@ def test_lo_drift_polynomial_and_its_effect_on_range():
     assert 1.5 < span < 3.5
     epochs = np.array(["2004-01-01", "2006-01-01"], dtype="datetime64[ns]")
     assert lo_drift_ppm(epochs).shape == (2,)
+    with pytest.raises(InputError, match="outside ENVISAT's mission"):
+        lo_drift_ppm(np.datetime64("2020-01-01"))
 
 
 def test_troposphere_standard_values():

@@ -17,10 +17,13 @@ from __future__ import annotations
 import numpy as np
 
 from ...constants import SPEED_OF_LIGHT_M_S
+from ...errors import InputError
 
 __all__ = ["bistatic_azimuth_shift_s", "lo_drift_ppm", "lo_drift_scale"]
 
 _LO_DRIFT_EPOCH = np.datetime64("2008-01-01T00:00:00", "ns")
+_MISSION_START = np.datetime64("2002-03-01", "ns")
+_MISSION_END = np.datetime64("2012-04-30", "ns")
 _LO_DRIFT_PPM_COEFFICIENTS = (0.7037, 0.3266, -0.01481, 0.00348)
 _SECONDS_PER_YEAR = 365.25 * 86400.0
 
@@ -46,12 +49,22 @@ def bistatic_azimuth_shift_s(slant_range_m: np.ndarray) -> np.ndarray:
 def lo_drift_ppm(epoch: np.ndarray) -> np.ndarray:
     """ASAR local-oscillator drift δ in ppm at acquisition times (datetime64).
 
+    The polynomial was fitted over ENVISAT's mission; epochs outside 2002-03-01 …
+    2012-04-30 are refused rather than extrapolated (a cubic grows fast: 8.5 ppm, 7 m of
+    range, by 2020).
+
     Examples
     --------
     >>> float(lo_drift_ppm(np.datetime64("2008-01-01")))
     0.7037
     """
-    years = (np.asarray(epoch, dtype="datetime64[ns]") - _LO_DRIFT_EPOCH).astype(np.int64) * 1e-9
+    epoch = np.asarray(epoch, dtype="datetime64[ns]")
+    outside = (epoch < _MISSION_START) | (epoch > _MISSION_END)
+    if np.any(outside):
+        first = np.atleast_1d(epoch)[np.atleast_1d(outside)][0]
+        raise InputError(f"LO drift: epoch {first} lies outside ENVISAT's mission "
+                         f"({_MISSION_START} … {_MISSION_END}); the drift model does not apply")
+    years = (epoch - _LO_DRIFT_EPOCH).astype(np.int64) * 1e-9
     dy = years / _SECONDS_PER_YEAR
     c0, c1, c2, c3 = _LO_DRIFT_PPM_COEFFICIENTS
     return c0 + dy * (c1 + dy * (c2 + dy * c3))
