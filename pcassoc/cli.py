@@ -115,6 +115,55 @@ def facets(
 
 
 @app.command()
+def position(
+    product: Annotated[Path, typer.Option("--product", help="SAR product: ENVISAT .N1, "
+                                          "Sentinel-1 annotation/SAFE/zip, DORIS .res or a "
+                                          "TOML description.")],
+    ps: Annotated[Path, typer.Option("--ps", help="Scatterers in radar coordinates (CSV: "
+                                     "id, line, pixel, cross_range_m or height_m, sigma_r_m, "
+                                     "sigma_a_m, sigma_c_m).")],
+    out: Annotated[Path, typer.Option("--out", help="Output CSV (id,x,y,z,cxx..czz + radar "
+                                      "columns).")],
+    crs: Annotated[str, typer.Option("--crs", help="Output CRS (projected, metres).")] =
+        "EPSG:7415",
+    orbit: Annotated[Optional[Path], typer.Option("--orbit", help="Sentinel-1 .EOF orbit "
+                                                  "file.")] = None,
+    reference_height: Annotated[float, typer.Option("--reference-height", help="Ellipsoidal "
+                                                    "height of the reference point, m.")] = 0.0,
+    no_lo_drift: Annotated[bool, typer.Option("--no-lo-drift")] = False,
+    no_bistatic: Annotated[bool, typer.Option("--no-bistatic")] = False,
+    no_troposphere: Annotated[bool, typer.Option("--no-troposphere")] = False,
+    no_ionosphere: Annotated[bool, typer.Option("--no-ionosphere")] = False,
+    no_tide: Annotated[bool, typer.Option("--no-tide", help="No solid-earth tide.")] = False,
+    no_calibration: Annotated[bool, typer.Option("--no-calibration")] = False,
+) -> None:
+    """Position scatterers in 3-D with their error ellipsoids (the radar side).
+
+    Applies the timing corrections of the sensor profile, geocodes with cross range,
+    propagates the radar precision to a covariance and writes it in the output CRS.
+    """
+    from .export.scatterers import write_scatterers_csv
+    from .geodesy import crs_from_user_input
+    from .io.radar_ps import read_radar_ps
+    from .sar.position_table import position_scatterers
+    from .sar.positioning import Corrections
+    from .sar.products import open_product
+
+    target = crs_from_user_input(crs, "--crs")
+    corrections = Corrections(
+        lo_drift=not no_lo_drift, bistatic=not no_bistatic, troposphere=not no_troposphere,
+        ionosphere=not no_ionosphere, solid_earth_tide=not no_tide,
+        calibration=not no_calibration,
+    )
+    sar = open_product(product, orbit)
+    table = read_radar_ps(ps)
+    result = position_scatterers(sar, table, target, reference_height, corrections)
+    path = write_scatterers_csv(result, out)
+    _say(f"positioned {len(result.ids)} scatterers from {sar.sensor} {sar.first_line_time}")
+    _say(f"wrote {path}")
+
+
+@app.command()
 def run(
     pipeline: Annotated[Path, typer.Argument(help="Pipeline TOML file (see pipelines/).")],
 ) -> None:

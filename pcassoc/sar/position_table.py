@@ -1,0 +1,76 @@
+"""``pcassoc position``: a radar-coordinate PS table to positions and covariances in a CRS.
+
+For each scatterer: the correction chain (:mod:`pcassoc.sar.positioning`) gives its ECEF
+position; its radar precision (σ_r, σ_a, σ_c) becomes a 3-D covariance through the
+geometric Jacobian (:mod:`pcassoc.sar.covariance`); both go to the output CRS with plate
+motion and the Jacobian of the frame change (:mod:`pcassoc.geodesy.frames`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pyproj
+
+from ..geodesy.ecef import ecef_to_geodetic
+from ..geodesy.enu import enu_rotation
+from ..geodesy.frames import ecef_to_crs
+from ..geodesy.plate import epoch_year
+from ..io.radar_ps import RadarScatterers
+from .covariance import jacobian_from_geometry, radar_covariance
+from .positioning import Corrections, radar_to_ecef
+from .product import SarProduct
+
+__all__ = ["PositionedScatterers", "position_scatterers"]
+
+
+@dataclass(frozen=True)
+class PositionedScatterers:
+    """Scatterers in a CRS: ``xyz`` (N, 3) m, ``cov`` (N, 3, 3) m², with radar columns."""
+
+    ids: list[str]
+    xyz: np.ndarray
+    cov: np.ndarray
+    crs: pyproj.CRS
+    line: np.ndarray
+    pixel: np.ndarray
+    azimuth_time: np.ndarray
+    slant_range_m: np.ndarray
+    range_shift_m: dict
+    azimuth_shift_m: dict
+    extra: dict
+
+
+def position_scatterers(
+    product: SarProduct,
+    scatterers: RadarScatterers,
+    crs: pyproj.CRS,
+    reference_height_m: float = 0.0,
+    corrections: Corrections = Corrections(),
+) -> PositionedScatterers:
+    """Position every scatterer of a radar table in ``crs`` (see the module doc)."""
+    if scatterers.line is not None:
+        line, pixel = scatterers.line, scatterers.pixel
+    else:
+        line = product.time_to_line(scatterers.azimuth_time)
+        pixel = product.range_to_pixel(scatterers.slant_range_m)
+    if scatterers.cross_range_m is not None:
+        cross, reference = scatterers.cross_range_m, reference_height_m
+    else:  # heights given: each scatterer on its own height, no cross-range turn
+        cross, reference = np.zeros(len(line)), scatterers.height_m
+    positions = radar_to_ecef(product, line, pixel, cross, reference, corrections)
+    jac_enu = jacobian_from_geometry(product.orbit, positions.azimuth_time_s, positions.xyz_ecef)
+    cov_enu = radar_covariance(scatterers.sigma_r_m, scatterers.sigma_a_m, scatterers.sigma_c_m,
+                               jac_enu)
+    lon, lat, _ = ecef_to_geodetic(positions.xyz_ecef)
+    rotation = enu_rotation(lon, lat)
+    cov_ecef = np.swapaxes(rotation, 1, 2) @ cov_enu @ rotation
+    xyz, cov = ecef_to_crs(positions.xyz_ecef, cov_ecef, crs,
+                           float(epoch_year(product.first_line_time)))
+    return PositionedScatterers(
+        ids=scatterers.ids, xyz=xyz, cov=cov, crs=crs, line=line, pixel=pixel,
+        azimuth_time=product.orbit.datetimes(positions.azimuth_time_s),
+        slant_range_m=positions.slant_range_m, range_shift_m=positions.range_shift_m,
+        azimuth_shift_m=positions.azimuth_shift_m, extra=scatterers.extra,
+    )
