@@ -33,5 +33,9 @@ class ProductError(InputError):
     """A SAR product, annotation or orbit file is missing, unreadable or incomplete."""
 
 
+class MissingDependencyError(PcassocError, ImportError):
+    """An optional package a requested step needs is not installed (the message says how)."""
+
+
 class ConvergenceError(PcassocError, ArithmeticError):
     """An iterative solver did not converge."""

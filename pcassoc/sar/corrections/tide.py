@@ -45,7 +45,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ...errors import InputError
+from ...errors import InputError, MissingDependencyError
 
 __all__ = [
     "GRID_ROUTE_MIN_POINTS",
@@ -186,9 +186,9 @@ def _solid_grid() -> Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]]:
     try:
         from pysolid.solid import solid_grid
     except ImportError as error:
-        raise ImportError(
+        raise MissingDependencyError(
             "the solid-earth tide needs pysolid (GPL-3.0-or-later) with its compiled "
-            f"solid.for: install it with `pip install pcassoc[tide]` (pysolid, GPL-3.0) ({error})"
+            f"solid.for: install it with `pip install pcassoc[tide]`, or pass --no-tide ({error})"
         ) from None
     return solid_grid
 
