@@ -164,6 +164,43 @@ def position(
 
 
 @app.command()
+def calibrate(
+    reflectors: Annotated[Path, typer.Option("--reflectors", help="Surveyed corner "
+                                             "reflectors (CSV: cr_id, lon, lat, h; ETRF2000).")],
+    peaks: Annotated[Path, typer.Option("--peaks", help="Measured peaks (CSV: product, cr_id, "
+                                        "line, pixel; product paths relative to the table).")],
+    out: Annotated[Path, typer.Option("--out", help="Per-peak differences (CSV).")],
+    frame: Annotated[str, typer.Option("--frame", help="Frame of the surveyed coordinates.")] =
+        "ETRF2000",
+    no_tide: Annotated[bool, typer.Option("--no-tide", help="No solid-earth tide.")] = False,
+) -> None:
+    """Estimate the calibration offsets a_cal, r_cal from corner reflectors (eqs. 3-6)."""
+    from .export.atomic import atomic_write_text
+    from .io.corner_reflectors import read_cr_peaks, read_reflectors
+    from .sar.calibration import estimate_calibration
+    from .sar.positioning import Corrections
+    from .sar.products import open_product
+
+    surveyed = read_reflectors(reflectors)
+    measured = read_cr_peaks(peaks)
+    paths = sorted({p for p, _, _, _ in measured})
+    products = [open_product(p) for p in paths]
+    index = {p: i for i, p in enumerate(paths)}
+    result = estimate_calibration(
+        products, surveyed, [(index[p], cr, line, pixel) for p, cr, line, pixel in measured],
+        Corrections(solid_earth_tide=not no_tide), frame,
+    )
+    lines = ["epoch,cr_id,azimuth_difference_m,range_difference_m"]
+    for epoch, cr, da, dr in zip(*(result.table[k] for k in ("epoch", "cr_id",
+                                                             "azimuth_difference_m",
+                                                             "range_difference_m"))):
+        lines.append(f"{epoch},{cr},{da:.4f},{dr:.4f}")
+    atomic_write_text(out, "\n".join(lines) + "\n")
+    _say(result.summary())
+    _say(f"wrote {out}")
+
+
+@app.command()
 def run(
     pipeline: Annotated[Path, typer.Argument(help="Pipeline TOML file (see pipelines/).")],
 ) -> None:

@@ -42,7 +42,7 @@ from .cross_range_geocoding import geocode_with_cross_range
 from .product import SarProduct
 from .sensors import SensorProfile, sensor_profile
 
-__all__ = ["Corrections", "Positions", "radar_to_ecef"]
+__all__ = ["Corrections", "Positions", "ground_speed_m_s", "radar_to_ecef"]
 
 
 @dataclass(frozen=True)
@@ -81,7 +81,9 @@ class Positions:
     azimuth_shift_m: dict = field(default_factory=dict)
 
 
-def _ground_speed(product: SarProduct, t: np.ndarray, xyz: np.ndarray) -> np.ndarray:
+def ground_speed_m_s(product: SarProduct, t: np.ndarray, xyz: np.ndarray) -> np.ndarray:
+    """(N,) speed of the beam footprint over targets ``xyz`` seen at times ``t``, m/s:
+    the orbit speed scaled by target radius over orbit radius."""
     position, velocity = product.orbit.interpolate(t)
     return np.linalg.norm(velocity, axis=1) * np.linalg.norm(xyz, axis=1) / np.linalg.norm(
         position, axis=1)
@@ -138,7 +140,7 @@ def radar_to_ecef(
     # a first position for the angles the remaining corrections depend on
     xyz = geocode_with_cross_range(orbit, t, r, cross_range_m, reference_height_m,
                                    product.look_side)
-    ground_speed = _ground_speed(product, t, xyz)
+    ground_speed = ground_speed_m_s(product, t, xyz)
     if "bistatic" in azimuth_shift:
         azimuth_shift["bistatic"] = azimuth_shift["bistatic"] * ground_speed
     lon, lat, height = ecef_to_geodetic(xyz)
