@@ -1,0 +1,902 @@
+"""Simulate the paper's ENVISAT ASAR experiment over the Delft sample scene.
+
+Dheenathayalan, Small & Hanssen (2018) used 44 ASAR IMS IS2 descending images
+(2003-11 … 2008-06, master 2007-02-21, incidence 24.2°, heading 196.2°), five trihedral
+corner reflectors (CRs) with surveyed ETRS89 positions, and six persistent scatterers (PS)
+on a church in Delft with SCR 13–19 dB.  This script builds a simulated version of it
+over the sample scene of ``samples/make_delft.py`` (RD New + NAP, RD x 84 400–84 560,
+y 447 350–447 510)::
+
+    python samples/make_asar_experiment.py samples/asar_delft
+
+writes
+
+=============================  =========================================================
+``products/asar_YYYYMMDD.toml`` 44 products in the TOML format of
+                               :mod:`pcassoc.sar.products.toml_product`
+``corner_reflectors.csv``      ``cr_id, lon, lat, h, frame`` (ETRS89 as ETRF2000)
+``cr_peaks.csv``               ``epoch, product, cr_id, line, pixel`` (measured peaks)
+``ps_master_radar.csv``        church PS in the master, format of :mod:`pcassoc.io.radar_ps`
+                               plus ``truth_facet``, ``scr_db``, ``reference_height_m``
+``truth.json``                 offsets, noise, delays, baselines, geometry, true values
+=============================  =========================================================
+
+Import it (``samples/`` is on ``sys.path`` in the tests) for :func:`simulate_experiment`
+and :func:`write_experiment`.  Everything is drawn from ``numpy.random.default_rng([seed,
+k])`` streams, so one seed gives identical files.
+
+Orbit
+-----
+Per epoch a circular Keplerian orbit (radius 7.16e6 m, GM 3.986004418e14 m³/s²) in
+inertial space, turned into ECEF by the Earth's rotation (7.2921150e-5 rad/s), with state
+vectors (ECEF position and velocity) every 5 s over ±80 s around the scene time.  The
+master orbit is solved (inclination, node, argument of latitude) so that the scene centre
+is seen right-looking at zero Doppler at the scene time with incidence 24.2° and heading
+196.2°, both *at the target* as :func:`pcassoc.sar.covariance.look_angles` measures them.
+That needs an inclination of ≈ 100.7°: with ENVISAT's real 98.55° the along-track
+direction at the target points to ≈ 192.6° (meridian convergence over the ≈ 330 km
+between nadir and target, plus Earth rotation), and 196.2° is then the heading at nadir.
+Pass ``inclination_deg=98.55`` to get that variant (then only the incidence is solved
+for).  Each other epoch's orbit is the master's shifted by a perpendicular baseline drawn
+uniformly within ±600 m (a radial change of the orbit radius plus a tilt of the orbit plane
+about the velocity), still an exact Keplerian orbit: no orbit error.
+
+Measured peaks: the forward model of ``radar_to_ecef``
+-------------------------------------------------------
+For every CR and epoch (product P, epoch = ``P.first_line_time``, as ``radar_to_ecef``
+uses it):
+
+1. surveyed ETRF2000 (lon, lat, h) → ECEF → ITRF2014 at the epoch
+   (``itrf_to_etrf`` with source and target swapped);
+2. plus the solid-earth tide displacement at the epoch
+   (``solid_earth_tide_enu_m``, ENU → ECEF with ``enu_rotation``): where the CR *is*;
+3. ``geo2rdr`` → zero-Doppler time t_zd and range r_geo;
+4. the inverse of each step of ``radar_to_ecef``, in reverse order:
+
+   - calibration: r₁ = r_geo − r_cal, t₁ = t_zd − a_cal / v_ground, with v_ground and all
+     other angles taken, as in ``radar_to_ecef``, at the *first position* (the point at
+     cross range 0 on the reference height seen at (t₁, r₁)); a fixed-point iteration
+     makes that exact;
+   - the solid-earth tide is not inverted: step 2 put it into (t_zd, r_geo) physically,
+     and ``radar_to_ecef`` removes it to first order (d · r̂, d · â / v_ground).  What
+     remains: < 0.01 mm in range, and in azimuth −0.65 % of the tide's along-track shift
+     (≤ 0.5 mm here), because the footprint speed |V| |X| / |S| that converts it to time
+     is not exactly the zero-Doppler rate (|V|² − (X − S) · A) / |V| of geo2rdr;
+   - path delay: r₁ += the epoch's tropospheric delay *deviation* (a zenith wet-delay
+     variation, σ 2 cm, mapped by 1 / cos θ).  ``radar_to_ecef`` never removes it (in
+     deviation mode it applies no delay; in full mode only the standard-atmosphere
+     model), so it stays in the recovered ranges as epoch-to-epoch range scatter, as
+     on real data.  For epochs before 2003-12-12 (full mode) the full Saastamoinen
+     (standard atmosphere) + ionosphere (TEC 10 TECU) delay is added too, computed with
+     the same functions and at the same first position as ``radar_to_ecef`` does, so it
+     is removed exactly;
+   - bistatic: t_annotated = t₁ + r₁ / c;
+   - LO drift: pixel = range_to_pixel(r₁ / (1 + δ)), line = (t_annotated − t₀) /
+     (Δt (1 + δ));
+
+5. Gaussian peak noise, σ = 0.02 pixel in line and pixel.
+
+So ``radar_to_ecef(P, line, pixel, 0, h_CR)`` with all corrections recovers the tide-free
+ITRF position up to the noise and the delay deviation, and with ``calibration=False`` the
+recovered (t, r) differ from geo2rdr of that position by (−a_cal / v_ground, −r_cal)
+(+ the deviation in range).  ``truth.json`` records every noise draw and deviation.
+
+PS on the church
+----------------
+Six points on church facets of ``samples/delft/truth.json`` (RD New + NAP → ETRS89
+EPSG:4937 with pyproj and the NSGI grids), SCR drawn in 13–19 dB, positioned in the
+master only by the same forward model, with cross range relative to the ground height at
+the church (NAP → ellipsoidal).  Line and pixel get noise of σ = ``peak_position_sigma_px``
+(SCR); the cross range gets noise of σ_c from ``cross_range_sigma_m`` (B⊥ 450 m,
+σ_ε⊥ 0.15 m, σ_H,R 0.05 m).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import math
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+#: Seed of the committed sample: the master date.
+DEFAULT_SEED = 20070221
+
+# --- constants of the simulation ------------------------------------------------------
+GM_M3_S2 = 3.986004418e14
+EARTH_ROTATION_RAD_S = 7.2921150e-5
+ORBIT_RADIUS_M = 7.16e6
+INCIDENCE_DEG = 24.2
+HEADING_DEG = 196.2
+SENSOR = "ENVISAT-ASAR"
+LINE_INTERVAL_S = 6.05174631e-4
+RANGE_SAMPLING_RATE_HZ = 19.20768e6
+WAVELENGTH_M = 0.056236
+SCENE_LINE = 15000
+SCENE_PIXEL = 2500
+N_LINES = 30000
+N_PIXELS = 5000
+STATE_VECTOR_STEP_S = 5.0
+STATE_VECTOR_HALF_SPAN_S = 80.0
+#: Time of day (UTC) of the scene centre: a morning descending pass.
+SCENE_TIME_OF_DAY = "10:00:40"
+MASTER_DATE = "2007-02-21"
+REPEAT_DAYS = 35
+FIRST_DATE, LAST_DATE = "2003-11-01", "2008-06-30"
+N_EPOCHS = 44
+MAX_BASELINE_M = 600.0
+CR_PEAK_NOISE_PX = 0.02
+ZENITH_DELAY_DEVIATION_SIGMA_M = 0.02
+ZENITH_DELAY_DEVIATION_MAX_M = 0.06
+TEC_TECU = 10.0
+PS_SCR_DB_RANGE = (13.0, 19.0)
+PS_BASELINE_M = 450.0
+PS_BASELINE_SIGMA_M = 0.15
+PS_REFERENCE_HEIGHT_SIGMA_M = 0.05
+#: Scene centre, RD New + NAP (x, y, NAP height of the ground there).
+SCENE_CENTRE_RD = (84480.0, 447430.0, 0.55)
+#: Church centre (RD x, y) where the reference (ground) height is taken.
+CHURCH_CENTRE_RD = (84462.5, 447449.0)
+
+#: The corner reflectors: id, RD x, y (m), NAP height of the phase centre (m); 0.6–2.3 km
+#: from the scene centre, on both sides in range and azimuth.
+CORNER_REFLECTORS_RD = (
+    ("CR1", 83620.0, 446910.0, 0.81),
+    ("CR2", 85310.0, 447020.0, 0.64),
+    ("CR3", 84150.0, 448290.0, 1.12),
+    ("CR4", 85060.0, 448120.0, 0.93),
+    ("CR5", 84930.0, 446380.0, 0.72),
+)
+
+#: The PS: id, facet id in samples/delft/truth.json, and the point (RD x, y; NAP z, or
+#: None for a roof point, whose z follows from the facet's plane).
+CHURCH_PS = (
+    ("PS1", 13, (84442.1667, 447449.0, None)),   # tower roof, east face
+    ("PS2", 9, (84444.0, 447449.0, 32.0)),       # tower east facade, above the nave roof
+    ("PS3", 2, (84485.0, 447449.0, 12.0)),       # nave east gable wall
+    ("PS4", 6, (84470.0, 447444.5, None)),       # nave roof, south side
+    ("PS5", 1, (84462.0, 447440.0, 8.0)),        # nave south facade
+    ("PS6", 7, (84465.0, 447453.5, None)),       # nave roof, north side
+)
+
+_DELFT_TRUTH = Path(__file__).resolve().parent / "delft" / "truth.json"
+
+
+@dataclass
+class Experiment:
+    """A simulated experiment: file contents plus the objects they describe.
+
+    Attributes
+    ----------
+    seed : int
+    products : dict of str to str
+        TOML text of each product, keyed by its relative path ``products/asar_….toml``.
+    sar_products : list of SarProduct
+        The products as :func:`read_toml_product` reads those texts (epoch order).
+    epochs : list of str
+        Dates (YYYY-MM-DD), epoch order.
+    reflectors : dict of str to (lon, lat, h)
+        Surveyed CR positions, ETRF2000, degrees and ellipsoidal metres.
+    cr_peaks : list of dict
+        Rows of ``cr_peaks.csv`` (epoch, product, cr_id, line, pixel).
+    ps_rows : list of dict
+        Rows of ``ps_master_radar.csv``.
+    truth : dict
+        Content of ``truth.json``.
+    """
+
+    seed: int
+    products: dict[str, str]
+    sar_products: list[Any]
+    epochs: list[str]
+    reflectors: dict[str, tuple[float, float, float]]
+    cr_peaks: list[dict[str, Any]]
+    ps_rows: list[dict[str, Any]]
+    truth: dict[str, Any] = field(default_factory=dict)
+
+
+# --------------------------------------------------------------------------- orbit
+
+
+@dataclass(frozen=True)
+class CircularOrbit:
+    """A circular Keplerian orbit; time in seconds from the scene time t_c, at which the
+    inertial frame coincides with ECEF (the node longitude is the ECEF one at t_c)."""
+
+    radius_m: float
+    inclination_rad: float
+    node_rad: float
+    latitude_argument_rad: float  # at t = 0
+
+    @property
+    def mean_motion(self) -> float:
+        return math.sqrt(GM_M3_S2 / self.radius_m**3)
+
+    def plane(self) -> tuple[np.ndarray, np.ndarray]:
+        i, node = self.inclination_rad, self.node_rad
+        p = np.array([math.cos(node), math.sin(node), 0.0])
+        q = np.array([-math.cos(i) * math.sin(node), math.cos(i) * math.cos(node), math.sin(i)])
+        return p, q
+
+    def inertial(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        p, q = self.plane()
+        n = self.mean_motion
+        u = self.latitude_argument_rad + n * t
+        position = self.radius_m * (np.cos(u)[:, None] * p + np.sin(u)[:, None] * q)
+        velocity = self.radius_m * n * (-np.sin(u)[:, None] * p + np.cos(u)[:, None] * q)
+        return position, velocity
+
+    def ecef(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """ECEF position and velocity (N, 3) at times t (s from t_c)."""
+        t = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        position, velocity = self.inertial(t)
+        omega = np.array([0.0, 0.0, EARTH_ROTATION_RAD_S])
+        relative = velocity - np.cross(omega, position)
+        theta = EARTH_ROTATION_RAD_S * t
+        c, s = np.cos(theta), np.sin(theta)
+
+        def rotate(v: np.ndarray) -> np.ndarray:  # Rz(-theta): inertial -> ECEF
+            return np.column_stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1],
+                                    v[:, 2]])
+
+        return rotate(position), rotate(relative)
+
+    def with_baseline(self, radial_m: float, cross_track_m: float) -> CircularOrbit:
+        """The orbit with its radius changed by ``radial_m`` and its plane tilted about the
+        velocity at t = 0 so the satellite moves ``cross_track_m`` along the orbit normal."""
+        p, q = self.plane()
+        u0 = self.latitude_argument_rad
+        s_hat = math.cos(u0) * p + math.sin(u0) * q
+        v_hat = -math.sin(u0) * p + math.cos(u0) * q
+        angle = -cross_track_m / self.radius_m  # v × s = −normal
+        rot = _rotation_matrix(v_hat, angle)
+        p2, q2 = rot @ p, rot @ q
+        normal = np.cross(p2, q2)
+        inclination = math.acos(max(-1.0, min(1.0, normal[2])))
+        node = math.atan2(normal[0], -normal[1])
+        p_node = np.array([math.cos(node), math.sin(node), 0.0])
+        s2 = rot @ s_hat
+        u2 = math.atan2(float(s2 @ np.cross(normal, p_node)), float(s2 @ p_node))
+        return CircularOrbit(self.radius_m + radial_m, inclination, node, u2)
+
+
+def _rotation_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
+    a = axis / np.linalg.norm(axis)
+    k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
+
+
+def _angles_at(target: np.ndarray, lon: float, lat: float, position: np.ndarray,
+               velocity: np.ndarray) -> tuple[float, float, float, float]:
+    """Heading, incidence (deg; as covariance.look_angles defines them), along-track
+    distance to zero Doppler (m) and the right/left sign of a target seen from a state."""
+    from pcassoc.geodesy.enu import enu_rotation
+
+    los = target - position
+    los = los / np.linalg.norm(los)
+    along = velocity - (velocity @ los) * los
+    along = along / np.linalg.norm(along)
+    rotation = enu_rotation(lon, lat)[0]
+    a, line = rotation @ along, rotation @ los
+    heading = math.degrees(math.atan2(a[0], a[1])) % 360.0
+    incidence = math.degrees(math.acos(max(-1.0, min(1.0, -line[2]))))
+    doppler_m = float((target - position) @ velocity / np.linalg.norm(velocity))
+    side = float(np.sign(np.cross(velocity, position) @ (target - position)))  # +1: right
+    return heading, incidence, doppler_m, side
+
+
+def design_master_orbit(target_ecef: np.ndarray, lon: float, lat: float,
+                        inclination_deg: float | None = None) -> CircularOrbit:
+    """The circular orbit that sees the target at t = 0, zero Doppler, right-looking,
+    with incidence 24.2° and (when the inclination is free) heading 196.2° at the target."""
+    from scipy.optimize import fsolve
+
+    def orbit_of(params: np.ndarray) -> CircularOrbit:
+        if inclination_deg is None:
+            inc, node, u0 = np.radians(params)
+        else:
+            inc = math.radians(inclination_deg)
+            node, u0 = np.radians(params)
+        return CircularOrbit(ORBIT_RADIUS_M, float(inc), float(node), float(u0))
+
+    def residual(params: np.ndarray) -> list[float]:
+        position, velocity = orbit_of(params).ecef(0.0)
+        heading, incidence, doppler_m, _ = _angles_at(target_ecef, lon, lat, position[0],
+                                                      velocity[0])
+        out = [incidence - INCIDENCE_DEG, doppler_m / 1000.0]
+        if inclination_deg is None:
+            out.insert(0, heading - HEADING_DEG)
+        return out
+
+    # start: the satellite ≈ 330 km east-south-east of the target on a descending pass
+    start = [100.7, 175.2, 127.8] if inclination_deg is None else [178.1, 128.1]
+    solution, info, status, message = fsolve(residual, start, xtol=1e-13, full_output=True)
+    if status != 1 or max(abs(np.asarray(residual(solution)))) > 1e-9:
+        raise RuntimeError(f"orbit design did not converge: {message}")
+    orbit = orbit_of(solution)
+    position, velocity = orbit.ecef(0.0)
+    if _angles_at(target_ecef, lon, lat, position[0], velocity[0])[3] <= 0:
+        raise RuntimeError("orbit design: the target is not on the right")
+    if velocity[0][2] >= 0:
+        raise RuntimeError("orbit design: not a descending pass")
+    return orbit
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _rd_to_etrs89(x: np.ndarray, y: np.ndarray, z: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """RD New + NAP (EPSG:7415) → ETRS89 geographic 3D (EPSG:4937), RDNAPTRANS grids."""
+    import pyproj
+
+    from pcassoc.geodesy.crs import transformer  # installs the NSGI grids on import
+
+    t = transformer(pyproj.CRS.from_epsg(7415), pyproj.CRS.from_epsg(4937))
+    lon, lat, h = t.transform(np.asarray(x, float), np.asarray(y, float), np.asarray(z, float))
+    return np.atleast_1d(lon), np.atleast_1d(lat), np.atleast_1d(h)
+
+
+def _epoch_dates(rng: np.random.Generator) -> list[np.datetime64]:
+    master = np.datetime64(MASTER_DATE, "D")
+    first, last = np.datetime64(FIRST_DATE, "D"), np.datetime64(LAST_DATE, "D")
+    k_min = -int((master - first).astype(int) // REPEAT_DAYS)
+    k_max = int((last - master).astype(int) // REPEAT_DAYS)
+    slots = np.arange(k_min, k_max + 1)
+    keep_always = {int(slots[0]), int(slots[1]), 0, int(slots[-1])}
+    optional = np.array([k for k in slots if int(k) not in keep_always])
+    n_drop = len(slots) - N_EPOCHS
+    dropped = set(rng.choice(optional, size=n_drop, replace=False).tolist()) if n_drop else set()
+    return [master + np.timedelta64(int(k) * REPEAT_DAYS, "D") for k in slots
+            if int(k) not in dropped]
+
+
+def _iso(t: np.datetime64) -> str:
+    return str(np.datetime_as_string(np.datetime64(t, "ns"), unit="ns"))
+
+
+def _product_toml(first_line_time: np.datetime64, near_range_time_s: float, heading_deg: float,
+                  times: np.ndarray, positions: np.ndarray, velocities: np.ndarray,
+                  date: str, baseline_m: float) -> str:
+    out = io.StringIO()
+    out.write(f"# Simulated ENVISAT ASAR IMS IS2 descending over Delft, {date}\n")
+    out.write(f"# (samples/make_asar_experiment.py; perpendicular baseline {baseline_m:+.1f} m "
+              "to the master)\n")
+    out.write(f'sensor = "{SENSOR}"\n')
+    out.write(f'first_line_time = "{_iso(first_line_time)}"\n')
+    out.write(f"line_interval_s = {LINE_INTERVAL_S!r}\n")
+    out.write(f"near_range_time_s = {near_range_time_s!r}\n")
+    out.write(f"range_sampling_rate_hz = {RANGE_SAMPLING_RATE_HZ!r}\n")
+    out.write(f"wavelength_m = {WAVELENGTH_M!r}\n")
+    out.write('look_side = "right"\n')
+    out.write(f"heading_deg = {heading_deg:.3f}\n")
+    out.write(f"n_lines = {N_LINES}\n")
+    out.write(f"n_pixels = {N_PIXELS}\n")
+    for t, p, v in zip(times, positions, velocities, strict=True):
+        out.write("\n[[state_vectors]]\n")
+        out.write(f'time = "{_iso(t)}"\n')
+        out.write(f"position_m = [{p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f}]\n")
+        out.write(f"velocity_m_s = [{v[0]:.7f}, {v[1]:.7f}, {v[2]:.7f}]\n")
+    return out.getvalue()
+
+
+def _read_products(texts: dict[str, str]) -> list[Any]:
+    """The products exactly as ``read_toml_product`` reads the texts."""
+    from pcassoc.sar.products.toml_product import read_toml_product
+
+    products = []
+    with tempfile.TemporaryDirectory() as folder:
+        for name, text in texts.items():
+            path = Path(folder) / Path(name).name
+            path.write_text(text)
+            products.append(read_toml_product(path))
+    return products
+
+
+def _ground_speed(product: Any, t: np.ndarray, xyz: np.ndarray) -> np.ndarray:
+    from pcassoc.sar.positioning import ground_speed_m_s
+
+    return ground_speed_m_s(product, t, xyz)
+
+
+def surveyed_to_itrf(product: Any, lon: np.ndarray, lat: np.ndarray, h: np.ndarray,
+                     frame: str = "ETRF2000") -> np.ndarray:
+    """ECEF (ITRF2014 at the product's epoch) of surveyed plate-fixed coordinates."""
+    from pcassoc.geodesy.ecef import geodetic_to_ecef
+    from pcassoc.geodesy.plate import epoch_year, itrf_to_etrf
+
+    surveyed = geodetic_to_ecef(lon, lat, h)
+    return itrf_to_etrf(surveyed, float(epoch_year(product.first_line_time)), source=frame,
+                        target="ITRF2014")
+
+
+def tide_ecef(product: Any, xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Solid-earth tide displacement (ECEF, and ENU) of points at the product's epoch."""
+    from pcassoc.geodesy.ecef import ecef_to_geodetic
+    from pcassoc.geodesy.enu import enu_rotation
+    from pcassoc.sar.corrections import solid_earth_tide_enu_m
+
+    lon, lat, _ = ecef_to_geodetic(xyz)
+    enu = solid_earth_tide_enu_m(lon, lat, product.first_line_time)
+    return np.einsum("nji,nj->ni", enu_rotation(lon, lat), enu), enu
+
+
+@dataclass(frozen=True)
+class ForwardPeak:
+    """Noise-free annotated peak of targets and the pieces of its forward model."""
+
+    line: np.ndarray
+    pixel: np.ndarray
+    zero_doppler_s: np.ndarray
+    geometric_range_m: np.ndarray
+    ground_speed_m_s: np.ndarray
+    incidence_deg: np.ndarray
+    model_delay_m: np.ndarray       # full mode: what radar_to_ecef removes
+    delay_deviation_m: np.ndarray   # slant, never removed
+
+
+def forward_peaks(product: Any, xyz_actual: np.ndarray, cross_range_m: np.ndarray,
+                  reference_height_m: np.ndarray, zenith_deviation_m: float,
+                  tec_tecu: float = TEC_TECU) -> ForwardPeak:
+    """Annotated (line, pixel) of targets at ECEF ``xyz_actual`` (where they are at the
+    epoch, tide included): the exact inverse of ``radar_to_ecef``'s chain with all
+    corrections on (see the module doc)."""
+    from pcassoc.constants import SPEED_OF_LIGHT_M_S
+    from pcassoc.geodesy.ecef import ecef_to_geodetic
+    from pcassoc.sar.corrections import (
+        bistatic_azimuth_shift_s,
+        ionospheric_slant_delay_m,
+        lo_drift_scale,
+        tropospheric_slant_delay_m,
+    )
+    from pcassoc.sar.covariance import look_angles
+    from pcassoc.sar.cross_range_geocoding import geocode_with_cross_range
+    from pcassoc.sar.geocoding import geo2rdr
+    from pcassoc.sar.sensors import sensor_profile
+
+    profile = sensor_profile(product.sensor)
+    orbit = product.orbit
+    epoch = product.first_line_time
+    t_zd, r_geo = geo2rdr(orbit, xyz_actual)
+    n = len(t_zd)
+    cross = np.broadcast_to(np.asarray(cross_range_m, float), (n,)).copy()
+    reference = np.broadcast_to(np.asarray(reference_height_m, float), (n,)).copy()
+    full = profile.correction_mode(epoch) == "full"
+    frequency = SPEED_OF_LIGHT_M_S / product.wavelength_m
+    t1, r1 = t_zd.copy(), r_geo.copy()
+    for _ in range(20):
+        xyz1 = geocode_with_cross_range(orbit, t1, r1, cross, reference, product.look_side)
+        speed = _ground_speed(product, t1, xyz1)
+        _, lat, height = ecef_to_geodetic(xyz1)
+        _, incidence = look_angles(orbit, t1, xyz1)
+        deviation = zenith_deviation_m / np.cos(np.radians(incidence))
+        model = np.zeros(n)
+        if full:
+            model = (tropospheric_slant_delay_m(incidence, lat, height)
+                     + ionospheric_slant_delay_m(incidence, frequency, tec_tecu))
+        r_new = r_geo - profile.range_calibration_m + model + deviation
+        t_new = t_zd - profile.azimuth_calibration_m / speed
+        change = max(np.abs(r_new - r1).max(), np.abs(t_new - t1).max() * 7e3)
+        t1, r1 = t_new, r_new
+        if change < 1e-9:
+            break
+    else:  # pragma: no cover - converges in 3-4 steps
+        raise RuntimeError("forward model: the fixed point did not converge")
+    scale = float(lo_drift_scale(epoch)) if profile.lo_drift else 1.0
+    t_annotated = t1 + (bistatic_azimuth_shift_s(r1) if profile.bistatic_azimuth else 0.0)
+    t0 = float(orbit.seconds(epoch))
+    line = (t_annotated - t0) / (product.line_interval_s * scale)
+    pixel = product.range_to_pixel(r1 / scale)
+    return ForwardPeak(line, pixel, t_zd, r_geo, speed, incidence, model, deviation)
+
+
+def cross_range_of(product: Any, xyz: np.ndarray, reference_height_m: float) -> np.ndarray:
+    """Cross range (m, positive up) of points relative to the reference height, such that
+    ``geocode_with_cross_range`` at their zero-Doppler (t, r) returns them."""
+    from pcassoc.sar.geocoding import geo2rdr, rdr2geo
+
+    orbit = product.orbit
+    t, r = geo2rdr(orbit, xyz)
+    at_reference = rdr2geo(orbit, t, r, reference_height_m, product.look_side)
+    position, velocity = orbit.interpolate(t)
+    axis = velocity / np.linalg.norm(velocity, axis=1)[:, None]
+    los_ref, los = at_reference - position, xyz - position
+    angle = np.arctan2(np.einsum("ij,ij->i", axis, np.cross(los_ref, los)),
+                       np.einsum("ij,ij->i", los_ref, los))
+    up = at_reference / np.linalg.norm(at_reference, axis=1)[:, None]
+    lift = np.sign(np.einsum("ij,ij->i", np.cross(axis, los_ref), up))
+    return lift * angle * r
+
+
+# --------------------------------------------------------------------------- simulation
+
+
+def _church_points() -> tuple[list[str], list[int], np.ndarray]:
+    truth = json.loads(_DELFT_TRUTH.read_text())
+    facets = {f["facet_id"]: f for f in truth["facets"]}
+    ids, facet_ids, points = [], [], []
+    for ps_id, facet_id, (x, y, z) in CHURCH_PS:
+        facet = facets[facet_id]
+        if facet["object_id"] != 0:
+            raise RuntimeError(f"{ps_id}: facet {facet_id} is not on the church")
+        normal = np.asarray(facet["normal"], float)
+        if z is None:
+            z = -(normal[0] * x + normal[1] * y + facet["offset_m"]) / normal[2]
+        point = np.array([x, y, z])
+        if abs(normal @ point + facet["offset_m"]) > 1e-3:
+            raise RuntimeError(f"{ps_id}: point is not on facet {facet_id}")
+        ids.append(ps_id)
+        facet_ids.append(facet_id)
+        points.append(point)
+    return ids, facet_ids, np.array(points)
+
+
+def _ground_nap(x: float, y: float) -> float:
+    truth = json.loads(_DELFT_TRUTH.read_text())
+    ground = next(f for f in truth["facets"] if f["surface"] == "ground")
+    n = np.asarray(ground["normal"], float)
+    return float(-(n[0] * x + n[1] * y + ground["offset_m"]) / n[2])
+
+
+def simulate_experiment(seed: int = DEFAULT_SEED, *, peak_noise_px: float = CR_PEAK_NOISE_PX,
+                        zenith_delay_sigma_m: float = ZENITH_DELAY_DEVIATION_SIGMA_M,
+                        inclination_deg: float | None = None) -> Experiment:
+    """Simulate the experiment (see the module doc); deterministic for a seed.
+
+    Parameters
+    ----------
+    seed : int
+    peak_noise_px : float
+        1-sigma Gaussian noise of the CR peaks, pixels (line and pixel).
+    zenith_delay_sigma_m : float
+        1-sigma of the epoch-specific zenith delay deviation (clipped at ±6 cm).
+    inclination_deg : float, optional
+        Fix the inclination (e.g. ENVISAT's 98.55°); the heading at the scene then follows.
+        Default: solved so that the heading at the scene is 196.2°.
+    """
+    from pcassoc.constants import SPEED_OF_LIGHT_M_S
+    from pcassoc.geodesy.ecef import ecef_to_geodetic, geodetic_to_ecef
+    from pcassoc.geodesy.plate import epoch_year
+    from pcassoc.sar.corrections import lo_drift_ppm
+    from pcassoc.sar.covariance import look_angles
+    from pcassoc.sar.cross_range import cross_range_sigma_m, phase_sigma_rad, scr_from_db
+    from pcassoc.sar.geocoding import geo2rdr
+    from pcassoc.sar.peak import peak_position_sigma_px
+    from pcassoc.sar.sensors import sensor_profile
+
+    rng_epochs = np.random.default_rng([seed, 0])
+    rng_baseline = np.random.default_rng([seed, 1])
+    rng_delay = np.random.default_rng([seed, 2])
+    rng_cr_noise = np.random.default_rng([seed, 3])
+    rng_ps = np.random.default_rng([seed, 4])
+    profile = sensor_profile(SENSOR)
+
+    # --- geometry: scene centre and master orbit
+    lon_c, lat_c, h_c = (float(v[0]) for v in _rd_to_etrs89(*SCENE_CENTRE_RD))
+    centre = geodetic_to_ecef(lon_c, lat_c, h_c)[0]
+    master_orbit = design_master_orbit(centre, lon_c, lat_c, inclination_deg)
+    s0, v0 = master_orbit.ecef(0.0)
+    los = centre - s0[0]
+    los /= np.linalg.norm(los)
+    cross_dir = np.cross(los, v0[0] / np.linalg.norm(v0[0]))
+    up_sat = s0[0] / np.linalg.norm(s0[0])
+    if cross_dir @ up_sat < 0:
+        cross_dir = -cross_dir
+    p, q = master_orbit.plane()
+    orbit_normal = np.cross(p, q)
+
+    # --- corner reflectors: RD + NAP -> ETRS89 (surveyed, rounded like a survey report)
+    cr_ids = [c[0] for c in CORNER_REFLECTORS_RD]
+    lon, lat, h = _rd_to_etrs89(*(np.array([c[k] for c in CORNER_REFLECTORS_RD])
+                                  for k in (1, 2, 3)))
+    reflectors = {cid: (round(float(lo), 9), round(float(la), 9), round(float(hh), 4))
+                  for cid, lo, la, hh in zip(cr_ids, lon, lat, h, strict=True)}
+    cr_lon = np.array([reflectors[c][0] for c in cr_ids])
+    cr_lat = np.array([reflectors[c][1] for c in cr_ids])
+    cr_h = np.array([reflectors[c][2] for c in cr_ids])
+
+    # --- church PS (the surveyed truth, ETRS89) and the reference height
+    ps_ids, ps_facets, ps_rd = _church_points()
+    ps_lon, ps_lat, ps_h = _rd_to_etrs89(ps_rd[:, 0], ps_rd[:, 1], ps_rd[:, 2])
+    ground_nap = _ground_nap(*CHURCH_CENTRE_RD)
+    reference_height = float(_rd_to_etrs89(*CHURCH_CENTRE_RD, ground_nap)[2][0])
+
+    # --- epochs, baselines, delay deviations
+    dates = _epoch_dates(rng_epochs)
+    master_date = np.datetime64(MASTER_DATE, "D")
+    baselines = rng_baseline.uniform(-MAX_BASELINE_M, MAX_BASELINE_M, len(dates))
+    zenith_dev = np.clip(rng_delay.normal(0.0, zenith_delay_sigma_m, len(dates)),
+                         -ZENITH_DELAY_DEVIATION_MAX_M, ZENITH_DELAY_DEVIATION_MAX_M)
+    offsets = np.arange(-STATE_VECTOR_HALF_SPAN_S, STATE_VECTOR_HALF_SPAN_S + 1e-9,
+                        STATE_VECTOR_STEP_S)
+    texts: dict[str, str] = {}
+    epoch_info: list[dict[str, Any]] = []
+    for number, date in enumerate(dates):
+        is_master = date == master_date
+        b_perp = 0.0 if is_master else float(baselines[number])
+        orbit = master_orbit if is_master else master_orbit.with_baseline(
+            b_perp * float(cross_dir @ up_sat), b_perp * float(cross_dir @ orbit_normal))
+        scene_time = np.datetime64(f"{date}T{SCENE_TIME_OF_DAY}", "ns")
+        positions, velocities = orbit.ecef(offsets)
+        times = scene_time + (offsets * 1e9).astype(np.int64).astype("timedelta64[ns]")
+        # zero-Doppler time and range of the scene centre (Newton on the analytic orbit)
+        t = 0.0
+        for _ in range(20):
+            (s,), (v,) = orbit.ecef(t)
+            step = ((centre - s) @ v) / (v @ v)
+            t += step
+            if abs(step) < 1e-12:
+                break
+        (s,), (v,) = orbit.ecef(t)
+        r_centre = float(np.linalg.norm(centre - s))
+        heading, incidence, _, _ = _angles_at(centre, lon_c, lat_c, s, v)
+        first_line = scene_time - np.timedelta64(int(round(SCENE_LINE * LINE_INTERVAL_S * 1e9)),
+                                                 "ns")
+        near_range = round(2.0 * r_centre / SPEED_OF_LIGHT_M_S
+                           - SCENE_PIXEL / RANGE_SAMPLING_RATE_HZ, 12)
+        name = f"products/asar_{str(date).replace('-', '')}.toml"
+        texts[name] = _product_toml(first_line, near_range, heading, times, positions,
+                                    velocities, str(date), b_perp)
+        epoch_info.append({
+            "date": str(date), "product": name, "master": bool(is_master),
+            "first_line_time": _iso(first_line), "scene_time": _iso(scene_time),
+            "correction_mode": profile.correction_mode(first_line),
+            "lo_drift_ppm": round(float(lo_drift_ppm(first_line)), 6),
+            "epoch_year": round(float(epoch_year(first_line)), 6),
+            "perpendicular_baseline_drawn_m": round(b_perp, 3),
+            "zenith_delay_deviation_m": round(float(zenith_dev[number]), 5),
+            "scene_centre_incidence_deg": round(incidence, 4),
+            "scene_centre_heading_deg": round(heading, 4),
+            "scene_centre_slant_range_m": round(r_centre, 3),
+        })
+    zenith_dev = np.array([e["zenith_delay_deviation_m"] for e in epoch_info])
+    products = _read_products(texts)
+    master_index = next(i for i, e in enumerate(epoch_info) if e["master"])
+
+    # realised perpendicular baselines at the scene centre, relative to the master
+    t_m, _ = geo2rdr(products[master_index].orbit, centre[None])
+    s_m, v_m = products[master_index].orbit.interpolate(t_m)
+    l_m = (centre - s_m[0]) / np.linalg.norm(centre - s_m[0])
+    c_m = np.cross(l_m, v_m[0] / np.linalg.norm(v_m[0]))
+    c_m *= np.sign(c_m @ (s_m[0] / np.linalg.norm(s_m[0])))
+    for info, product in zip(epoch_info, products, strict=True):
+        t_e, _ = geo2rdr(product.orbit, centre[None])
+        s_e, _ = product.orbit.interpolate(t_e)
+        info["perpendicular_baseline_m"] = round(float((s_e[0] - s_m[0]) @ c_m), 3)
+
+    # --- CR peaks, epoch by epoch
+    cr_rows: list[dict[str, Any]] = []
+    cr_truth: list[dict[str, Any]] = []
+    incidences, headings = [], []
+    for number, (info, product) in enumerate(zip(epoch_info, products, strict=True)):
+        itrf = surveyed_to_itrf(product, cr_lon, cr_lat, cr_h)
+        tide, tide_enu = tide_ecef(product, itrf)
+        actual = itrf + tide
+        fwd = forward_peaks(product, actual, 0.0, cr_h, float(zenith_dev[number]))
+        noise = rng_cr_noise.normal(0.0, peak_noise_px, (len(cr_ids), 2))
+        t_true, _ = geo2rdr(product.orbit, itrf)
+        heading, incidence = look_angles(product.orbit, t_true, itrf)
+        incidences.append(incidence)
+        headings.append(heading)
+        for k, cid in enumerate(cr_ids):
+            cr_rows.append({"epoch": info["date"], "product": info["product"], "cr_id": cid,
+                            "line": float(fwd.line[k] + noise[k, 0]),
+                            "pixel": float(fwd.pixel[k] + noise[k, 1])})
+            cr_truth.append({
+                "epoch": info["date"], "cr_id": cid,
+                "line_noise_free": round(float(fwd.line[k]), 6),
+                "pixel_noise_free": round(float(fwd.pixel[k]), 6),
+                "line_noise_px": round(float(noise[k, 0]), 6),
+                "pixel_noise_px": round(float(noise[k, 1]), 6),
+                "slant_delay_deviation_m": round(float(fwd.delay_deviation_m[k]), 6),
+                "model_delay_m": round(float(fwd.model_delay_m[k]), 6),
+                "tide_enu_m": [round(float(v), 5) for v in tide_enu[k]],
+                "itrf2014_xyz_m": [round(float(v), 4) for v in itrf[k]],
+            })
+    # the CSV carries 6 decimals: the noise-free values in truth are line - noise exactly
+    for row, truth_row in zip(cr_rows, cr_truth, strict=True):
+        row["line"] = round(row["line"], 6)
+        row["pixel"] = round(row["pixel"], 6)
+        truth_row["line_noise_px"] = round(row["line"] - truth_row["line_noise_free"], 6)
+        truth_row["pixel_noise_px"] = round(row["pixel"] - truth_row["pixel_noise_free"], 6)
+    incidences, headings = np.concatenate(incidences), np.concatenate(headings)
+
+    # --- PS in the master
+    master = products[master_index]
+    ps_itrf = surveyed_to_itrf(master, ps_lon, ps_lat, ps_h)
+    ps_tide, _ = tide_ecef(master, ps_itrf)
+    cross_true = cross_range_of(master, ps_itrf, reference_height)
+    fwd_ps = forward_peaks(master, ps_itrf + ps_tide, cross_true, reference_height,
+                           float(zenith_dev[master_index]))
+    scr_db = np.round(rng_ps.uniform(*PS_SCR_DB_RANGE, len(ps_ids)), 2)
+    sigma_px = np.asarray(peak_position_sigma_px(scr_db, 128))
+    range_spacing = SPEED_OF_LIGHT_M_S / (2.0 * RANGE_SAMPLING_RATE_HZ)
+    azimuth_spacing = fwd_ps.ground_speed_m_s * LINE_INTERVAL_S
+    sigma_r = sigma_px * range_spacing
+    sigma_a = sigma_px * azimuth_spacing
+    _, ps_inc = look_angles(master.orbit, fwd_ps.zero_doppler_s, ps_itrf + ps_tide)
+    sigma_c = cross_range_sigma_m(cross_true, fwd_ps.geometric_range_m, PS_BASELINE_M,
+                                  WAVELENGTH_M, phase_sigma_rad(scr_from_db(scr_db)),
+                                  PS_BASELINE_SIGMA_M, PS_REFERENCE_HEIGHT_SIGMA_M,
+                                  ps_inc).total_m
+    ps_noise = rng_ps.normal(0.0, 1.0, (len(ps_ids), 3)) * np.column_stack(
+        [sigma_px, sigma_px, sigma_c])
+    ps_rows, ps_truth = [], []
+    for k, ps_id in enumerate(ps_ids):
+        ps_rows.append({
+            "id": ps_id,
+            "line": round(float(fwd_ps.line[k] + ps_noise[k, 0]), 6),
+            "pixel": round(float(fwd_ps.pixel[k] + ps_noise[k, 1]), 6),
+            "cross_range_m": round(float(cross_true[k] + ps_noise[k, 2]), 4),
+            "sigma_r_m": round(float(sigma_r[k]), 4),
+            "sigma_a_m": round(float(sigma_a[k]), 4),
+            "sigma_c_m": round(float(sigma_c[k]), 4),
+            "truth_facet": ps_facets[k],
+            "scr_db": float(scr_db[k]),
+            "reference_height_m": round(reference_height, 4),
+        })
+        ps_truth.append({
+            "id": ps_id, "facet_id": ps_facets[k],
+            "rd_nap_xyz_m": [round(float(v), 4) for v in ps_rd[k]],
+            "etrs89_lon_lat_h": [float(ps_lon[k]), float(ps_lat[k]), float(ps_h[k])],
+            "itrf2014_xyz_m": [round(float(v), 4) for v in ps_itrf[k]],
+            "line_noise_free": round(float(fwd_ps.line[k]), 6),
+            "pixel_noise_free": round(float(fwd_ps.pixel[k]), 6),
+            "cross_range_true_m": round(float(cross_true[k]), 4),
+            "noise_line_px": round(float(ps_noise[k, 0]), 6),
+            "noise_pixel_px": round(float(ps_noise[k, 1]), 6),
+            "noise_cross_range_m": round(float(ps_noise[k, 2]), 4),
+            "sigma_px": round(float(sigma_px[k]), 5),
+            "incidence_deg": round(float(ps_inc[k]), 4),
+        })
+
+    master_info = epoch_info[master_index]
+    speed_master = float(np.mean(fwd_ps.ground_speed_m_s))
+    truth = {
+        "description": "simulated ENVISAT ASAR IS2 descending experiment over the Delft "
+                       "sample scene (samples/make_asar_experiment.py)",
+        "seed": seed,
+        "sensor": SENSOR,
+        "a_cal_m": profile.azimuth_calibration_m,
+        "r_cal_m": profile.range_calibration_m,
+        "master_epoch": master_info["date"],
+        "master_product": master_info["product"],
+        "n_epochs": len(epoch_info),
+        "frames": {"surveyed": "ETRF2000 (ETRS89 from RDNAPTRANS2018, EPSG:7415 -> 4937)",
+                   "orbit": "ITRF2014 at the epoch (WGS84 ellipsoid for geodetic "
+                            "coordinates, as pcassoc.geodesy.ecef)"},
+        "noise": {
+            "cr_peak_sigma_px": peak_noise_px,
+            "zenith_delay_deviation_sigma_m": zenith_delay_sigma_m,
+            "zenith_delay_deviation_clip_m": ZENITH_DELAY_DEVIATION_MAX_M,
+            "ps_peak_sigma": "peak_position_sigma_px(scr_db, 128) in line and pixel",
+            "ps_cross_range_sigma": {"perpendicular_baseline_m": PS_BASELINE_M,
+                                     "baseline_sigma_m": PS_BASELINE_SIGMA_M,
+                                     "reference_height_sigma_m": PS_REFERENCE_HEIGHT_SIGMA_M},
+        },
+        "corrections_simulated": {
+            "lo_drift": "annotated range/line times scaled by 1/(1+delta(first_line_time))",
+            "bistatic": "annotated azimuth time = zero-Doppler time + r/c",
+            "path_delay": "epoch zenith delay deviation / cos(incidence) added to the range "
+                          "of every epoch and never removed by radar_to_ecef (range "
+                          "scatter); full-mode epochs (before 2003-12-12) also carry the "
+                          "full Saastamoinen standard-atmosphere + ionosphere "
+                          f"({TEC_TECU} TECU) delay, which radar_to_ecef removes",
+            "solid_earth_tide": "displacement at first_line_time added to the ITRF position "
+                                "before geo2rdr (radar_to_ecef removes it)",
+            "plate_motion": "ETRF2000 -> ITRF2014 at epoch_year(first_line_time)",
+            "calibration": "measured r = r_geo - r_cal, t = t_zd - a_cal / v_ground",
+            "epoch_of_time_dependent_terms": "product.first_line_time (as radar_to_ecef)",
+        },
+        "geometry": {
+            "orbit_radius_m": ORBIT_RADIUS_M,
+            "gm_m3_s2": GM_M3_S2,
+            "earth_rotation_rad_s": EARTH_ROTATION_RAD_S,
+            "inclination_deg": round(math.degrees(master_orbit.inclination_rad), 6),
+            "node_longitude_at_scene_time_deg": round(math.degrees(master_orbit.node_rad), 6),
+            "latitude_argument_at_scene_time_deg":
+                round(math.degrees(master_orbit.latitude_argument_rad), 6),
+            "pass": "descending", "look_side": "right",
+            "scene_centre_rd_nap": list(SCENE_CENTRE_RD),
+            "scene_centre_lon_lat_h": [lon_c, lat_c, h_c],
+            "scene_centre_incidence_deg": master_info["scene_centre_incidence_deg"],
+            "scene_centre_heading_deg": master_info["scene_centre_heading_deg"],
+            "scene_centre_slant_range_m": master_info["scene_centre_slant_range_m"],
+            "cr_incidence_deg_range": [round(float(incidences.min()), 4),
+                                       round(float(incidences.max()), 4)],
+            "cr_heading_deg_range": [round(float(headings.min()), 4),
+                                     round(float(headings.max()), 4)],
+            "ground_speed_m_s": round(speed_master, 2),
+            "range_pixel_m": round(range_spacing, 4),
+            "azimuth_pixel_m": round(speed_master * LINE_INTERVAL_S, 4),
+            "state_vectors": f"every {STATE_VECTOR_STEP_S:g} s over "
+                             f"+-{STATE_VECTOR_HALF_SPAN_S:g} s around the scene time",
+            "perpendicular_baseline_m_range": [
+                min(e["perpendicular_baseline_m"] for e in epoch_info),
+                max(e["perpendicular_baseline_m"] for e in epoch_info)],
+        },
+        "ps_reference": {"rd_xy": list(CHURCH_CENTRE_RD), "ground_nap_m": round(ground_nap, 4),
+                         "ellipsoidal_height_m": round(reference_height, 4)},
+        "epochs": epoch_info,
+        "corner_reflectors": [{"cr_id": c, "rd_nap": list(r[1:])}
+                              for c, r in zip(cr_ids, CORNER_REFLECTORS_RD, strict=True)],
+        "cr_peaks": cr_truth,
+        "ps": ps_truth,
+    }
+    return Experiment(seed=seed, products=texts, sar_products=products,
+                      epochs=[e["date"] for e in epoch_info], reflectors=reflectors,
+                      cr_peaks=cr_rows, ps_rows=ps_rows, truth=truth)
+
+
+# --------------------------------------------------------------------------- output
+
+
+def _csv_text(rows: list[dict[str, Any]], columns: Sequence[str]) -> str:
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(columns)
+    for row in rows:
+        writer.writerow([_format(row[c]) for c in columns])
+    return out.getvalue()
+
+
+def _format(value: Any) -> str:
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def experiment_files(exp: Experiment) -> dict[str, str]:
+    """Relative path → text of every file of the experiment."""
+    files = dict(exp.products)
+    files["corner_reflectors.csv"] = _csv_text(
+        [{"cr_id": c, "lon": v[0], "lat": v[1], "h": v[2], "frame": "ETRF2000"}
+         for c, v in exp.reflectors.items()], ("cr_id", "lon", "lat", "h", "frame"))
+    files["cr_peaks.csv"] = _csv_text(exp.cr_peaks, ("epoch", "product", "cr_id", "line",
+                                                     "pixel"))
+    files["ps_master_radar.csv"] = _csv_text(
+        exp.ps_rows, ("id", "line", "pixel", "cross_range_m", "sigma_r_m", "sigma_a_m",
+                      "sigma_c_m", "truth_facet", "scr_db", "reference_height_m"))
+    files["truth.json"] = json.dumps(exp.truth, indent=1) + "\n"
+    return files
+
+
+def write_experiment(exp: Experiment, outdir: str | Path) -> dict[str, Path]:
+    """Write the experiment's files under ``outdir``; returns relative name → path."""
+    outdir = Path(outdir)
+    written = {}
+    for name, text in experiment_files(exp).items():
+        path = outdir / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+        written[name] = path
+    return written
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: ``python samples/make_asar_experiment.py OUTDIR [--seed N]``."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("outdir", type=Path, help="folder for products/, CSV tables, truth")
+    parser.add_argument("--seed", type=int, default=DEFAULT_SEED)
+    args = parser.parse_args(argv)
+    exp = simulate_experiment(args.seed)
+    paths = write_experiment(exp, args.outdir)
+    size = sum(p.stat().st_size for p in paths.values())
+    g = exp.truth["geometry"]
+    print(f"{len(exp.products)} products, {len(exp.reflectors)} CRs, {len(exp.cr_peaks)} CR "
+          f"peaks, {len(exp.ps_rows)} PS; incidence {g['scene_centre_incidence_deg']}°, "
+          f"heading {g['scene_centre_heading_deg']}° (inclination {g['inclination_deg']:.3f}°); "
+          f"wrote {len(paths)} files ({size / 1e6:.2f} MB) to {args.outdir}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
