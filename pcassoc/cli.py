@@ -128,8 +128,9 @@ def position(
         "EPSG:7415",
     orbit: Annotated[Optional[Path], typer.Option("--orbit", help="Sentinel-1 .EOF orbit "
                                                   "file.")] = None,
-    reference_height: Annotated[float, typer.Option("--reference-height", help="Ellipsoidal "
-                                                    "height of the reference point, m.")] = 0.0,
+    reference_height: Annotated[Optional[float], typer.Option(
+        "--reference-height", help="Ellipsoidal height (m, orbit frame: ITRF) of the "
+        "cross-range reference point; a reference_height_m column overrides it.")] = None,
     no_lo_drift: Annotated[bool, typer.Option("--no-lo-drift")] = False,
     no_bistatic: Annotated[bool, typer.Option("--no-bistatic")] = False,
     no_troposphere: Annotated[bool, typer.Option("--no-troposphere")] = False,

@@ -81,3 +81,24 @@ def test_bad_tables_are_one_line_errors(tmp_path, content, message):
     assert result.returncode == 1
     assert message in result.stderr and result.stderr.count("\n") == 1
     assert not (tmp_path / "o.csv").exists()
+
+
+def test_cross_range_needs_a_reference_height(tmp_path):
+    table = tmp_path / "ps.csv"
+    table.write_text("id,line,pixel,cross_range_m,sigma_r_m,sigma_a_m,sigma_c_m\n"
+                     "A,15000.5,2500.25,12.0,0.15,0.12,1.8\n")
+    result = _run("position", "--product", shared_file(ENVISAT), "--ps", table, "--out",
+                  tmp_path / "o.csv", "--crs", "EPSG:32633")
+    assert result.returncode == 1 and "reference" in result.stderr
+    assert result.stderr.count("\n") == 1
+
+
+def test_burst_products_refuse_line_pixel(tmp_path):
+    annotation = shared_file("sar/s1_sarsen/s1a-iw1-slc-vv-20220104t170558-20220104t170623-"
+                             "041314-04e951-004.xml")
+    table = tmp_path / "ps.csv"
+    table.write_text("id,line,pixel,height_m,sigma_r_m,sigma_a_m,sigma_c_m\n"
+                     "A,3000,10000,20.0,0.1,0.5,1.0\n")
+    result = _run("position", "--product", annotation, "--ps", table, "--out",
+                  tmp_path / "o.csv", "--crs", "EPSG:32633")
+    assert result.returncode == 1 and "azimuth_time,slant_range_m" in result.stderr

@@ -26,7 +26,11 @@ _STEP_M = 1.0
 
 
 def is_plate_fixed_european(crs: pyproj.CRS) -> bool:
-    """Whether ``crs`` is realised on the Eurasian plate (ETRS89, or RD via ETRS89)."""
+    """Whether ``crs`` is realised on the Eurasian plate (ETRS89, or RD via ETRS89).
+
+    Known limitation: decided from datum names; national European datums PROJ reaches
+    through other routes (BD72, DHDN, ...) are not recognised and get no plate motion.
+    """
     names = " ".join(
         (sub.datum.name if sub.datum is not None else "")
         for sub in (crs.sub_crs_list or [crs])
@@ -51,7 +55,14 @@ def ecef_to_crs(
     """
     xyz = np.atleast_2d(np.asarray(xyz_ecef, dtype=np.float64))
     if not crs.is_geographic and vertical_unit_m(crs) is None:
-        crs = crs.to_3d()  # a 2-D projected CRS: z is the ellipsoidal height
+        ellipsoid = crs.ellipsoid
+        if ellipsoid is None or abs(ellipsoid.semi_major_metre - 6_378_137.0) > 1.0:
+            raise CrsError(
+                f"output CRS {crs.name!r} has no vertical axis and its ellipsoid is not "
+                "GRS80/WGS84: heights would be on its own ellipsoid; give a compound CRS with "
+                "a vertical datum"
+            )
+        crs = crs.to_3d()  # a 2-D projected CRS on GRS80/WGS84: z is the ellipsoidal height
     if crs.is_geographic or horizontal_unit_m(crs) != 1.0 or vertical_unit_m(crs) not in (1.0,):
         raise CrsError(
             f"output CRS {crs.name!r}: expected a projected CRS in metres with a vertical axis "

@@ -9,6 +9,8 @@ CSV with a header row.  Columns (units in the names):
 ``cross_range_m``  cross range relative to the reference point (positive up); or
                    ``height_m``: ellipsoidal height of the scatterer
 ``sigma_r_m, sigma_a_m, sigma_c_m``  1-sigma precision in range, azimuth, cross range
+``reference_height_m``  optional: ellipsoidal height of the cross-range reference point
+                   (orbit frame), per row
 =================  ==========================================================
 
 Any other column is carried along to the output.  A missing column, an unparsable or NaN
@@ -42,6 +44,7 @@ class RadarScatterers:
     slant_range_m: np.ndarray | None
     cross_range_m: np.ndarray | None
     height_m: np.ndarray | None
+    reference_height_m: np.ndarray | None
     sigma_r_m: np.ndarray
     sigma_a_m: np.ndarray
     sigma_c_m: np.ndarray
@@ -107,7 +110,7 @@ def read_radar_ps(path: str | os.PathLike[str]) -> RadarScatterers:
             raise InputError(f"{path}: row {int(np.argmax(values <= 0)) + 2}, column {name}: "
                              "expected a precision > 0 m")
     used = {"id", *_SIGMAS, "line", "pixel", "azimuth_time", "slant_range_m", "cross_range_m",
-            "height_m"}
+            "height_m", "reference_height_m"}
     return RadarScatterers(
         ids=[row["id"] for row in rows],
         line=_column(rows, "line", path) if image else None,
@@ -116,6 +119,8 @@ def read_radar_ps(path: str | os.PathLike[str]) -> RadarScatterers:
         slant_range_m=_column(rows, "slant_range_m", path) if timing else None,
         cross_range_m=_column(rows, "cross_range_m", path) if "cross_range_m" in columns else None,
         height_m=_column(rows, "height_m", path) if "height_m" in columns else None,
+        reference_height_m=(_column(rows, "reference_height_m", path)
+                            if "reference_height_m" in columns else None),
         sigma_r_m=sigmas[0], sigma_a_m=sigmas[1], sigma_c_m=sigmas[2],
         extra={name: [row[name] for row in rows] for name in header if name not in used},
         source=str(path),

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pyproj
 
+from ..errors import InputError
 from ..geodesy.ecef import ecef_to_geodetic
 from ..geodesy.enu import enu_rotation
 from ..geodesy.frames import ecef_to_crs
@@ -46,17 +47,38 @@ def position_scatterers(
     product: SarProduct,
     scatterers: RadarScatterers,
     crs: pyproj.CRS,
-    reference_height_m: float = 0.0,
+    reference_height_m: float | None = None,
     corrections: Corrections = Corrections(),
 ) -> PositionedScatterers:
-    """Position every scatterer of a radar table in ``crs`` (see the module doc)."""
+    """Position every scatterer of a radar table in ``crs`` (see the module doc).
+
+    ``reference_height_m`` is the ellipsoidal height of the cross-range reference point
+    in the orbit's frame (ITRF at the epoch); a ``reference_height_m`` column of the table
+    takes precedence.  One of them is needed when the table gives cross range.
+    """
+    bursts = product.metadata.get("bursts") if isinstance(product.metadata, dict) else None
+    if scatterers.line is not None and bursts and len(bursts.get("azimuth_time", [])) > 1:
+        raise InputError(
+            f"{scatterers.source}: {product.source} is a burst (TOPS) product whose lines do "
+            "not map to one time axis; give azimuth_time,slant_range_m columns instead of "
+            "line,pixel"
+        )
     if scatterers.line is not None:
         line, pixel = scatterers.line, scatterers.pixel
     else:
         line = product.time_to_line(scatterers.azimuth_time)
         pixel = product.range_to_pixel(scatterers.slant_range_m)
     if scatterers.cross_range_m is not None:
-        cross, reference = scatterers.cross_range_m, reference_height_m
+        if scatterers.reference_height_m is not None:
+            reference = scatterers.reference_height_m
+        elif reference_height_m is not None:
+            reference = reference_height_m
+        else:
+            raise InputError(
+                f"{scatterers.source}: cross_range_m needs the reference point's height: a "
+                "reference_height_m column or --reference-height (ellipsoidal, m)"
+            )
+        cross = scatterers.cross_range_m
     else:  # heights given: each scatterer on its own height, no cross-range turn
         cross, reference = np.zeros(len(line)), scatterers.height_m
     positions = radar_to_ecef(product, line, pixel, cross, reference, corrections)

@@ -39,6 +39,7 @@ from .corrections import (
 )
 from .covariance import jacobian_from_geometry, look_angles
 from .cross_range_geocoding import geocode_with_cross_range
+from .geocoding import rdr2geo
 from .product import SarProduct
 from .sensors import SensorProfile, sensor_profile
 
@@ -82,11 +83,21 @@ class Positions:
 
 
 def ground_speed_m_s(product: SarProduct, t: np.ndarray, xyz: np.ndarray) -> np.ndarray:
-    """(N,) speed of the beam footprint over targets ``xyz`` seen at times ``t``, m/s:
-    the orbit speed scaled by target radius over orbit radius."""
-    position, velocity = product.orbit.interpolate(t)
-    return np.linalg.norm(velocity, axis=1) * np.linalg.norm(xyz, axis=1) / np.linalg.norm(
-        position, axis=1)
+    """(N,) speed of the beam footprint over targets ``xyz`` seen at times ``t``, m/s.
+
+    Taken from the geocoder itself: the distance between the points at the same range
+    and height half a tenth of a second either side (orbit speed scaled by radii is 0.4-0.6 %
+    off across an ASAR swath).
+    """
+    position, _ = product.orbit.interpolate(t)
+    slant_range = np.linalg.norm(xyz - position, axis=1)
+    _, _, height = ecef_to_geodetic(xyz)
+    step_s = 0.05
+    t_lo = np.maximum(t - step_s, product.orbit.start_s)
+    t_hi = np.minimum(t + step_s, product.orbit.stop_s)
+    ahead = rdr2geo(product.orbit, t_hi, slant_range, height, product.look_side)
+    behind = rdr2geo(product.orbit, t_lo, slant_range, height, product.look_side)
+    return np.linalg.norm(ahead - behind, axis=1) / (t_hi - t_lo)
 
 
 def radar_to_ecef(

@@ -1,6 +1,7 @@
 import numpy as np
 
 from pcassoc.geodesy.ecef import ecef_to_geodetic
+from pcassoc.geodesy.enu import enu_rotation
 from pcassoc.sar.covariance import jacobian_from_geometry, look_angles
 from pcassoc.sar.cross_range_geocoding import geocode_with_cross_range
 from pcassoc.sar.geocoding import geo2rdr, rdr2geo
@@ -22,7 +23,10 @@ def test_zero_cross_range_is_the_reference_height_and_range_is_kept():
         # c along the cross-range axis, tilted up by the incidence: Δh ≈ c · sin θ
         np.testing.assert_allclose(h - 5.0, np.array([20.0, -20.0]) * np.sin(np.radians(incidence)),
                                    atol=0.05)
-        # and it moves along the geometric cross-range direction
+        # and it moves along the geometric cross-range direction (positive c: up)
         jac = jacobian_from_geometry(orbit, t, base)
-        assert (np.linalg.norm(lifted - base, axis=1) == np.linalg.norm(lifted - base, axis=1)).all()
-        assert jac.shape == (2, 3, 3)
+        lon, lat, _ = ecef_to_geodetic(base)
+        moved_enu = np.einsum("nij,nj->ni", enu_rotation(lon, lat), lifted - base)
+        moved_enu /= np.linalg.norm(moved_enu, axis=1)[:, None]
+        along_cross = np.einsum("ni,ni->n", moved_enu, jac[:, :, 2])
+        np.testing.assert_allclose(along_cross, [1.0, -1.0], atol=1e-3)
