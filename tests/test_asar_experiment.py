@@ -209,3 +209,13 @@ def test_pcassoc_calibrate_recovers_the_planted_offsets(tmp_path):
     r_cal = float(words[words.index("r_cal") + 2])
     assert abs(a_cal - 1.58) < 0.02 and abs(r_cal - 2.84) < 0.02, result.stdout
     assert len(out.read_text().splitlines()) == 1 + 220
+
+
+def test_committed_sample_matches_the_generator(tmp_path):
+    """samples/asar_delft is what the generator writes (regenerate after changing the
+    correction chain: `python samples/make_asar_experiment.py samples/asar_delft`)."""
+    from conftest import REPO
+
+    mae.write_experiment(mae.simulate_experiment(), tmp_path)
+    for name in ("cr_peaks.csv", "ps_master_radar.csv", "corner_reflectors.csv"):
+        assert (tmp_path / name).read_text() == (REPO / "samples" / "asar_delft" / name).read_text(), name
