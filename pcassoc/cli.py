@@ -21,6 +21,14 @@ from .constants import DEFAULT_LIDAR_SIGMA_M
 from .errors import InputError, PcassocError
 
 
+class PlateFrame(str, Enum):
+    """Plate frame of positioned scatterers (see pcassoc.geodesy.frames)."""
+
+    auto = "auto"
+    etrf2000 = "ETRF2000"
+    itrf = "ITRF"
+
+
 class Covariance(str, Enum):
     """Member covariance models (see pcassoc.facets.covariance)."""
 
@@ -131,6 +139,9 @@ def position(
     reference_height: Annotated[Optional[float], typer.Option(
         "--reference-height", help="Ellipsoidal height (m, orbit frame: ITRF) of the "
         "cross-range reference point; a reference_height_m column overrides it.")] = None,
+    frame: Annotated[PlateFrame, typer.Option(
+        "--frame", help="Plate frame of the output: auto (ETRF2000 for European CRSs "
+        "recognised by datum name), ETRF2000 or ITRF.")] = PlateFrame.auto,
     no_lo_drift: Annotated[bool, typer.Option("--no-lo-drift")] = False,
     no_bistatic: Annotated[bool, typer.Option("--no-bistatic")] = False,
     no_troposphere: Annotated[bool, typer.Option("--no-troposphere")] = False,
@@ -158,7 +169,7 @@ def position(
     )
     sar = open_product(product, orbit)
     table = read_radar_ps(ps)
-    result = position_scatterers(sar, table, target, reference_height, corrections)
+    result = position_scatterers(sar, table, target, reference_height, corrections, frame.value)
     path = write_scatterers_csv(result, out)
     _say(f"positioned {len(result.ids)} scatterers from {sar.sensor} {sar.first_line_time}")
     _say(f"wrote {path}")

@@ -43,10 +43,15 @@ def ecef_to_crs(
     covariance_ecef: np.ndarray,
     crs: pyproj.CRS,
     epoch_year: float,
+    plate_frame: str = "auto",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Positions (N, 3) and covariances (N, 3, 3) in ``crs`` (projected in metres, or ECEF)
     of ITRF points at ``epoch_year`` (decimal year).  A 2-D projected CRS gets ellipsoidal
     heights as z.
+
+    ``plate_frame``: ``"auto"`` (ETRF2000 for CRSs recognised as European, see
+    :func:`is_plate_fixed_european`), ``"ETRF2000"`` (always move to the Eurasian plate
+    first) or ``"ITRF"`` (never).
 
     Raises
     ------
@@ -68,7 +73,10 @@ def ecef_to_crs(
             f"output CRS {crs.name!r}: expected a projected CRS in metres with a vertical axis "
             "(e.g. EPSG:7415) or ECEF (EPSG:4978)"
         )
-    if is_plate_fixed_european(crs):
+    if plate_frame not in ("auto", "ETRF2000", "ITRF"):
+        raise CrsError(f"plate frame: expected auto, ETRF2000 or ITRF, got {plate_frame!r}")
+    european = is_plate_fixed_european(crs) if plate_frame == "auto" else plate_frame == "ETRF2000"
+    if european:
         def move(points: np.ndarray) -> np.ndarray:
             etrf = itrf_to_etrf(points, epoch_year)
             x, y, z = transformer(pyproj.CRS(_ETRS89_GEOCENTRIC), crs).transform(*etrf.T)

@@ -49,12 +49,14 @@ def position_scatterers(
     crs: pyproj.CRS,
     reference_height_m: float | None = None,
     corrections: Corrections = Corrections(),
+    plate_frame: str = "auto",
 ) -> PositionedScatterers:
     """Position every scatterer of a radar table in ``crs`` (see the module doc).
 
     ``reference_height_m`` is the ellipsoidal height of the cross-range reference point
     in the orbit's frame (ITRF at the epoch); a ``reference_height_m`` column of the table
     takes precedence.  One of them is needed when the table gives cross range.
+    ``plate_frame`` is passed to :func:`pcassoc.geodesy.frames.ecef_to_crs`.
     """
     bursts = product.metadata.get("bursts") if isinstance(product.metadata, dict) else None
     if scatterers.line is not None and bursts and len(bursts.get("azimuth_time", [])) > 1:
@@ -89,7 +91,7 @@ def position_scatterers(
     rotation = enu_rotation(lon, lat)
     cov_ecef = np.swapaxes(rotation, 1, 2) @ cov_enu @ rotation
     xyz, cov = ecef_to_crs(positions.xyz_ecef, cov_ecef, crs,
-                           float(epoch_year(product.first_line_time)))
+                           float(epoch_year(product.first_line_time)), plate_frame)
     return PositionedScatterers(
         ids=scatterers.ids, xyz=xyz, cov=cov, crs=crs, line=line, pixel=pixel,
         azimuth_time=product.orbit.datetimes(positions.azimuth_time_s),

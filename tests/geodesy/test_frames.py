@@ -42,3 +42,15 @@ def test_geographic_output_is_refused_and_european_detection():
     assert is_plate_fixed_european(pyproj.CRS("EPSG:7415"))
     assert is_plate_fixed_european(pyproj.CRS("EPSG:25831"))
     assert not is_plate_fixed_european(pyproj.CRS("EPSG:32631"))
+
+
+def test_plate_frame_can_be_forced():
+    q = np.eye(3)[None] * 0.01
+    utm = pyproj.CRS("EPSG:25831")  # ETRS89 / UTM 31N: recognised, plate motion applied
+    auto, _ = ecef_to_crs(DELFT, q, utm, 2007.15)
+    itrf, _ = ecef_to_crs(DELFT, q, utm, 2007.15, plate_frame="ITRF")
+    forced, _ = ecef_to_crs(DELFT, q, pyproj.CRS("EPSG:32631"), 2007.15, plate_frame="ETRF2000")
+    assert 0.35 < np.hypot(*(auto - itrf)[0, :2]) < 0.55
+    np.testing.assert_allclose(forced[0, :2], auto[0, :2], atol=0.01)
+    with pytest.raises(CrsError, match="plate frame"):
+        ecef_to_crs(DELFT, q, utm, 2007.15, plate_frame="NUVEL")
