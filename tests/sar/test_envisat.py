@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import shared_file
+from conftest import one_line, shared_file
 from pcassoc.constants import SPEED_OF_LIGHT_M_S
 from pcassoc.errors import InputError, ProductError
 from pcassoc.geodesy.ecef import geodetic_to_ecef
@@ -161,17 +161,11 @@ def _write(tmp_path, data: bytes, name="bad.N1"):
     return path
 
 
-def _one_line(err: pytest.ExceptionInfo) -> str:
-    message = str(err.value)
-    assert "\n" not in message
-    return message
-
-
 def test_missing_file(tmp_path):
     path = tmp_path / "absent.N1"
     with pytest.raises(InputError, match="file not found") as err:
         read_envisat(path)
-    assert str(path) in _one_line(err)
+    assert str(path) in one_line(err)
 
 
 def test_a_folder(tmp_path):
@@ -183,7 +177,7 @@ def test_not_an_envisat_file(tmp_path):
     path = _write(tmp_path, b"<?xml version='1.0'?>\n<product/>\n" * 100)
     with pytest.raises(InputError, match="PRODUCT=") as err:
         read_envisat(path)
-    assert str(path) in _one_line(err)
+    assert str(path) in one_line(err)
 
 
 def test_empty_file(tmp_path):
@@ -208,7 +202,7 @@ def test_truncated_file(asar_path, tmp_path, size, expected):
     path = _write(tmp_path, asar_path.read_bytes()[:size])
     with pytest.raises(InputError, match=expected) as err:
         read_envisat(path)
-    assert str(path) in _one_line(err)
+    assert str(path) in one_line(err)
 
 
 def test_missing_dsd(asar_path, tmp_path):
@@ -218,26 +212,24 @@ def test_missing_dsd(asar_path, tmp_path):
     path = _write(tmp_path, renamed)
     with pytest.raises(InputError, match="no 'GEOLOCATION GRID ADS' data set descriptor") as err:
         read_envisat(path)
-    assert str(path) in _one_line(err)
+    assert str(path) in one_line(err)
 
 
-def test_empty_dataset(asar_path, tmp_path):
-    data = asar_path.read_bytes()
-    start = data.index(b'DS_NAME="MAIN PROCESSING PARAMS ADS')
-    field = b"NUM_DSR=+0000000001"
-    at = data.index(field, start)
-    data = data[:at] + b"NUM_DSR=+0000000000" + data[at + len(field):]
-    with pytest.raises(InputError, match="empty or not in the file"):
-        read_envisat(_write(tmp_path, data))
+def _patch_dsd(data: bytes, dataset: bytes, old: bytes, new: bytes) -> bytes:
+    """Replace one field of a data set descriptor (the first after its DS_NAME)."""
+    at = data.index(old, data.index(b'DS_NAME="' + dataset))
+    return data[:at] + new + data[at + len(old):]
 
 
-def test_records_too_short_for_the_layout(asar_path, tmp_path):
-    data = asar_path.read_bytes()
-    start = data.index(b'DS_NAME="GEOLOCATION GRID ADS')
-    field = b"DSR_SIZE=+0000000521"
-    at = data.index(field, start)
-    data = data[:at] + b"DSR_SIZE=+0000000500" + data[at + len(field):]
-    with pytest.raises(InputError, match="at least 521 bytes"):
+@pytest.mark.parametrize("dataset, old, new, message", [
+    (b"MAIN PROCESSING PARAMS ADS", b"NUM_DSR=+0000000001", b"NUM_DSR=+0000000000",
+     "empty or not in the file"),
+    (b"GEOLOCATION GRID ADS", b"DSR_SIZE=+0000000521", b"DSR_SIZE=+0000000500",
+     "at least 521 bytes"),
+])
+def test_bad_dataset_descriptors(asar_path, tmp_path, dataset, old, new, message):
+    data = _patch_dsd(asar_path.read_bytes(), dataset, old, new)
+    with pytest.raises(InputError, match=message):
         read_envisat(_write(tmp_path, data))
 
 
