@@ -126,18 +126,22 @@ _LINK_COLUMNS = ("linked", "outside", "xyz", "surface", "bhattacharyya", "mahala
 
 
 def run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOptions,
-                 index: TileIndex, index_cell_m: tuple[float, float]) -> TileOutcome:
+                 index: TileIndex, index_cell_m: tuple[float, float],
+                 processes: int | None = 1) -> TileOutcome:
     """Read, extract facets, link ``scatterers`` (the job's rows); see the module doc.
 
     ``index`` tells which tile owns a canonical cell (the one whose bounds hold its
     centre, or the nearest: cells at the survey's edge); ``index_cell_m`` the building
-    and ground raster cells of the facet step.
+    and ground raster cells of the facet step; ``processes`` those of the facet step
+    (:func:`~pcassoc.facets.extract_facets`): one on a Dask worker, whose cores the
+    other workers use.
     """
     try:
         points = read_lidar(list(job.read_paths), crs=options.lidar_crs, bbox=job.bbox,
                             sigma_m=options.sigma_lidar_m)
         points = voxel_downsample(points, options.voxel_m)
-        facets = extract_facets(points, options.facets) if options.facets is not None else None
+        facets = (extract_facets(points, options.facets, processes=processes)
+                  if options.facets is not None else None)
         links = link(scatterers, candidates_from(points, facets), method=options.method,
                      gate_probability=options.gate_probability)
     except (PcassocError, OSError) as error:  # a bad or vanished tile: reported, not a crash
@@ -396,7 +400,8 @@ def _run_jobs(pending, options, index, cells, cache, client, keep_going, progres
     try:
         if client is None:
             for job, part, digest in pending:
-                finish(run_tile_job(job, part, options, index, cells), digest)
+                # one tile at a time here, its facet step on every core
+                finish(run_tile_job(job, part, options, index, cells, processes=None), digest)
         else:
             from distributed import as_completed
 

@@ -29,13 +29,14 @@ from tqdm import tqdm
 from ..constants import KDTREE_OPTIONS, LAS_CLASS_BUILDING, LAS_CLASS_GROUND, Surface
 from ..errors import InputError
 from ..geodesy import horizontal_unit_m, vertical_unit_m
+from ..parallel import batches, ordered_map, resolve_processes
 from ..types import Facets, Points
 from .clustering import cluster_objects, first_cells, raster_cells
 from .covariance import isotropic_covariance, scanned_member_covariance
 from .facades import RoofFacet, ScannedFacade, reconstruct_facades
 from .options import FACADE_SIDE_OFFSET_M, FACADE_SIDE_RADIUS_M, FacetParams
 from .outline import alpha_outline
-from .planes import horizontal_azimuth, plane_basis, segment_planes
+from .planes import PlaneFit, horizontal_azimuth, plane_basis, segment_planes
 
 __all__ = ["extract_facets"]
 
@@ -170,36 +171,85 @@ def _member_cov(points: Points, members: np.ndarray, normal: np.ndarray, rmse: f
     return scanned_member_covariance(basis, rmse, spacing, points.sigma_m[members])
 
 
-def _segment_group(points: Points, index: np.ndarray, object_id: int, seed: int,
-                   params: FacetParams, ground: bool) -> list[_Row]:
-    rows = []
+@dataclass(frozen=True)
+class _Segment:
+    """One plane of a group: members (sorted indices into the group), fit and outline."""
+
+    members: np.ndarray
+    fit: PlaneFit
+    outline: np.ndarray
+    centroid: np.ndarray
+    area_m2: float
+
+
+def _segment_points(xyz: np.ndarray, seed: int, params: FacetParams) -> list[_Segment]:
+    """Planes of one building or ground cell (xyz (N, 3), metres), with their outlines."""
     segments = segment_planes(
-        points.xyz[index],
+        xyz,
         distance_m=params.distance_m,
         min_points=params.min_facet_points,
         normal_angle_deg=params.normal_angle_deg,
         seed=seed,
     )
-    for members_local, fit in segments:
-        members = index[members_local]
+    return [_Segment(members, fit, *_outline(xyz[members], fit.normal, fit.offset_m,
+                                              params.alpha_m))
+            for members, fit in segments]
+
+
+def _segment_batch(task: tuple[list[tuple[np.ndarray, int]], FacetParams]
+                   ) -> list[list[_Segment]]:
+    """Pool task: the planes of several groups, given as (xyz, seed) pairs."""
+    groups, params = task
+    return [_segment_points(xyz, seed, params) for xyz, seed in groups]
+
+
+#: Points of the groups in one pool task: large enough that pickling and the round trip
+#: (~ms) stay small against the segmentation (~10 µs a point), small enough to balance.
+POINTS_PER_TASK = 50_000
+#: Below this many building and ground points segmentation stays in the calling process:
+#: starting a spawned pool (imports in each child) costs about a second.
+PARALLEL_MIN_POINTS = 500_000
+
+
+def _segment_groups(xyz: np.ndarray, groups: list[tuple[np.ndarray, int]],
+                    params: FacetParams, processes: int, progress: bool
+                    ) -> list[list[_Segment]]:
+    """Planes of every group (indices into ``xyz``, seed), in group order."""
+    if sum(len(index) for index, _ in groups) < PARALLEL_MIN_POINTS:
+        processes = 1
+    spans = batches((len(index) for index, _ in groups),
+                    POINTS_PER_TASK if processes > 1 else 1)
+    tasks = (([(xyz[index], seed) for index, seed in groups[span]], params) for span in spans)
+    with tqdm(total=len(groups), desc="buildings and ground cells", unit="group",
+              disable=not progress) as bar:
+        found = ordered_map(_segment_batch, tasks, processes,
+                            on_result=lambda result: bar.update(len(result)))
+    return [segments for batch in found for segments in batch]
+
+
+def _rows_of(points: Points, index: np.ndarray, object_id: int, segments: list[_Segment],
+             params: FacetParams, ground: bool) -> list[_Row]:
+    """Facet rows of one group's segments (``index``: the group's points in ``points``)."""
+    rows = []
+    for segment in segments:
+        members = index[segment.members]
+        fit = segment.fit
         surface = _surface_of(fit.normal, params)
         if ground:
             surface = Surface.GROUND if surface == Surface.ROOF else Surface.OTHER
-        outline, centroid, area = _outline(points.xyz[members], fit.normal, fit.offset_m,
-                                           params.alpha_m)
         rows.append(
             _Row(
                 object_id if not ground else -1,
                 surface,
                 fit.normal,
                 fit.offset_m,
-                outline,
-                centroid,
-                area,
+                segment.outline,
+                segment.centroid,
+                segment.area_m2,
                 fit.rmse_m,
                 False,
                 points.xyz[members],
-                _member_cov(points, members, fit.normal, fit.rmse_m, area, params),
+                _member_cov(points, members, fit.normal, fit.rmse_m, segment.area_m2, params),
                 members,
             )
         )
@@ -236,7 +286,8 @@ def _require_metric(points: Points) -> None:
 
 
 def extract_facets(
-    points: Points, params: FacetParams = FacetParams(), *, progress: bool = False
+    points: Points, params: FacetParams = FacetParams(), *, progress: bool = False,
+    processes: int | None = None,
 ) -> Facets:
     """Planar facets of buildings and ground, with per-point covariances.
 
@@ -248,7 +299,12 @@ def extract_facets(
     params : FacetParams
         Segmentation options; ``params.seed`` makes the result reproducible.
     progress : bool
-        Show a progress bar over buildings (stderr).
+        Show a progress bar over buildings and ground cells (stderr).
+    processes : int or None
+        Local processes segmenting buildings and ground cells side by side; None: every
+        available core.  Clouds of fewer than :data:`PARALLEL_MIN_POINTS` building and
+        ground points, and calls inside a daemonic process (a Dask worker), use this
+        process alone.  The facets do not depend on it.
 
     Returns
     -------
@@ -302,14 +358,29 @@ def extract_facets(
                            points.xyz[building, 2], labels)
     order = np.argsort(labels, kind="stable")
     bounds = np.searchsorted(labels[order], np.arange(n_objects + 1))
+    # the groups segmented independently: buildings (their points in input order), then
+    # ground cells (ground is planar only locally) in raster order
+    groups = [(building[order[bounds[k]:bounds[k + 1]]],
+               _group_seed(params.seed, KIND_BUILDING, object_cell[k])) for k in range(n_objects)]
+    ground_cells = np.zeros((0, 2), dtype=np.int64)
+    if len(ground):
+        cells = raster_cells(points.xyz[ground, :2], params.ground_cell_m)
+        shifted = cells - cells.min(axis=0)
+        key = shifted[:, 0] * (shifted[:, 1].max() + 1) + shifted[:, 1]
+        g_order = np.argsort(key, kind="stable")  # input order within a cell
+        _, starts = np.unique(key[g_order], return_index=True)
+        ground_cells = cells[g_order[starts]]
+        groups += [(ground[g_order[lo:hi]], _group_seed(params.seed, KIND_GROUND, cell))
+                   for lo, hi, cell in zip(starts, list(starts[1:]) + [len(ground)],
+                                           ground_cells)]
+    segmented = _segment_groups(points.xyz, groups, params, resolve_processes(processes),
+                                progress)
+
     rows: list[_Row] = []
-    for object_id in tqdm(range(n_objects), desc="buildings", unit="bldg", disable=not progress):
-        # the building's points in input order
-        index = building[order[bounds[object_id]:bounds[object_id + 1]]]
+    for object_id in range(n_objects):
         cell = object_cell[object_id]
-        found = _segment_group(points, index, object_id,
-                               _group_seed(params.seed, KIND_BUILDING, cell), params,
-                               ground=False)
+        found = _rows_of(points, groups[object_id][0], object_id, segmented[object_id],
+                         params, ground=False)
         # facades point outwards, to the lower side of the wall
         own_roofs = [r.member_xyz for r in found if r.surface == Surface.ROOF]
         own_roofs = np.concatenate(own_roofs) if own_roofs else np.zeros((0, 3))
@@ -320,23 +391,11 @@ def extract_facets(
                     row.normal, row.offset_m, row.centroid, object_id, own_roofs, buildings)
         rows.extend(found)
     roof_rows = [r for r in rows if r.surface == Surface.ROOF]
-
-    # ground, cell by cell (ground is planar only locally), cells in raster order
-    if len(ground):
-        cells = raster_cells(points.xyz[ground, :2], params.ground_cell_m)
-        shifted = cells - cells.min(axis=0)
-        key = shifted[:, 0] * (shifted[:, 1].max() + 1) + shifted[:, 1]
-        g_order = np.argsort(key, kind="stable")  # input order within a cell
-        _, starts = np.unique(key[g_order], return_index=True)
-        for lo, hi in zip(starts, list(starts[1:]) + [len(ground)]):
-            index = ground[g_order[lo:hi]]
-            cell = cells[g_order[lo]]
-            found = _segment_group(points, index, -1,
-                                   _group_seed(params.seed, KIND_GROUND, cell), params,
-                                   ground=True)
-            for number, row in enumerate(found):
-                row.order_key = (KIND_GROUND, int(cell[0]), int(cell[1]), number)
-            rows.extend(found)
+    for k, cell in enumerate(ground_cells, start=n_objects):
+        found = _rows_of(points, groups[k][0], -1, segmented[k], params, ground=True)
+        for number, row in enumerate(found):
+            row.order_key = (KIND_GROUND, int(cell[0]), int(cell[1]), number)
+        rows.extend(found)
 
     if params.reconstruct_facades:
         scanned = [ScannedFacade(r.object_id, r.normal, r.offset_m, r.outline)

@@ -50,3 +50,24 @@ def test_facets_do_not_depend_on_the_thread_count():
         results[threads] = json.loads(stdout.strip().splitlines()[-1])
     assert results[1]["facets"] > 10 and results[1]["reconstructed"] > 0
     assert results[1] == results[2]
+
+
+def test_facets_do_not_depend_on_the_process_count(monkeypatch):
+    """Buildings and ground cells segmented on 2 processes (this one and a spawned child)
+    give the same facets as in this process alone."""
+    import numpy as np
+
+    import pcassoc.facets.extract as extract
+    from pcassoc import read_lidar
+
+    points = read_lidar(SAMPLE, bbox=BBOX)
+    alone = extract.extract_facets(points, processes=1)
+    # the sample corner is small: lower the size threshold and the task size so that the
+    # pool really runs, with several tasks
+    monkeypatch.setattr(extract, "PARALLEL_MIN_POINTS", 0)
+    monkeypatch.setattr(extract, "POINTS_PER_TASK", 2_000)
+    shared = extract.extract_facets(points, processes=2)
+    assert len(alone) > 10
+    for name in ("normal", "offset_m", "point_xyz", "point_cov", "point_source",
+                 "order_key", "object_id"):
+        np.testing.assert_array_equal(getattr(alone, name), getattr(shared, name), err_msg=name)

@@ -1,0 +1,39 @@
+"""Local process parallelism: results in input order, whoever computed them."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from pcassoc.parallel import batches, ordered_map, resolve_processes
+
+
+@pytest.mark.parametrize("processes", [1, 2, 3])
+def test_ordered_map_keeps_input_order(processes):
+    items = list(range(40))
+    seen = []
+    assert ordered_map(math.factorial, items, processes, on_result=seen.append) == \
+        [math.factorial(i) for i in items]
+    assert sorted(seen) == sorted(math.factorial(i) for i in items)
+
+
+def test_ordered_map_raises_the_error_of_a_failed_item():
+    with pytest.raises(ValueError):
+        ordered_map(math.factorial, [3, -1, 4, 5, 6], 2)
+
+
+def test_resolve_processes():
+    assert resolve_processes(1) == 1
+    assert resolve_processes(None) >= 1
+    with pytest.raises(ValueError):
+        resolve_processes(0)
+
+
+def test_batches_cover_every_item_once():
+    sizes = [7, 1, 30, 2, 2, 2, 9, 0, 5]
+    spans = batches(sizes, 10)
+    covered = [i for span in spans for i in range(len(sizes))[span]]
+    assert covered == list(range(len(sizes)))
+    assert all(sum(sizes[span]) >= 10 for span in spans[:-1])
+    assert batches([], 10) == []
