@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import TypeVar
 
@@ -66,7 +66,9 @@ def ordered_map(func: Callable[[Item], Result], items: Iterable[Item], processes
     front (two each in flight) while this process works from the back, so the children's
     start-up (imports, ~2 s) is not idle time.  ``func`` must be a module-level function
     and items and results picklable.  With one process it all runs here, without a pool,
-    taking the items one at a time.  ``on_result`` is called once per result, in the order
+    taking the items one at a time; a pool takes an item when it is submitted, so a
+    :class:`~collections.abc.Sequence` that makes its items on indexing keeps only those
+    in flight in memory (any other iterable is listed first).  ``on_result`` is called once per result, in the order
     they finish (a progress bar).  BLAS runs one thread per process meanwhile.
     """
     report = on_result or (lambda result: None)
@@ -77,7 +79,8 @@ def ordered_map(func: Callable[[Item], Result], items: Iterable[Item], processes
                 out.append(func(item))
                 report(out[-1])
         return out
-    items = list(items)
+    if not isinstance(items, Sequence):
+        items = list(items)
     results: list = [None] * len(items)
     front, back = 0, len(items)
     helpers = processes - 1

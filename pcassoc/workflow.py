@@ -133,9 +133,11 @@ def associate(lidar: Sequence[str | os.PathLike[str]], ps: str | os.PathLike[str
     # headers and the PS table first: a bad input fails before the tiles are decoded
     crs = lidar_crs(list(lidar), options.lidar_crs)
     scatterers = read_ps_table(ps, crs=options.ps_crs, target_crs=crs)
-    points = read_lidar(list(lidar), crs=options.lidar_crs, sigma_m=options.sigma_lidar_m,
-                        progress=progress)
-    return associate_points(points, scatterers, out_dir, options, progress=progress)
+    # the full-density cloud is a temporary: only the downsampled one stays in memory
+    points = voxel_downsample(read_lidar(list(lidar), crs=options.lidar_crs,
+                                         sigma_m=options.sigma_lidar_m, progress=progress),
+                              options.voxel_m)
+    return _associate_downsampled(points, scatterers, out_dir, options, progress)
 
 
 def associate_points(points: Points, scatterers: Scatterers, out_dir: str | os.PathLike[str],
@@ -143,7 +145,13 @@ def associate_points(points: Points, scatterers: Scatterers, out_dir: str | os.P
                      progress: bool = False) -> AssociationResult:
     """:func:`associate` on LiDAR points and scatterers already read (same CRS)."""
     check_output_dir(out_dir)
-    points = voxel_downsample(points, options.voxel_m)
+    return _associate_downsampled(voxel_downsample(points, options.voxel_m), scatterers,
+                                  out_dir, options, progress)
+
+
+def _associate_downsampled(points: Points, scatterers: Scatterers,
+                           out_dir: str | os.PathLike[str], options: AssociationOptions,
+                           progress: bool) -> AssociationResult:
     report = []
     facets = None
     if options.facets is not None:

@@ -19,6 +19,7 @@ them up.
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -203,6 +204,26 @@ def _segment_batch(task: tuple[list[tuple[np.ndarray, int]], FacetParams]
     return [_segment_points(xyz, seed, params) for xyz, seed in groups]
 
 
+@dataclass(frozen=True)
+class _GroupTasks(Sequence):
+    """The pool tasks of :func:`_segment_groups`, each made when it is taken: only the
+    coordinates of the tasks in flight are copied, not those of the whole cloud."""
+
+    xyz: np.ndarray
+    groups: list[tuple[np.ndarray, int]]
+    spans: list[slice]
+    params: FacetParams
+
+    def __len__(self) -> int:
+        return len(self.spans)
+
+    def __getitem__(self, k):
+        if not 0 <= k < len(self.spans):
+            raise IndexError(k)
+        return [(self.xyz[index], seed) for index, seed in self.groups[self.spans[k]]], \
+            self.params
+
+
 #: Points of the groups in one pool task: large enough that pickling and the round trip
 #: (~ms) stay small against the segmentation (~10 µs a point), small enough to balance.
 POINTS_PER_TASK = 50_000
@@ -219,7 +240,7 @@ def _segment_groups(xyz: np.ndarray, groups: list[tuple[np.ndarray, int]],
         processes = 1
     spans = batches((len(index) for index, _ in groups),
                     POINTS_PER_TASK if processes > 1 else 1)
-    tasks = (([(xyz[index], seed) for index, seed in groups[span]], params) for span in spans)
+    tasks = _GroupTasks(xyz, groups, spans, params)
     with tqdm(total=len(groups), desc="buildings and ground cells", unit="group",
               disable=not progress) as bar:
         found = ordered_map(_segment_batch, tasks, processes,
@@ -435,8 +456,21 @@ def extract_facets(
 def _assemble(rows: list[_Row], points: Points, params: FacetParams) -> Facets:
     m = len(rows)
     n_members = np.array([len(r.member_xyz) for r in rows], dtype=np.int64)
-    def stack(values, shape):  # noqa: E306
+    ends = np.cumsum(n_members)
+    point_xyz = np.empty((int(ends[-1]) if m else 0, 3))
+    point_cov = np.empty((len(point_xyz), 3, 3))
+    point_source = np.empty(len(point_xyz), dtype=np.int64)
+    for row, end, n in zip(rows, ends, n_members):
+        point_xyz[end - n:end] = row.member_xyz
+        point_cov[end - n:end] = row.member_cov
+        point_source[end - n:end] = row.member_source
+        # each row's copies go as soon as they are in the arrays: the members are not
+        # held twice (at 20 M points that is a gigabyte of covariances)
+        row.member_xyz = row.member_cov = row.member_source = None
+
+    def stack(values, shape):
         return np.array(values, dtype=np.float64).reshape(shape)
+
     return Facets(
         facet_id=np.arange(m, dtype=np.int64),
         object_id=np.array([r.object_id for r in rows], dtype=np.int64),
@@ -449,11 +483,10 @@ def _assemble(rows: list[_Row], points: Points, params: FacetParams) -> Facets:
         rmse_m=stack([r.rmse_m for r in rows], (m,)),
         reconstructed=np.array([r.reconstructed for r in rows], dtype=bool),
         outline=tuple(r.outline for r in rows),
-        point_xyz=np.concatenate([r.member_xyz for r in rows]) if m else np.zeros((0, 3)),
+        point_xyz=point_xyz,
         point_facet=np.repeat(np.arange(m, dtype=np.int64), n_members),
-        point_cov=np.concatenate([r.member_cov for r in rows]) if m else np.zeros((0, 3, 3)),
-        point_source=np.concatenate([r.member_source for r in rows]).astype(np.int64)
-        if m else np.zeros(0, np.int64),
+        point_cov=point_cov,
+        point_source=point_source,
         crs=points.crs,
         params=asdict(params),
         order_key=np.array([r.order_key for r in rows], dtype=np.int64).reshape(m, 4),
