@@ -128,7 +128,8 @@ def facets(
     """
     from .export import write_facets
     from .facets import FacetParams, extract_facets, voxel_downsample
-    from .io import read_lidar
+    from .facets.extract import start_processes
+    from .io import lidar_point_count, read_lidar
     from .report import facets_summary
 
     progress = not _state["quiet"]
@@ -137,8 +138,9 @@ def facets(
                          seed=seed)
     if not voxel >= 0:
         raise InputError(f"--voxel: expected a voxel size >= 0 m, got {voxel}")
-    points = read_lidar(lidar, crs=lidar_crs, sigma_m=sigma_lidar, progress=progress)
-    points = voxel_downsample(points, voxel)
+    start_processes(lidar_point_count(lidar, lidar_crs))  # they start while reading
+    points = voxel_downsample(read_lidar(lidar, crs=lidar_crs, sigma_m=sigma_lidar,
+                                         progress=progress), voxel)
     result = extract_facets(points, params, progress=progress)
     outputs = write_facets(result, out)
     _say(facets_summary(result))

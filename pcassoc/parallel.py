@@ -18,11 +18,14 @@ import multiprocessing
 import os
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import TypeVar
 
 from threadpoolctl import threadpool_limits
 
-__all__ = ["available_cores", "batches", "ordered_map", "resolve_processes"]
+from .errors import PcassocError
+
+__all__ = ["available_cores", "batches", "ordered_map", "resolve_processes", "warm_up"]
 
 Item = TypeVar("Item")
 Result = TypeVar("Result")
@@ -58,19 +61,57 @@ def _one_blas_thread() -> None:
     threadpool_limits(1, user_api="blas")
 
 
+#: The pool this process keeps between calls, with its number of children: spawning a
+#: child (imports) costs ~2-3 s, paid once per process, and :func:`warm_up` pays it
+#: while other work (reading the LiDAR) runs.
+_POOL: tuple[int, ProcessPoolExecutor] | None = None
+
+
+def _pool(helpers: int) -> ProcessPoolExecutor:
+    global _POOL
+    if _POOL is not None and _POOL[0] == helpers:
+        return _POOL[1]
+    if _POOL is not None:
+        _POOL[1].shutdown(wait=False, cancel_futures=True)
+    pool = ProcessPoolExecutor(helpers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_one_blas_thread)
+    _POOL = (helpers, pool)
+    return pool
+
+
+def warm_up(processes: int | None, task: Callable[[], None]) -> None:
+    """Start the children of a later :func:`ordered_map` now, each running ``task`` (a
+    module-level function: the imports the work will need).
+
+    Returns at once; does nothing for one process (or inside a daemonic process).
+    """
+    helpers = resolve_processes(processes) - 1
+    if helpers >= 1:
+        pool = _pool(helpers)
+        for _ in range(helpers):  # one task per child: each submit starts one
+            pool.submit(task)
+
+
 def ordered_map(func: Callable[[Item], Result], items: Iterable[Item], processes: int,
                 on_result: Callable[[Result], None] | None = None) -> list[Result]:
     """``list(map(func, items))`` on ``processes`` processes, results in input order.
 
-    This process is one of them: ``processes - 1`` spawned children take items from the
-    front (two each in flight) while this process works from the back, so the children's
-    start-up (imports, ~2 s) is not idle time.  ``func`` must be a module-level function
-    and items and results picklable.  With one process it all runs here, without a pool,
-    taking the items one at a time; a pool takes an item when it is submitted, so a
-    :class:`~collections.abc.Sequence` that makes its items on indexing keeps only those
-    in flight in memory (any other iterable is listed first).  ``on_result`` is called once per result, in the order
-    they finish (a progress bar).  BLAS runs one thread per process meanwhile.
+    This process is one of them: ``processes - 1`` spawned children (kept for later calls;
+    see :func:`warm_up`) take items from the front, two each in flight, while this process
+    works from the back, so no process idles while another still starts.  ``func`` must be
+    a module-level function and items and results picklable.  With one process it all
+    runs here, without a pool, taking the items one at a time; a pool takes an item when
+    it is submitted, so a :class:`~collections.abc.Sequence` that makes its items on
+    indexing keeps only those in flight in memory (any other iterable is listed first).
+    ``on_result`` is called once per result, in the order they finish (a progress bar).
+    BLAS runs one thread per process meanwhile.
+
+    Raises
+    ------
+    PcassocError
+        When a child process dies (killed, out of memory); the pool is then dropped.
     """
+    global _POOL
     report = on_result or (lambda result: None)
     if processes <= 1:
         out = []
@@ -84,30 +125,37 @@ def ordered_map(func: Callable[[Item], Result], items: Iterable[Item], processes
     results: list = [None] * len(items)
     front, back = 0, len(items)
     helpers = processes - 1
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(helpers, mp_context=context, initializer=_one_blas_thread) as pool, \
-            threadpool_limits(1, user_api="blas"):
-        in_flight: dict = {}
+    pool = _pool(helpers)
+    in_flight: dict = {}
 
-        def harvest(block: bool) -> None:
-            nonlocal front
-            finished = wait(in_flight, return_when=FIRST_COMPLETED)[0] if block else \
-                [f for f in in_flight if f.done()]
-            for future in finished:
-                results[in_flight.pop(future)] = future.result()
-                report(future.result())
-            while front < back and len(in_flight) < 2 * helpers:
-                in_flight[pool.submit(func, items[front])] = front
-                front += 1
+    def harvest(block: bool) -> None:
+        nonlocal front
+        finished = wait(in_flight, return_when=FIRST_COMPLETED)[0] if block else \
+            [f for f in in_flight if f.done()]
+        for future in finished:
+            results[in_flight.pop(future)] = future.result()
+            report(future.result())
+        while front < back and len(in_flight) < 2 * helpers:
+            in_flight[pool.submit(func, items[front])] = front
+            front += 1
 
-        harvest(block=False)
-        while front < back:
-            back -= 1
-            results[back] = func(items[back])
-            report(results[back])
+    try:
+        with threadpool_limits(1, user_api="blas"):
             harvest(block=False)
-        while in_flight:
-            harvest(block=True)
+            while front < back:
+                back -= 1
+                results[back] = func(items[back])
+                report(results[back])
+                harvest(block=False)
+            while in_flight:
+                harvest(block=True)
+    except BrokenProcessPool:
+        _POOL = None
+        raise PcassocError("a worker process died (out of memory, or killed); run with "
+                           "one process to see its error") from None
+    finally:
+        for future in in_flight:  # an error here: do not leave work queued in the pool
+            future.cancel()
     return results
 
 

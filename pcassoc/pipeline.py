@@ -42,8 +42,9 @@ from .constants import DEFAULT_LIDAR_SIGMA_M
 from .errors import ConfigError, InputError
 from .export import write_facets
 from .facets import FacetParams, WallParams, extract_facets, voxel_downsample
+from .facets.extract import start_processes
 from .export.atomic import check_output_dir
-from .io import lidar_crs, read_lidar
+from .io import lidar_crs, lidar_point_count, read_lidar
 from .report import facets_summary
 
 __all__ = ["PipelineResult", "load_pipeline", "run_pipeline"]
@@ -303,6 +304,8 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
     tiled = len(lidar["paths"]) > 1 or workers is not None or scheduler is not None
 
     def points():
+        if options.facets is not None:  # the facet step's processes start while reading
+            start_processes(lidar_point_count(lidar["paths"], lidar.get("crs")))
         return read_lidar(lidar["paths"], crs=lidar.get("crs"), classes=lidar.get("classes"),
                           sigma_m=options.sigma_lidar_m, progress=progress)
 
@@ -330,6 +333,9 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
                                  workers=workers, scheduler=scheduler, keep_going=keep_going,
                                  progress=progress)
     else:
-        result = associate_points(points(), scatterers, out_dir, options, progress=progress)
+        # downsampled here, so the full-density cloud is not held through the run
+        cloud = voxel_downsample(points(), options.voxel_m)
+        result = associate_points(cloud, scatterers, out_dir,
+                                  dataclasses.replace(options, voxel_m=0.0), progress=progress)
     report.append(result.report)
     return PipelineResult({**outputs, **result.outputs}, "\n".join(report))

@@ -23,11 +23,12 @@ from .errors import InputError
 from .evaluation import TruthScene, load_truth_scene, score_links
 from .export.links import write_links
 from .facets import FacetParams, extract_facets, voxel_downsample
+from .facets.extract import start_processes
 from .export.atomic import check_output_dir
-from .io import lidar_crs, read_lidar
+from .io import lidar_crs, lidar_point_count, read_lidar
 from .io.ps_table import read_ps_table
 from .report import facets_summary, links_summary, truth_summary
-from .types import Links, Points, Scatterers
+from .types import Candidates, Links, Points, Scatterers
 
 __all__ = ["AssociationOptions", "AssociationResult", "Truth", "associate", "associate_points",
            "truth_report"]
@@ -133,6 +134,8 @@ def associate(lidar: Sequence[str | os.PathLike[str]], ps: str | os.PathLike[str
     # headers and the PS table first: a bad input fails before the tiles are decoded
     crs = lidar_crs(list(lidar), options.lidar_crs)
     scatterers = read_ps_table(ps, crs=options.ps_crs, target_crs=crs)
+    if options.facets is not None:  # the facet step's processes start while reading
+        start_processes(lidar_point_count(list(lidar), options.lidar_crs))
     # the full-density cloud is a temporary: only the downsampled one stays in memory
     points = voxel_downsample(read_lidar(list(lidar), crs=options.lidar_crs,
                                          sigma_m=options.sigma_lidar_m, progress=progress),
@@ -149,15 +152,25 @@ def associate_points(points: Points, scatterers: Scatterers, out_dir: str | os.P
                                   out_dir, options, progress)
 
 
-def _associate_downsampled(points: Points, scatterers: Scatterers,
-                           out_dir: str | os.PathLike[str], options: AssociationOptions,
-                           progress: bool) -> AssociationResult:
-    report = []
+def _candidates(points: Points, options: AssociationOptions, progress: bool,
+                report: list[str]) -> Candidates:
+    """Facets (summarised into ``report``) and the candidates from them and ``points``.
+
+    The facets are dropped on return: the candidates hold copies of their member points,
+    and the link's search grid needs the memory (gigabytes on a 20 M-point tile).
+    """
     facets = None
     if options.facets is not None:
         facets = extract_facets(points, options.facets, progress=progress)
         report.append(facets_summary(facets))
-    candidates = candidates_from(points, facets)
+    return candidates_from(points, facets)
+
+
+def _associate_downsampled(points: Points, scatterers: Scatterers,
+                           out_dir: str | os.PathLike[str], options: AssociationOptions,
+                           progress: bool) -> AssociationResult:
+    report = []
+    candidates = _candidates(points, options, progress, report)
     links = link(scatterers, candidates, method=options.method,
                  gate_probability=options.gate_probability, progress=progress)
     report.append(links_summary(links, AMBIGUOUS_MARGIN))

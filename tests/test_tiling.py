@@ -85,6 +85,17 @@ def test_split_equals_merged(tiles, ps_table, merged, tmp_path):
     assert _csv(tiled) == _csv(merged)
 
 
+def test_split_equals_merged_with_voxel_downsampling(tiles, ps_table, tmp_path):
+    """Voxels are anchored at the CRS origin, so each tile (with its halo) downsamples
+    like the merged scene."""
+    from pcassoc.tiling import associate_tiles
+
+    options = AssociationOptions(voxel_m=0.5)
+    merged = associate(tiles, ps_table, tmp_path / "merged", options)
+    tiled = associate_tiles(tiles, ps_table, tmp_path / "tiled", options)
+    assert _csv(tiled) == _csv(merged)
+
+
 def test_two_local_workers_give_the_same_bytes(tiles, ps_table, merged, tmp_path):
     from pcassoc.tiling import associate_tiles
 

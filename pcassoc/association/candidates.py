@@ -13,7 +13,7 @@ import numpy as np
 
 from ..constants import LAS_CLASS_GROUND, Surface
 from ..errors import CrsError, InputError
-from ..types import Candidates, Facets, Points, cov6_from_matrix
+from ..types import COV6_TERMS, Candidates, Facets, Points
 
 __all__ = ["candidates_from"]
 
@@ -47,14 +47,9 @@ def candidates_from(points: Points | None = None, facets: Facets | None = None, 
                        f"{facets.crs.name}")
     if sigma_m is not None and not (np.isfinite(sigma_m) and sigma_m > 0):
         raise InputError(f"sigma_m: expected a precision > 0 m, got {sigma_m}")
-    parts = []
-    if facets is not None and len(facets.point_xyz):
-        rows = facets.point_facet
-        parts.append((facets.point_xyz, cov6_from_matrix(facets.point_cov),
-                      facets.facet_id[rows].astype(np.int64),
-                      facets.object_id[rows].astype(np.int64),
-                      facets.surface[rows].astype(np.uint8),
-                      facets.point_source.astype(np.int64)))
+    members = facets is not None and len(facets.point_xyz) > 0
+    n_members = len(facets.point_xyz) if members else 0
+    index = np.zeros(0, dtype=np.int64)
     if points is not None:
         free = np.ones(len(points), dtype=bool)
         if facets is not None:
@@ -64,17 +59,31 @@ def candidates_from(points: Points | None = None, facets: Facets | None = None, 
                                  f"(member index {int(sources.max())} ≥ {len(points)} points)")
             free[sources] = False
         index = np.flatnonzero(free)
-        sigma = points.sigma_m[index] if sigma_m is None else np.full(len(index), sigma_m)
-        cov6 = np.zeros((len(index), 6))
-        cov6[:, [0, 3, 5]] = (sigma**2)[:, None]
-        surface = np.where(points.classification[index] == LAS_CLASS_GROUND,
-                           Surface.GROUND, Surface.OTHER).astype(np.uint8)
-        minus_one = np.full(len(index), -1, dtype=np.int64)
-        parts.append((points.xyz[index], cov6, minus_one, minus_one.copy(), surface,
-                      index.astype(np.int64)))
-    if not parts:
+    if n_members == 0 and points is None:
         raise InputError("candidates: the facets have no member points and no LiDAR points "
                          "were given")
-    columns = [np.concatenate(values) for values in zip(*parts)]
+    # the columns are filled in place, part by part: no second copy of tens of millions
+    # of rows (a concatenation of parts would hold both)
+    n = n_members + len(index)
+    xyz, cov6 = np.empty((n, 3)), np.zeros((n, 6))
+    facet_id, object_id = np.full(n, -1, dtype=np.int64), np.full(n, -1, dtype=np.int64)
+    surface, source = np.empty(n, dtype=np.uint8), np.empty(n, dtype=np.int64)
+    if members:
+        rows = facets.point_facet
+        xyz[:n_members] = facets.point_xyz
+        for k, (i, j) in enumerate(COV6_TERMS):
+            cov6[:n_members, k] = facets.point_cov[:, i, j]
+        np.take(facets.facet_id, rows, out=facet_id[:n_members])
+        np.take(facets.object_id, rows, out=object_id[:n_members])
+        np.take(facets.surface, rows, out=surface[:n_members])
+        source[:n_members] = facets.point_source
+    if points is not None:
+        sigma = points.sigma_m[index] if sigma_m is None else np.full(len(index), sigma_m)
+        for k in (0, 3, 5):  # the diagonal of σ² I
+            cov6[n_members:, k] = sigma**2
+        np.take(points.xyz, index, axis=0, out=xyz[n_members:])
+        surface[n_members:] = np.where(points.classification[index] == LAS_CLASS_GROUND,
+                                       Surface.GROUND, Surface.OTHER)
+        source[n_members:] = index
     crs = facets.crs if facets is not None else points.crs
-    return Candidates(*columns, crs=crs)
+    return Candidates(xyz, cov6, facet_id, object_id, surface, source, crs=crs)

@@ -30,7 +30,8 @@ from tqdm import tqdm
 from ..constants import KDTREE_OPTIONS, LAS_CLASS_BUILDING, LAS_CLASS_GROUND, Surface
 from ..errors import InputError
 from ..geodesy import horizontal_unit_m, vertical_unit_m
-from ..parallel import batches, ordered_map, resolve_processes
+from .._open3d import open3d
+from ..parallel import batches, ordered_map, resolve_processes, warm_up
 from ..types import Facets, Points
 from .clustering import cluster_objects, first_cells, raster_cells
 from .covariance import isotropic_covariance, scanned_member_covariance
@@ -39,7 +40,7 @@ from .options import FACADE_SIDE_OFFSET_M, FACADE_SIDE_RADIUS_M, FacetParams
 from .outline import alpha_outline
 from .planes import PlaneFit, horizontal_azimuth, plane_basis, segment_planes
 
-__all__ = ["extract_facets"]
+__all__ = ["extract_facets", "start_processes"]
 
 log = logging.getLogger(__name__)
 
@@ -230,6 +231,22 @@ POINTS_PER_TASK = 50_000
 #: Below this many building and ground points segmentation stays in the calling process:
 #: starting a spawned pool (imports in each child) costs about a second.
 PARALLEL_MIN_POINTS = 500_000
+
+
+def _load_open3d() -> None:
+    """Warm-up task of a child process: open3d's import (~1 s)."""
+    open3d()
+
+
+def start_processes(n_points: int, processes: int | None = None) -> None:
+    """Start the facet step's child processes now, for a cloud of about ``n_points``.
+
+    Call it before other long work (reading the LiDAR): the children's start-up (~3 s of
+    imports) then overlaps it instead of delaying the first buildings.  Nothing happens
+    for clouds too small for the pool (:data:`PARALLEL_MIN_POINTS`) or one process.
+    """
+    if n_points >= PARALLEL_MIN_POINTS:
+        warm_up(processes, _load_open3d)
 
 
 def _segment_groups(xyz: np.ndarray, groups: list[tuple[np.ndarray, int]],

@@ -50,7 +50,7 @@ from ..errors import InputError, LidarFileError
 from ..types import Points
 from .tile_index import _READ_ERRORS, _check_bbox, _inspect_all, _laz_backend, _Tile
 
-__all__ = ["SORT_BLOCK", "lidar_crs", "read_lidar"]
+__all__ = ["SORT_BLOCK", "lidar_crs", "lidar_point_count", "read_lidar"]
 
 log = logging.getLogger(__name__)
 
@@ -289,6 +289,14 @@ def lidar_crs(paths: str | os.PathLike | Sequence[str | os.PathLike],
     """
     _, tiles = _inspect_all(paths, crs, _laz_backend())
     return tiles[0].crs
+
+
+def lidar_point_count(paths: str | os.PathLike | Sequence[str | os.PathLike],
+                      crs: object | None = None) -> int:
+    """Points the tiles' headers announce, in all (the same header checks as
+    :func:`lidar_crs`)."""
+    _, tiles = _inspect_all(paths, crs, _laz_backend())
+    return int(sum(tile.point_count for tile in tiles))
 
 
 def read_lidar(

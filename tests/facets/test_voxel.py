@@ -38,3 +38,24 @@ def test_voxel_deterministic_and_order_independent():
     b = voxel_downsample(_points(xyz[perm], cls[perm]), 0.5)
     np.testing.assert_allclose(a.xyz, b.xyz, rtol=0, atol=1e-9)
     np.testing.assert_array_equal(a.classification, b.classification)
+
+
+def test_voxels_are_anchored_at_the_crs_origin():
+    """A crop gives bit-identical voxels to the whole cloud wherever it holds all of a
+    voxel's points: the grid does not move with the cloud's extent."""
+    rng = np.random.default_rng(7)
+    xyz = rng.random((20000, 3)) * [40, 40, 5] + [84000.13, 447000.37, 1.1]
+    cls = rng.choice([2, 6], 20000)
+    whole = voxel_downsample(_points(xyz, cls), 0.5)
+    # a crop on voxel boundaries, far from the whole's minimum corner
+    inside = (xyz[:, 0] >= 84020.0) & (xyz[:, 1] >= 447010.5)
+    crop = voxel_downsample(_points(xyz[inside], cls[inside]), 0.5)
+    kept = (whole.xyz[:, 0] >= 84020.0) & (whole.xyz[:, 1] >= 447010.5)
+    np.testing.assert_array_equal(crop.xyz, whole.xyz[kept])
+    np.testing.assert_array_equal(crop.classification, whole.classification[kept])
+
+
+def test_voxel_extent_too_large_is_a_clear_error():
+    p = _points([[0, 0, 0], [70000.0, 0, 0]], [2, 2])
+    with pytest.raises(InputError, match="more than 262144 voxels"):
+        voxel_downsample(p, 0.25)
