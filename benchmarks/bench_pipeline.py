@@ -93,6 +93,25 @@ def _peak_gib(who: int) -> float:
     return resource.getrusage(who).ru_maxrss / 2**20
 
 
+def _children_peak_gib() -> list[float]:
+    """VmHWM of each live child (the facet step's pool), GiB.
+
+    Read from /proc: ``getrusage(RUSAGE_CHILDREN)`` would count a spawned child's RSS
+    before its exec, i.e. a copy of this process's page table, not its own use.
+    """
+    import psutil
+
+    peaks = []
+    for child in psutil.Process().children(recursive=True):
+        try:
+            with open(f"/proc/{child.pid}/status") as status:
+                peaks += [int(line.split()[1]) / 2**20 for line in status
+                          if line.startswith("VmHWM:")]
+        except OSError:
+            pass
+    return peaks
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size-m", type=float, default=1000.0)
@@ -147,8 +166,12 @@ def main() -> None:
             pairs = int(np.sum(links.n_candidates))
             print(f"  linked {linked:,} of {len(links):,}; {pairs:,} gated pairs, "
                   f"{pairs / max(spent['link'], 1e-9) / 1e6:.1f} M pairs/s over the link call")
-        print(f"\npeak RSS: this process {_peak_gib(resource.RUSAGE_SELF):.2f} GiB, "
-              f"largest child {_peak_gib(resource.RUSAGE_CHILDREN):.2f} GiB")
+        children = _children_peak_gib()
+        top = max(peak.values())
+        print(f"\npeak RSS: this process {top:.2f} GiB (stage peaks; since start "
+              f"{_peak_gib(resource.RUSAGE_SELF):.2f} GiB), facet child processes "
+              f"{', '.join(f'{c:.2f}' for c in children) or 'none'} GiB; "
+              f"sum {top + sum(children):.2f} GiB")
         if len(totals) > 1:
             print(f"whole pipeline, 1 process / every core: "
                   f"{totals['1'] / totals['every core']:.2f}x")

@@ -17,7 +17,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import TypeVar
 
@@ -25,7 +25,8 @@ from threadpoolctl import threadpool_limits
 
 from .errors import PcassocError
 
-__all__ = ["available_cores", "batches", "ordered_map", "resolve_processes", "warm_up"]
+__all__ = ["SharedWork", "available_cores", "batches", "ordered_map", "resolve_processes",
+           "warm_up"]
 
 Item = TypeVar("Item")
 Result = TypeVar("Result")
@@ -92,71 +93,118 @@ def warm_up(processes: int | None, task: Callable[[], None]) -> None:
             pool.submit(task)
 
 
-def ordered_map(func: Callable[[Item], Result], items: Iterable[Item], processes: int,
-                on_result: Callable[[Result], None] | None = None) -> list[Result]:
-    """``list(map(func, items))`` on ``processes`` processes, results in input order.
+class SharedWork:
+    """Items of ``func`` computed by spawned children from the front and by this process
+    from the back, results kept in input order.
 
-    This process is one of them: ``processes - 1`` spawned children (kept for later calls;
-    see :func:`warm_up`) take items from the front, two each in flight, while this process
-    works from the back, so no process idles while another still starts.  ``func`` must be
-    a module-level function and items and results picklable.  With one process it all
-    runs here, without a pool, taking the items one at a time; a pool takes an item when
-    it is submitted, so a :class:`~collections.abc.Sequence` that makes its items on
-    indexing keeps only those in flight in memory (any other iterable is listed first).
-    ``on_result`` is called once per result, in the order they finish (a progress bar).
-    BLAS runs one thread per process meanwhile.
+    Every item is submitted to the pool at once (``processes - 1`` children, kept for
+    later calls, see :func:`warm_up`); this process takes items from the back whenever it
+    waits (:meth:`wait_for`, :meth:`results`), by cancelling their pending futures, so no
+    process idles while another still starts or works — and between waits it can do
+    other work that needs the first items only (the children go on meanwhile).  With one
+    process every item is computed here, when it is waited for.  ``func`` must be a
+    module-level function and items and results picklable; ``on_result`` is called once
+    per result (possibly from a pool thread: a progress bar).  BLAS runs one thread in
+    each child; wrap the waits in ``threadpool_limits(1)`` for this process.
 
     Raises
     ------
     PcassocError
-        When a child process dies (killed, out of memory); the pool is then dropped.
+        From a wait, when a child process dies (killed, out of memory); the pool is then
+        dropped.
     """
-    global _POOL
-    report = on_result or (lambda result: None)
-    if processes <= 1:
-        out = []
-        with threadpool_limits(1, user_api="blas"):
-            for item in items:
-                out.append(func(item))
-                report(out[-1])
-        return out
+
+    def __init__(self, func: Callable[[Item], Result], items: Sequence[Item], processes: int,
+                 on_result: Callable[[Result], None] | None = None) -> None:
+        self._func = func
+        self._items = items
+        self._report = on_result or (lambda result: None)
+        self._results: list = [None] * len(items)
+        self._done = [False] * len(items)
+        self._futures: dict[int, Future] = {}
+        self._back = len(items)  # items at or after this index are settled here
+        if processes > 1 and len(items) > 1:
+            pool = _pool(processes - 1)
+            for k in range(len(items)):
+                future = pool.submit(func, items[k])
+                future.add_done_callback(self._child_done)
+                self._futures[k] = future
+
+    def _child_done(self, future: Future) -> None:
+        if not future.cancelled() and future.exception() is None:
+            self._report(future.result())
+
+    def _settle(self, k: int) -> None:
+        """Item ``k`` computed here, or taken from its finished future."""
+        future = self._futures.pop(k, None)
+        if future is None or future.cancel():
+            self._results[k] = self._func(self._items[k])
+            self._report(self._results[k])
+        else:
+            self._results[k] = self._result_of(future)
+        self._done[k] = True
+
+    @staticmethod
+    def _result_of(future: Future):
+        global _POOL
+        try:
+            return future.result()
+        except BrokenProcessPool:
+            _POOL = None
+            raise PcassocError("a worker process died (out of memory, or killed); run with "
+                               "one process to see its error") from None
+
+    def _steal(self) -> bool:
+        """Compute the last item no child has started; False when there is none."""
+        while self._back > 0:
+            k = self._back - 1
+            future = self._futures.get(k)
+            if future is not None and not future.cancel():
+                return False  # running or queued in a child: the rest is theirs
+            self._back = k
+            self._futures.pop(k, None)
+            if not self._done[k]:
+                self._results[k] = self._func(self._items[k])
+                self._report(self._results[k])
+                self._done[k] = True
+            return True
+        return False
+
+    def wait_for(self, indices: Iterable[int]) -> list:
+        """The results of ``indices``; this process helps from the back meanwhile."""
+        indices = list(indices)
+        for k in indices:
+            if self._done[k]:
+                continue
+            future = self._futures.get(k)
+            if future is None:  # one process, or taken here already
+                self._settle(k)
+                continue
+            while not future.done() and self._steal():
+                pass
+            if not self._done[k]:
+                self._results[k] = self._result_of(future)
+                self._futures.pop(k, None)
+                self._done[k] = True
+        return [self._results[k] for k in indices]
+
+    def results(self) -> list:
+        """Every result, in input order."""
+        try:
+            return self.wait_for(range(len(self._items)))
+        finally:
+            for future in self._futures.values():  # after an error: nothing left queued
+                future.cancel()
+
+
+def ordered_map(func: Callable[[Item], Result], items: Iterable[Item], processes: int,
+                on_result: Callable[[Result], None] | None = None) -> list[Result]:
+    """``list(map(func, items))`` on ``processes`` processes, in input order (see
+    :class:`SharedWork`); BLAS runs one thread in every process meanwhile."""
     if not isinstance(items, Sequence):
         items = list(items)
-    results: list = [None] * len(items)
-    front, back = 0, len(items)
-    helpers = processes - 1
-    pool = _pool(helpers)
-    in_flight: dict = {}
-
-    def harvest(block: bool) -> None:
-        nonlocal front
-        finished = wait(in_flight, return_when=FIRST_COMPLETED)[0] if block else \
-            [f for f in in_flight if f.done()]
-        for future in finished:
-            results[in_flight.pop(future)] = future.result()
-            report(future.result())
-        while front < back and len(in_flight) < 2 * helpers:
-            in_flight[pool.submit(func, items[front])] = front
-            front += 1
-
-    try:
-        with threadpool_limits(1, user_api="blas"):
-            harvest(block=False)
-            while front < back:
-                back -= 1
-                results[back] = func(items[back])
-                report(results[back])
-                harvest(block=False)
-            while in_flight:
-                harvest(block=True)
-    except BrokenProcessPool:
-        _POOL = None
-        raise PcassocError("a worker process died (out of memory, or killed); run with "
-                           "one process to see its error") from None
-    finally:
-        for future in in_flight:  # an error here: do not leave work queued in the pool
-            future.cancel()
-    return results
+    with threadpool_limits(1, user_api="blas"):
+        return SharedWork(func, items, processes, on_result).results()
 
 
 def batches(sizes: Iterable[int], target: int) -> list[slice]:

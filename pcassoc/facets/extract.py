@@ -25,13 +25,14 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import shapely
 from scipy.spatial import cKDTree
+from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 from ..constants import KDTREE_OPTIONS, LAS_CLASS_BUILDING, LAS_CLASS_GROUND, Surface
 from ..errors import InputError
 from ..geodesy import horizontal_unit_m, vertical_unit_m
 from .._open3d import open3d
-from ..parallel import batches, ordered_map, resolve_processes, warm_up
+from ..parallel import SharedWork, batches, resolve_processes, warm_up
 from ..types import Facets, Points
 from .clustering import cluster_objects, first_cells, raster_cells
 from .covariance import isotropic_covariance, scanned_member_covariance
@@ -249,20 +250,23 @@ def start_processes(n_points: int, processes: int | None = None) -> None:
         warm_up(processes, _load_open3d)
 
 
-def _segment_groups(xyz: np.ndarray, groups: list[tuple[np.ndarray, int]],
-                    params: FacetParams, processes: int, progress: bool
-                    ) -> list[list[_Segment]]:
-    """Planes of every group (indices into ``xyz``, seed), in group order."""
+def _segment_work(xyz: np.ndarray, groups: list[tuple[np.ndarray, int]], n_first: int,
+                  params: FacetParams, processes: int, on_result) -> tuple[SharedWork, int]:
+    """Start the segmentation of every group (indices into ``xyz``, seed).
+
+    Returns the work, whose results are lists of groups' segments in group order, and
+    the number of its tasks that hold the first ``n_first`` groups (the buildings: their
+    results are needed first, and no task mixes them with the rest).
+    """
     if sum(len(index) for index, _ in groups) < PARALLEL_MIN_POINTS:
         processes = 1
-    spans = batches((len(index) for index, _ in groups),
-                    POINTS_PER_TASK if processes > 1 else 1)
-    tasks = _GroupTasks(xyz, groups, spans, params)
-    with tqdm(total=len(groups), desc="buildings and ground cells", unit="group",
-              disable=not progress) as bar:
-        found = ordered_map(_segment_batch, tasks, processes,
-                            on_result=lambda result: bar.update(len(result)))
-    return [segments for batch in found for segments in batch]
+    target = POINTS_PER_TASK if processes > 1 else 1
+    sizes = [len(index) for index, _ in groups]
+    first = batches(sizes[:n_first], target)
+    rest = [slice(span.start + n_first, span.stop + n_first)
+            for span in batches(sizes[n_first:], target)]
+    tasks = _GroupTasks(xyz, groups, first + rest, params)
+    return SharedWork(_segment_batch, tasks, processes, on_result), len(first)
 
 
 def _rows_of(points: Points, index: np.ndarray, object_id: int, segments: list[_Segment],
@@ -310,6 +314,28 @@ def _building_axes(rows: list[_Row]) -> dict[int, float]:
             continue
         sums[row.object_id] = sums.get(row.object_id, 0j) + row.area_m2 * np.exp(4j * theta)
     return {k: float(np.angle(v) / 4.0) for k, v in sums.items() if abs(v) > 0}
+
+
+def _walls(points: Points, building_rows: list[_Row], ground: np.ndarray, building: np.ndarray,
+           labels: np.ndarray, params: FacetParams) -> list:
+    """Facades reconstructed under the roof edges of ``building_rows`` (none when
+    ``params.reconstruct_facades`` is off); ``ground`` and ``building``: the rows of
+    those classes in ``points``, ``labels`` the building points' object ids."""
+    if not params.reconstruct_facades:
+        return []
+    scanned = [ScannedFacade(r.object_id, r.normal, r.offset_m, r.outline)
+               for r in building_rows if r.surface == Surface.FACADE]
+    return reconstruct_facades(
+        [RoofFacet(r.object_id, r.normal, r.offset_m, r.member_xyz,
+                   points.sigma_m[r.member_source])
+         for r in building_rows if r.surface == Surface.ROOF],
+        points.xyz[ground],
+        scanned,
+        params.walls,
+        _building_axes(building_rows),
+        building_xyz=points.xyz[building],
+        building_object=labels,
+    )
 
 
 def _require_metric(points: Points) -> None:
@@ -411,57 +437,53 @@ def extract_facets(
         groups += [(ground[g_order[lo:hi]], _group_seed(params.seed, KIND_GROUND, cell))
                    for lo, hi, cell in zip(starts, list(starts[1:]) + [len(ground)],
                                            ground_cells)]
-    segmented = _segment_groups(points.xyz, groups, params, resolve_processes(processes),
-                                progress)
-
     rows: list[_Row] = []
-    for object_id in range(n_objects):
-        cell = object_cell[object_id]
-        found = _rows_of(points, groups[object_id][0], object_id, segmented[object_id],
-                         params, ground=False)
-        # facades point outwards, to the lower side of the wall
-        own_roofs = [r.member_xyz for r in found if r.surface == Surface.ROOF]
-        own_roofs = np.concatenate(own_roofs) if own_roofs else np.zeros((0, 3))
-        for number, row in enumerate(found):
-            row.order_key = (KIND_BUILDING, int(cell[0]), int(cell[1]), number)
-            if row.surface == Surface.FACADE:
-                row.normal, row.offset_m = _orient_facade(
-                    row.normal, row.offset_m, row.centroid, object_id, own_roofs, buildings)
-        rows.extend(found)
-    roof_rows = [r for r in rows if r.surface == Surface.ROOF]
-    for k, cell in enumerate(ground_cells, start=n_objects):
-        found = _rows_of(points, groups[k][0], -1, segmented[k], params, ground=True)
+    with tqdm(total=len(groups), desc="buildings and ground cells", unit="group",
+              disable=not progress) as bar, threadpool_limits(1, user_api="blas"):
+        work, n_building_tasks = _segment_work(
+            points.xyz, groups, n_objects, params, resolve_processes(processes),
+            on_result=lambda result: bar.update(len(result)))
+        # the buildings first: the walls need their roofs and facades, and are built here
+        # while the other processes go on with the ground cells
+        segmented = [segments for batch in work.wait_for(range(n_building_tasks))
+                     for segments in batch]
+        for object_id in range(n_objects):
+            cell = object_cell[object_id]
+            found = _rows_of(points, groups[object_id][0], object_id, segmented[object_id],
+                             params, ground=False)
+            # facades point outwards, to the lower side of the wall
+            own_roofs = [r.member_xyz for r in found if r.surface == Surface.ROOF]
+            own_roofs = np.concatenate(own_roofs) if own_roofs else np.zeros((0, 3))
+            for number, row in enumerate(found):
+                row.order_key = (KIND_BUILDING, int(cell[0]), int(cell[1]), number)
+                if row.surface == Surface.FACADE:
+                    row.normal, row.offset_m = _orient_facade(
+                        row.normal, row.offset_m, row.centroid, object_id, own_roofs,
+                        buildings)
+            rows.extend(found)
+        walls = _walls(points, rows, ground, building, labels, params)
+        segmented = [segments for batch in work.results()[n_building_tasks:]
+                     for segments in batch]
+    for k, cell in enumerate(ground_cells):
+        found = _rows_of(points, groups[n_objects + k][0], -1, segmented[k], params,
+                         ground=True)
         for number, row in enumerate(found):
             row.order_key = (KIND_GROUND, int(cell[0]), int(cell[1]), number)
         rows.extend(found)
-
-    if params.reconstruct_facades:
-        scanned = [ScannedFacade(r.object_id, r.normal, r.offset_m, r.outline)
-                   for r in rows if r.surface == Surface.FACADE]
-        walls = reconstruct_facades(
-            [RoofFacet(r.object_id, r.normal, r.offset_m, r.member_xyz,
-                       points.sigma_m[r.member_source]) for r in roof_rows],
-            points.xyz[ground],
-            scanned,
-            params.walls,
-            _building_axes(rows),
-            building_xyz=points.xyz[building],
-            building_object=labels,
+    walls_of: dict[int, int] = {}
+    for wall in walls:
+        cell = object_cell[wall.object_id]
+        number = walls_of.get(wall.object_id, 0)
+        walls_of[wall.object_id] = number + 1
+        cov = wall.sample_cov
+        if params.covariance == "isotropic":
+            cov = isotropic_covariance(np.full(len(wall.sample_xyz), wall.sigma_across_m))
+        rows.append(
+            _Row(wall.object_id, Surface.FACADE, wall.normal, wall.offset_m, wall.polygon,
+                 wall.centroid, wall.area_m2, wall.sigma_across_m, True, wall.sample_xyz, cov,
+                 np.full(len(wall.sample_xyz), -1, dtype=np.int64),
+                 (KIND_WALL, int(cell[0]), int(cell[1]), number))
         )
-        walls_of: dict[int, int] = {}
-        for wall in walls:
-            cell = object_cell[wall.object_id]
-            number = walls_of.get(wall.object_id, 0)
-            walls_of[wall.object_id] = number + 1
-            cov = wall.sample_cov
-            if params.covariance == "isotropic":
-                cov = isotropic_covariance(np.full(len(wall.sample_xyz), wall.sigma_across_m))
-            rows.append(
-                _Row(wall.object_id, Surface.FACADE, wall.normal, wall.offset_m, wall.polygon,
-                     wall.centroid, wall.area_m2, wall.sigma_across_m, True, wall.sample_xyz, cov,
-                     np.full(len(wall.sample_xyz), -1, dtype=np.int64),
-                     (KIND_WALL, int(cell[0]), int(cell[1]), number))
-            )
     # already in this order by construction (objects and cells are numbered in raster
     # order); sorting keeps the promise explicit
     keys = np.array([r.order_key for r in rows], dtype=np.int64).reshape(-1, 4)
