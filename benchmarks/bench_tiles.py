@@ -8,8 +8,9 @@ building points with Table I covariances (heading 196.2°, incidence 24.2°, σ 
 - in this process (tiles one after another), on a ``LocalCluster`` of 1 worker and of 2
   workers: wall time, speed-up of 2 workers over 1, and whether the three runs wrote
   byte-identical ``links.csv`` / ``links.ply``;
-- the peak memory of one tile job against the peak of the whole run in this process
-  (VmHWM; the workers' own peaks are read from Dask's worker memory at the end).
+- the peak memory of one tile's job (the central tile, with its halo: the whole run
+  given only that tile's scatterers) against the peak of the run over all tiles in this
+  process (VmHWM reset before each; the facet step's child processes are apart).
 
     .venv/bin/python benchmarks/bench_tiles.py
     .venv/bin/python benchmarks/bench_tiles.py --tile-m 250 --grid 4 2 --density 15
@@ -90,6 +91,31 @@ def plant_table(path: Path, tiles: list[Path], count: int, seed: int) -> None:
             writer.writerow([f"P{k:06d}", *(f"{v:.4f}" for v in p), *(f"{v:.8g}" for v in terms)])
 
 
+def _central_tile(tiles: list[Path]) -> int:
+    """Index of the tile whose centre is nearest the centre of all tiles."""
+    centres = []
+    for path in tiles:
+        with laspy.open(path) as reader:
+            header = reader.header
+            centres.append([(header.mins[0] + header.maxs[0]) / 2,
+                            (header.mins[1] + header.maxs[1]) / 2])
+    centres = np.asarray(centres)
+    return int(np.argmin(np.linalg.norm(centres - centres.mean(axis=0), axis=1)))
+
+
+def _keep_rows_of_tile(table: Path, out: Path, tiles: list[Path], tile: int) -> None:
+    """Copy the rows of ``table`` that ``tiles[tile]`` owns (its index bounds hold them)."""
+    from pcassoc.io import index_tiles
+
+    index = index_tiles(tiles)
+    with open(table, newline="") as source, open(out, "w", newline="") as target:
+        reader, writer = csv.reader(source), csv.writer(target)
+        writer.writerow(next(reader))
+        rows = list(reader)
+        owner = index.owner_of(np.array([[float(r[1]), float(r[2])] for r in rows]))
+        writer.writerows(r for r, o in zip(rows, owner) if o == tile)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tile-m", type=float, default=120.0)
@@ -108,10 +134,14 @@ def main() -> None:
         print(f"{len(tiles)} tiles of {args.tile_m:g} m, {n_points:,} points, "
               f"{args.scatterers:,} scatterers (made in {time.perf_counter() - t0:.1f} s); "
               f"{os.cpu_count()} cores")
-        # one tile alone, in this process: the memory of one job
+        # one tile's job alone, in this process: the run over all tiles with only the
+        # scatterers of the tile nearest the grid's centre (it reads the largest halo)
+        one = _central_tile(tiles)
+        one_table = folder / "ps_one.csv"
+        _keep_rows_of_tile(table, one_table, tiles, one)
         _reset_peak()
         base = _peak_rss_mib()
-        associate_tiles(tiles[:1], table, folder / "one", AssociationOptions())
+        associate_tiles(tiles, one_table, folder / "one", AssociationOptions())
         one_tile_mib = _peak_rss_mib() - base
         runs = {}
         for name, workers in (("in-process", None), ("1 worker", 1), ("2 workers", 2)):
@@ -124,9 +154,9 @@ def main() -> None:
         print(f"\n{'run':<12}{'seconds':>9}{'peak ΔRSS (this process)':>28}")
         for name, (seconds, peak, _) in runs.items():
             print(f"{name:<12}{seconds:>9.1f}{peak:>24.0f} MiB")
-        print(f"one tile alone, in process: peak ΔRSS {one_tile_mib:.0f} MiB; all tiles in "
-              f"process: {runs['in-process'][1]:.0f} MiB "
-              f"({runs['in-process'][1] / max(one_tile_mib, 1):.2f}x)")
+        print(f"one tile's job alone ({tiles[one].name} and its halo), in process: peak ΔRSS "
+              f"{one_tile_mib:.0f} MiB; all {len(tiles)} tiles in process: "
+              f"{runs['in-process'][1]:.0f} MiB ({runs['in-process'][1] / max(one_tile_mib, 1):.2f}x)")
         print(f"2 workers vs 1 worker: {runs['1 worker'][0] / runs['2 workers'][0]:.2f}x faster")
         reference = runs["in-process"][2].outputs
         same = all(runs[n][2].outputs[k].read_bytes() == reference[k].read_bytes()

@@ -380,6 +380,22 @@ def _subset(scatterers: Scatterers, rows: np.ndarray) -> Scatterers:
                       scatterers.crs, scatterers.source)
 
 
+def _estimated_points(job: TileJob, index: TileIndex) -> int:
+    """Points a job reads, from the headers: each file's count times the share of its
+    bounds inside the job's box (a job's work grows with its points)."""
+    total = 0.0
+    paths = {path: k for k, path in enumerate(index.paths)}
+    bounds = index.bounds
+    for path in job.read_paths:
+        k = paths[path]
+        xmin, ymin, xmax, ymax = bounds[k]
+        width = max(min(xmax, job.bbox[2]) - max(xmin, job.bbox[0]), 0.0)
+        height = max(min(ymax, job.bbox[3]) - max(ymin, job.bbox[1]), 0.0)
+        area = max((xmax - xmin) * (ymax - ymin), 1e-9)
+        total += index.point_count[k] * min(width * height / area, 1.0)
+    return int(total)
+
+
 def _run_jobs(pending, options, index, cells, cache, client, keep_going, progress):
     from tqdm import tqdm
 
@@ -405,8 +421,9 @@ def _run_jobs(pending, options, index, cells, cache, client, keep_going, progres
         else:
             from distributed import as_completed
 
+            # the largest jobs first, so that no big tile is left to run alone at the end
             futures = {client.submit(run_tile_job, job, part, options, index, cells,
-                                     pure=False): digest
+                                     pure=False, priority=_estimated_points(job, index)): digest
                        for job, part, digest in pending}
             for future in as_completed(futures):
                 finish(future.result(), futures[future])
