@@ -41,6 +41,7 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 
 import laspy
+import numba
 import numpy as np
 import pyproj
 from tqdm import tqdm
@@ -143,14 +144,11 @@ def _read_points(
             xyz, classification = out[0][n_read:n_read + n], out[1][n_read:n_read + n]
         n_read += n
         records = chunk.array
-        for axis, name in enumerate("XYZ"):
-            integers = records[name]
-            if check_header_bounds:
-                low[axis] = min(low[axis], integers.min())
-                high[axis] = max(high[axis], integers.max())
-            # X * scale + offset in float64, as laspy's chunk.x computes it
-            np.multiply(integers, chunk.scales[axis], out=xyz[:, axis])
-            xyz[:, axis] += chunk.offsets[axis]
+        # X * scale + offset in float64, as laspy's chunk.x computes it, and the extreme
+        # integers, in one compiled pass (NumPy: 4 passes an axis, strided writes)
+        _scale_records(records["X"], records["Y"], records["Z"],
+                       np.asarray(chunk.scales, dtype=np.float64),
+                       np.asarray(chunk.offsets, dtype=np.float64), xyz, low, high)
         # formats 0-5: the 5-bit class field; 6-10: the full 8-bit classification.  A
         # copy, so that the kept classes do not hold the whole record buffer alive.
         classification[:] = chunk.classification
@@ -185,6 +183,37 @@ def _read_points(
     return _joined(xyz_parts), _joined(class_parts)
 
 
+#: Points per block of the compiled record scaling (blocks run on the cores in parallel)
+_SCALE_BLOCK = 1 << 16
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _scale_records(x_int, y_int, z_int, scales, offsets, xyz, low, high) -> None:
+    """(n,) integer records → ``xyz`` (n, 3) float64; ``low``/``high`` (3,) int64 updated
+    with the extreme integers.  Blocks of points in parallel, each with its own extremes,
+    merged after: the same result on any number of threads."""
+    n = len(x_int)
+    n_blocks = (n + _SCALE_BLOCK - 1) // _SCALE_BLOCK
+    block_low = np.empty((n_blocks, 3), dtype=np.int64)
+    block_high = np.empty((n_blocks, 3), dtype=np.int64)
+    for b in numba.prange(n_blocks):
+        lo = np.full(3, np.iinfo(np.int64).max)
+        hi = np.full(3, np.iinfo(np.int64).min)
+        for i in range(b * _SCALE_BLOCK, min(n, (b + 1) * _SCALE_BLOCK)):
+            x, y, z = np.int64(x_int[i]), np.int64(y_int[i]), np.int64(z_int[i])
+            lo[0], hi[0] = min(lo[0], x), max(hi[0], x)
+            lo[1], hi[1] = min(lo[1], y), max(hi[1], y)
+            lo[2], hi[2] = min(lo[2], z), max(hi[2], z)
+            xyz[i, 0] = x * scales[0] + offsets[0]
+            xyz[i, 1] = y * scales[1] + offsets[1]
+            xyz[i, 2] = z * scales[2] + offsets[2]
+        block_low[b], block_high[b] = lo, hi
+    for b in range(n_blocks):
+        for axis in range(3):
+            low[axis] = min(low[axis], block_low[b, axis])
+            high[axis] = max(high[axis], block_high[b, axis])
+
+
 def _joined(parts: list[np.ndarray]) -> np.ndarray:
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
@@ -199,35 +228,22 @@ def _spread_bits(values: np.ndarray) -> np.ndarray:
     return v
 
 
-def _stable_argsort(keys: np.ndarray, n_keys: int) -> np.ndarray:
-    """Stable argsort of non-negative int64 keys below ``n_keys``: 16-bit radix passes."""
-    order = np.argsort((keys & 0xFFFF).astype(np.uint16), kind="stable")  # numpy: radix
-    for shift in range(16, max(n_keys - 1, 1).bit_length(), 16):
-        digit = (np.take(keys, order) >> shift & 0xFFFF).astype(np.uint16)
-        order = np.take(order, np.argsort(digit, kind="stable"))
-    return order
-
-
 def _block_order(xy: np.ndarray, block: float = SORT_BLOCK) -> np.ndarray:
     """The permutation (N,) that sorts points by block, stable inside a block.
 
     Blocks are the squares ``[i, i + 1) × [j, j + 1)`` times ``block`` in CRS
     coordinates, so a block's number does not depend on which points are read; blocks
     follow each other in Morton (Z) order of (i, j), and the points of one block keep
-    their input order.  O(N): LiDAR files hold runs of points in one block (scan lines),
-    and the runs, not the points, are sorted.
+    their input order.  O(N): the occupied blocks are ranked, and the points placed by a
+    compiled counting sort on their block's rank.
     """
     n = len(xy)
     if n < 2:
         return np.arange(n)
-    bx = np.floor(xy[:, 0] / block)
-    by = np.floor(xy[:, 1] / block)
-    x0, y0 = bx.min(), by.min()
     # dense numbers of the blocks in the data's extent, only to find the occupied blocks
     # quickly; their order comes from their global numbers below
-    width = int(bx.max() - x0) + 1
-    cells = width * (int(by.max() - y0) + 1)
-    cell = ((by - y0) * width + (bx - x0)).astype(np.int64)
+    cell, x0, y0, width, height = _block_cells(xy, float(block))
+    cells = width * height
     if cells <= max(4 * n, 1 << 22):
         occupied = np.flatnonzero(np.bincount(cell, minlength=cells))
         slots = occupied  # a table over all cells of the extent
@@ -239,13 +255,76 @@ def _block_order(xy: np.ndarray, block: float = SORT_BLOCK) -> np.ndarray:
     morton = _spread_bits(gx) | (_spread_bits(gy) << np.uint64(1))
     table = np.empty(slots[-1] + 1, dtype=np.int64)
     table[slots[np.argsort(morton, kind="stable")]] = np.arange(len(occupied))
-    rank = np.take(table, cell)
-    # runs of equal rank, sorted stably by rank, then expanded back to points
-    starts = np.concatenate(([0], np.flatnonzero(rank[1:] != rank[:-1]) + 1))
-    run_order = _stable_argsort(np.take(rank, starts), len(occupied))
-    first = np.take(starts, run_order)
-    length = np.take(np.diff(np.append(starts, n)), run_order)
-    return np.repeat(first - (np.cumsum(length) - length), length) + np.arange(n)
+    return _counting_order(cell, table, len(occupied))
+
+
+@numba.njit(cache=True, nogil=True)
+def _block_cells(xy, block):
+    """Dense (N,) int64 numbers ``(j - j0) * width + (i - i0)`` of the points' blocks
+    ``i = floor(x / block)``, ``j = floor(y / block)``, with i0, j0, width and height of
+    the blocks' extent."""
+    n = len(xy)
+    cell = np.empty(n, dtype=np.int64)
+    row = np.empty(n, dtype=np.int64)
+    i0 = j0 = np.iinfo(np.int64).max
+    i1 = j1 = np.iinfo(np.int64).min
+    for p in range(n):
+        i = np.int64(math.floor(xy[p, 0] / block))
+        j = np.int64(math.floor(xy[p, 1] / block))
+        cell[p], row[p] = i, j
+        i0, i1, j0, j1 = min(i0, i), max(i1, i), min(j0, j), max(j1, j)
+    width = i1 - i0 + 1
+    for p in range(n):
+        cell[p] = (row[p] - j0) * width + (cell[p] - i0)
+    return cell, i0, j0, width, j1 - j0 + 1
+
+
+#: Fixed slices of the points counted apart by the parallel counting sort (a constant,
+#: not the thread count: the same permutation on any machine, and it is stable anyway)
+_COUNT_SLICES = 16
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _counting_order(cell, table, n_ranks):
+    """The stable permutation (N,) sorting points by ``table[cell]`` (ranks < n_ranks):
+    a counting sort over fixed slices of the points, in parallel."""
+    n = len(cell)
+    slices = _COUNT_SLICES if n_ranks * _COUNT_SLICES <= n else 1  # bounded table
+    size = (n + slices - 1) // slices
+    count = np.zeros((slices, n_ranks), dtype=np.int64)
+    for c in numba.prange(slices):
+        for i in range(c * size, min(n, (c + 1) * size)):
+            count[c, table[cell[i]]] += 1
+    # where each (rank, slice) run starts: ranks in order, slices in order within a rank
+    total = 0
+    for r in range(n_ranks):
+        for c in range(slices):
+            run = count[c, r]
+            count[c, r] = total
+            total += run
+    order = np.empty(n, dtype=np.int64)
+    for c in numba.prange(slices):
+        for i in range(c * size, min(n, (c + 1) * size)):
+            r = table[cell[i]]
+            order[count[c, r]] = i
+            count[c, r] += 1
+    return order
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _gathered(order, xyz, classification, tile):
+    """The points' arrays in ``order``: one parallel pass for all three (NumPy's take:
+    three single-threaded passes, the page faults of the new arrays on one core)."""
+    n = len(order)
+    xyz_out = np.empty((n, 3))
+    class_out = np.empty(n, dtype=classification.dtype)
+    tile_out = np.empty(n, dtype=tile.dtype)
+    for i in numba.prange(n):
+        k = order[i]
+        xyz_out[i, 0], xyz_out[i, 1], xyz_out[i, 2] = xyz[k, 0], xyz[k, 1], xyz[k, 2]
+        class_out[i] = classification[k]
+        tile_out[i] = tile[k]
+    return xyz_out, class_out, tile_out
 
 
 def _class_codes(values: Iterable[int] | int, name: str) -> np.ndarray:
@@ -444,9 +523,8 @@ def read_lidar(
     classification = merged[1] if merged is not None else _joined(class_parts)
     tile_number = np.repeat(np.arange(len(tiles), dtype=np.int32), kept)
     if spatial_sort:
-        order = _block_order(xyz)
-        xyz = np.take(xyz, order, axis=0)
-        classification, tile_number = np.take(classification, order), np.take(tile_number, order)
+        xyz, classification, tile_number = _gathered(_block_order(xyz), xyz, classification,
+                                                     tile_number)
     sigma = np.full(len(xyz), default_sigma)
     for code, value in overrides.items():
         sigma[classification == code] = value
