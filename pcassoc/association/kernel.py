@@ -36,20 +36,14 @@ Every scatterer is independent (``prange``), so results do not depend on the thr
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
+from .._numba import numba
 from ..errors import InputError
 
 __all__ = ["CandidateGrid", "METHOD_CODES", "build_grid", "search"]
-
-# open3d loads its own, older TBB; numba would then try TBB first and warn that it is too
-# old.  OpenMP, then numba's own work queue, serve this kernel equally well.
-if "NUMBA_THREADING_LAYER_PRIORITY" not in os.environ and "NUMBA_THREADING_LAYER" not in os.environ:
-    numba.config.THREADING_LAYER_PRIORITY = ["omp", "workqueue", "tbb"]
 
 METHOD_CODES = {"bhattacharyya": 0, "mahalanobis": 1, "euclidean": 2, "look": 3}
 

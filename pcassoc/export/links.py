@@ -40,7 +40,8 @@ import io
 import json
 import logging
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -48,7 +49,7 @@ import numpy as np
 from ..constants import Surface
 from ..errors import CrsError, InputError
 from ..types import Links
-from .atomic import atomic_path, atomic_write_text
+from .atomic import atomic_path
 from .ellipsoids import (
     ELLIPSOID_FACE_DTYPE,
     ELLIPSOID_VERTEX_DTYPE,
@@ -65,7 +66,6 @@ from .formats import (
     ply_properties,
     rounded_positions,
     wgs84_positions,
-    write_text,
 )
 from .link_checks import check_int32_ids, check_links, links_crs, require_crs
 from .palette import (
@@ -194,27 +194,40 @@ def _cells(values, empty: np.ndarray, decimals: int | None = None) -> list:
     return out
 
 
-def _table(links: Links, linked: np.ndarray) -> dict[str, list]:
-    """Every column of :data:`LINKS_CSV_COLUMNS` and the extras: (N,) lists, ``None`` empty."""
+#: Rows formatted at a time by the CSV and GeoJSON writers: the text of millions of
+#: links is streamed to the file, never held whole.
+_ROWS_PER_CHUNK = 50_000
+
+
+def _chunks(n: int) -> list[slice]:
+    return [slice(start, min(start + _ROWS_PER_CHUNK, n))
+            for start in range(0, n, _ROWS_PER_CHUNK)]
+
+
+def _table(links: Links, linked: np.ndarray, rows: slice) -> dict[str, list]:
+    """Every column of :data:`LINKS_CSV_COLUMNS` and the extras for ``rows``: lists,
+    ``None`` empty (``linked``: the (N,) linked flags of all links)."""
+    linked = linked[rows]
     unlinked = ~linked
     never = np.zeros(len(linked), dtype=bool)
     labels = np.array([s.label for s in Surface])
+    xyz, ps_xyz = links.xyz[rows], links.scatterers.xyz[rows]
     raw = {
-        "ps_id": np.array(links.scatterers.ids, dtype=str),
-        "status": np.asarray(links.status).astype(str),
-        "reason": np.asarray(links.reason).astype(str),
-        "x": links.xyz[:, 0], "y": links.xyz[:, 1], "z": links.xyz[:, 2],
-        "facet_id": np.asarray(links.facet_id, dtype=np.int64),
-        "object_id": np.asarray(links.object_id, dtype=np.int64),
-        "surface": labels[np.where(linked, links.surface, 0).astype(np.intp)],
-        "bhattacharyya": links.bhattacharyya,
-        "mahalanobis2": links.mahalanobis2,
-        "n_candidates": np.asarray(links.n_candidates, dtype=np.int64),
-        "runner_up_bhattacharyya": links.runner_up_bhattacharyya,
-        "margin": links.margin,
-        "ps_x": links.scatterers.xyz[:, 0],
-        "ps_y": links.scatterers.xyz[:, 1],
-        "ps_z": links.scatterers.xyz[:, 2],
+        "ps_id": np.array(links.scatterers.ids[rows], dtype=str),
+        "status": np.asarray(links.status[rows]).astype(str),
+        "reason": np.asarray(links.reason[rows]).astype(str),
+        "x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
+        "facet_id": np.asarray(links.facet_id[rows], dtype=np.int64),
+        "object_id": np.asarray(links.object_id[rows], dtype=np.int64),
+        "surface": labels[np.where(linked, links.surface[rows], 0).astype(np.intp)],
+        "bhattacharyya": links.bhattacharyya[rows],
+        "mahalanobis2": links.mahalanobis2[rows],
+        "n_candidates": np.asarray(links.n_candidates[rows], dtype=np.int64),
+        "runner_up_bhattacharyya": links.runner_up_bhattacharyya[rows],
+        "margin": links.margin[rows],
+        "ps_x": ps_xyz[:, 0],
+        "ps_y": ps_xyz[:, 1],
+        "ps_z": ps_xyz[:, 2],
     }
     table = {}
     for name in LINKS_CSV_COLUMNS:
@@ -224,34 +237,44 @@ def _table(links: Links, linked: np.ndarray) -> dict[str, list]:
         table[name] = _cells(raw[name], empty, _DECIMALS.get(name))
     renamed = extra_column_names(links.scatterers.extra)
     for name, values in links.scatterers.extra.items():
-        if renamed[name] != name:
+        if renamed[name] != name and rows.start == 0:
             logger.info("%s: extra column %r is written as %r (%r is a links column)",
                         links.scatterers.source, name, renamed[name], name)
-        table[renamed[name]] = [str(v) for v in values]
+        table[renamed[name]] = [str(v) for v in values[rows]]
     return table
 
 
-def _csv_text(links: Links) -> str:
-    linked = check_links(links)
-    table = _table(links, linked)
+def _csv_chunks(links: Links, linked: np.ndarray) -> Iterator[str]:
+    """links.csv as text, the header and then ``_ROWS_PER_CHUNK`` rows at a time."""
     formats = {name: f"{{:.{_DECIMALS[name]}f}}" for name in _DECIMALS}
-    columns = [
-        ["" if v is None else formats[name].format(v) if name in formats else str(v)
-         for v in values]
-        for name, values in table.items()
-    ]
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(list(table))
-    writer.writerows(zip(*columns))
-    return buffer.getvalue()
+    for number, rows in enumerate(_chunks(len(linked)) or [slice(0, 0)]):
+        table = _table(links, linked, rows)
+        columns = [
+            ["" if v is None else formats[name].format(v) if name in formats else str(v)
+             for v in values]
+            for name, values in table.items()
+        ]
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        if number == 0:
+            writer.writerow(list(table))
+        writer.writerows(zip(*columns))
+        yield buffer.getvalue()
 
 
-def _geojson_text(links: Links) -> str:
+@dataclass(frozen=True)
+class _GeoPositions:
+    """WGS84 positions of the GeoJSON, all transformed (and checked) before any text."""
+
+    geometry: np.ndarray   # (N, 2 or 3) rounded [lon, lat(, h)] of each Feature's Point
+    ps_lonlat: np.ndarray  # (N, 2) the scatterers' own lon, lat
+    ps_h: list             # (N,) their ellipsoidal heights, None without an accurate route
+    height: bool           # whether positions carry heights
+
+
+def _geo_positions(links: Links, linked: np.ndarray) -> _GeoPositions:
     crs = require_crs(links)
-    linked = check_links(links)
     n = len(linked)
-    table = _table(links, linked)
     positions = np.concatenate([links.scatterers.xyz, links.xyz[linked]]).astype(np.float64)
     lonlat, height, bad = wgs84_positions(positions, crs)
     if bad.any():
@@ -263,34 +286,53 @@ def _geojson_text(links: Links) -> str:
             "of use, or a wrong CRS?)"
         )
     coordinates = rounded_positions(lonlat, height)
-    ps_coordinates = coordinates[:n]
-    geometry_coordinates = ps_coordinates.copy()
-    geometry_coordinates[linked] = coordinates[n:]
+    geometry = coordinates[:n].copy()
+    geometry[linked] = coordinates[n:]
     ps_h = (_cells(height[:n], np.zeros(n, bool), HEIGHT_DECIMALS) if height is not None
             else [None] * n)
-    ps_lonlat = ps_coordinates[:, :2].tolist()
-    features = []
-    for row, position in enumerate(geometry_coordinates.tolist()):
-        properties = {name: values[row] for name, values in table.items()}
-        properties["ps_lon"], properties["ps_lat"] = ps_lonlat[row]
-        properties["ps_h"] = ps_h[row]
-        features.append({
-            "type": "Feature",
-            "id": links.scatterers.ids[row],
-            "geometry": {"type": "Point", "coordinates": position},
-            "properties": properties,
-        })
+    return _GeoPositions(geometry, coordinates[:n, :2], ps_h, height is not None)
+
+
+def _geojson_chunks(links: Links, linked: np.ndarray, geo: _GeoPositions) -> Iterator[str]:
+    """links.geojson as text: the collection's members, then the Features
+    ``_ROWS_PER_CHUNK`` at a time, then the closing brackets (the same bytes as one
+    ``json.dumps`` of the whole collection)."""
+    n = len(linked)
     collection: dict[str, object] = {"type": "FeatureCollection"}
     if n:
-        low, high = geometry_coordinates.min(axis=0), geometry_coordinates.max(axis=0)
+        low, high = geo.geometry.min(axis=0), geo.geometry.max(axis=0)
         collection["bbox"] = [json_number(v) for v in np.concatenate([low, high])]
-    height_info = height_members(crs, height is not None)
-    collection.update({**height_info, "features": features})
-    if height is None:
+    height_info = height_members(require_crs(links), geo.height)
+    collection.update({**height_info, "features": []})
+    if not geo.height:
         logger.info("GeoJSON without heights: no accurate offline route from %s to WGS84 "
                     "ellipsoidal heights; z and ps_z keep the source datum",
                     height_info["height_datum"])
-    return json.dumps(collection, allow_nan=False, separators=(",", ":")) + "\n"
+    head = json.dumps(collection, allow_nan=False, separators=(",", ":"))
+    yield head[:-2]  # without the empty list's "]" and the collection's "}"
+    for rows in _chunks(n):
+        table = _table(links, linked, rows)
+        features = []
+        for k, position in enumerate(geo.geometry[rows].tolist()):
+            row = rows.start + k
+            properties = {name: values[k] for name, values in table.items()}
+            properties["ps_lon"], properties["ps_lat"] = geo.ps_lonlat[row].tolist()
+            properties["ps_h"] = geo.ps_h[row]
+            features.append(json.dumps({
+                "type": "Feature",
+                "id": links.scatterers.ids[row],
+                "geometry": {"type": "Point", "coordinates": position},
+                "properties": properties,
+            }, allow_nan=False, separators=(",", ":")))
+        yield ("," if rows.start else "") + ",".join(features)
+    yield "]}\n"
+
+
+def _write_chunks(chunks: Iterable[str], path: Path) -> None:
+    """Write text chunks to ``path`` as UTF-8, verbatim (no newline translation)."""
+    with open(path, "w", encoding="utf-8", newline="") as handle:
+        for chunk in chunks:
+            handle.write(chunk)
 
 
 # --------------------------------------------------------------------------- PLY
@@ -358,7 +400,11 @@ def write_links_csv(links: Links, path: str | os.PathLike[str]) -> Path:
         When a status is neither 'linked' nor 'unlinked', a linked point or a scatterer
         has a non-finite coordinate, or a surface code is unknown.
     """
-    return atomic_write_text(path, _csv_text(links))
+    linked = check_links(links)
+    final = Path(path)
+    with atomic_path(final) as tmp:
+        _write_chunks(_csv_chunks(links, linked), tmp)
+    return final
 
 
 def write_links_geojson(links: Links, path: str | os.PathLike[str]) -> Path:
@@ -386,7 +432,12 @@ def write_links_geojson(links: Links, path: str | os.PathLike[str]) -> Path:
     InputError
         As :func:`write_links_csv`.
     """
-    return atomic_write_text(path, _geojson_text(links))
+    linked = check_links(links)
+    geo = _geo_positions(links, linked)
+    final = Path(path)
+    with atomic_path(final) as tmp:
+        _write_chunks(_geojson_chunks(links, linked, geo), tmp)
+    return final
 
 
 def write_links_ply(links: Links, path: str | os.PathLike[str]) -> Path:
@@ -423,9 +474,10 @@ def write_links(
 ) -> dict[str, Path]:
     """Write ``links.csv``, ``links.geojson``, ``links.ply`` and ``ellipsoids.ply``.
 
-    Everything is checked and the text files built before any file is created; the PLY
-    files are then streamed into temporary files and all four renamed into place only
-    when every one is complete.  A failure (a :class:`~pcassoc.errors.CrsError`, a bad
+    Everything is checked (and every position transformed to WGS84) before any file is
+    created; the four files are then streamed into temporary files, a chunk of links at
+    a time (memory does not grow with the text of millions of links), and all four
+    renamed into place only when every one is complete.  A failure (a :class:`~pcassoc.errors.CrsError`, a bad
     covariance, a full disk, a folder in the way) leaves ``out_dir`` without new, partial
     or temporary files.  The four renames are not one transaction: a crash between them
     can leave a new file beside older ones, never a partial file.
@@ -466,9 +518,9 @@ def write_links(
     'a,unlinked,no_candidate_in_gate,,,,,,,,,0,,,85000.000000,446000.000000,5.000000'
     """
     folder = Path(out_dir)
-    csv_text = _csv_text(links)
-    geojson_text = _geojson_text(links)  # raises CrsError before any file exists
-    check_int32_ids(links, check_links(links))
+    linked = check_links(links)
+    geo = _geo_positions(links, linked)  # raises CrsError before any file exists
+    check_int32_ids(links, linked)
     check_ellipsoids(links, ellipsoid_sigma)
     folder.mkdir(parents=True, exist_ok=True)
     paths = {"csv": folder / LINKS_CSV, "geojson": folder / LINKS_GEOJSON,
@@ -479,8 +531,8 @@ def write_links(
         # each context renames its file on exit; an error in any writer removes every
         # temporary file and renames none
         tmp = {key: stack.enter_context(atomic_path(path)) for key, path in paths.items()}
-        write_text(csv_text, tmp["csv"])
-        write_text(geojson_text, tmp["geojson"])
+        _write_chunks(_csv_chunks(links, linked), tmp["csv"])
+        _write_chunks(_geojson_chunks(links, linked, geo), tmp["geojson"])
         _write_links_ply_file(links, tmp["ply"])
         stream_ellipsoids_ply(links, tmp["ellipsoids"], ellipsoid_sigma,
                               ellipsoid_subdivisions)

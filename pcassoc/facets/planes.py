@@ -15,9 +15,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
+from .._numba import numba
 from .._open3d import open3d
 from .clustering import connected_parts
 

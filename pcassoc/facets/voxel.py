@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from .._numba import numba
 from ..errors import InputError
 from ..types import Points
 

@@ -41,11 +41,11 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 
 import laspy
-import numba
 import numpy as np
 import pyproj
 from tqdm import tqdm
 
+from .._numba import numba
 from ..constants import DEFAULT_LIDAR_SIGMA_M
 from ..errors import InputError, LidarFileError
 from ..types import Points
