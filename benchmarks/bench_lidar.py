@@ -99,6 +99,55 @@ def _read_every_field(path: Path):
         pcassoc.io.lidar._FIELDS = chosen
 
 
+def _downstream(timed: "Timer", points, unsorted, n: int, box_m: float) -> None:
+    """Trees, queries and normals on the same points in file order, block order, shuffled."""
+    print("-- downstream, the same points in file order, in block order and shuffled")
+    centre = np.median(points.xyz[:, :2], axis=0)
+    # shuffled: the worst case, what the sort protects against (files in another order)
+    shuffled = unsorted.xyz[np.random.default_rng(0).permutation(n)]
+    orders = {"file": unsorted.xyz, "block": points.xyz, "shuffled": shuffled}
+    boxes = {}
+    for name, xyz in orders.items():
+        inside = np.all(np.abs(xyz[:, :2] - centre) <= box_m / 2, axis=1)
+        boxes[name] = xyz[inside]
+    m = len(boxes["file"])
+    print(f"central {box_m:g} m box: {m:,} points")
+    for name, xyz in orders.items():
+        timed(f"cKDTree build, defaults, {name} order", n, lambda: cKDTree(xyz))
+    for name, xyz in orders.items():
+        timed(f"cKDTree build, fast options, {name} order", n,
+              lambda: cKDTree(xyz, **FAST_TREE))
+    for name, xyz in orders.items():
+        tree = cKDTree(xyz)
+        timed(f"cKDTree query k=16 (box), {name} order", m,
+              lambda: tree.query(boxes[name], k=16))
+        fast = cKDTree(xyz, **FAST_TREE)
+        timed(f"fast cKDTree query k=16 (box), {name} order", m,
+              lambda: fast.query(boxes[name], k=16))
+        del tree, fast
+    for name in orders:
+        plan = cKDTree(boxes[name][:, :2])
+        timed(f"2-D cKDTree ball 1 m (box), {name} order", m,  # counts: no Python lists
+              lambda: plan.query_ball_point(boxes[name][:, :2], 1.0, return_length=True))
+    for name in orders:
+        timed(f"open3d normals k=16 (box), {name} order", m,
+              lambda: estimate_normals(boxes[name]))
+    for other in ("file", "shuffled"):
+        for step in ("cKDTree build, defaults", "cKDTree build, fast options",
+                     "cKDTree query k=16 (box)", "fast cKDTree query k=16 (box)",
+                     "2-D cKDTree ball 1 m (box)", "open3d normals k=16 (box)"):
+            timed.ratio(f"{step}: {other} / block", f"{step}, {other} order",
+                        f"{step}, block order")
+    timed.ratio("cKDTree build, block order: defaults / fast options",
+                "cKDTree build, defaults, block order", "cKDTree build, fast options, block order")
+    timed.ratio("cKDTree build: defaults file order / fast options block order",
+                "cKDTree build, defaults, file order", "cKDTree build, fast options, block order")
+    timed.ratio("cKDTree query k=16, block order: defaults / fast options",
+                "cKDTree query k=16 (box), block order",
+                "fast cKDTree query k=16 (box), block order")
+
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size-m", type=float, default=1000.0)
@@ -109,6 +158,8 @@ def main() -> None:
                         help="side of the central box of the queries and normals, m")
     parser.add_argument("--repeat", type=int, default=1, help="best of N runs per step")
     parser.add_argument("--skip-facets", action="store_true")
+    parser.add_argument("--skip-downstream", action="store_true",
+                        help="leave out the point-order comparisons (trees, normals)")
     args = parser.parse_args()
 
     path = _tile(args.size_m, args.density, args.seed)
@@ -146,51 +197,8 @@ def main() -> None:
     timed.ratio("block sort: block order / file order (cost of the sort)",
                 "read_lidar (block order, default)", "read_lidar, file order")
 
-    print("-- downstream, the same points in file order, in block order and shuffled")
-    centre = np.median(points.xyz[:, :2], axis=0)
-    # shuffled: the worst case, what the sort protects against (files in another order)
-    shuffled = unsorted.xyz[np.random.default_rng(0).permutation(n)]
-    orders = {"file": unsorted.xyz, "block": points.xyz, "shuffled": shuffled}
-    boxes = {}
-    for name, xyz in orders.items():
-        inside = np.all(np.abs(xyz[:, :2] - centre) <= args.box_m / 2, axis=1)
-        boxes[name] = xyz[inside]
-    m = len(boxes["file"])
-    print(f"central {args.box_m:g} m box: {m:,} points")
-    for name, xyz in orders.items():
-        timed(f"cKDTree build, defaults, {name} order", n, lambda: cKDTree(xyz))
-    for name, xyz in orders.items():
-        timed(f"cKDTree build, fast options, {name} order", n,
-              lambda: cKDTree(xyz, **FAST_TREE))
-    for name, xyz in orders.items():
-        tree = cKDTree(xyz)
-        timed(f"cKDTree query k=16 (box), {name} order", m,
-              lambda: tree.query(boxes[name], k=16))
-        fast = cKDTree(xyz, **FAST_TREE)
-        timed(f"fast cKDTree query k=16 (box), {name} order", m,
-              lambda: fast.query(boxes[name], k=16))
-        del tree, fast
-    for name in orders:
-        plan = cKDTree(boxes[name][:, :2])
-        timed(f"2-D cKDTree ball 1 m (box), {name} order", m,  # counts: no Python lists
-              lambda: plan.query_ball_point(boxes[name][:, :2], 1.0, return_length=True))
-    for name in orders:
-        timed(f"open3d normals k=16 (box), {name} order", m,
-              lambda: estimate_normals(boxes[name]))
-    for other in ("file", "shuffled"):
-        for step in ("cKDTree build, defaults", "cKDTree build, fast options",
-                     "cKDTree query k=16 (box)", "fast cKDTree query k=16 (box)",
-                     "2-D cKDTree ball 1 m (box)", "open3d normals k=16 (box)"):
-            timed.ratio(f"{step}: {other} / block", f"{step}, {other} order",
-                        f"{step}, block order")
-    timed.ratio("cKDTree build, block order: defaults / fast options",
-                "cKDTree build, defaults, block order", "cKDTree build, fast options, block order")
-    timed.ratio("cKDTree build: defaults file order / fast options block order",
-                "cKDTree build, defaults, file order", "cKDTree build, fast options, block order")
-    timed.ratio("cKDTree query k=16, block order: defaults / fast options",
-                "cKDTree query k=16 (box), block order",
-                "fast cKDTree query k=16 (box), block order")
-    del boxes, orders, shuffled
+    if not args.skip_downstream:
+        _downstream(timed, points, unsorted, n, args.box_m)
 
     print("-- downsampling and facets")
     timed(f"voxel_downsample {args.voxel_m} m, file order", n,

@@ -21,11 +21,14 @@ often a CRS mix-up) or ``no_candidate_in_gate``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.stats import chi2 as chi2_distribution
 
+from .._numba import numba
 from ..errors import CrsError, InputError
-from ..types import Candidates, Links, Scatterers, cov6_from_matrix
+from ..types import Candidates, Links, Scatterers
 from .kernel import METHOD_CODES, build_grid, search
 
 __all__ = ["METHODS", "link"]
@@ -41,27 +44,85 @@ AMBIGUOUS_MARGIN = float(np.log(2.0))
 _CHUNK = 1 << 16
 
 
-def _check_scatterer_covariances(scatterers: Scatterers) -> np.ndarray:
-    """(N,) largest eigenvalue of each Q; refuses a non-SPD or non-finite one."""
-    cov = scatterers.cov
-    finite = np.isfinite(cov).all(axis=(1, 2)) & np.isfinite(scatterers.xyz).all(axis=1)
-    if not finite.all():
-        row = int(np.flatnonzero(~finite)[0])
-        raise InputError(f"{scatterers.source}: scatterer {scatterers.ids[row]!r} has a NaN "
-                         "or infinite position or covariance")
-    if not np.allclose(cov, np.swapaxes(cov, 1, 2), rtol=1e-9, atol=1e-12):
-        row = int(np.flatnonzero(~np.isclose(cov, np.swapaxes(cov, 1, 2), rtol=1e-9,
-                                             atol=1e-12).all(axis=(1, 2)))[0])
+@numba.njit(cache=True, parallel=True)
+def _scatterer_stats(cov, xyz, q6, logdet, largest, problem):
+    """Per scatterer: (6,) upper triangle of Q, ln|Q|, its largest eigenvalue, and
+    ``problem`` (N,) int8: 0 fine, 1 a NaN or infinite position or covariance, 2 not
+    symmetric (as ``np.isclose(Q, Qᵀ, rtol=1e-9, atol=1e-12)``), 3 not positive definite
+    (Sylvester's criterion).  One compiled pass: NumPy's eigvalsh and slogdet on 10⁶
+    3×3 matrices cost more than the search itself."""
+    for k in numba.prange(cov.shape[0]):
+        finite = True
+        for i in range(3):
+            if not math.isfinite(xyz[k, i]):
+                finite = False
+            for j in range(3):
+                if not math.isfinite(cov[k, i, j]):
+                    finite = False
+        if not finite:
+            problem[k] = 1
+            continue
+        symmetric = True
+        for i in range(3):
+            for j in range(3):
+                if abs(cov[k, i, j] - cov[k, j, i]) > 1e-12 + 1e-9 * abs(cov[k, j, i]):
+                    symmetric = False
+        if not symmetric:
+            problem[k] = 2
+            continue
+        a, b, c = cov[k, 0, 0], cov[k, 0, 1], cov[k, 0, 2]
+        d, e, f = cov[k, 1, 1], cov[k, 1, 2], cov[k, 2, 2]
+        q6[k, 0], q6[k, 1], q6[k, 2], q6[k, 3], q6[k, 4], q6[k, 5] = a, b, c, d, e, f
+        det = a * (d * f - e * e) - b * (b * f - e * c) + c * (b * e - d * c)
+        if a <= 0 or a * d - b * b <= 0 or det <= 0:
+            problem[k] = 3
+            continue
+        logdet[k] = math.log(det)
+        # largest eigenvalue, closed form for a symmetric 3×3 (trigonometric solution)
+        off = b * b + c * c + e * e
+        trace3 = (a + d + f) / 3.0
+        if off == 0.0:
+            largest[k] = max(a, d, f)
+        else:
+            p = math.sqrt(((a - trace3) ** 2 + (d - trace3) ** 2 + (f - trace3) ** 2
+                           + 2.0 * off) / 6.0)
+            ba, bd, bf = (a - trace3) / p, (d - trace3) / p, (f - trace3) / p
+            bb, bc, be = b / p, c / p, e / p
+            r = (ba * (bd * bf - be * be) - bb * (bb * bf - be * bc)
+                 + bc * (bb * be - bd * bc)) / 2.0
+            r = min(max(r, -1.0), 1.0)
+            largest[k] = trace3 + 2.0 * p * math.cos(math.acos(r) / 3.0)
+        problem[k] = 0
+
+
+def _check_scatterer_covariances(scatterers: Scatterers
+                                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(N, 6) Q terms, (N,) ln|Q| and (N,) largest eigenvalue of each Q; refuses a
+    non-finite, non-symmetric or not positive definite one, naming the first."""
+    n = len(scatterers)
+    q6, logdet, largest = np.zeros((n, 6)), np.zeros(n), np.zeros(n)
+    problem = np.zeros(n, dtype=np.int8)
+    if n:
+        _scatterer_stats(np.ascontiguousarray(scatterers.cov, dtype=np.float64),
+                         np.ascontiguousarray(scatterers.xyz, dtype=np.float64),
+                         q6, logdet, largest, problem)
+    for code in (1, 2, 3):  # the first scatterer with the first kind of problem
+        rows = np.flatnonzero(problem == code)
+        if not len(rows):
+            continue
+        row = int(rows[0])
+        name = scatterers.ids[row]
+        if code == 1:
+            raise InputError(f"{scatterers.source}: scatterer {name!r} has a NaN "
+                             "or infinite position or covariance")
+        if code == 2:
+            raise InputError(f"{scatterers.source}: covariance of scatterer "
+                             f"{name!r} is not symmetric")
+        smallest = float(np.linalg.eigvalsh(scatterers.cov[row])[0])
         raise InputError(f"{scatterers.source}: covariance of scatterer "
-                         f"{scatterers.ids[row]!r} is not symmetric")
-    eigenvalues = np.linalg.eigvalsh(cov) if len(cov) else np.zeros((0, 3))
-    bad = eigenvalues[:, 0] <= 0
-    if bad.any():
-        row = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{scatterers.source}: covariance of scatterer "
-                         f"{scatterers.ids[row]!r} is not positive definite (smallest "
-                         f"eigenvalue {eigenvalues[row, 0]:.3g} m²)")
-    return eigenvalues[:, 2]
+                         f"{name!r} is not positive definite (smallest "
+                         f"eigenvalue {smallest:.3g} m²)")
+    return q6, logdet, largest
 
 
 def link(scatterers: Scatterers, candidates: Candidates, *, method: str = "bhattacharyya",
@@ -106,18 +167,20 @@ def link(scatterers: Scatterers, candidates: Candidates, *, method: str = "bhatt
                          "(incidence_deg and heading_deg columns)")
     if len(candidates) == 0:
         raise InputError("candidates: there are no candidate points to link to")
-    largest = _check_scatterer_covariances(scatterers)
+    q6, logdet_q, largest = _check_scatterer_covariances(scatterers)
 
     chi2 = float(chi2_distribution.ppf(gate_probability, 3))
     grid = candidates.index.get(cell_m)
     if grid is None:  # built once per candidate set: baselines and chunks reuse it
         grid = candidates.index[cell_m] = build_grid(candidates.xyz, candidates.cov6, cell_m)
     # runner-up groups: object and surface kind (not facet: the ground and large roofs
-    # come in many adjoining facets, whose competition says nothing to a user)
-    group = ((candidates.object_id + 1) * 8 + candidates.surface.astype(np.int64))[grid.order]
+    # come in many adjoining facets, whose competition says nothing to a user); in grid
+    # order, kept with the grid
+    group = candidates.index.get(("group", cell_m))
+    if group is None:
+        group = candidates.index[("group", cell_m)] = (
+            (candidates.object_id + 1) * 8 + candidates.surface.astype(np.int64))[grid.order]
     n = len(scatterers)
-    q6 = cov6_from_matrix(scatterers.cov) if n else np.zeros((0, 6))
-    logdet_q = np.linalg.slogdet(scatterers.cov)[1] if n else np.zeros(0)
     radius = np.sqrt(chi2 * (largest + grid.max_eigenvalue_m2))
     look = scatterers.look if scatterers.look is not None else np.zeros((n, 3))
 

@@ -258,23 +258,30 @@ def _block_order(xy: np.ndarray, block: float = SORT_BLOCK) -> np.ndarray:
     return _counting_order(cell, table, len(occupied))
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, parallel=True)
 def _block_cells(xy, block):
     """Dense (N,) int64 numbers ``(j - j0) * width + (i - i0)`` of the points' blocks
     ``i = floor(x / block)``, ``j = floor(y / block)``, with i0, j0, width and height of
-    the blocks' extent."""
+    the blocks' extent.  Parallel over fixed slices (extremes merged after)."""
     n = len(xy)
     cell = np.empty(n, dtype=np.int64)
     row = np.empty(n, dtype=np.int64)
-    i0 = j0 = np.iinfo(np.int64).max
-    i1 = j1 = np.iinfo(np.int64).min
-    for p in range(n):
-        i = np.int64(math.floor(xy[p, 0] / block))
-        j = np.int64(math.floor(xy[p, 1] / block))
-        cell[p], row[p] = i, j
-        i0, i1, j0, j1 = min(i0, i), max(i1, i), min(j0, j), max(j1, j)
+    size = _SCALE_BLOCK
+    n_slices = (n + size - 1) // size
+    extremes = np.empty((n_slices, 4), dtype=np.int64)
+    for s in numba.prange(n_slices):
+        i0 = j0 = np.iinfo(np.int64).max
+        i1 = j1 = np.iinfo(np.int64).min
+        for p in range(s * size, min(n, (s + 1) * size)):
+            i = np.int64(math.floor(xy[p, 0] / block))
+            j = np.int64(math.floor(xy[p, 1] / block))
+            cell[p], row[p] = i, j
+            i0, i1, j0, j1 = min(i0, i), max(i1, i), min(j0, j), max(j1, j)
+        extremes[s, 0], extremes[s, 1], extremes[s, 2], extremes[s, 3] = i0, i1, j0, j1
+    i0, i1 = extremes[:, 0].min(), extremes[:, 1].max()
+    j0, j1 = extremes[:, 2].min(), extremes[:, 3].max()
     width = i1 - i0 + 1
-    for p in range(n):
+    for p in numba.prange(n):
         cell[p] = (row[p] - j0) * width + (cell[p] - i0)
     return cell, i0, j0, width, j1 - j0 + 1
 
