@@ -139,6 +139,9 @@ def main() -> None:
         one = _central_tile(tiles)
         one_table = folder / "ps_one.csv"
         _keep_rows_of_tile(table, one_table, tiles, one)
+        # once to warm up (imports, compiled kernels, the facet step's children), then
+        # measured: the runs below start warm too
+        associate_tiles(tiles, one_table, folder / "warm", AssociationOptions())
         _reset_peak()
         base = _peak_rss_mib()
         associate_tiles(tiles, one_table, folder / "one", AssociationOptions())

@@ -57,7 +57,7 @@ log = logging.getLogger(__name__)
 #: buildings (and the ground under their walls) next to a tile's scatterers
 DEFAULT_HALO_M = 60.0
 _CACHE_DIR = ".pcassoc-tiles"
-_CACHE_VERSION = 1
+_CACHE_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -122,7 +122,7 @@ def plan_tiles(index: TileIndex, scatterers: Scatterers, halo: float) -> list[Ti
 
 _LINK_COLUMNS = ("linked", "outside", "xyz", "surface", "bhattacharyya", "mahalanobis2",
                  "runner_up_bhattacharyya", "n_candidates", "has_facet", "facet_key",
-                 "has_object", "object_key")
+                 "has_object", "object_key", "facet_owner")
 
 
 def run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOptions,
@@ -151,6 +151,7 @@ def run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOptio
     object_key = np.zeros((len(links), 2), dtype=np.int64)
     on_facet = linked & (links.facet_id >= 0)
     on_object = on_facet & (links.object_id >= 0)
+    facet_owner = np.full(len(links), -1, dtype=np.int64)
     owned_facets = np.zeros((0, 4), np.int64)
     owned_objects = np.zeros((0, 2), np.int64)
     if facets is not None and len(facets):
@@ -160,7 +161,9 @@ def run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOptio
         # a facet (and its object) belongs to the tile holding its canonical cell
         building_cell, ground_cell = index_cell_m
         cell = np.where(keys[:, :1] == 1, ground_cell, building_cell)
-        mine = index.owner_of((keys[:, 1:3] + 0.5) * cell) == job.number
+        owner = np.asarray(index.owner_of((keys[:, 1:3] + 0.5) * cell), dtype=np.int64)
+        facet_owner[on_facet] = owner[links.facet_id[on_facet]]
+        mine = owner == job.number
         owned_facets = keys[mine]
         buildings = mine & (keys[:, 0] == 0)
         owned_objects = np.unique(keys[buildings, 1:3], axis=0)
@@ -170,7 +173,8 @@ def run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOptio
                "mahalanobis2": links.mahalanobis2,
                "runner_up_bhattacharyya": links.runner_up_bhattacharyya,
                "n_candidates": links.n_candidates, "has_facet": on_facet,
-               "facet_key": facet_key, "has_object": on_object, "object_key": object_key}
+               "facet_key": facet_key, "has_object": on_object, "object_key": object_key,
+               "facet_owner": facet_owner}
     return TileOutcome(job.number, job.tile, job.rows, columns, owned_facets, owned_objects)
 
 
@@ -224,6 +228,7 @@ def merge_outcomes(outcomes: list[TileOutcome], scatterers: Scatterers,
     object_key = np.zeros((n, 2), np.int64)
     has_facet = np.zeros(n, bool)
     has_object = np.zeros(n, bool)
+    facet_owner = np.full(n, -1, np.int64)
     reason = np.full(n, "no_candidate_in_gate", dtype=object)
     linked = np.zeros(n, bool)
     failed = [o for o in outcomes if o.error is not None]
@@ -244,18 +249,24 @@ def merge_outcomes(outcomes: list[TileOutcome], scatterers: Scatterers,
         object_key[rows] = c["object_key"]
         has_facet[rows] = c["has_facet"]
         has_object[rows] = c["has_object"]
+        facet_owner[rows] = c["facet_owner"]
     reason[linked] = ""
     good = [o for o in outcomes if o.error is None]
-    facet_table = (np.unique(np.concatenate([o.owned_facet_keys for o in good]), axis=0)
-                   if good else np.zeros((0, 4), np.int64))
-    object_table = (np.unique(np.concatenate([o.owned_object_keys for o in good]), axis=0)
-                    if good else np.zeros((0, 2), np.int64))
+    # a facet whose owner tile ran no job (no scatterers of its own, or failed) is numbered
+    # from the keys the links carry; one the owner ran without finding it is a building
+    # cut by the halo (below)
+    ran = np.array([o.number for o in good], dtype=np.int64)
+    orphan = has_facet & ~np.isin(facet_owner, ran)
+    facet_table = np.unique(np.concatenate([o.owned_facet_keys for o in good]
+                                           + [facet_key[orphan]]), axis=0)
+    object_table = np.unique(np.concatenate([o.owned_object_keys for o in good]
+                                            + [object_key[orphan & has_object]]), axis=0)
     facet_id = np.where(has_facet, _rank(facet_key, facet_table), -1)
     object_id = np.where(has_object, _rank(object_key, object_table), -1)
     lost = (has_facet & (facet_id < 0)) | (has_object & (object_id < 0))
     if lost.any():
-        log.warning("%d links reached a facet no tile owns (a building larger than the halo?); "
-                    "their facet/object ids are -1", int(lost.sum()))
+        log.warning("%d links reached a facet its owner tile did not find (a building "
+                    "larger than the halo?); their facet/object ids are -1", int(lost.sum()))
     minus = np.full(n, -1, np.int64)
     return Links(
         scatterers=scatterers, method=options.method,

@@ -96,6 +96,31 @@ def test_split_equals_merged_with_voxel_downsampling(tiles, ps_table, tmp_path):
     assert _csv(tiled) == _csv(merged)
 
 
+def test_links_into_a_tile_without_scatterers_keep_their_ids(tiles, ps_table, merged,
+                                                           tmp_path):
+    """Scatterers of the north-east tile only: links to buildings and ground cells whose
+    canonical (south-west-most) cell lies in a neighbour, which runs no job, still get
+    facet and object ids."""
+    from pcassoc.tiling import associate_tiles
+
+    rows = list(csv.reader(open(ps_table)))
+    ne = [r for r in rows[1:] if float(r[1]) >= SPLIT_X and float(r[2]) >= SPLIT_Y]
+    table = tmp_path / "ne.csv"
+    with open(table, "w", newline="") as handle:
+        csv.writer(handle).writerows([rows[0], *ne])
+    tiled = list(csv.DictReader(open(associate_tiles(tiles, table, tmp_path / "ne",
+                                                     AssociationOptions()).outputs["csv"])))
+    whole = {r["ps_id"]: r for r in csv.DictReader(open(merged.outputs["csv"]))}
+    assert len(tiled) == len(ne) > 20
+    for row in tiled:
+        reference = whole[row["ps_id"]]
+        # the same link as in the merged scene; numbered (not -1) wherever it is numbered
+        assert (row["x"], row["y"], row["z"], row["surface"]) == \
+            (reference["x"], reference["y"], reference["z"], reference["surface"])
+        for name in ("facet_id", "object_id"):
+            assert (row[name] == "-1") == (reference[name] == "-1"), (row["ps_id"], name)
+
+
 def test_two_local_workers_give_the_same_bytes(tiles, ps_table, merged, tmp_path):
     from pcassoc.tiling import associate_tiles
 
