@@ -8,6 +8,8 @@ building points with Table I covariances (heading 196.2°, incidence 24.2°, σ 
 - in this process (tiles one after another), on a ``LocalCluster`` of 1 worker and of 2
   workers: wall time, speed-up of 2 workers over 1, and whether the three runs wrote
   byte-identical ``links.csv`` / ``links.ply``;
+- the machine's ceiling for this speed-up: one tile's job twice on 1 worker against once
+  on each of 2 workers at the same time;
 - the peak memory of one tile's job (the central tile, with its halo: the whole run
   given only that tile's scatterers) against the peak of the run over all tiles in this
   process (VmHWM reset before each; the facet step's child processes are apart).
@@ -116,6 +118,37 @@ def _keep_rows_of_tile(table: Path, out: Path, tiles: list[Path], tile: int) -> 
         writer.writerows(r for r, o in zip(rows, owner) if o == tile)
 
 
+def _scaling_ceiling(tiles: list[Path], table: Path, tile: int) -> tuple[float, float]:
+    """The machine's ceiling for this work: the job of ``tiles[tile]`` twice on one worker
+    against once on each of two workers (no imbalance, no scheduling between them).
+
+    Returns (seconds on 1 worker, seconds on 2 workers), both warm.
+    """
+    from distributed import Client, LocalCluster, wait
+
+    from pcassoc.io import index_tiles, read_ps_table
+    from pcassoc.tiling import _subset, halo_m, plan_tiles, run_tile_job
+
+    options = AssociationOptions()
+    index = index_tiles(tiles)
+    scatterers = read_ps_table(table, target_crs=index.crs)
+    job = next(j for j in plan_tiles(index, scatterers, halo_m(scatterers, options, 60.0))
+               if j.number == tile)
+    part = _subset(scatterers, job.rows)
+    cells = (options.facets.cluster_cell_m, options.facets.ground_cell_m)
+    seconds = []
+    for workers in (1, 2):
+        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                          dashboard_address=None) as cluster, Client(cluster) as client:
+            wait([client.submit(run_tile_job, job, part, options, index, cells, pure=False)
+                  for _ in range(workers)])  # warm every worker
+            start = time.perf_counter()
+            wait([client.submit(run_tile_job, job, part, options, index, cells, pure=False)
+                  for _ in range(2)])
+            seconds.append(time.perf_counter() - start)
+    return seconds[0], seconds[1]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tile-m", type=float, default=120.0)
@@ -161,6 +194,10 @@ def main() -> None:
               f"{one_tile_mib:.0f} MiB; all {len(tiles)} tiles in process: "
               f"{runs['in-process'][1]:.0f} MiB ({runs['in-process'][1] / max(one_tile_mib, 1):.2f}x)")
         print(f"2 workers vs 1 worker: {runs['1 worker'][0] / runs['2 workers'][0]:.2f}x faster")
+        one_worker, two_workers = _scaling_ceiling(tiles, table, one)
+        print(f"ceiling of this machine for this work: the {tiles[one].name} job twice, on 1 "
+              f"worker {one_worker:.1f} s, on 2 workers at once {two_workers:.1f} s: "
+              f"{one_worker / two_workers:.2f}x")
         reference = runs["in-process"][2].outputs
         same = all(runs[n][2].outputs[k].read_bytes() == reference[k].read_bytes()
                    for n in runs for k in ("csv", "ply", "geojson"))
