@@ -270,6 +270,9 @@ def link_command(
     ellipsoid_sigma: Annotated[float, typer.Option("--ellipsoid-sigma", help="Scale k of the "
                                                    "k-sigma ellipsoids in ellipsoids.ply.")]
         = 2.0,
+    no_ellipsoids: Annotated[bool, typer.Option(
+        "--no-ellipsoids", help="Do not write ellipsoids.ply (about 10 KB per scatterer: "
+        "for tables of millions of PS).")] = False,
     seed: Seed = 0,
     workers: Workers = None,
     scheduler: Scheduler = None,
@@ -278,7 +281,8 @@ def link_command(
     """Link each scatterer to the most probable LiDAR point or facet (method.md section 4).
 
     Writes OUT/links.csv, OUT/links.geojson (RFC 7946), OUT/links.ply and
-    OUT/ellipsoids.ply.  Unlinked scatterers stay in the outputs with their reason.
+    OUT/ellipsoids.ply (unless --no-ellipsoids).  Unlinked scatterers stay in the outputs
+    with their reason.
     Several tiles (files, folders, glob patterns) are processed tile by tile with a halo,
     in this process or on Dask (--workers, --scheduler), with the same outputs.
     """
@@ -288,7 +292,7 @@ def link_command(
     options = AssociationOptions(
         lidar_crs=lidar_crs, ps_crs=ps_crs, voxel_m=voxel, sigma_lidar_m=sigma_lidar,
         facets=None if no_facets else FacetParams(seed=seed), method=method.value,
-        gate_probability=gate, ellipsoid_sigma=ellipsoid_sigma,
+        gate_probability=gate, ellipsoid_sigma=ellipsoid_sigma, ellipsoids=not no_ellipsoids,
     )
     progress = not _state["quiet"]
     if _tiled(lidar, workers, scheduler):

@@ -16,7 +16,7 @@ are required)::
     [radar]          product, ps (list), reference_height_m, frame, corrections
                      position radar-coordinate PS tables (with the calibration above)
     [ps]             path, crs                                  or: a positioned table
-    [link]           method, gate, compare (list), ellipsoid_sigma
+    [link]           method, gate, compare (list), ellipsoid_sigma, ellipsoids (bool)
     [truth]          scene, object_column | facet_column        score against planted truth
     [output]         dir
 
@@ -91,6 +91,7 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
         "gate": (_NUMBER, False),
         "compare": ((list,), False),
         "ellipsoid_sigma": (_NUMBER, False),
+        "ellipsoids": ((bool,), False),
     },
     "truth": {
         "scene": ((str,), True),
@@ -294,6 +295,7 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
             gate_probability=float(link.get("gate", 0.999)),
             compare=tuple(link.get("compare", ())),
             ellipsoid_sigma=float(link.get("ellipsoid_sigma", 2.0)),
+            ellipsoids=link.get("ellipsoids", True),
             truth=Truth(truth["scene"], truth.get("object_column"), truth.get("facet_column"))
             if truth else None,
         )

@@ -356,7 +356,8 @@ def associate_tiles(sources: Sequence[str | os.PathLike[str]] | str,
     report.append(links_summary(links, AMBIGUOUS_MARGIN))
     if options.truth is not None:
         report.append(truth_report(options.truth, {options.method: links}))
-    outputs = write_links(links, out_dir, ellipsoid_sigma=options.ellipsoid_sigma)
+    outputs = write_links(links, out_dir, ellipsoid_sigma=options.ellipsoid_sigma,
+                          ellipsoids=options.ellipsoids)
     return AssociationResult(links, outputs, "\n".join(report))
 
 

@@ -65,6 +65,8 @@ class AssociationOptions:
     compare: tuple[str, ...] = ()
     ellipsoid_sigma: float = 2.0
     truth: Truth | None = None
+    #: False: no ellipsoids.ply (about 10 KB per scatterer)
+    ellipsoids: bool = True
 
     def __post_init__(self) -> None:
         for method in (self.method, *self.compare):
@@ -184,5 +186,6 @@ def _associate_downsampled(points: Points, scatterers: Scatterers,
             scatterers, candidates, method=method, gate_probability=options.gate_probability)
             for method in (options.method, *options.compare)}
         report.append(truth_report(options.truth, by_method))
-    outputs = write_links(links, out_dir, ellipsoid_sigma=options.ellipsoid_sigma)
+    outputs = write_links(links, out_dir, ellipsoid_sigma=options.ellipsoid_sigma,
+                          ellipsoids=options.ellipsoids)
     return AssociationResult(links, outputs, "\n".join(report))

@@ -262,6 +262,16 @@ def test_ellipsoids_ply_reads_in_trimesh(main_run):
 # --------------------------------------------------------------------------- CRS forms
 
 
+def test_no_ellipsoids_writes_the_other_outputs_unchanged(main_run, tmp_path):
+    _, table, out, _ = main_run
+    result = _run("link", "--lidar", SAMPLE, "--ps", table, "--out", tmp_path,
+                  "--no-ellipsoids")
+    assert result.returncode == 0, result.stderr
+    assert {p.name for p in tmp_path.iterdir()} == OUTPUT_FILES - {"ellipsoids.ply"}
+    for name in OUTPUT_FILES - {"ellipsoids.ply"}:
+        assert (tmp_path / name).read_bytes() == (out / name).read_bytes(), name
+
+
 def test_lon_lat_h_table_links_like_its_rd_twin(tmp_path):
     rd = _sigma_table(tmp_path / "rd.csv")
     to_wgs84 = transformer(pyproj.CRS("EPSG:7415"), pyproj.CRS("EPSG:4979"))

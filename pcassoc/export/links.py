@@ -470,7 +470,7 @@ def write_links_ply(links: Links, path: str | os.PathLike[str]) -> Path:
 
 def write_links(
     links: Links, out_dir: str | os.PathLike[str], *, ellipsoid_sigma: float = 2.0,
-    ellipsoid_subdivisions: int = 2,
+    ellipsoid_subdivisions: int = 2, ellipsoids: bool = True,
 ) -> dict[str, Path]:
     """Write ``links.csv``, ``links.geojson``, ``links.ply`` and ``ellipsoids.ply``.
 
@@ -491,7 +491,11 @@ def write_links(
     ellipsoid_sigma : float
         The k of the k-sigma ellipsoids in ``ellipsoids.ply``.
     ellipsoid_subdivisions : int
-        Icosphere subdivisions of each ellipsoid (2: 162 vertices, 320 faces).
+        Icosphere subdivisions of each ellipsoid (2: 162 vertices, 320 faces; about 10 KB
+        per scatterer).
+    ellipsoids : bool
+        False: no ``ellipsoids.ply`` (for tables of millions of scatterers); one left in
+        ``out_dir`` by an earlier run is reported in a warning, not removed.
 
     Returns
     -------
@@ -521,10 +525,16 @@ def write_links(
     linked = check_links(links)
     geo = _geo_positions(links, linked)  # raises CrsError before any file exists
     check_int32_ids(links, linked)
-    check_ellipsoids(links, ellipsoid_sigma)
+    if ellipsoids:
+        check_ellipsoids(links, ellipsoid_sigma)
     folder.mkdir(parents=True, exist_ok=True)
     paths = {"csv": folder / LINKS_CSV, "geojson": folder / LINKS_GEOJSON,
-             "ply": folder / LINKS_PLY, "ellipsoids": folder / ELLIPSOIDS_PLY}
+             "ply": folder / LINKS_PLY}
+    if ellipsoids:
+        paths["ellipsoids"] = folder / ELLIPSOIDS_PLY
+    elif (folder / ELLIPSOIDS_PLY).exists():
+        logger.warning("%s is from an earlier run (no ellipsoids were written this time)",
+                       folder / ELLIPSOIDS_PLY)
     for path in paths.values():
         _check_target(path)
     with contextlib.ExitStack() as stack:
@@ -534,8 +544,9 @@ def write_links(
         _write_chunks(_csv_chunks(links, linked), tmp["csv"])
         _write_chunks(_geojson_chunks(links, linked, geo), tmp["geojson"])
         _write_links_ply_file(links, tmp["ply"])
-        stream_ellipsoids_ply(links, tmp["ellipsoids"], ellipsoid_sigma,
-                              ellipsoid_subdivisions)
+        if ellipsoids:
+            stream_ellipsoids_ply(links, tmp["ellipsoids"], ellipsoid_sigma,
+                                  ellipsoid_subdivisions)
     logger.info("wrote %d links (%d linked) to %s", len(links),
                 int(np.count_nonzero(np.asarray(links.status) == "linked")), folder)
     return paths
