@@ -124,11 +124,25 @@ class SharedWork:
         self._futures: dict[int, Future] = {}
         self._back = len(items)  # items at or after this index are settled here
         if processes > 1 and len(items) > 1:
-            pool = _pool(processes - 1)
-            for k in range(len(items)):
-                future = pool.submit(func, items[k])
-                future.add_done_callback(self._child_done)
-                self._futures[k] = future
+            self._submit_all(processes - 1)
+
+    def _submit_all(self, helpers: int) -> None:
+        global _POOL
+        for attempt in range(2):
+            pool = _pool(helpers)
+            try:
+                for k in range(len(self._items)):
+                    future = pool.submit(self._func, self._items[k])
+                    future.add_done_callback(self._child_done)
+                    self._futures[k] = future
+                return
+            except BrokenProcessPool:  # a child of the kept pool died since its last use
+                for future in self._futures.values():
+                    future.cancel()
+                self._futures.clear()
+                _POOL = None
+        raise PcassocError("could not start worker processes (out of memory?); run with one "
+                           "process")
 
     def _child_done(self, future: Future) -> None:
         if not future.cancelled() and future.exception() is None:

@@ -37,3 +37,23 @@ def test_batches_cover_every_item_once():
     assert covered == list(range(len(sizes)))
     assert all(sum(sizes[span]) >= 10 for span in spans[:-1])
     assert batches([], 10) == []
+
+
+def test_a_kept_pool_whose_child_died_is_replaced():
+    import os
+    import signal
+    import time
+
+    import pcassoc.parallel as parallel
+
+    assert ordered_map(math.factorial, list(range(8)), 2) == [math.factorial(i) for i in range(8)]
+    pool = parallel._POOL[1]
+    for process in list(pool._processes.values()):  # kill the kept child behind its back
+        os.kill(process.pid, signal.SIGKILL)
+        process.join()
+    for _ in range(100):  # until the executor has seen it (its management thread)
+        if pool._broken:
+            break
+        time.sleep(0.05)
+    assert pool._broken
+    assert ordered_map(math.factorial, list(range(8)), 2) == [math.factorial(i) for i in range(8)]
