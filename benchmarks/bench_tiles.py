@@ -10,8 +10,8 @@ building points with Table I covariances (heading 196.2°, incidence 24.2°, σ 
   byte-identical ``links.csv`` / ``links.ply``;
 - the machine's ceiling for this speed-up: one tile's job twice on 1 worker against once
   on each of 2 workers at the same time;
-- the peak memory of one tile's job (the central tile, with its halo: the whole run
-  given only that tile's scatterers) against the peak of the run over all tiles in this
+- the peak memory of one tile's job (the one reading the most points with its halo: the
+  whole run given only that tile's scatterers) against the peak of the run over all tiles in this
   process (VmHWM reset before each; the facet step's child processes are apart).
 
     .venv/bin/python benchmarks/bench_tiles.py
@@ -93,16 +93,16 @@ def plant_table(path: Path, tiles: list[Path], count: int, seed: int) -> None:
             writer.writerow([f"P{k:06d}", *(f"{v:.4f}" for v in p), *(f"{v:.8g}" for v in terms)])
 
 
-def _central_tile(tiles: list[Path]) -> int:
-    """Index of the tile whose centre is nearest the centre of all tiles."""
-    centres = []
-    for path in tiles:
-        with laspy.open(path) as reader:
-            header = reader.header
-            centres.append([(header.mins[0] + header.maxs[0]) / 2,
-                            (header.mins[1] + header.maxs[1]) / 2])
-    centres = np.asarray(centres)
-    return int(np.argmin(np.linalg.norm(centres - centres.mean(axis=0), axis=1)))
+def _largest_tile(tiles: list[Path], table: Path) -> int:
+    """Index of the tile whose job reads the most points (its own and its halo's, from
+    the headers): the job that needs the most memory."""
+    from pcassoc.io import index_tiles, read_ps_table
+    from pcassoc.tiling import _estimated_points, halo_m, plan_tiles
+
+    index = index_tiles(tiles)
+    scatterers = read_ps_table(table, target_crs=index.crs)
+    jobs = plan_tiles(index, scatterers, halo_m(scatterers, AssociationOptions(), 60.0))
+    return max(jobs, key=lambda job: _estimated_points(job, index)).number
 
 
 def _keep_rows_of_tile(table: Path, out: Path, tiles: list[Path], tile: int) -> None:
@@ -168,8 +168,8 @@ def main() -> None:
               f"{args.scatterers:,} scatterers (made in {time.perf_counter() - t0:.1f} s); "
               f"{os.cpu_count()} cores")
         # one tile's job alone, in this process: the run over all tiles with only the
-        # scatterers of the tile nearest the grid's centre (it reads the largest halo)
-        one = _central_tile(tiles)
+        # scatterers of the tile whose job reads the most points
+        one = _largest_tile(tiles, table)
         one_table = folder / "ps_one.csv"
         _keep_rows_of_tile(table, one_table, tiles, one)
         # once to warm up (imports, compiled kernels, the facet step's children), then

@@ -14,9 +14,10 @@ the work runs in the calling process.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import TypeVar
@@ -25,8 +26,8 @@ from threadpoolctl import threadpool_limits
 
 from .errors import PcassocError
 
-__all__ = ["SharedWork", "available_cores", "batches", "ordered_map", "resolve_processes",
-           "warm_up"]
+__all__ = ["SharedWork", "available_cores", "batches", "one_core", "ordered_map",
+           "resolve_processes", "warm_up"]
 
 Item = TypeVar("Item")
 Result = TypeVar("Result")
@@ -78,6 +79,26 @@ def _pool(helpers: int) -> ProcessPoolExecutor:
                                initializer=_one_blas_thread)
     _POOL = (helpers, pool)
     return pool
+
+
+@contextlib.contextmanager
+def one_core() -> Iterator[None]:
+    """Run the block on one thread: numba's parallel kernels and BLAS.
+
+    For work that shares a machine with other processes doing the same (Dask workers,
+    one per core): their threads would otherwise outnumber the cores, and OpenMP's
+    waiting threads spin.  Results do not change (the kernels do not depend on the thread
+    count).  numba's setting is per thread and restored after.
+    """
+    from ._numba import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        with threadpool_limits(1, user_api="blas"):
+            yield
+    finally:
+        numba.set_num_threads(before)
 
 
 def warm_up(processes: int | None, task: Callable[[], None]) -> None:

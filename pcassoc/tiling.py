@@ -27,6 +27,7 @@ hash of its inputs and options), so a re-run after an interruption skips it.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import logging
 import os
@@ -45,6 +46,7 @@ from .export.links import write_links
 from .facets import extract_facets, voxel_downsample
 from .io import read_lidar, read_ps_table
 from .io.tile_index import TileIndex, expand_sources, index_tiles
+from .parallel import one_core
 from .report import links_summary
 from .types import Links, Scatterers
 from .workflow import AssociationOptions, AssociationResult, truth_report
@@ -132,10 +134,17 @@ def run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOptio
 
     ``index`` tells which tile owns a canonical cell (the one whose bounds hold its
     centre, or the nearest: cells at the survey's edge); ``index_cell_m`` the building
-    and ground raster cells of the facet step; ``processes`` those of the facet step
-    (:func:`~pcassoc.facets.extract_facets`): one on a Dask worker, whose cores the
-    other workers use.
+    and ground raster cells of the facet step; ``processes`` the cores of the job: 1 on a
+    Dask worker, whose sibling workers have the other cores (then the job runs on one
+    thread, :func:`pcassoc.parallel.one_core`), None for all of them.
     """
+    with one_core() if processes == 1 else contextlib.nullcontext():
+        return _run_tile_job(job, scatterers, options, index, index_cell_m, processes)
+
+
+def _run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOptions,
+                  index: TileIndex, index_cell_m: tuple[float, float],
+                  processes: int | None) -> TileOutcome:
     try:
         points = read_lidar(list(job.read_paths), crs=options.lidar_crs, bbox=job.bbox,
                             sigma_m=options.sigma_lidar_m)
