@@ -444,10 +444,19 @@ def _run_jobs(pending, options, index, cells, cache, client, keep_going, progres
 
             # the largest jobs first, so that no big tile is left to run alone at the end
             futures = {client.submit(run_tile_job, job, part, options, index, cells,
-                                     pure=False, priority=_estimated_points(job, index)): digest
-                       for job, part, digest in pending}
+                                     pure=False, priority=_estimated_points(job, index)):
+                       (job, digest) for job, part, digest in pending}
             for future in as_completed(futures):
-                finish(future.result(), futures[future])
+                job, digest = futures[future]
+                try:
+                    outcome = future.result()
+                except Exception as error:  # noqa: BLE001  the worker died (memory, killed)
+                    # run_tile_job reports bad tiles itself; this is the worker failing
+                    # under it (Dask's KilledWorker, a MemoryError): a failed tile too
+                    detail = ": ".join([type(error).__name__, *str(error).splitlines()[:1]])
+                    outcome = TileOutcome(job.number, job.tile, job.rows,
+                                          error=f"the worker failed ({detail})")
+                finish(outcome, digest)
     finally:
         bar.close()
     return outcomes
