@@ -208,13 +208,18 @@ def link(scatterers: Scatterers, candidates: Candidates, *, method: str = "bhatt
     reach = radius[:, None]
     outside = ((scatterers.xyz + reach < grid.bounds_min) |
                (scatterers.xyz - reach > grid.bounds_max)).any(axis=1) if n else np.zeros(0, bool)
-    reason = np.where(linked, "", np.where(outside, "outside_candidate_extent",
-                                           "no_candidate_in_gate")).astype(object)
+    # object arrays filled in place: np.where over strings, then astype(object), costs
+    # ~0.2 s per million scatterers
+    reason = np.full(n, "no_candidate_in_gate", dtype=object)
+    reason[outside] = "outside_candidate_extent"
+    reason[linked] = ""
+    status = np.full(n, "unlinked", dtype=object)
+    status[linked] = "linked"
     rows = np.where(linked, best, 0)
     xyz = np.where(linked[:, None], candidates.xyz[rows], np.nan)
     return Links(
         scatterers=scatterers, method=method, gate_probability=float(gate_probability),
-        status=np.where(linked, "linked", "unlinked").astype(object), reason=reason,
+        status=status, reason=reason,
         candidate=best, runner_up=second, xyz=xyz,
         facet_id=np.where(linked, candidates.facet_id[rows], -1),
         object_id=np.where(linked, candidates.object_id[rows], -1),
