@@ -30,8 +30,9 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from bench_link import _plant_scatterers  # noqa: E402  (Table I scatterers on surfaces)
+from bench_link import _plant_scatterers, _status_kib  # noqa: E402  (Table I scatterers)
 from bench_lidar import _tile  # noqa: E402  (the shared tile generator and its cache)
+from bench_tiles import _reset_peak  # noqa: E402  (VmHWM back to the current RSS)
 
 import pcassoc.workflow  # noqa: E402
 from pcassoc import read_lidar  # noqa: E402
@@ -40,23 +41,6 @@ from pcassoc.workflow import AssociationOptions, associate  # noqa: E402
 #: The functions ``associate`` calls, by the names its module calls them.
 STAGES = ("read_ps_table", "read_lidar", "voxel_downsample", "extract_facets",
           "candidates_from", "link", "write_links")
-
-
-def _status_gib(field: str) -> float:
-    with open("/proc/self/status") as status:
-        for line in status:
-            if line.startswith(field + ":"):
-                return int(line.split()[1]) / 2**20
-    return float("nan")
-
-
-def _reset_peak() -> None:
-    """Reset VmHWM to the current RSS (Linux); the stage peaks are then per stage."""
-    try:
-        with open("/proc/self/clear_refs", "w") as handle:
-            handle.write("5")
-    except OSError:
-        pass
 
 
 def _instrument() -> tuple[dict[str, float], dict[str, float]]:
@@ -73,7 +57,7 @@ def _instrument() -> tuple[dict[str, float], dict[str, float]]:
                 return _original(*args, **kwargs)
             finally:
                 spent[_name] += time.perf_counter() - t0
-                peak[_name] = max(peak[_name], _status_gib("VmHWM"))
+                peak[_name] = max(peak[_name], _status_kib("VmHWM") / 2**20)
 
         setattr(pcassoc.workflow, name, timed)
     return spent, peak

@@ -81,6 +81,27 @@ def _pool(helpers: int) -> ProcessPoolExecutor:
     return pool
 
 
+def _submit_each(helpers: int, calls: Sequence[tuple]) -> list[Future]:
+    """Futures of ``calls`` ((func, *args) each) on the kept pool of ``helpers`` children.
+
+    A kept pool whose child died since its last use refuses work: it is replaced once.
+    """
+    global _POOL
+    for _ in range(2):
+        pool = _pool(helpers)
+        futures: list[Future] = []
+        try:
+            for func, *args in calls:
+                futures.append(pool.submit(func, *args))
+            return futures
+        except BrokenProcessPool:
+            for future in futures:
+                future.cancel()
+            _POOL = None
+    raise PcassocError("could not start worker processes (out of memory?); run with one "
+                       "process")
+
+
 @contextlib.contextmanager
 def one_core() -> Iterator[None]:
     """Run the block on one thread: numba's parallel kernels and BLAS.
@@ -109,9 +130,7 @@ def warm_up(processes: int | None, task: Callable[[], None]) -> None:
     """
     helpers = resolve_processes(processes) - 1
     if helpers >= 1:
-        pool = _pool(helpers)
-        for _ in range(helpers):  # one task per child: each submit starts one
-            pool.submit(task)
+        _submit_each(helpers, [(task,)] * helpers)  # one task per child: each starts one
 
 
 class SharedWork:
@@ -145,38 +164,18 @@ class SharedWork:
         self._futures: dict[int, Future] = {}
         self._back = len(items)  # items at or after this index are settled here
         if processes > 1 and len(items) > 1:
-            self._submit_all(processes - 1)
-
-    def _submit_all(self, helpers: int) -> None:
-        global _POOL
-        for attempt in range(2):
-            pool = _pool(helpers)
-            try:
-                for k in range(len(self._items)):
-                    future = pool.submit(self._func, self._items[k])
-                    future.add_done_callback(self._child_done)
-                    self._futures[k] = future
-                return
-            except BrokenProcessPool:  # a child of the kept pool died since its last use
-                for future in self._futures.values():
-                    future.cancel()
-                self._futures.clear()
-                _POOL = None
-        raise PcassocError("could not start worker processes (out of memory?); run with one "
-                           "process")
+            futures = _submit_each(processes - 1, [(func, item) for item in items])
+            for k, future in enumerate(futures):
+                future.add_done_callback(self._child_done)
+                self._futures[k] = future
 
     def _child_done(self, future: Future) -> None:
         if not future.cancelled() and future.exception() is None:
             self._report(future.result())
 
-    def _settle(self, k: int) -> None:
-        """Item ``k`` computed here, or taken from its finished future."""
-        future = self._futures.pop(k, None)
-        if future is None or future.cancel():
-            self._results[k] = self._func(self._items[k])
-            self._report(self._results[k])
-        else:
-            self._results[k] = self._result_of(future)
+    def _compute_here(self, k: int) -> None:
+        self._results[k] = self._func(self._items[k])
+        self._report(self._results[k])
         self._done[k] = True
 
     @staticmethod
@@ -191,19 +190,17 @@ class SharedWork:
 
     def _steal(self) -> bool:
         """Compute the last item no child has started; False when there is none."""
-        while self._back > 0:
-            k = self._back - 1
-            future = self._futures.get(k)
-            if future is not None and not future.cancel():
-                return False  # running or queued in a child: the rest is theirs
-            self._back = k
-            self._futures.pop(k, None)
-            if not self._done[k]:
-                self._results[k] = self._func(self._items[k])
-                self._report(self._results[k])
-                self._done[k] = True
-            return True
-        return False
+        if self._back == 0:
+            return False
+        k = self._back - 1
+        future = self._futures.get(k)
+        if future is not None and not future.cancel():
+            return False  # running or queued in a child: the rest is theirs
+        self._back = k
+        self._futures.pop(k, None)
+        if not self._done[k]:
+            self._compute_here(k)
+        return True
 
     def wait_for(self, indices: Iterable[int]) -> list:
         """The results of ``indices``; this process helps from the back meanwhile."""
@@ -212,8 +209,8 @@ class SharedWork:
             if self._done[k]:
                 continue
             future = self._futures.get(k)
-            if future is None:  # one process, or taken here already
-                self._settle(k)
+            if future is None:  # one process
+                self._compute_here(k)
                 continue
             while not future.done() and self._steal():
                 pass

@@ -8,6 +8,7 @@ GeoJSON numbers and positions (:func:`json_number`, :func:`wgs84_positions`,
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -57,8 +58,15 @@ def json_number(value: float, decimals: int | None = None) -> float | None:
 
 def write_text(text: str, path: Path) -> None:
     """Write ``text`` to ``path`` as UTF-8, verbatim (no newline translation)."""
+    write_text_chunks([text], path)
+
+
+def write_text_chunks(chunks: Iterable[str], path: Path) -> None:
+    """Write text chunks to ``path`` as UTF-8, verbatim, one after another (the text of
+    a large output need never be held whole)."""
     with open(path, "w", encoding="utf-8", newline="") as handle:
-        handle.write(text)
+        for chunk in chunks:
+            handle.write(chunk)
 
 
 # --------------------------------------------------------------------------- GeoJSON

@@ -66,6 +66,7 @@ from .formats import (
     ply_properties,
     rounded_positions,
     wgs84_positions,
+    write_text_chunks,
 )
 from .link_checks import check_int32_ids, check_links, links_crs, require_crs
 from .palette import (
@@ -328,13 +329,6 @@ def _geojson_chunks(links: Links, linked: np.ndarray, geo: _GeoPositions) -> Ite
     yield "]}\n"
 
 
-def _write_chunks(chunks: Iterable[str], path: Path) -> None:
-    """Write text chunks to ``path`` as UTF-8, verbatim (no newline translation)."""
-    with open(path, "w", encoding="utf-8", newline="") as handle:
-        for chunk in chunks:
-            handle.write(chunk)
-
-
 # --------------------------------------------------------------------------- PLY
 
 
@@ -403,7 +397,7 @@ def write_links_csv(links: Links, path: str | os.PathLike[str]) -> Path:
     linked = check_links(links)
     final = Path(path)
     with atomic_path(final) as tmp:
-        _write_chunks(_csv_chunks(links, linked), tmp)
+        write_text_chunks(_csv_chunks(links, linked), tmp)
     return final
 
 
@@ -436,7 +430,7 @@ def write_links_geojson(links: Links, path: str | os.PathLike[str]) -> Path:
     geo = _geo_positions(links, linked)
     final = Path(path)
     with atomic_path(final) as tmp:
-        _write_chunks(_geojson_chunks(links, linked, geo), tmp)
+        write_text_chunks(_geojson_chunks(links, linked, geo), tmp)
     return final
 
 
@@ -541,8 +535,8 @@ def write_links(
         # each context renames its file on exit; an error in any writer removes every
         # temporary file and renames none
         tmp = {key: stack.enter_context(atomic_path(path)) for key, path in paths.items()}
-        _write_chunks(_csv_chunks(links, linked), tmp["csv"])
-        _write_chunks(_geojson_chunks(links, linked, geo), tmp["geojson"])
+        write_text_chunks(_csv_chunks(links, linked), tmp["csv"])
+        write_text_chunks(_geojson_chunks(links, linked, geo), tmp["geojson"])
         _write_links_ply_file(links, tmp["ply"])
         if ellipsoids:
             stream_ellipsoids_ply(links, tmp["ellipsoids"], ellipsoid_sigma,
