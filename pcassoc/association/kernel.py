@@ -13,7 +13,10 @@ Because Q_i ⪯ λ I for λ the largest candidate eigenvalue bound, (Q + Q_i)⁻
 so ``dᵀ (Q + λI)⁻¹ d ≤ χ²`` is a necessary condition tested first with one precomputed
 inverse per scatterer; its box is exact (half-extents sqrt(χ² S_kk)).  Survivors get the
 exact d² and the Bhattacharyya distance B = d²/4 + ½ ln|S/2| − ¼ (ln|Q| + ln|Q_i|) from
-closed-form 3×3 determinants and inverses.
+closed-form 3×3 determinants and inverses.  The logarithm in B is the costliest step; it is
+skipped for a candidate whose lower bound d²/4 + ½ max(ln|Q|, ln|Q_i|) − … (S ⪰ Q and
+S ⪰ Q_i) already loses to the runner-up, or to the winner in the winner's group: such a
+candidate could change neither, so the result is the same as ranking every one.
 
 Methods (the ranking score; lower wins, ties go to the candidate first in (x, y, z) order):
 
@@ -55,12 +58,18 @@ import numpy as np
 
 from .._numba import numba
 from ..errors import InputError
+from ..extent import column_max, column_min
 
 __all__ = ["CandidateGrid", "Found", "METHOD_CODES", "build_grid", "search"]
 
 METHOD_CODES = {"bhattacharyya": 0, "mahalanobis": 1, "euclidean": 2, "look": 3}
 
 _LN2 = math.log(2.0)
+
+#: subtracted from the lower bound of B before it rules a candidate out: its rounding
+#: differs from B's (ln|S| of an ill-conditioned S is good to ~1e-8), and a candidate
+#: tied with the runner-up must still be ranked
+_BOUND_SLACK = 1e-6
 
 
 @dataclass(frozen=True)
@@ -101,8 +110,8 @@ def build_grid(xyz: np.ndarray, cov6: np.ndarray, cell_m: float = 1.0) -> Candid
     Raises InputError naming the first candidate with a NaN position or a covariance that
     is not positive definite.
     """
-    origin = xyz.min(axis=0)
-    top = xyz.max(axis=0)
+    origin = column_min(xyz)
+    top = column_max(xyz)
     extent = top[:2] - origin[:2]
     cell = float(cell_m)
     while (math.floor(extent[0] / cell) + 1) * (math.floor(extent[1] / cell) + 1) > _MAX_COLUMNS:
@@ -185,6 +194,12 @@ def _quad_inverse(a, b, c, d, e, f, det, x, y, z):
     i22 = a * d - b * b
     return (x * (i00 * x + i01 * y + i02 * z) + y * (i01 * x + i11 * y + i12 * z)
             + z * (i02 * x + i12 * y + i22 * z)) / det
+
+
+@numba.njit(cache=True, inline="always")
+def _bhattacharyya(d2, sdet, logdet_q, logdet_c):
+    # B = d²/4 + ½ ln|S/2| − ¼ (ln|Q| + ln|Q_i|), S = Q + Q_i (3×3: ln|S/2| = ln|S| − 3 ln 2)
+    return 0.25 * d2 + 0.5 * (math.log(sdet) - 3.0 * _LN2) - 0.25 * (logdet_q + logdet_c)
 
 
 @numba.njit(cache=True, inline="always")
@@ -303,10 +318,23 @@ def _search_kernel(mu, q6, logdet_q, radius, look, method, chi2, lam,
                             if not usable[j]:
                                 seen = True
                                 continue
-                    bd = 0.25 * d2 + 0.5 * (math.log(sdet) - 3.0 * _LN2) \
-                        - 0.25 * (logdet_q[i] + clogdet[j])
+                    g = cgroup[j]
                     if method == 0:
-                        score = bd
+                        # B needs ln|S|, the costliest step; ln|S| ≥ max(ln|Q|, ln|Q_i|)
+                        # (S = Q + Q_i ⪰ both) bounds B from below, and a candidate whose
+                        # bound is past the runner-up (or past the winner, in the
+                        # winner's group) can change neither: counted, not ranked
+                        low = 0.25 * d2 + 0.5 * (max(logdet_q[i], clogdet[j]) - 3.0 * _LN2) \
+                            - 0.25 * (logdet_q[i] + clogdet[j]) - _BOUND_SLACK
+                        if low > s2 or (g == g1 and low > s1):
+                            if unmasked_best is not None:
+                                if usable is not None:
+                                    if not usable[j]:
+                                        seen = True
+                                        continue
+                            m += 1
+                            continue
+                        score = _bhattacharyya(d2, sdet, logdet_q[i], clogdet[j])
                     elif method == 1:
                         score = d2
                     elif method == 2:
@@ -323,15 +351,19 @@ def _search_kernel(mu, q6, logdet_q, radius, look, method, chi2, lam,
                                 seen = True
                                 continue
                     m += 1
-                    # runner-up: the best candidate of another group than the winner's
-                    g = cgroup[j]
+                    # runner-up: the best candidate of another group than the winner's;
                     # ties go to the lexicographically smallest position: the same
-                    # winner whatever the candidates' order or extent
+                    # winner whatever the candidates' order or extent.  B of the other
+                    # methods' winner and runner-up only (one logarithm each)
                     if score < s1 or (score == s1 and _earlier(cxyz, j, j1)):
                         if j1 >= 0 and g != g1:
                             s2, j2, b_2 = s1, j1, b_1
+                        bd = score if method == 0 else _bhattacharyya(d2, sdet, logdet_q[i],
+                                                                        clogdet[j])
                         s1, j1, d2_1, b_1, g1 = score, j, d2, bd, g
                     elif g != g1 and (score < s2 or (score == s2 and _earlier(cxyz, j, j2))):
+                        bd = score if method == 0 else _bhattacharyya(d2, sdet, logdet_q[i],
+                                                                        clogdet[j])
                         s2, j2, b_2 = score, j, bd
         best[i] = j1
         second[i] = j2

@@ -35,10 +35,11 @@ from scipy.special import chdtri
 
 from .._numba import numba
 from ..errors import CrsError, InputError
+from ..extent import column_max, column_min
 from ..types import Candidates, Links, Scatterers
 from .kernel import METHOD_CODES, build_grid, search
 
-__all__ = ["METHODS", "MaskedLinks", "gate_chi2", "link", "link_masked"]
+__all__ = ["METHODS", "MaskedLinks", "gate_chi2", "grid_cell_m", "link", "link_masked"]
 
 METHODS = tuple(METHOD_CODES)
 
@@ -49,6 +50,34 @@ AMBIGUOUS_MARGIN = float(np.log(2.0))
 
 #: scatterers per kernel call: bounds the temporaries and paces the progress bar
 _CHUNK = 1 << 16
+
+#: candidates per grid column the automatic cell aims at.  Measured on the 24 M-point
+#: tile of benchmarks/bench_link.py (24 points/m², Table I scatterers): 0.5 m columns
+#: (6 points each) searched 16 % faster than 1 m ones and 30 % faster than 0.25 m ones
+#: — wider columns hold more points outside the gate, narrower ones cost more columns
+_POINTS_PER_COLUMN = 6.0
+
+
+def grid_cell_m(candidates: Candidates) -> float:
+    """The automatic column size of the candidate grid, metres.
+
+    About :data:`_POINTS_PER_COLUMN` candidates per column over their horizontal
+    bounding box, on a 1/8 m step, in [0.25, 8] m.  Speed only: links do not depend on it.
+
+    >>> import numpy as np
+    >>> from pcassoc.types import Candidates
+    >>> xyz = np.random.default_rng(0).uniform(0, 10, (2400, 3))  # 24 points/m²
+    >>> grid_cell_m(Candidates(xyz, np.tile([1e-2, 0, 0, 1e-2, 0, 1e-2], (2400, 1)),
+    ...             np.zeros(2400, int), np.zeros(2400, int), np.zeros(2400, np.uint8),
+    ...             np.arange(2400)))
+    0.5
+    """
+    if len(candidates) == 0:
+        return 1.0
+    extent = column_max(candidates.xyz[:, :2]) - column_min(candidates.xyz[:, :2])
+    area_m2 = max(float(extent[0]) * float(extent[1]), 1e-6)
+    cell = math.sqrt(_POINTS_PER_COLUMN * area_m2 / len(candidates))
+    return min(max(round(cell * 8.0) / 8.0, 0.25), 8.0)
 
 
 @numba.njit(cache=True, parallel=True)
@@ -154,7 +183,7 @@ def _check_usable(usable, candidates: Candidates) -> np.ndarray | None:
 
 
 def link(scatterers: Scatterers, candidates: Candidates, *, method: str = "bhattacharyya",
-         gate_probability: float = 0.999, cell_m: float = 1.0,
+         gate_probability: float = 0.999, cell_m: float | None = None,
          progress: bool = False, usable: np.ndarray | None = None) -> Links:
     """Link each scatterer to its most probable candidate (see the module doc).
 
@@ -169,8 +198,9 @@ def link(scatterers: Scatterers, candidates: Candidates, *, method: str = "bhatt
         'bhattacharyya' (default), 'mahalanobis', 'euclidean' or 'look'.
     gate_probability : float
         Probability of the χ²₃ gate, in (0, 1).
-    cell_m : float
-        Column size of the candidate grid, metres (speed only; results do not depend on it).
+    cell_m : float, optional
+        Column size of the candidate grid, metres (speed only; results do not depend on
+        it); None: :func:`grid_cell_m`.
     progress : bool
         Show a progress bar over chunks of scatterers.
     usable : (P,) bool, optional
@@ -209,7 +239,7 @@ class MaskedLinks:
 
 def link_masked(scatterers: Scatterers, candidates: Candidates, usable: np.ndarray, *,
                 method: str = "bhattacharyya", gate_probability: float = 0.999,
-                cell_m: float = 1.0, progress: bool = False) -> MaskedLinks:
+                cell_m: float | None = None, progress: bool = False) -> MaskedLinks:
     """:func:`link` with a mask, and which winners the mask changed, in one search.
 
     Cheaper than two :func:`link` calls: the one pass ranks every gated candidate twice
@@ -239,7 +269,7 @@ def link_masked(scatterers: Scatterers, candidates: Candidates, usable: np.ndarr
 
 
 def _link(scatterers: Scatterers, candidates: Candidates, method: str,
-          gate_probability: float, cell_m: float, progress: bool,
+          gate_probability: float, cell_m: float | None, progress: bool,
           usable: np.ndarray | None, unmasked: bool) -> tuple[Links, np.ndarray | None]:
     """:func:`link` on a checked mask; also the unmasked winners when ``unmasked``."""
     if method not in METHOD_CODES:
@@ -247,7 +277,7 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
     if not 0.0 < gate_probability < 1.0:
         raise InputError(f"gate_probability: expected a probability in (0, 1), got "
                          f"{gate_probability}")
-    if not cell_m > 0:
+    if cell_m is not None and not cell_m > 0:
         raise InputError(f"cell_m: expected a grid cell > 0 m, got {cell_m}")
     if (scatterers.crs is not None and candidates.crs is not None
             and not scatterers.crs.equals(candidates.crs)):
@@ -261,6 +291,10 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
     q6, logdet_q, largest = _check_scatterer_covariances(scatterers)
 
     chi2 = gate_chi2(gate_probability)
+    if cell_m is None:
+        cell_m = candidates.index.get("cell_m")
+        if cell_m is None:
+            cell_m = candidates.index["cell_m"] = grid_cell_m(candidates)
     grid = candidates.index.get(cell_m)
     if grid is None:  # built once per candidate set: baselines and chunks reuse it
         grid = candidates.index[cell_m] = build_grid(candidates.xyz, candidates.cov6, cell_m)
@@ -291,7 +325,7 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
     local = scatterers.xyz - grid.origin
     cells = (np.clip(np.floor(local[:, 1] / grid.cell_m), -1, grid.ny) * (grid.nx + 2)
              + np.clip(np.floor(local[:, 0] / grid.cell_m), -1, grid.nx))
-    visit = np.argsort(cells, kind="stable")
+    visit = np.argsort(cells)  # any order is fine: each scatterer is searched alone
     for start in starts:
         part = visit[start:start + _CHUNK]
         found = search(grid, group, scatterers.xyz[part], q6[part], logdet_q[part], radius[part],

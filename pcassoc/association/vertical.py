@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..extent import column_max, column_min
 from ..types import Points, Scatterers
 
 __all__ = ["VerticalCheck", "check_vertical", "vertical_offsets"]
@@ -113,9 +114,9 @@ def vertical_offsets(scatterers: Scatterers, points: Points, radius_m: float = 1
     if n == 0 or len(points) == 0:
         return above_top, above_bottom
     xyz = points.xyz
-    origin = xyz[:, :2].min(axis=0)
+    origin = column_min(xyz[:, :2])
     cells = np.floor((xyz[:, :2] - origin) / radius_m).astype(np.int64)
-    span = cells.max(axis=0) + 3  # a margin of one cell on each side
+    span = column_max(cells) + 3  # a margin of one cell on each side
     keys = (cells[:, 0] + 1) * span[1] + (cells[:, 1] + 1)
     order = np.argsort(keys, kind="stable")
     sorted_keys = keys[order]

@@ -30,6 +30,7 @@ from tqdm import tqdm
 
 from ..constants import KDTREE_OPTIONS, LAS_CLASS_BUILDING, LAS_CLASS_GROUND, Surface
 from ..errors import InputError
+from ..extent import column_min
 from ..geodesy import horizontal_unit_m, vertical_unit_m
 from .._open3d import open3d
 from ..parallel import SharedWork, batches, resolve_processes, warm_up
@@ -429,7 +430,7 @@ def extract_facets(
     ground_cells = np.zeros((0, 2), dtype=np.int64)
     if len(ground):
         cells = raster_cells(points.xyz[ground, :2], params.ground_cell_m)
-        shifted = cells - cells.min(axis=0)
+        shifted = cells - column_min(cells)
         key = shifted[:, 0] * (shifted[:, 1].max() + 1) + shifted[:, 1]
         g_order = np.argsort(key, kind="stable")  # input order within a cell
         _, starts = np.unique(key[g_order], return_index=True)

@@ -15,6 +15,7 @@ import numpy as np
 
 from .._numba import numba
 from ..errors import InputError
+from ..extent import column_min
 from ..types import Points
 
 __all__ = ["voxel_downsample"]
@@ -63,7 +64,7 @@ def voxel_downsample(points: Points, voxel_m: float) -> Points:
     xyz = np.ascontiguousarray(points.xyz, dtype=np.float64)
     # cells anchored at the CRS origin (multiples of voxel_m), so a tile read with a halo
     # gets the same voxels, and the same means, as the merged scene
-    low = np.floor(xyz.min(axis=0) / voxel_m).astype(np.int64)
+    low = np.floor(column_min(xyz) / voxel_m).astype(np.int64)
     keys = np.empty(len(xyz), dtype=np.int64)
     if not _voxel_keys(xyz, points.classification, float(voxel_m), low, keys):
         raise InputError(

@@ -124,6 +124,36 @@ def test_thread_count_does_not_change_results():
     assert np.array_equal(one.bhattacharyya, two.bhattacharyya, equal_nan=True)
 
 
+def _link_columns(links):
+    return (links.candidate, links.runner_up, links.bhattacharyya, links.mahalanobis2,
+            links.runner_up_bhattacharyya, links.n_candidates)
+
+
+@pytest.mark.parametrize("method", ["bhattacharyya", "mahalanobis", "euclidean", "look"])
+def test_grid_cell_does_not_change_results(method):
+    # the grid only decides which candidates are visited, and in which order: winner,
+    # runner-up (many groups, random covariances: the skipped logarithms of B included)
+    # and counts must not move by one bit between cell sizes
+    rng = np.random.default_rng(11)
+    p = 30000
+    xyz = rng.uniform([0, 0, 0], [60, 60, 20], (p, 3))
+    a = rng.normal(size=(p, 3, 3)) * 0.15
+    cov6 = cov6_from_matrix(a @ np.swapaxes(a, 1, 2) + np.eye(3) * 1e-3)
+    candidates = Candidates(xyz, cov6, rng.integers(-1, 50, p), rng.integers(-1, 12, p),
+                            rng.integers(0, 4, p).astype(np.uint8), np.arange(p))
+    n = 2000
+    cov, jac = radar_cov(n)
+    xyz = rng.uniform([5, 5, 2], [55, 55, 18], (n, 3))
+    scatterers = Scatterers(tuple(map(str, range(n))), xyz, cov, look=jac[:, :, 0])
+    runs = [link(scatterers, candidates, method=method, cell_m=cell)
+            for cell in (None, 0.3, 1.0, 2.5)]
+    assert (runs[0].n_candidates > 5).mean() > 0.9  # a real competition in most gates
+    assert (runs[0].runner_up >= 0).mean() > 0.5
+    for other in runs[1:]:
+        for a_column, b_column in zip(_link_columns(runs[0]), _link_columns(other)):
+            assert np.array_equal(a_column, b_column, equal_nan=a_column.dtype.kind == "f")
+
+
 @pytest.mark.parametrize("bad, message", [
     ("nan", "NaN"), ("singular", "not positive definite"), ("asymmetric", "not symmetric")])
 def test_bad_scatterer_covariances_are_refused(bad, message):
