@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import threading
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -26,7 +27,7 @@ from threadpoolctl import threadpool_limits
 
 from .errors import PcassocError
 
-__all__ = ["SharedWork", "available_cores", "batches", "one_core", "ordered_map",
+__all__ = ["SharedWork", "available_cores", "batches", "on_one_core", "one_core", "ordered_map",
            "resolve_processes", "warm_up"]
 
 Item = TypeVar("Item")
@@ -102,24 +103,38 @@ def _submit_each(helpers: int, calls: Sequence[tuple]) -> list[Future]:
                        "process")
 
 
+#: set by :func:`one_core` for the thread running its block (per thread: a threaded Dask
+#: worker runs several tile jobs, each on its own thread)
+_ONE_CORE = threading.local()
+
+
 @contextlib.contextmanager
 def one_core() -> Iterator[None]:
-    """Run the block on one thread: numba's parallel kernels and BLAS.
+    """Run the block on one thread: numba's parallel kernels, BLAS and LAZ decoding.
 
     For work that shares a machine with other processes doing the same (Dask workers,
     one per core): their threads would otherwise outnumber the cores, and OpenMP's
     waiting threads spin.  Results do not change (the kernels do not depend on the thread
-    count).  numba's setting is per thread and restored after.
+    count).  numba's setting is per thread and restored after; the LAZ readers ask
+    :func:`on_one_core` (lazrs's parallel decoder has no thread count of its own).
     """
     from ._numba import numba
 
     before = numba.get_num_threads()
+    was = on_one_core()
     numba.set_num_threads(1)
+    _ONE_CORE.active = True
     try:
         with threadpool_limits(1, user_api="blas"):
             yield
     finally:
         numba.set_num_threads(before)
+        _ONE_CORE.active = was
+
+
+def on_one_core() -> bool:
+    """True inside a :func:`one_core` block of this thread."""
+    return getattr(_ONE_CORE, "active", False)
 
 
 def warm_up(processes: int | None, task: Callable[[], None]) -> None:

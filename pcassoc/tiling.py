@@ -450,10 +450,14 @@ def _run_jobs(pending, options, index, cells, cache, client, keep_going, progres
         else:
             from distributed import as_completed
 
-            # the largest jobs first, so that no big tile is left to run alone at the end
+            # the largest jobs first, so that no big tile is left to run alone at the end:
+            # submitted in that order too (the first ones start before the priorities of
+            # the later ones are known)
+            size = {job.number: _estimated_points(job, index) for job, _, _ in pending}
             futures = {client.submit(run_tile_job, job, part, options, index, cells,
-                                     pure=False, priority=_estimated_points(job, index)):
-                       (job, digest) for job, part, digest in pending}
+                                     pure=False, priority=size[job.number]):
+                       (job, digest)
+                       for job, part, digest in sorted(pending, key=lambda p: -size[p[0].number])}
             for future in as_completed(futures):
                 job, digest = futures[future]
                 try:

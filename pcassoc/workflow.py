@@ -143,10 +143,11 @@ class AssociationOptions:
         if not (np.isfinite(self.vertical_tolerance_m) and self.vertical_tolerance_m > 0):
             raise InputError("vertical-tolerance: expected a length > 0 m, got "
                              f"{self.vertical_tolerance_m}")
-        from .plot.figures import check_format
+        if self.plots:  # matplotlib (0.5 s) only for runs that draw: not on every worker
+            from .plot.figures import check_format
 
-        for name in self.plots:
-            check_format(name)
+            for name in self.plots:
+                check_format(name)
         if self.plot_ps and not self.plots:
             raise InputError("plot-ps: ellipsoid views are pictures; give their format too "
                              "(--plot png, [plots] formats)")

@@ -38,6 +38,7 @@ from laspy.vlrs.known import GeoKeyDirectoryVlr, WktCoordinateSystemVlr
 from ..constants import RD_NAP_CRS
 from ..errors import CrsError, InputError, LidarFileError
 from ..geodesy import crs_from_user_input, require_projected
+from ..parallel import on_one_core
 
 __all__ = ["TileIndex", "expand_sources", "index_tiles"]
 
@@ -79,10 +80,13 @@ class _Tile:
 
 
 def _laz_backend() -> tuple[laspy.LazBackend, ...]:
-    """The LAZ backends to try, fastest first (lazrs in parallel, then single-threaded)."""
+    """The LAZ backends to try, fastest first (lazrs in parallel, then single-threaded);
+    single-threaded only inside :func:`pcassoc.parallel.one_core` (a Dask worker's job,
+    whose sibling workers have the other cores)."""
     available = laspy.LazBackend.detect_available()
-    preferred = [b for b in (laspy.LazBackend.LazrsParallel, laspy.LazBackend.Lazrs)
-                 if b in available]
+    order = ((laspy.LazBackend.Lazrs,) if on_one_core()
+             else (laspy.LazBackend.LazrsParallel, laspy.LazBackend.Lazrs))
+    preferred = [b for b in order if b in available]
     return tuple(preferred) or tuple(available)
 
 

@@ -417,3 +417,20 @@ def test_a_tile_listed_twice_is_an_error(tmp_path):
 def test_docstring_examples(module):
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_one_core_decodes_laz_on_one_thread_to_the_same_points(tmp_path):
+    # a Dask worker's job (one_core) must not start lazrs's parallel decoder, whose threads
+    # would compete with the sibling workers; the points are the same either way
+    from pcassoc.io.tile_index import _laz_backend
+    from pcassoc.parallel import on_one_core, one_core
+
+    path = _write_las(tmp_path / "t.laz", n=5000, compressed=True)
+    everywhere = read_lidar(path)
+    assert laspy.LazBackend.LazrsParallel in _laz_backend() or \
+        laspy.LazBackend.LazrsParallel not in laspy.LazBackend.detect_available()
+    with one_core():
+        assert on_one_core() and _laz_backend() == (laspy.LazBackend.Lazrs,)
+        alone = read_lidar(path)
+    assert not on_one_core()
+    np.testing.assert_array_equal(alone.xyz, everywhere.xyz)
