@@ -10,9 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
+from scipy.ndimage import binary_erosion
 from scipy.spatial import Delaunay, QhullError
 
 __all__ = ["alpha_outline"]
+
+_NEIGHBOURS_3X3 = np.ones((3, 3), dtype=bool)
 
 
 def _thin_interior(uv: np.ndarray, cell_m: float) -> np.ndarray:
@@ -24,14 +27,11 @@ def _thin_interior(uv: np.ndarray, cell_m: float) -> np.ndarray:
     points.
     """
     ij = np.floor((uv - uv.min(axis=0)) / cell_m).astype(np.int64) + 1
-    shape = tuple(ij.max(axis=0) + 2)
-    count = np.zeros(shape, dtype=np.int64)
-    np.add.at(count, (ij[:, 0], ij[:, 1]), 1)
-    occupied = count > 0
-    interior = occupied.copy()
-    for di in (-1, 0, 1):
-        for dj in (-1, 0, 1):
-            interior &= np.roll(np.roll(occupied, di, axis=0), dj, axis=1)
+    shape = tuple(ij.max(axis=0) + 2)  # an empty margin of one cell all round
+    occupied = np.zeros(shape, dtype=bool)
+    occupied[ij[:, 0], ij[:, 1]] = True
+    # interior: the cell and its 8 neighbours occupied
+    interior = binary_erosion(occupied, structure=_NEIGHBOURS_3X3, border_value=0)
     flat = ij[:, 0] * shape[1] + ij[:, 1]
     in_interior = interior.ravel()[flat]
     _, first = np.unique(flat, return_index=True)
