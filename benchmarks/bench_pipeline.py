@@ -39,7 +39,7 @@ from pcassoc import read_lidar  # noqa: E402
 from pcassoc.workflow import AssociationOptions, associate  # noqa: E402
 
 #: The functions ``associate`` calls, by the names its module calls them.
-STAGES = ("read_ps_table", "read_lidar", "voxel_downsample", "extract_facets",
+STAGES = ("read_scatterers", "read_lidar", "voxel_downsample", "check_vertical", "extract_facets",
           "candidates_from", "link", "write_links")
 
 

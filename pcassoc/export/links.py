@@ -339,13 +339,16 @@ def _geojson_chunks(links: Links, linked: np.ndarray, geo: _GeoPositions) -> Ite
             properties = {name: values[k] for name, values in table.items()}
             properties["ps_lon"], properties["ps_lat"] = geo.ps_lonlat[row].tolist()
             properties["ps_h"] = geo.ps_h[row]
-            features.append(json.dumps({
+            features.append({
                 "type": "Feature",
                 "id": links.scatterers.ids[row],
                 "geometry": {"type": "Point", "coordinates": position},
                 "properties": properties,
-            }, allow_nan=False, separators=(",", ":")))
-        yield ("," if rows.start else "") + ",".join(features)
+            })
+        # one encoder call per chunk, not per feature (~1 s per 100 k features); the
+        # list's brackets dropped, its "," separators are the collection's
+        yield ("," if rows.start else "") + json.dumps(
+            features, allow_nan=False, separators=(",", ":"))[1:-1]
     yield "]}\n"
 
 
