@@ -28,6 +28,7 @@ hash of its inputs and options), so a re-run after an interruption skips it.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import hashlib
 import logging
 import os
@@ -66,7 +67,7 @@ log = logging.getLogger(__name__)
 #: buildings (and the ground under their walls) next to a tile's scatterers
 DEFAULT_HALO_M = 60.0
 _CACHE_DIR = ".pcassoc-tiles"
-_CACHE_VERSION = 2
+_CACHE_VERSION = 3
 
 
 @dataclass(frozen=True)
@@ -160,8 +161,21 @@ def _run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOpti
             check_vertical(scatterers, points, tolerance_m=options.vertical_tolerance_m)
         facets = (extract_facets(points, options.facets, processes=processes)
                   if options.facets is not None else None)
-        links = link(scatterers, candidates_from(points, facets), method=options.method,
-                     gate_probability=options.gate_probability)
+        candidates = candidates_from(points, facets)
+        decided = None
+        if options.visibility:
+            # the occluders are the job's facets and points: the halo holds every
+            # building a ray from the tile's candidates can pass (at 24° incidence a ray
+            # climbs 2.2 m per metre, over the roofs within 30 m)
+            from .association.visible_link import link_visible
+
+            found = link_visible(scatterers, candidates, facets, points,
+                                 method=options.method,
+                                 gate_probability=options.gate_probability)
+            links, decided = found.links, found.decided
+        else:
+            links = link(scatterers, candidates, method=options.method,
+                         gate_probability=options.gate_probability)
     except (PcassocError, OSError) as error:  # a bad or vanished tile: reported, not a crash
         return TileOutcome(job.number, job.tile, job.rows, error=str(error).splitlines()[0])
     linked = links.status == "linked"
@@ -193,6 +207,9 @@ def _run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOpti
                "n_candidates": links.n_candidates, "has_facet": on_facet,
                "facet_key": facet_key, "has_object": on_object, "object_key": object_key,
                "facet_owner": facet_owner}
+    if decided is not None:
+        columns["visibility_decided"] = decided
+        columns["hidden"] = links.reason == "no_visible_candidate_in_gate"
     return TileOutcome(job.number, job.tile, job.rows, columns, owned_facets, owned_objects)
 
 
@@ -249,6 +266,7 @@ def merge_outcomes(outcomes: list[TileOutcome], scatterers: Scatterers,
     facet_owner = np.full(n, -1, np.int64)
     reason = np.full(n, "no_candidate_in_gate", dtype=object)
     linked = np.zeros(n, bool)
+    decided = np.zeros(n, bool) if options.visibility else None
     failed = [o for o in outcomes if o.error is not None]
     for outcome in outcomes:
         rows = outcome.rows
@@ -268,6 +286,9 @@ def merge_outcomes(outcomes: list[TileOutcome], scatterers: Scatterers,
         has_facet[rows] = c["has_facet"]
         has_object[rows] = c["has_object"]
         facet_owner[rows] = c["facet_owner"]
+        if decided is not None:
+            decided[rows] = c["visibility_decided"]
+            reason[rows[c["hidden"]]] = "no_visible_candidate_in_gate"
     reason[linked] = ""
     good = [o for o in outcomes if o.error is None]
     # a facet whose owner tile ran no job (no scatterers of its own, or failed) is numbered
@@ -286,6 +307,10 @@ def merge_outcomes(outcomes: list[TileOutcome], scatterers: Scatterers,
         log.warning("%d links reached a facet its owner tile did not find (a building "
                     "larger than the halo?); their facet/object ids are -1", int(lost.sum()))
     minus = np.full(n, -1, np.int64)
+    if decided is not None:  # as pcassoc.workflow.linked_visibly carries it
+        scatterers = dataclasses.replace(scatterers, extra={
+            **scatterers.extra,
+            "visibility_decided": np.where(decided, "1", "0").astype(object)})
     return Links(
         scatterers=scatterers, method=options.method,
         gate_probability=options.gate_probability,
@@ -332,10 +357,6 @@ def associate_tiles(sources: Sequence[str | os.PathLike[str]] | str,
     if options.write_facets:
         log.warning("the facets of a tiled run are not kept (each tile's job drops them); "
                     "no facets.csv is written: run `pcassoc facets` on the tiles for them")
-    if options.visibility:
-        raise InputError("--visibility: not on tiled runs yet (the occluders of a tile "
-                         "need its neighbours' facets); run one tile, or leave out "
-                         "--visibility")
     if options.citymodel is not None:
         raise InputError("--citymodel: city models are linked in one run over one LiDAR "
                          "file (or none), not tile by tile; leave out --workers/--scheduler "
@@ -376,6 +397,11 @@ def associate_tiles(sources: Sequence[str | os.PathLike[str]] | str,
                       "nearest other tile)")
     for outcome in failed:
         report.append(f"  failed: {outcome.tile}: {outcome.error}")
+    if options.visibility:
+        changed = int((links.scatterers.extra["visibility_decided"] == "1").sum())
+        report.append(f"visibility: each tile's facets and LiDAR occlude; the line-of-sight "
+                      f"tests changed {changed} of {len(links)} links (no "
+                      "facet_visibility.csv on tiled runs)")
     report.append(links_summary(links, AMBIGUOUS_MARGIN))
     if options.truth is not None:
         report.append(truth_report(options.truth, {options.method: links}))

@@ -60,11 +60,16 @@ def test_lidar_only_run_with_visibility(tmp_path):
     assert all(0.0 <= float(f["observable_share"]) <= 1.0 for f in facets if f["observable_share"])
 
 
-def test_visibility_without_a_line_of_sight_is_one_line(tmp_path):
+def _one_scatterer(tmp_path):
+    """A table of one scatterer on the sample's church roof, and an output folder."""
     table = tmp_path / "ps.csv"
     table.write_text("id,x,y,z,cxx,cxy,cxz,cyy,cyz,czz\n"
                      "a,84520.0,447475.0,12.75,1,0,0,1,0,1\n")
-    out = tmp_path / "out"
+    return table, tmp_path / "out"
+
+
+def test_visibility_without_a_line_of_sight_is_one_line(tmp_path):
+    table, out = _one_scatterer(tmp_path)
     result = run_pcassoc("link", "--lidar", SAMPLE, "--ps", table, "--out", out,
                          "--visibility")
     assert_one_line_error(result, "line of sight", "--look-incidence")
@@ -72,7 +77,14 @@ def test_visibility_without_a_line_of_sight_is_one_line(tmp_path):
     half = run_pcassoc("link", "--lidar", SAMPLE, "--ps", table, "--out", out,
                        "--look-incidence", "24.2")
     assert_one_line_error(half, "--look-heading", "both")
-    tiled = run_pcassoc("link", "--lidar", SAMPLE, "--ps", table, "--out", out,
-                        "--visibility", *LOOK, "--workers", "1")
-    assert_one_line_error(tiled, "--visibility", "tiled")
-    assert not out.exists()
+
+
+def test_visibility_on_a_tiled_run(tmp_path):
+    # --workers makes the run tiled (one Dask worker): each tile's facets occlude
+    table, out = _one_scatterer(tmp_path)
+    result = run_pcassoc("link", "--lidar", SAMPLE, "--ps", table, "--out", out,
+                         "--visibility", *LOOK, "--workers", "1")
+    assert result.returncode == 0, result.stderr
+    assert "line-of-sight tests changed" in result.stdout + result.stderr
+    header = (out / "links.csv").read_text().splitlines()[0].split(",")
+    assert "visibility_decided" in header

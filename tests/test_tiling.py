@@ -159,3 +159,17 @@ def test_a_rerun_skips_finished_tiles(tiles, ps_table, merged, tmp_path, monkeyp
     monkeypatch.setattr(tiling, "run_tile_job", must_not_run)
     again = tiling.associate_tiles(tiles, ps_table, out, AssociationOptions())
     assert _csv(again) == _csv(merged)
+
+
+def test_split_equals_merged_with_visibility(tiles, ps_table, tmp_path):
+    """The occluders of a tile are its facets and points with the halo, in a local frame
+    anchored on the CRS's 1024 m grid: the same rays, the same links as the merged
+    scene (the sample's track: incidence 24.2°, heading 196.2°)."""
+    from pcassoc.tiling import associate_tiles
+
+    options = AssociationOptions(visibility=True, look_angles_deg=(24.2, 196.2))
+    merged = associate(tiles, ps_table, tmp_path / "merged", options)
+    tiled = associate_tiles(tiles, ps_table, tmp_path / "tiled", options, workers=None)
+    rows = list(csv.DictReader(open(tiled.outputs["csv"])))
+    assert sum(r["visibility_decided"] == "1" for r in rows) > 0  # the tests did decide
+    assert _csv(tiled) == _csv(merged)

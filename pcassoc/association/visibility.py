@@ -30,7 +30,8 @@ sight, which candidates are *usable*:
   horizontally); the margin keeps roof-edge cells and noisy clutter from hiding points.
   Samples are taken every half cell horizontally; an empty cell never occludes.
 
-Frames.  Everything is computed in a local origin (a whole-metre corner below the scene):
+Frames.  Everything is computed in a local origin (a corner of the CRS's 1024 m grid below
+the scene, :data:`ORIGIN_GRID_M`, so that a tile with its halo computes as the merged scene):
 Embree works in float32, which at RD coordinates (x ≈ 10⁵ m) resolves only ~1 cm and at
 UTM northings (≈ 5·10⁶ m) ~0.5 m; relative to the corner float32 resolves ~0.1 mm over a
 few km.  Line-of-sight vectors are in the local (east, north, up) axes of the CRS, as
@@ -59,6 +60,7 @@ from .._open3d import open3d
 from ..facets.triangulation import outline_triangles
 from ..constants import Surface
 from ..errors import CrsError, InputError
+from ..extent import column_max, column_min
 from ..sar.covariance import jacobian_from_angles
 from ..types import Candidates, Facets, Points, Scatterers
 
@@ -93,6 +95,10 @@ DSM_MARGIN_M = 2.0
 DSM_MIN_DISTANCE_M = 3.0
 #: Rays per call of the raycaster or the raster march: bounds the float32 (N, 6) buffer.
 _CHUNK = 1 << 20
+#: The local frame's origin (float32 mesh, height raster) is a corner of this grid in CRS
+#: coordinates, metres: a tile read with its halo then gets the same float32 vertices and
+#: raster cells as the merged scene, hence the same rays (float32 resolves 0.1 mm at 1 km)
+ORIGIN_GRID_M = 1024.0
 
 
 # --------------------------------------------------------------------------- line of sight
@@ -271,8 +277,8 @@ class Occluders:
     Attributes
     ----------
     origin : (3,) float64
-        Local origin, metres in the CRS (a whole-metre corner at or below every vertex and
-        point); mesh and raster coordinates are relative to it.
+        Local origin, metres in the CRS (the corner of the :data:`ORIGIN_GRID_M` grid at
+        or below every vertex and point); mesh and raster coordinates are relative to it.
     scene : open3d.t.geometry.RaycastingScene
         The occluding facets' triangles (float32, local frame).
     triangle_facet : (T,) int64
@@ -360,13 +366,13 @@ class Occluders:
         if not np.isfinite(everything).all():
             raise InputError("occluders: a facet outline or point has a NaN or infinite "
                              "coordinate")
-        origin = np.floor(everything.min(axis=0))
+        origin = np.floor(column_min(everything) / ORIGIN_GRID_M) * ORIGIN_GRID_M
         scene = o3d.t.geometry.RaycastingScene()
         if len(triangles):
             scene.add_triangles(
                 o3d.core.Tensor(np.ascontiguousarray(vertices - origin, dtype=np.float32)),
                 o3d.core.Tensor(np.ascontiguousarray(triangles, dtype=np.uint32)))
-        extent = everything.max(axis=0) - origin
+        extent = column_max(everything) - origin
         nx = int(extent[0] // raster_cell_m) + 1
         ny = int(extent[1] // raster_cell_m) + 1
         dsm = np.full((ny, nx), np.nan, dtype=np.float32)

@@ -14,6 +14,7 @@ import pytest
 from conftest import one_line
 from pcassoc.association import candidates_from, link
 from pcassoc.association.visibility import (
+    ORIGIN_GRID_M,
     Occluders,
     facet_visibility,
     line_of_sight,
@@ -166,7 +167,9 @@ def test_local_origin_keeps_rd_coordinates_exact():
     np.testing.assert_array_equal(verdicts[0].usable, verdicts[1].usable)
     np.testing.assert_array_equal(verdicts[0].occluded, verdicts[1].occluded)
     occluders = Occluders.from_facets(at_rd.facets)
-    np.testing.assert_array_equal(occluders.origin, [X0 + 10, Y0 - 3, 0.0])
+    # the corner of the 1024 m grid below the scene (a tile computes as the merged scene)
+    corner = np.floor(np.array([X0 + 10, Y0 - 3, 0.0]) / ORIGIN_GRID_M) * ORIGIN_GRID_M
+    np.testing.assert_array_equal(occluders.origin, corner)
     # a ray grazing a roof edge by 1 cm, at RD coordinates: decided right both ways
     edge = np.array([X0 + 20, Y0 + 10, 20.0])  # the front box's west roof edge
     starts = edge - 5.0 * U + np.array([[0, 0, 0.01], [0, 0, -0.01]])
