@@ -12,8 +12,9 @@ The plan (:func:`plan_tiles`):
   its candidates are those of the merged scene near its scatterers.
 
 Each job (:func:`run_tile_job`, ≥ 1 s of work: Dask's ~2 ms per task is negligible)
-extracts facets, links its scatterers and returns their links with *canonical* facet and
-object keys (:attr:`pcassoc.types.Facets.order_key`).  The merge numbers objects and
+extracts facets, links its scatterers (with ``options.visibility``, to what the radar
+sees past the job's own facets and points) and returns their links with *canonical*
+facet and object keys (:attr:`pcassoc.types.Facets.order_key`).  The merge numbers objects and
 facets by sorting the keys each tile owns, exactly as the merged scene numbers them, and
 puts the links back in input order.  Outputs are written once, at the end, so a failed run
 leaves none.
