@@ -79,6 +79,7 @@ def test_visibility_without_a_line_of_sight_is_one_line(tmp_path):
     assert_one_line_error(half, "--look-heading", "both")
 
 
+@pytest.mark.slow  # a Dask cluster from the CLI (~15 s); the library path is in test_tiling
 def test_visibility_on_a_tiled_run(tmp_path):
     # --workers makes the run tiled (one Dask worker): each tile's facets occlude
     table, out = _one_scatterer(tmp_path)
