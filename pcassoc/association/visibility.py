@@ -61,6 +61,7 @@ from ..facets.triangulation import outline_triangles
 from ..constants import Surface
 from ..errors import CrsError, InputError
 from ..extent import column_max, column_min
+from ..parallel import on_one_core
 from ..sar.covariance import jacobian_from_angles
 from ..types import Candidates, Facets, Points, Scatterers
 
@@ -399,6 +400,8 @@ class Occluders:
         if n == 0 or self.n_triangles == 0:
             return out
         o3d = open3d()
+        if threads == 0 and on_one_core():  # a Dask worker's tile job: its own core only
+            threads = 1
         rays = np.empty((min(n, _CHUNK), 6), dtype=np.float32)
         for start in range(0, n, _CHUNK):
             stop = min(start + _CHUNK, n)
@@ -530,7 +533,8 @@ def visible_candidates(candidates: Candidates, facets: Facets | None,
     backface_cos, origin_offset_m, min_hit_m, dsm_margin_m, dsm_min_distance_m : float
         The rules of the module doc (defaults: the module constants).
     threads : int
-        Raycasting threads, 0 for all (results do not depend on it).
+        Raycasting threads, 0 for all (one inside :func:`pcassoc.parallel.one_core`);
+        results do not depend on it.
 
     Returns
     -------

@@ -224,6 +224,11 @@ def test_results_repeat_and_do_not_depend_on_threads():
     rebuilt = Occluders.from_facets(facets)
     np.testing.assert_array_equal(
         visible_candidates(candidates, facets, U, rebuilt).usable, runs[0].usable)
+    from pcassoc.parallel import one_core
+
+    with one_core():  # a Dask worker's job: one raycasting thread, the same verdicts
+        np.testing.assert_array_equal(
+            visible_candidates(candidates, facets, U, occluders).usable, runs[0].usable)
 
 
 # ----------------------------------------------------------------------- line of sight
