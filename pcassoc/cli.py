@@ -292,7 +292,8 @@ def _look_angles(incidence: float | None, heading: float | None
     return None if incidence is None else (float(incidence), float(heading))
 
 
-def _ps_options(look_side: str | None, sensor: str | None, quality: str | None, egms_height: str | None,
+def _ps_options(look_side: str | None, sensor: str | None, quality: str | None,
+                egms_height: str | None,
                 keep_ds: bool, columns: list[str] | None = None, series: str | None = None,
                 series_unit: str = "mm") -> dict:
     """The reader options that were given (read_ps_product refuses one that does not

@@ -29,7 +29,6 @@ hash of its inputs and options), so a re-run after an interruption skips it.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import hashlib
 import logging
 import os
@@ -57,6 +56,7 @@ from .workflow import (
     AssociationResult,
     read_scatterers,
     truth_report,
+    with_visibility_decided,
     write_results_extras,
 )
 
@@ -309,9 +309,7 @@ def merge_outcomes(outcomes: list[TileOutcome], scatterers: Scatterers,
                     "larger than the halo?); their facet/object ids are -1", int(lost.sum()))
     minus = np.full(n, -1, np.int64)
     if decided is not None:  # as pcassoc.workflow.linked_visibly carries it
-        scatterers = dataclasses.replace(scatterers, extra={
-            **scatterers.extra,
-            "visibility_decided": np.where(decided, "1", "0").astype(object)})
+        scatterers = with_visibility_decided(scatterers, decided)
     return Links(
         scatterers=scatterers, method=options.method,
         gate_probability=options.gate_probability,

@@ -38,7 +38,7 @@ from .types import Candidates, Facets, Links, Points, Scatterers
 
 __all__ = ["AssociationOptions", "AssociationResult", "CityModel", "Truth", "associate",
            "associate_points", "check_extras_inputs", "linked_visibly", "read_city_model",
-           "read_scatterers", "truth_report"]
+           "read_scatterers", "truth_report", "with_visibility_decided"]
 
 #: Suffixes read as meshes (trimesh); every other city model file is read as CityJSON
 MESH_SUFFIXES = (".obj", ".ply", ".glb", ".gltf", ".off", ".stl")
@@ -386,10 +386,15 @@ def linked_visibly(scatterers: Scatterers, candidates: Candidates, facets: Facet
     found = link_visible(scatterers, candidates, facets, points, method=options.method,
                          gate_probability=options.gate_probability, progress=progress,
                          resolution_cell_m=resolution_cell_m(options))
-    flagged = dataclasses.replace(found.links.scatterers, extra={
-        **found.links.scatterers.extra,
-        "visibility_decided": np.where(found.decided, "1", "0").astype(object)})
+    flagged = with_visibility_decided(found.links.scatterers, found.decided)
     return dataclasses.replace(found.links, scatterers=flagged), found
+
+
+def with_visibility_decided(scatterers: Scatterers, decided: np.ndarray) -> Scatterers:
+    """``scatterers`` with the carried-along ``visibility_decided`` column: ``1`` where
+    (N,) ``decided`` (the visibility tests removed the would-be winner), else ``0``."""
+    return dataclasses.replace(scatterers, extra={
+        **scatterers.extra, "visibility_decided": np.where(decided, "1", "0").astype(object)})
 
 
 def resolution_cell_m(options: AssociationOptions) -> tuple[float, float]:

@@ -198,7 +198,8 @@ def _quad_inverse(a, b, c, d, e, f, det, x, y, z):
 
 @numba.njit(cache=True, inline="always")
 def _bhattacharyya(d2, sdet, logdet_q, logdet_c):
-    # B = d²/4 + ½ ln|S/2| − ¼ (ln|Q| + ln|Q_i|), S = Q + Q_i (3×3: ln|S/2| = ln|S| − 3 ln 2)
+    # B = d²/4 + ½ ln|S/2| − ¼ (ln|Q| + ln|Q_i|), S = Q + Q_i
+    # (3×3: ln|S/2| = ln|S| − 3 ln 2)
     return 0.25 * d2 + 0.5 * (math.log(sdet) - 3.0 * _LN2) - 0.25 * (logdet_q + logdet_c)
 
 
