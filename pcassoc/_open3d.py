@@ -8,8 +8,10 @@ package.  A system libusb, where present, is then simply shadowed by the same li
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import functools
+from collections.abc import Iterator
 from types import ModuleType
 
 
@@ -32,3 +34,24 @@ def open3d() -> ModuleType:
             "`pip install libusb-package` or `apt-get install libusb-1.0-0`"
         ) from error
     return o3d
+
+
+@contextlib.contextmanager
+def open3d_threads(count: int | None) -> Iterator[None]:
+    """At most ``count`` threads for open3d's parallel loops in the block (None: as is).
+
+    open3d runs them on TBB, which by default takes every core of the machine; a process
+    that shares the cores with sibling processes doing the same work (the facet step's
+    pool, Dask workers) would otherwise run twice as many threads as there are cores.
+    The limit is process-wide (TBB's), restored after the block.
+    """
+    if count is None:
+        yield
+        return
+    utility = open3d().utility
+    before = utility.get_max_threads()
+    utility.set_max_threads(int(count))
+    try:
+        yield
+    finally:
+        utility.set_max_threads(before)

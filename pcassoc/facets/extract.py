@@ -18,6 +18,7 @@ them up.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
@@ -33,7 +34,7 @@ from ..errors import InputError
 from ..extent import column_min
 from ..geodesy import horizontal_unit_m, vertical_unit_m
 from .._open3d import open3d
-from ..parallel import SharedWork, batches, resolve_processes, warm_up
+from ..parallel import SharedWork, batches, one_core, resolve_processes, warm_up
 from ..types import Facets, Points
 from .clustering import cluster_objects, first_cells, raster_cells
 from .covariance import isotropic_covariance, scanned_member_covariance
@@ -200,11 +201,13 @@ def _segment_points(xyz: np.ndarray, seed: int, params: FacetParams) -> list[_Se
             for members, fit in segments]
 
 
-def _segment_batch(task: tuple[list[tuple[np.ndarray, int]], FacetParams]
+def _segment_batch(task: tuple[list[tuple[np.ndarray, int]], FacetParams, bool]
                    ) -> list[list[_Segment]]:
-    """Pool task: the planes of several groups, given as (xyz, seed) pairs."""
-    groups, params = task
-    return [_segment_points(xyz, seed, params) for xyz, seed in groups]
+    """Pool task: the planes of several groups, given as (xyz, seed) pairs; on one thread
+    (:func:`~pcassoc.parallel.one_core`) when processes share the cores."""
+    groups, params, shared = task
+    with one_core() if shared else contextlib.nullcontext():
+        return [_segment_points(xyz, seed, params) for xyz, seed in groups]
 
 
 @dataclass(frozen=True)
@@ -216,6 +219,7 @@ class _GroupTasks(Sequence):
     groups: list[tuple[np.ndarray, int]]
     spans: list[slice]
     params: FacetParams
+    shared: bool  # more than one process: each on one thread
 
     def __len__(self) -> int:
         return len(self.spans)
@@ -224,7 +228,7 @@ class _GroupTasks(Sequence):
         if not 0 <= k < len(self.spans):
             raise IndexError(k)
         return [(self.xyz[index], seed) for index, seed in self.groups[self.spans[k]]], \
-            self.params
+            self.params, self.shared
 
 
 #: Points of the groups in one pool task: large enough that pickling and the round trip
@@ -266,7 +270,7 @@ def _segment_work(xyz: np.ndarray, groups: list[tuple[np.ndarray, int]], n_first
     first = batches(sizes[:n_first], target)
     rest = [slice(span.start + n_first, span.stop + n_first)
             for span in batches(sizes[n_first:], target)]
-    tasks = _GroupTasks(xyz, groups, first + rest, params)
+    tasks = _GroupTasks(xyz, groups, first + rest, params, processes > 1)
     return SharedWork(_segment_batch, tasks, processes, on_result), len(first)
 
 

@@ -19,6 +19,7 @@ band points rather than the few outermost ones (which noise pushes outwards).
 
 from __future__ import annotations
 
+import itertools
 import logging
 from dataclasses import dataclass
 
@@ -136,18 +137,49 @@ class _Surroundings:
     ground_z: np.ndarray
 
 
-def _ground_height(around: _Surroundings, xy: np.ndarray, params: WallParams) -> float:
-    """Median ground height near ``xy``; the radius doubles up to its maximum (else NaN)."""
+def _flat_hits(hits) -> tuple[np.ndarray, np.ndarray]:
+    """The lists of a vectorised ``query_ball_point`` as (found indices, probe of each)."""
+    counts = np.fromiter(map(len, hits), dtype=np.int64, count=len(hits))
+    found = np.fromiter(itertools.chain.from_iterable(hits), dtype=np.int64,
+                        count=int(counts.sum()))
+    return found, np.repeat(np.arange(len(hits)), counts)
+
+
+def _medians(owner: np.ndarray, values: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Median (n,) of the ``values`` of each owner 0 … n-1 (NaN: none), and their counts.
+
+    The same numbers as ``np.median`` of each owner's values: the middle value, or the
+    mean of the two middle ones.
+    """
+    counts = np.bincount(owner, minlength=n)
+    ordered = values[np.lexsort((values, owner))]
+    starts = np.cumsum(counts) - counts
+    median = np.full(n, np.nan)
+    some = counts > 0
+    low = starts[some] + (counts[some] - 1) // 2
+    high = starts[some] + counts[some] // 2
+    median[some] = (ordered[low] + ordered[high]) / 2
+    return median, counts
+
+
+def _ground_heights(around: _Surroundings, xy: np.ndarray, params: WallParams) -> np.ndarray:
+    """Median ground height (S,) near each of ``xy`` (S, 2); the radius doubles up to
+    its maximum where no ground point is found (NaN where there is none even then: the
+    foot of a wall is unknown)."""
+    height = np.full(len(xy), np.nan)
     if around.ground_tree is None:
-        return np.nan
+        return height
     radius = params.ground_radius_m
-    while True:
-        near = around.ground_tree.query_ball_point(xy, radius)
-        if near:
-            return float(np.median(around.ground_z[near]))
+    open_ = np.arange(len(xy))
+    while len(open_):
+        found, owner = _flat_hits(around.ground_tree.query_ball_point(xy[open_], radius))
+        median, counts = _medians(owner, around.ground_z[found], len(open_))
+        height[open_] = median
         if radius >= params.ground_max_radius_m:
-            return np.nan  # no ground anywhere near: the foot of a wall is unknown
+            break
+        open_ = open_[counts == 0]
         radius = min(2.0 * radius, params.ground_max_radius_m)
+    return height
 
 
 def _lower_heights(roof: RoofFacet, roof_number: int, probe: np.ndarray,
@@ -159,26 +191,32 @@ def _lower_heights(roof: RoofFacet, roof_number: int, probe: np.ndarray,
     buildings are seen through their raw points, not their segmented roofs, so that the
     answer depends on the input within ``params.context_radius_m`` only.
     """
-    roof_hits = around.roof_tree.query_ball_point(probe, params.probe_radius_m)
-    building_hits = (around.building_tree.query_ball_point(probe, params.probe_radius_m)
-                     if around.building_tree is not None else [[] for _ in probe])
-    lower = np.empty(len(probe))
-    for i, (hits, others) in enumerate(zip(roof_hits, building_hits)):
-        # other roofs only: a simplified outline can cut into this roof's own points
-        hits = np.asarray(hits, dtype=np.int64)
-        hits = hits[around.roof_of_point[hits] != roof_number]
-        if around.building_tree is not None:
-            hits = hits[around.roof_object[hits] == roof.object_id]
-            others = np.asarray(others, dtype=np.int64)
-            others = others[around.building_object[others] != roof.object_id]
-            heights = np.concatenate([around.roof_z[hits], around.building_z[others]])
-        else:
-            heights = around.roof_z[hits]
-        if len(heights) >= 2:
-            lower[i] = np.median(heights)
-        else:
-            lower[i] = _ground_height(around, probe[i], params)
+    hits, owner = _flat_hits(around.roof_tree.query_ball_point(probe, params.probe_radius_m))
+    # other roofs only: a simplified outline can cut into this roof's own points
+    keep = around.roof_of_point[hits] != roof_number
+    if around.building_tree is not None:
+        keep &= around.roof_object[hits] == roof.object_id
+        others, other_owner = _flat_hits(
+            around.building_tree.query_ball_point(probe, params.probe_radius_m))
+        other = around.building_object[others] != roof.object_id
+        heights = np.concatenate([around.roof_z[hits[keep]], around.building_z[others[other]]])
+        owner = np.concatenate([owner[keep], other_owner[other]])
+    else:
+        heights, owner = around.roof_z[hits[keep]], owner[keep]
+    lower, counts = _medians(owner, heights, len(probe))
+    on_ground = counts < 2
+    lower[on_ground] = _ground_heights(around, probe[on_ground], params)
     return lower
+
+
+@dataclass(frozen=True)
+class _Edge:
+    """One outline edge of a roof: from ``start`` to ``end`` (plan view, metres), with
+    ``s`` the distances along it of its probes."""
+
+    start: np.ndarray
+    end: np.ndarray
+    s: np.ndarray
 
 
 def _pieces_of_roof(roof: RoofFacet, roof_number: int, around: _Surroundings,
@@ -189,7 +227,7 @@ def _pieces_of_roof(roof: RoofFacet, roof_number: int, around: _Surroundings,
     if polygon is None:
         return []
     ring = np.asarray(shapely.geometry.polygon.orient(polygon, 1.0).exterior.coords)[:-1] + origin
-    pieces = []
+    edges, on_edge, probe = [], [], []
     for a, b in zip(ring, np.roll(ring, -1, axis=0)):
         length = float(np.hypot(*(b - a)))
         if length < params.min_edge_m:
@@ -197,16 +235,23 @@ def _pieces_of_roof(roof: RoofFacet, roof_number: int, around: _Surroundings,
         t = (b - a) / length
         outward = np.array([t[1], -t[0]])  # exterior ring is counter-clockwise
         s = np.arange(0.5, length - 0.49, 1.0)
-        on_edge = a + s[:, None] * t
-        probe = on_edge + params.probe_m * outward
-        # a lower surface outside the edge: another roof, or else the ground
-        lower = _lower_heights(roof, roof_number, probe, around, params)
+        edges.append(_Edge(a, b, s))
+        on_edge.append(a + s[:, None] * t)
+        probe.append(on_edge[-1] + params.probe_m * outward)
+    if not edges:
+        return []
+    # a lower surface outside each edge: another roof, or else the ground (all the
+    # roof's probes in one lookup)
+    lower_all = _lower_heights(roof, roof_number, np.concatenate(probe), around, params)
+    ends = np.cumsum([len(edge.s) for edge in edges])
+    pieces = []
+    for edge, points, lower in zip(edges, on_edge, np.split(lower_all, ends[:-1])):
         known = np.isfinite(lower)
-        wall = np.zeros(len(s), dtype=bool)
-        wall[known] = _roof_height(roof, on_edge[known]) - lower[known] >= params.min_wall_height_m
+        wall = np.zeros(len(edge.s), dtype=bool)
+        wall[known] = _roof_height(roof, points[known]) - lower[known] >= params.min_wall_height_m
         if np.mean(wall) < 0.6:
             continue
-        pieces.append(_Piece(roof, a, b, float(np.median(lower[wall]))))
+        pieces.append(_Piece(roof, edge.start, edge.end, float(np.median(lower[wall]))))
     return pieces
 
 
@@ -451,6 +496,11 @@ def reconstruct_facades(
         by_object.setdefault(roof.object_id, []).extend(
             _pieces_of_roof(roof, number, around, params))
     cos_match = np.cos(np.radians(params.scanned_match_angle_deg))
+    # each object's scanned facades: a wall is compared with its own object's only (all
+    # facades of a city for each of its walls would be quadratic in the tile's size)
+    facades_of: dict[int, list[ScannedFacade]] = {}
+    for facade in scanned_facades:
+        facades_of.setdefault(facade.object_id, []).append(facade)
     walls = []
     for object_id, pieces in by_object.items():
         for group in _merge(pieces, params):
@@ -458,10 +508,8 @@ def reconstruct_facades(
             wall = _wall_from_group(group, params, () if axis is None else (axis,))
             if wall is None:
                 continue
-            duplicate = any(
-                facade.object_id == object_id and _covers(facade, wall, params, cos_match)
-                for facade in scanned_facades
-            )
+            duplicate = any(_covers(facade, wall, params, cos_match)
+                            for facade in facades_of.get(object_id, ()))
             if not duplicate:
                 walls.append(wall)
     return walls

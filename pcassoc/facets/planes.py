@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._numba import numba
-from .._open3d import open3d
+from .._open3d import open3d, open3d_threads
+from ..parallel import on_one_core
 from .clustering import connected_parts
 
 __all__ = ["PlaneFit", "fit_plane", "estimate_normals", "segment_planes"]
@@ -58,14 +59,15 @@ def estimate_normals(xyz: np.ndarray, k: int = 16) -> np.ndarray:
     """Unit normals (N, 3) from PCA of the ``k`` nearest neighbours (sign arbitrary).
 
     Uses open3d's ``estimate_normals`` (parallel C++; per-point results do not depend on
-    thread count).  Coordinates are centred first: open3d works in float64, but centring
+    thread count; one thread inside :func:`pcassoc.parallel.one_core`).  Coordinates are centred first: open3d works in float64, but centring
     keeps the covariance well conditioned at national-grid coordinates.
     """
     if len(xyz) < 3:
         return np.tile([0.0, 0.0, 1.0], (len(xyz), 1))
     o3d = open3d()
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(xyz - xyz.mean(axis=0)))
-    cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(min(k, len(xyz))))
+    with open3d_threads(1 if on_one_core() else None):
+        cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(min(k, len(xyz))))
     return np.asarray(cloud.normals)
 
 
