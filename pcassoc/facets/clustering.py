@@ -1,9 +1,11 @@
 """Connected parts of point sets on a raster, and building objects in plan view.
 
 Connectivity is computed on the occupied cells only (sorted cell keys, neighbours found by
-binary search, components by :func:`scipy.sparse.csgraph.connected_components`), not on a
-dense raster of the bounding box: memory follows the number of points, so two tiles
-kilometres apart or one stray point cost nothing.  It needs no neighbour lists (a 1 m ball
+binary search, components by union-find in one compiled pass), not on a dense raster of
+the bounding box: memory follows the number of points, so two tiles kilometres apart or
+one stray point cost nothing.  The pass is compiled because it runs for every plane of
+every building (~10⁴ calls a tile): scipy's ``connected_components`` on a sparse graph
+took ~1 ms a call in set-up alone, most of the time.  It needs no neighbour lists (a 1 m ball
 holds ~50 AHN points), is linear-logarithmic and deterministic, which is why it is used
 instead of DBSCAN.
 
@@ -15,15 +17,16 @@ the extent of the cloud, and a tile of a scene sees the same cells as the whole 
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
+from .._numba import numba
 from ..errors import InputError
+from ..extent import column_min
 
 __all__ = ["cluster_objects", "connected_parts", "first_cells", "raster_cells"]
 
-# half of the 8-neighbourhood: the other half is the same edges seen from the other cell
-_NEIGHBOURS = ((0, 1), (1, -1), (1, 0), (1, 1))
+# half of the 8-neighbourhood, (di, dj): the other half is the same edges seen from the
+# other cell
+_NEIGHBOURS = np.array([[0, 1], [1, -1], [1, 0], [1, 1]], dtype=np.int64)
 
 
 def raster_cells(xy: np.ndarray, cell_m: float) -> np.ndarray:
@@ -111,26 +114,57 @@ def connected_parts(xy: np.ndarray, cell_m: float) -> np.ndarray:
     if len(xy) == 0:
         return np.zeros(0, dtype=np.int64)
     ij = raster_cells(xy, cell_m)
-    ij -= ij.min(axis=0)  # keys only: a shift keeps the raster order of the cells
+    ij -= column_min(ij)  # keys only: a shift keeps the raster order of the cells
     width = int(ij[:, 1].max()) + 3  # room for j - 1 and j + 1 without wrapping
     keys = ij[:, 0] * width + (ij[:, 1] + 1)
-    cells, inverse = np.unique(keys, return_inverse=True)
-    sources, targets = [], []
-    for di, dj in _NEIGHBOURS:
-        wanted = cells + di * width + dj
-        found = np.minimum(np.searchsorted(cells, wanted), len(cells) - 1)
-        hit = cells[found] == wanted
-        sources.append(np.flatnonzero(hit))
-        targets.append(found[hit])
-    a, b = np.concatenate(sources), np.concatenate(targets)
-    graph = coo_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(len(cells), len(cells)))
-    n_parts, labels = connected_components(graph, directed=False)
-    # number the parts by their first cell (cells are sorted in raster order), explicitly
-    # rather than relying on the traversal order of connected_components
-    _, first = np.unique(labels, return_index=True)
-    rank = np.empty(n_parts, dtype=np.int64)
-    rank[np.argsort(first, kind="stable")] = np.arange(n_parts)
-    return rank[labels][inverse.ravel()]
+    return _parts_of_keys(keys, _NEIGHBOURS[:, 0] * width + _NEIGHBOURS[:, 1])
+
+
+@numba.njit(cache=True, nogil=True)
+def _root(parent: np.ndarray, k: int) -> int:
+    while parent[k] != k:
+        parent[k] = parent[parent[k]]  # path halving
+        k = parent[k]
+    return k
+
+
+@numba.njit(cache=True, nogil=True)
+def _parts_of_keys(keys: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """Part label (N,) of each point from its cell key (N,) int64; ``steps``: the key
+    offsets of half the neighbourhood.  Parts are numbered in key order of their first
+    cell, which is raster order."""
+    n = len(keys)
+    order = np.argsort(keys, kind="mergesort")
+    cells = np.empty(n, dtype=np.int64)
+    cell_of = np.empty(n, dtype=np.int64)
+    m = 0
+    for r in range(n):
+        key = keys[order[r]]
+        if m == 0 or cells[m - 1] != key:
+            cells[m] = key
+            m += 1
+        cell_of[order[r]] = m - 1
+    cells = cells[:m]
+    parent = np.arange(m)
+    for c in range(m):
+        for step in steps:
+            wanted = cells[c] + step
+            found = np.searchsorted(cells, wanted)
+            if found < m and cells[found] == wanted:
+                a, b = _root(parent, c), _root(parent, found)
+                if a != b:
+                    parent[max(a, b)] = min(a, b)
+    # the cells in raster order: a part's number is given at its first cell
+    label = np.full(m, -1, dtype=np.int64)
+    cell_label = np.empty(m, dtype=np.int64)
+    parts = 0
+    for c in range(m):
+        root = _root(parent, c)
+        if label[root] < 0:
+            label[root] = parts
+            parts += 1
+        cell_label[c] = label[root]
+    return cell_label[cell_of]
 
 
 def cluster_objects(xy: np.ndarray, cell_m: float = 0.5, min_points: int = 50) -> np.ndarray:

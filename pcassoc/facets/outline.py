@@ -2,20 +2,24 @@
 
 A Delaunay triangulation (scipy/Qhull) of the points in the plane, minus triangles with an
 edge longer than ``alpha_m``, covers the point set; the edges of exactly one kept triangle
-are its outline, which shapely polygonizes.  shapely's own ``concave_hull`` takes only a relative ratio, which
-cannot be tied to the point spacing in metres.
+are its outline, which shapely polygonizes.  shapely's own ``concave_hull`` takes only a
+relative ratio, which cannot be tied to the point spacing in metres.  Qhull's Delaunay
+(~3.5 µs a point, measured here; matplotlib's and GEOS's triangulations took as long) is
+most of the time; the steps around it are compiled loops, since every facet of a tile
+(~10⁴) is outlined and NumPy's temporaries cost as much as the arithmetic.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import shapely
-from scipy.ndimage import binary_erosion
 from scipy.spatial import Delaunay, QhullError
 
-__all__ = ["alpha_outline"]
+from .._numba import numba
 
-_NEIGHBOURS_3X3 = np.ones((3, 3), dtype=bool)
+__all__ = ["alpha_outline"]
 
 
 def _thin_interior(uv: np.ndarray, cell_m: float) -> np.ndarray:
@@ -27,17 +31,49 @@ def _thin_interior(uv: np.ndarray, cell_m: float) -> np.ndarray:
     points.
     """
     ij = np.floor((uv - uv.min(axis=0)) / cell_m).astype(np.int64) + 1
-    shape = tuple(ij.max(axis=0) + 2)  # an empty margin of one cell all round
-    occupied = np.zeros(shape, dtype=bool)
-    occupied[ij[:, 0], ij[:, 1]] = True
-    # interior: the cell and its 8 neighbours occupied
-    interior = binary_erosion(occupied, structure=_NEIGHBOURS_3X3, border_value=0)
-    flat = ij[:, 0] * shape[1] + ij[:, 1]
-    in_interior = interior.ravel()[flat]
-    _, first = np.unique(flat, return_index=True)
-    keep = ~in_interior
-    keep[first] = True
-    return uv[keep]
+    return uv[_thin_mask(ij)]
+
+
+@numba.njit(cache=True, nogil=True)
+def _thin_mask(ij: np.ndarray) -> np.ndarray:
+    """(N,) bool: the first point of each cell, and every point of a cell with an empty
+    cell among its 8 neighbours (``ij`` (N, 2) cells, from 1: row and column 0 and the
+    last ones stay empty)."""
+    n = len(ij)
+    rows, columns = ij[:, 0].max() + 2, ij[:, 1].max() + 2
+    occupied = np.zeros((rows, columns), dtype=np.bool_)
+    for p in range(n):
+        occupied[ij[p, 0], ij[p, 1]] = True
+    seen = np.zeros((rows, columns), dtype=np.bool_)
+    keep = np.empty(n, dtype=np.bool_)
+    for p in range(n):
+        i, j = ij[p, 0], ij[p, 1]
+        if not seen[i, j]:
+            seen[i, j] = True
+            keep[p] = True
+            continue
+        interior = True
+        for di in range(-1, 2):
+            for dj in range(-1, 2):
+                interior &= occupied[i + di, j + dj]
+        keep[p] = not interior
+    return keep
+
+
+@numba.njit(cache=True, nogil=True)
+def _short_triangles(uv: np.ndarray, simplices: np.ndarray, alpha_m: float) -> np.ndarray:
+    """(T,) bool: triangles with no edge longer than ``alpha_m`` and a non-zero area."""
+    kept = np.empty(len(simplices), dtype=np.bool_)
+    for t in range(len(simplices)):
+        a, b, c = simplices[t, 0], simplices[t, 1], simplices[t, 2]
+        longest = 0.0
+        for p, q in ((a, c), (b, a), (c, b)):
+            dx, dy = uv[p, 0] - uv[q, 0], uv[p, 1] - uv[q, 1]
+            longest = max(longest, math.sqrt(dx * dx + dy * dy))
+        cross = (uv[b, 0] - uv[a, 0]) * (uv[c, 1] - uv[a, 1]) - (
+            uv[b, 1] - uv[a, 1]) * (uv[c, 0] - uv[a, 0])
+        kept[t] = longest <= alpha_m and abs(cross) > 1e-12
+    return kept
 
 
 def alpha_outline(
@@ -78,21 +114,20 @@ def alpha_outline(
         except QhullError:
             return None
     simplices = triangulation.simplices
-    corners = uv[simplices]  # (T, 3, 2)
-    edges = corners - np.roll(corners, 1, axis=1)
-    longest = np.sqrt((edges**2).sum(axis=2)).max(axis=1)
-    cross = (corners[:, 1, 0] - corners[:, 0, 0]) * (corners[:, 2, 1] - corners[:, 0, 1]) - (
-        corners[:, 1, 1] - corners[:, 0, 1]
-    ) * (corners[:, 2, 0] - corners[:, 0, 0])
-    kept = simplices[(longest <= alpha_m) & (np.abs(cross) > 1e-12)]
-    if len(kept) == 0:
+    kept = _short_triangles(uv, simplices, float(alpha_m))
+    if not kept.any():
         return None
-    # the outline is made of the edges that belong to exactly one kept triangle;
-    # polygonizing those few segments is ~2x faster than a union of all triangles
-    pairs = np.sort(np.concatenate([kept[:, [0, 1]], kept[:, [1, 2]], kept[:, [2, 0]]]), axis=1)
+    # the outline is made of the edges of exactly one kept triangle: those of a kept
+    # triangle whose neighbour across them (Qhull's, -1: none) is not kept; polygonizing
+    # those few segments is ~2x faster than a union of all triangles
+    neighbours = triangulation.neighbors
+    across_kept = np.where(neighbours >= 0, kept[neighbours], False)
+    triangle, corner = np.nonzero(kept[:, None] & ~across_kept)
+    # the edge opposite each corner, as (lower, higher) vertex, in the order of those keys
+    a = simplices[triangle, (corner + 1) % 3].astype(np.int64)
+    b = simplices[triangle, (corner + 2) % 3].astype(np.int64)
     n = np.int64(len(uv))
-    keys, counts = np.unique(pairs[:, 0].astype(np.int64) * n + pairs[:, 1], return_counts=True)
-    boundary = keys[counts == 1]
+    boundary = np.sort(np.minimum(a, b) * n + np.maximum(a, b))
     segments = uv[np.column_stack([boundary // n, boundary % n])]
     union = shapely.polygonize(shapely.linestrings(segments))
     if simplify_m > 0:
