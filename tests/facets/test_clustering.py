@@ -50,3 +50,26 @@ def test_objects_are_numbered_by_their_first_cell_and_survive_cropping():
 def test_first_cells_needs_every_label():
     with pytest.raises(InputError, match="labels"):
         first_cells(np.zeros((2, 2), np.int64), np.array([0, 2]), 3)
+
+
+def test_connected_parts_equal_scipy_components_numbered_by_first_cell():
+    """The compiled union-find against scipy's connected components of the same
+    8-neighbour cell graph (built here by brute force), parts renumbered by first cell."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    rng = np.random.default_rng(11)
+    for _ in range(40):
+        n = int(rng.integers(1, 400))
+        xy = rng.random((n, 2)) * rng.uniform(1, 25) - rng.uniform(-30, 30, 2)
+        cell_m = float(rng.choice([0.5, 1.0, 2.0]))
+        cells, inverse = np.unique(raster_cells(xy, cell_m), axis=0, return_inverse=True)
+        gap = np.abs(cells[:, None, :] - cells[None, :, :]).max(axis=2)
+        a, b = np.nonzero(gap <= 1)
+        _, parts = connected_components(coo_matrix((np.ones(len(a)), (a, b))), directed=False)
+        # cells are in raster (lexicographic) order: number parts by their first cell
+        _, first = np.unique(parts, return_index=True)
+        rank = np.empty(len(first), dtype=np.int64)
+        rank[np.argsort(first)] = np.arange(len(first))
+        expected = rank[parts][inverse.ravel()]
+        np.testing.assert_array_equal(connected_parts(xy, cell_m), expected)

@@ -120,3 +120,39 @@ def test_other_buildings_count_through_their_raw_points():
     walls = reconstruct_facades([high], ground, [], building_xyz=high.xyz,
                                 building_object=np.zeros(len(high.xyz), np.int64))
     assert all(w.polygon[:, 2].min() == pytest.approx(0.0) for w in walls)
+
+
+def test_grouped_medians_are_numpys_medians():
+    from pcassoc.facets.facades import _medians
+
+    rng = np.random.default_rng(3)
+    owner = rng.integers(0, 60, 500)
+    values = np.round(rng.normal(size=500), 1)  # ties, odd and even counts
+    median, counts = _medians(owner, values, 64)  # owners 60..63: none
+    np.testing.assert_array_equal(counts, np.bincount(owner, minlength=64))
+    expected = [np.median(values[owner == k]) if (owner == k).any() else np.nan
+                for k in range(64)]
+    np.testing.assert_array_equal(median, expected)
+
+
+def test_ground_height_widens_its_radius_only_where_nothing_is_found():
+    """Each probe: the median ground height within 4 m, else 8 m, else 16 m, else NaN."""
+    from scipy.spatial import cKDTree
+
+    from pcassoc.facets.facades import _ground_heights, _Surroundings
+
+    rng = np.random.default_rng(8)
+    ground = np.column_stack([rng.random((300, 2)) * 10, rng.normal(0.0, 0.2, 300)])
+    probes = np.array([[5.0, 5.0], [16.0, 5.0], [22.0, 5.0], [60.0, 60.0], [-3.0, 12.0]])
+    tree = cKDTree(ground[:, :2])
+    around = _Surroundings(tree, np.zeros(0, int), np.zeros(0, int), np.zeros(0), None,
+                           np.zeros(0, int), np.zeros(0), tree, ground[:, 2])
+    params = WallParams()
+    expected = []
+    for probe in probes:
+        found = [tree.query_ball_point(probe, r) for r in (4.0, 8.0, 16.0)]
+        hits = next((h for h in found if h), [])
+        expected.append(np.median(ground[hits, 2]) if hits else np.nan)
+    heights = _ground_heights(around, probes, params)
+    np.testing.assert_array_equal(heights, expected)
+    assert np.isnan(heights[3]) and np.isfinite(heights[:3]).all()

@@ -17,3 +17,30 @@ def test_degenerate_inputs():
     assert alpha_outline(np.zeros((2, 2)), 1.0) is None
     collinear = np.column_stack([np.arange(10.0), np.zeros(10)])
     assert alpha_outline(collinear, 2.0) is None or alpha_outline(collinear, 2.0).area < 1e-6
+
+
+@pytest.mark.parametrize("shape", ["l", "annulus", "sparse"])
+def test_outline_is_the_union_of_the_short_delaunay_triangles(shape):
+    """Against the definition, on all points (no thinning): the largest polygon of the
+    union of Delaunay triangles whose edges are all within alpha."""
+    import shapely
+    from scipy.spatial import Delaunay
+
+    rng = np.random.default_rng({"l": 1, "annulus": 2, "sparse": 3}[shape])
+    uv = rng.random((5000, 2)) * 20 - 10
+    if shape == "l":
+        uv = uv[~((uv[:, 0] > 0) & (uv[:, 1] > 0))]
+    elif shape == "annulus":
+        radius = np.hypot(*uv.T)
+        uv = uv[(radius > 4) & (radius < 9.5)]
+    else:
+        uv = uv[:400]  # ~1 point per m²: alpha 1.5 m leaves ragged edges and holes
+    alpha_m = 1.5
+    triangles = uv[Delaunay(uv).simplices]
+    longest = np.linalg.norm(triangles - np.roll(triangles, 1, axis=1), axis=2).max(axis=1)
+    union = shapely.union_all(shapely.polygons(triangles[longest <= alpha_m]))
+    parts = list(union.geoms) if hasattr(union, "geoms") else [union]
+    expected = max(parts, key=lambda p: p.area)
+    polygon = alpha_outline(uv, alpha_m)
+    assert len(polygon.interiors) == len(expected.interiors)
+    assert polygon.symmetric_difference(expected).area < 1e-9 * expected.area
