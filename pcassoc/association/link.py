@@ -37,7 +37,7 @@ from .._numba import numba
 from ..errors import CrsError, InputError
 from ..extent import column_max, column_min
 from ..types import Candidates, Links, Scatterers
-from .kernel import METHOD_CODES, build_grid, search
+from .kernel import METHOD_CODES, CandidateGrid, build_grid, search
 
 __all__ = ["METHODS", "MaskedLinks", "gate_chi2", "grid_cell_m", "link", "link_masked"]
 
@@ -182,6 +182,33 @@ def _check_usable(usable, candidates: Candidates) -> np.ndarray | None:
     return mask
 
 
+#: Side of the square blocks the scatterers are visited by, metres: a few gates across, so
+#: that the scatterers one thread takes in turn share most of their candidates in cache.
+VISIT_BLOCK_M = 16.0
+
+
+def _visit_order(xyz: np.ndarray, grid: CandidateGrid) -> np.ndarray:
+    """Order (N,) in which to search scatterers (N, 3): block by block of
+    :data:`VISIT_BLOCK_M` (rows of blocks), by grid column inside a block.
+
+    Any order gives the same links (each scatterer is searched alone); this one keeps
+    the candidates of consecutive scatterers in cache.  Visiting whole rows of 0.5 m
+    columns instead (a 1 km sweep between neighbours) took 1.06x (100 k scatterers) and
+    1.02x (1 M) as long on the bench tile.
+    """
+    local = xyz[:, :2] - grid.origin[:2]
+    # blocks from -1 (all that lies before the grid) to one past its end, shifted by one
+    n_blocks = np.array([grid.nx, grid.ny]) * grid.cell_m // VISIT_BLOCK_M + 3
+    block = np.clip(np.floor(local / VISIT_BLOCK_M), -1, n_blocks - 2) + 1
+    n_blocks_x = int(n_blocks[0])
+    inside = np.floor((local - (block - 1) * VISIT_BLOCK_M) / grid.cell_m)
+    per_block = int(math.ceil(VISIT_BLOCK_M / grid.cell_m)) + 1
+    inside = np.clip(inside, 0, per_block - 1)
+    key = ((block[:, 1] * n_blocks_x + block[:, 0]) * per_block + inside[:, 1]) * per_block \
+        + inside[:, 0]
+    return np.argsort(key, kind="stable")
+
+
 def link(scatterers: Scatterers, candidates: Candidates, *, method: str = "bhattacharyya",
          gate_probability: float = 0.999, cell_m: float | None = None,
          progress: bool = False, usable: np.ndarray | None = None) -> Links:
@@ -321,11 +348,7 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
         from tqdm import tqdm
 
         starts = tqdm(starts, desc="linking", unit="chunk", total=-(-n // _CHUNK))
-    # visit scatterers in grid order (memory locality), give results back in input order
-    local = scatterers.xyz - grid.origin
-    cells = (np.clip(np.floor(local[:, 1] / grid.cell_m), -1, grid.ny) * (grid.nx + 2)
-             + np.clip(np.floor(local[:, 0] / grid.cell_m), -1, grid.nx))
-    visit = np.argsort(cells)  # any order is fine: each scatterer is searched alone
+    visit = _visit_order(scatterers.xyz, grid)
     for start in starts:
         part = visit[start:start + _CHUNK]
         found = search(grid, group, scatterers.xyz[part], q6[part], logdet_q[part], radius[part],
