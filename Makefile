@@ -15,8 +15,13 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/pcassoc run pipelines/delft_sample.toml
 
+# The suite runs on TEST_WORKERS processes (pytest-xdist), a test file to each: ~5 min on
+# 2 cores against ~9 on one.  A fixed count, not one per core: the tests start process
+# pools and Dask clusters of their own.
+TEST_WORKERS ?= 2
+
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
