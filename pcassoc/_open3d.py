@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import functools
+import threading
 from collections.abc import Iterator
 from types import ModuleType
 
@@ -36,22 +37,36 @@ def open3d() -> ModuleType:
     return o3d
 
 
+#: Blocks of :func:`one_open3d_thread` open now, in any thread, and the limit before the
+#: first of them: TBB's limit is one for the whole process, so the last block to close
+#: restores it, not each block its own view of it.
+_ONE_THREAD_LOCK = threading.Lock()
+_ONE_THREAD_OPEN = 0
+_LIMIT_BEFORE = 0
+
+
 @contextlib.contextmanager
-def open3d_threads(count: int | None) -> Iterator[None]:
-    """At most ``count`` threads for open3d's parallel loops in the block (None: as is).
+def one_open3d_thread() -> Iterator[None]:
+    """One thread for open3d's parallel loops while the block runs.
 
     open3d runs them on TBB, which by default takes every core of the machine; a process
     that shares the cores with sibling processes doing the same work (the facet step's
     pool, Dask workers) would otherwise run twice as many threads as there are cores.
-    The limit is process-wide (TBB's), restored after the block.
+    The limit is process-wide (TBB's): blocks may overlap in several threads (a threaded
+    Dask worker's tile jobs), and the limit from before the first is restored when the
+    last one ends.
     """
-    if count is None:
-        yield
-        return
+    global _ONE_THREAD_OPEN, _LIMIT_BEFORE
     utility = open3d().utility
-    before = utility.get_max_threads()
-    utility.set_max_threads(int(count))
+    with _ONE_THREAD_LOCK:
+        if _ONE_THREAD_OPEN == 0:
+            _LIMIT_BEFORE = utility.get_max_threads()
+            utility.set_max_threads(1)
+        _ONE_THREAD_OPEN += 1
     try:
         yield
     finally:
-        utility.set_max_threads(before)
+        with _ONE_THREAD_LOCK:
+            _ONE_THREAD_OPEN -= 1
+            if _ONE_THREAD_OPEN == 0:
+                utility.set_max_threads(_LIMIT_BEFORE)

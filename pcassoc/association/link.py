@@ -201,8 +201,10 @@ def _visit_order(xyz: np.ndarray, grid: CandidateGrid) -> np.ndarray:
     n_blocks = np.array([grid.nx, grid.ny]) * grid.cell_m // VISIT_BLOCK_M + 3
     block = np.clip(np.floor(local / VISIT_BLOCK_M), -1, n_blocks - 2) + 1
     n_blocks_x = int(n_blocks[0])
-    inside = np.floor((local - (block - 1) * VISIT_BLOCK_M) / grid.cell_m)
-    per_block = int(math.ceil(VISIT_BLOCK_M / grid.cell_m)) + 1
+    with np.errstate(over="ignore"):  # far outside, or a tiny cell: clipped below
+        inside = np.floor((local - (block - 1) * VISIT_BLOCK_M) / grid.cell_m)
+    # columns per block side (capped: a user's tiny cell_m only loses locality)
+    per_block = math.ceil(min(VISIT_BLOCK_M / grid.cell_m, 2.0**20)) + 1
     inside = np.clip(inside, 0, per_block - 1)
     key = ((block[:, 1] * n_blocks_x + block[:, 0]) * per_block + inside[:, 1]) * per_block \
         + inside[:, 0]

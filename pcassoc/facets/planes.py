@@ -13,12 +13,13 @@ merges two roofs that happen to be coplanar.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 
 import numpy as np
 
 from .._numba import numba
-from .._open3d import open3d, open3d_threads
+from .._open3d import one_open3d_thread, open3d
 from ..parallel import on_one_core
 from .clustering import connected_parts
 
@@ -66,7 +67,7 @@ def estimate_normals(xyz: np.ndarray, k: int = 16) -> np.ndarray:
         return np.tile([0.0, 0.0, 1.0], (len(xyz), 1))
     o3d = open3d()
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(xyz - xyz.mean(axis=0)))
-    with open3d_threads(1 if on_one_core() else None):
+    with one_open3d_thread() if on_one_core() else contextlib.nullcontext():
         cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(min(k, len(xyz))))
     return np.asarray(cloud.normals)
 
