@@ -60,8 +60,9 @@ def estimate_normals(xyz: np.ndarray, k: int = 16) -> np.ndarray:
     """Unit normals (N, 3) from PCA of the ``k`` nearest neighbours (sign arbitrary).
 
     Uses open3d's ``estimate_normals`` (parallel C++; per-point results do not depend on
-    thread count; one thread inside :func:`pcassoc.parallel.one_core`).  Coordinates are centred first: open3d works in float64, but centring
-    keeps the covariance well conditioned at national-grid coordinates.
+    thread count; one thread inside :func:`pcassoc.parallel.one_core`).  Coordinates are
+    centred first: open3d works in float64, but centring keeps the covariance well
+    conditioned at national-grid coordinates.
     """
     if len(xyz) < 3:
         return np.tile([0.0, 0.0, 1.0], (len(xyz), 1))
