@@ -174,6 +174,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # its sibling generators
+import make_delft  # noqa: E402
+import radar_shadow  # noqa: E402
+
 #: Seed of the committed sample: the master date.
 DEFAULT_SEED = 20070221
 
@@ -208,9 +212,6 @@ PS_SCR_DB_RANGE = (13.0, 19.0)
 #: Scene PS: SCR range (dB) and how many on roofs, facades and the ground.
 SCENE_PS_SCR_DB_RANGE = (12.0, 22.0)
 SCENE_PS_COUNTS = {"roof": 60, "facade": 75, "ground": 45}
-#: A facet is visible when its normal · (unit vector to the sensor) exceeds this (a local
-#: incidence below ≈ 87°) and no building stands on the ray from the point to the sensor.
-SCENE_PS_MIN_COS = 0.05
 #: PS keep this distance (m) from the edges of their facet.
 SCENE_PS_EDGE_MARGIN_M = 0.3
 #: Columns of the PS tables (``ps_scene_radar.csv`` adds ``truth_object``, ``truth_surface``).
@@ -783,44 +784,14 @@ def _in_plane_axes(normal: np.ndarray) -> np.ndarray:
     return np.stack([u, np.cross(normal, u)])
 
 
-class _Shadow:
-    """Which points see the sensor: none of the scene's buildings on the ray towards it."""
-
-    def __init__(self, truth: dict[str, Any], toward: np.ndarray) -> None:
-        import shapely
-
-        self.toward = toward
-        roofs: dict[tuple[int, str], list[tuple[np.ndarray, float]]] = {}
-        for f in truth["facets"]:
-            if f["surface"] == "roof":
-                roofs.setdefault((f["object_id"], f["part"]), []).append(
-                    (np.asarray(f["normal"], float), float(f["offset_m"])))
-        self.parts = []
-        for o in truth["objects"]:
-            for part in o["parts"]:
-                self.parts.append((shapely.Polygon(part["footprint"]),
-                                   roofs[(o["object_id"], part["name"])]))
-        # rays stop above the highest roof vertex
-        self.top_m = 1.0 + max(v[2] for f in truth["facets"] if f["surface"] == "roof"
-                               for v in f["polygon"])
-
-    def lit(self, point: np.ndarray) -> bool:
-        import shapely
-
-        if self.toward[2] <= 0:
-            return False
-        steps = np.arange(0.3, max(0.3, (self.top_m - point[2]) / self.toward[2]) + 0.25, 0.25)
-        ray = point + steps[:, None] * self.toward
-        for polygon, planes in self.parts:
-            inside = shapely.contains_xy(polygon, ray[:, 0], ray[:, 1])
-            if not inside.any():
-                continue
-            sample = ray[inside]
-            roof = np.min([-(n[0] * sample[:, 0] + n[1] * sample[:, 1] + d) / n[2]
-                           for n, d in planes], axis=0)
-            if np.any(sample[:, 2] < roof - 0.05):
-                return False
-        return True
+def _delft_parts(truth: dict[str, Any]) -> list[Any]:
+    """The convex building parts that generated samples/delft (``make_delft``'s geometry,
+    which its files do not hold), checked against its ``truth``."""
+    scene = make_delft.build_scene(int(truth["seed"]))
+    if scene.truth["facets"] != truth["facets"]:
+        raise ValueError(f"{_DELFT_TRUTH}: not the facets make_delft.build_scene() makes; "
+                         "regenerate the scene first (make sample)")
+    return [part for building in scene.buildings for part in building.parts]
 
 
 def _scene_points(master: Any, rng: np.random.Generator) -> ScenePoints:
@@ -829,15 +800,15 @@ def _scene_points(master: Any, rng: np.random.Generator) -> ScenePoints:
     import shapely
 
     truth = json.loads(_DELFT_TRUTH.read_text())
+    parts = _delft_parts(truth)
     toward = toward_sensor_rd(master)
-    shadow = _Shadow(truth, toward)
     facets = {f["facet_id"]: f for f in truth["facets"]}
     visible = {fid: float(np.asarray(f["normal"]) @ toward) for fid, f in facets.items()}
     chosen: list[tuple[int, np.ndarray]] = []
     counts: dict[str, int] = {}
     for surface, target in SCENE_PS_COUNTS.items():
         candidates = [fid for fid, f in facets.items() if f["surface"] == surface
-                      and visible[fid] > SCENE_PS_MIN_COS]
+                      and radar_shadow.facing(f["normal"], toward)]
         # PS density follows the area the radar sees (area · cos local incidence)
         weights = np.array([facets[fid]["area_m2"] * visible[fid] for fid in candidates])
         minimum = 2 if surface == "facade" else 1
@@ -861,7 +832,7 @@ def _scene_points(master: Any, rng: np.random.Generator) -> ScenePoints:
                 if not shapely.contains_xy(shape, a, b):
                     continue
                 point = origin + a * axes[0] + b * axes[1]
-                if shadow.lit(point):
+                if not radar_shadow.shadowed(parts, point, toward)[0]:
                     chosen.append((fid, point))
                     accepted += 1
             counts[surface] = counts.get(surface, 0) + accepted
@@ -877,8 +848,9 @@ def _scene_points(master: Any, rng: np.random.Generator) -> ScenePoints:
         "toward_sensor_rd_unit": [round(float(v), 6) for v in toward],
         "toward_sensor_azimuth_deg": round(float(np.degrees(np.arctan2(toward[0], toward[1])))
                                            % 360.0, 3),
-        "visible_if": f"facet normal . toward_sensor > {SCENE_PS_MIN_COS} and no building "
-                      "on the ray from the point towards the sensor",
+        "visible_if": f"facet normal . toward_sensor > {radar_shadow.FACING_COS} and the "
+                      "ray from the point towards the sensor through no building part "
+                      "(samples/radar_shadow.py)",
         "edge_margin_m": SCENE_PS_EDGE_MARGIN_M,
         "density": "per facet proportional to area_m2 * (normal . toward_sensor); at least "
                    "2 per visible facade, 1 per visible roof",

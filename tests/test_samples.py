@@ -243,3 +243,28 @@ def test_urban_tile_one_square_kilometre():
     tile = make_delft.urban_tile(size_m=1000.0, density_per_m2=15.0)
     assert 14e6 < len(tile.xyz) < 25e6
     assert len(tile.truth["objects"]) > 1000
+
+
+def test_radar_shadow_matches_the_shadow_length_of_a_box():
+    """The generators' visibility oracle against the shadow of a flat block on flat
+    ground, from trigonometry: a block h high casts a shadow h / tan(elevation) long on
+    the side away from the sensor, and nothing on the sensor's side."""
+    import radar_shadow
+
+    ground = make_delft.GroundPlane((0.0, 0.0), 0.0, 0.0, 0.0)
+    height_m, half_m = 10.0, 5.0
+    block = make_delft.flat_block("b", (0.0, 0.0), 2 * half_m, 2 * half_m, height_m, 0.0, 0.0,
+                                  ground)
+    elevation = np.radians(60.0)
+    u = np.array([np.cos(elevation), 0.0, np.sin(elevation)])  # sensor to the east
+    shadow_m = height_m / np.tan(elevation)
+    behind = -half_m - np.array([0.1, shadow_m - 0.1, shadow_m + 0.1, 20.0])
+    front = half_m + np.array([0.1, 5.0])
+    xyz = np.column_stack([np.r_[behind, front], np.zeros(6), np.zeros(6)])
+    assert radar_shadow.shadowed([block], xyz, u).tolist() == [True, True, False, False,
+                                                               False, False]
+    # on the block's own walls: the one facing the sensor is seen, the far one is not
+    walls = np.array([[half_m, 0.0, 5.0], [-half_m, 0.0, 5.0]])
+    assert radar_shadow.shadowed([block], walls, u).tolist() == [False, True]
+    assert radar_shadow.facing(np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0]]),
+                               u).tolist() == [True, False, False]
