@@ -26,7 +26,10 @@ of each step (the machine may be shared; ratios within one run are what count).
 from __future__ import annotations
 
 import argparse
+import json
 import resource
+import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -47,6 +50,100 @@ from pcassoc.facets.planes import estimate_normals  # noqa: E402
 
 #: The cKDTree options the issue proposes (faster builds than the defaults).
 FAST_TREE = {"leafsize": 32, "balanced_tree": False, "compact_nodes": False}
+
+
+# --------------------------------------------------------------------------- measuring
+# (shared by the other benchmarks of this folder)
+
+
+def status_kib(field: str, pid: int | str = "self") -> int:
+    """A field of /proc/PID/status in KiB (VmRSS: resident now; VmHWM: its peak)."""
+    with open(f"/proc/{pid}/status") as status:
+        for line in status:
+            if line.startswith(field + ":"):
+                return int(line.split()[1])
+    raise RuntimeError(f"/proc/{pid}/status has no {field}")
+
+
+def own_peak_kib() -> int:
+    """Peak RSS of this process's own address space since its exec, KiB (VmHWM).
+
+    Not ``getrusage(RUSAGE_SELF).ru_maxrss``: that also counts the parent's pages the
+    child held between its fork and its exec, so a child of a large process reads large.
+    """
+    return status_kib("VmHWM")
+
+
+class PeakMeter:
+    """Peaks of a process's stages, and its peak since start, both exact.
+
+    :meth:`reset` brings VmHWM back to the current RSS (/proc/self/clear_refs), so the
+    next :meth:`stage_kib` is the peak since that reset.  Before each reset the peak so far
+    is kept, so :meth:`since_start_kib` stays the peak of the whole process.  Where the
+    kernel refuses the reset, ``refused`` says why and :meth:`stage_kib` gives None: the
+    stage peaks are then printed as unknown, never as a figure of something else.
+    """
+
+    def __init__(self) -> None:
+        self._before = 0
+        self.refused: str | None = None
+        self.reset()
+
+    def reset(self) -> None:
+        self._before = max(self._before, own_peak_kib())
+        if self.refused is not None:
+            return
+        try:
+            with open("/proc/self/clear_refs", "w") as clear:
+                clear.write("5")
+        except OSError as error:
+            self.refused = f"VmHWM reset refused: {error}"
+            return
+        rss, hwm = status_kib("VmRSS"), own_peak_kib()
+        if hwm > rss + 1024:  # the write went through but the peak did not move
+            self.refused = f"VmHWM reset had no effect ({hwm} KiB peak, {rss} KiB resident)"
+
+    def stage_kib(self) -> int | None:
+        """Peak RSS since the last :meth:`reset`, KiB (None where resets are refused)."""
+        return None if self.refused is not None else own_peak_kib()
+
+    def since_start_kib(self) -> int:
+        return max(self._before, own_peak_kib())
+
+
+#: The line a measured child process prints its figures on (JSON after it).
+RESULT_MARK = "BENCH-RESULT "
+
+
+def report_result(result: dict) -> None:
+    """In a measured child: print ``result`` for :func:`run_child` (one JSON line)."""
+    print(RESULT_MARK + json.dumps(result), flush=True)
+
+
+def run_child(script: str | Path, args: list[str], env: dict | None = None) -> dict:
+    """Run ``python script args`` as a fresh process, wait for it; its reported figures.
+
+    Adds ``wall_s``: from just before the start to just after the exit (start-up,
+    imports and teardown included: the whole process).  A child that fails raises, with
+    the end of its stderr.
+    """
+    t0 = time.perf_counter()
+    done = subprocess.run([sys.executable, str(script), *args], env=env, capture_output=True,
+                          text=True)
+    wall = time.perf_counter() - t0
+    lines = [line for line in done.stdout.splitlines() if line.startswith(RESULT_MARK)]
+    if done.returncode != 0 or not lines:
+        tail = "\n".join(done.stderr.strip().splitlines()[-15:])
+        raise RuntimeError(f"child {' '.join(args)} failed (exit {done.returncode}):\n{tail}")
+    return {**json.loads(lines[-1][len(RESULT_MARK):]), "wall_s": wall}
+
+
+def spread(values: list[float], digits: int = 2, unit: str = "") -> str:
+    """``min X / median Y`` of repeated runs (the machine is shared: quote the median)."""
+    if len(values) == 1:
+        return f"{values[0]:.{digits}f}{unit} (1 run)"
+    return (f"min {min(values):.{digits}f}{unit} / median "
+            f"{statistics.median(values):.{digits}f}{unit} ({len(values)} runs)")
 
 
 def _peak_rss_gib() -> float:

@@ -4,19 +4,32 @@ On the urban tile of bench_lidar.py (1 km², ~24 M points at 20 points/m², cach
 benchmarks/.cache/), with the LiDAR points themselves as isotropic candidates (σ = 0.1 m;
 no facet extraction), scatterers are planted on the surfaces (ground and building points)
 with the Table I covariance (heading 196.2°, incidence 24.2°, σ r, a, c = 0.5, 0.3, 1.5 m)
-and a position error drawn from it.  In one run it prints, side by side:
+and a position error drawn from it.  Every measurement is a fresh process of its own
+(this script with ``--child``), started one after another, ``--repeat`` rounds
+interleaved; each figure is printed as the min and the median over the rounds.  Each
+process reads the tile, makes the candidates and plants the same scatterers (the same
+seed), then:
 
-- ``pcassoc.link`` (Bhattacharyya, gate p = 0.999) on each ``--scatterers`` count: seconds,
-  split into input checks, ``build_grid``, the compiled ``search`` and the rest; gated
-  pairs per second; peak RSS above the level before the call (VmHWM, reset through
-  /proc/self/clear_refs);
-- a naive baseline on ``--baseline`` scatterers: a ``scipy.spatial.cKDTree`` ball per
-  scatterer (radius: the gate's major semi-axis sqrt(χ²₃(p) (λmax(Q) + σ²))), then the NumPy
-  reference distances of :mod:`pcassoc.association.distances` and an argmin; its speed-up
-  against ``pcassoc.link`` on the same scatterers, and the share of scatterers both link to
-  the same candidate;
-- numba's compile time, apart: cold (in a subprocess with an empty cache) and the warm-up
-  of this run (usually a cache load).
+- ``pcassoc`` (``--child link``): ``pcassoc.link`` (Bhattacharyya, gate p = 0.999) on
+  each ``--scatterers`` count, after a 100-scatterer call that loads numba's cache; the
+  call's seconds split into input checks, ``build_grid``, the compiled ``search`` (numba,
+  parallel, on every thread numba has) and the rest;
+- ``naive`` (``--child naive``) on ``--baseline`` scatterers: a ``scipy.spatial.cKDTree``
+  built on the candidates, then per scatterer, in a Python loop on one thread, an
+  uncapped ball query (every candidate within the gate's major semi-axis
+  sqrt(χ²₃(p) (λmax(Q) + σ²)), not the k nearest), the NumPy reference distances of
+  :mod:`pcassoc.association.distances`, the gate and an argmin;
+- ``kernel threads`` (``--child threads``): on ``--baseline`` scatterers, the compiled
+  search alone on every thread and on one thread (numba.set_num_threads), alternating, on
+  a grid built beforehand.
+
+Printed ratios, each saying what it compares: the headline, pcassoc's whole process
+against the naive whole process (start to exit: start-up, imports, reading, candidates
+and the association; same tile, same scatterers); the association step alone (the link
+call against tree build + loop); the search alone, the compiled kernel on every thread and
+on one thread against the interpreted loop on one thread.  Memory is each process's own
+peak RSS (VmHWM, exact), and the peak above its level before the association step.
+numba's cold compile time (a process with an empty cache) is printed apart.
 
     .venv/bin/python benchmarks/bench_link.py                        # 1 km², ~24 M points
     .venv/bin/python benchmarks/bench_link.py --points 1e6 --scatterers 10000 100000
@@ -25,14 +38,12 @@ and a position error drawn from it.  In one run it prints, side by side:
 from __future__ import annotations
 
 import argparse
-import gc
 import math
 import os
 import platform
-import subprocess
+import statistics
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -41,7 +52,8 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from bench_lidar import _tile  # noqa: E402  (the shared tile generator and its cache)
+from bench_lidar import (  # noqa: E402  (the shared tile generator and measuring)
+    PeakMeter, _tile, report_result, run_child, spread, status_kib)
 
 #: Points of the bench_lidar tile per km² and per point/m² of design density (24.25 M at 20).
 POINTS_PER_KM2_PER_DENSITY = 1.2123e6
@@ -53,50 +65,6 @@ SURFACE_CLASSES = (2, 6)
 
 
 # --------------------------------------------------------------------------- measuring
-
-
-def _status_kib(field: str) -> int:
-    with open("/proc/self/status") as status:
-        for line in status:
-            if line.startswith(field + ":"):
-                return int(line.split()[1])
-    raise RuntimeError(f"/proc/self/status has no {field}")
-
-
-class PeakRss:
-    """Peak RSS above the level at entry, GiB.
-
-    Resets VmHWM through /proc/self/clear_refs (exact, and it sees the time numba holds
-    the GIL); falls back to a thread sampling VmRSS every 5 ms where that is refused.
-    """
-
-    def __enter__(self) -> "PeakRss":
-        gc.collect()
-        self.start_kib = _status_kib("VmRSS")
-        self._sampled = 0
-        self._stop = threading.Event()
-        self._thread = None
-        try:
-            with open("/proc/self/clear_refs", "w") as clear:
-                clear.write("5")
-        except OSError:
-            self._thread = threading.Thread(target=self._sample, daemon=True)
-            self._thread.start()
-        return self
-
-    def _sample(self) -> None:
-        while not self._stop.wait(0.005):
-            self._sampled = max(self._sampled, _status_kib("VmRSS"))
-
-    def __exit__(self, *exc) -> None:
-        if self._thread is None:
-            peak = _status_kib("VmHWM")
-        else:
-            self._stop.set()
-            self._thread.join()
-            peak = max(self._sampled, _status_kib("VmRSS"))
-        self.gib = max(peak - self.start_kib, 0) / 2**20
-        self.method = "VmHWM" if self._thread is None else "sampled VmRSS"
 
 
 def _instrument_link() -> dict[str, float]:
@@ -206,18 +174,132 @@ def _compile_probe() -> None:
         t0 = time.perf_counter()
         link(scatterers, candidates)
         seconds.append(time.perf_counter() - t0)
-    print(f"{seconds[0] - seconds[1]:.3f}")
+    report_result({"first_call_extra_s": seconds[0] - seconds[1]})
 
 
-def _cold_compile_seconds() -> float | None:
+def _compile_seconds(cold: bool) -> float | None:
+    """The first call's extra seconds in a fresh process: with an empty numba cache
+    (``cold``: the compile) or with the usual one (a cache load; it also fills the cache)."""
     with tempfile.TemporaryDirectory(prefix="numba-cache-") as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        done = subprocess.run([sys.executable, __file__, "--compile-probe"], env=env,
-                              capture_output=True, text=True)
-    if done.returncode != 0:
-        print(f"compile probe failed: {done.stderr.strip().splitlines()[-1:]}")
-        return None
-    return float(done.stdout.split()[-1])
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache) if cold else None
+        try:
+            return run_child(__file__, ["--compile-probe"], env=env)["first_call_extra_s"]
+        except RuntimeError as error:
+            print(f"compile probe failed: {error}")
+            return None
+
+
+# --------------------------------------------------------------------------- children
+
+
+def _prepare(args):
+    """A child's inputs: the tile's points, their candidates, the planted scatterers
+    (the same in every child: the same seed, the first ``--n`` of ``--plant``), the
+    gate and the ball radius."""
+    from scipy.stats import chi2 as chi2_distribution
+
+    from pcassoc import read_lidar
+    from pcassoc.association import candidates_from
+
+    t0 = time.perf_counter()
+    points = read_lidar(Path(args.tile))
+    t_read = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    candidates = candidates_from(points, sigma_m=args.sigma_m)
+    t_candidates = time.perf_counter() - t0
+    xyz, cov, _ = _plant_scatterers(points, args.plant, np.random.default_rng([args.seed, 1]))
+    chi2 = float(chi2_distribution.ppf(args.gate_probability, 3))
+    radius = math.sqrt(chi2 * (np.linalg.eigvalsh(cov[0])[-1] + args.sigma_m**2))
+    return points, candidates, xyz[:args.n], cov[:args.n], chi2, radius, {
+        "read_s": t_read, "candidates_s": t_candidates}
+
+
+def _warm_up(points, xyz, cov, sigma_m: float) -> float:
+    """link on 100 scatterers of a 60 m corner: numba's cache load (or compile); seconds."""
+    from pcassoc.association import candidates_from, link
+
+    near = np.flatnonzero(np.all(np.abs(points.xyz[:, :2] - xyz[0, :2]) < 30.0, axis=1))
+    small = candidates_from(points.subset(near), sigma_m=sigma_m)
+    warm = _scatterers(points.xyz[near[:100]] + 0.1, cov, 100, points.crs)
+    t0 = time.perf_counter()
+    link(warm, small)
+    return time.perf_counter() - t0
+
+
+def _child_link(args) -> None:
+    import numba
+
+    from pcassoc.association import link
+
+    points, candidates, xyz, cov, _, _, result = _prepare(args)
+    result["warm_up_s"] = _warm_up(points, xyz, cov, args.sigma_m)
+    scatterers = _scatterers(xyz, cov, args.n, points.crs)
+    del points
+    spent = _instrument_link()
+    meter = PeakMeter()
+    rss_before = status_kib("VmRSS")
+    t0 = time.perf_counter()
+    links = link(scatterers, candidates, method="bhattacharyya",
+                 gate_probability=args.gate_probability)
+    result["step_s"] = time.perf_counter() - t0
+    step_peak = meter.stage_kib()
+    result.update(stages=spent, pairs=int(links.n_candidates.sum()),
+                  linked=float(np.mean(links.candidate >= 0)), threads=numba.get_num_threads(),
+                  rss_before_kib=rss_before, step_peak_kib=step_peak, reset=meter.refused,
+                  peak_kib=meter.since_start_kib())
+    if args.save:
+        np.savez(args.save, candidate=links.candidate, b=links.bhattacharyya,
+                 count=links.n_candidates)
+    report_result(result)
+
+
+def _child_naive(args) -> None:
+    from scipy.spatial import cKDTree
+
+    points, candidates, mu, q, chi2, radius, result = _prepare(args)
+    del points
+    meter = PeakMeter()
+    rss_before = status_kib("VmRSS")
+    t0 = time.perf_counter()
+    tree = cKDTree(candidates.xyz)
+    t_tree = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    best, best_b, count = _naive_link(tree, candidates, mu, q, np.full(args.n, radius), chi2)
+    t_loop = time.perf_counter() - t0
+    step_peak = meter.stage_kib()
+    result.update(step_s=t_tree + t_loop, stages={"checks": 0.0, "build_grid": t_tree,
+                                                  "search": t_loop},
+                  pairs=int(count.sum()), linked=float(np.mean(best >= 0)), threads=1,
+                  rss_before_kib=rss_before, step_peak_kib=step_peak, reset=meter.refused,
+                  peak_kib=meter.since_start_kib(), radius_m=radius, chi2=chi2)
+    if args.save:
+        np.savez(args.save, candidate=best, b=best_b, count=count)
+    report_result(result)
+
+
+def _child_threads(args) -> None:
+    """The compiled search on every thread and on one, alternating, the grid built first."""
+    import numba
+
+    from pcassoc.association import link
+
+    points, candidates, xyz, cov, _, _, result = _prepare(args)
+    _warm_up(points, xyz, cov, args.sigma_m)
+    scatterers = _scatterers(xyz, cov, args.n, points.crs)
+    del points
+    every = numba.get_num_threads()
+    link(scatterers, candidates, gate_probability=args.gate_probability)  # builds the grid
+    spent = _instrument_link()
+    search = {every: [], 1: []}
+    for _ in range(3):
+        for threads in (every, 1):
+            numba.set_num_threads(threads)
+            spent["search"] = 0.0
+            link(scatterers, candidates, gate_probability=args.gate_probability)
+            search[threads].append(spent["search"])
+    numba.set_num_threads(every)
+    result.update(threads=every, search_every_s=min(search[every]), search_one_s=min(search[1]))
+    report_result(result)
 
 
 # --------------------------------------------------------------------------- main
@@ -234,13 +316,13 @@ def _machine() -> str:
     except (OSError, StopIteration):
         pass
     memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30
-    try:
-        layer = numba.threading_layer()
-    except ValueError:
-        layer = "not yet chosen"
-    return (f"machine: {os.cpu_count()} cores ({model}), {memory:.1f} GiB RAM; "
-            f"numba {numba.__version__}: {numba.get_num_threads()} threads, "
-            f"threading layer {layer}")
+    return (f"machine: {os.cpu_count()} cores ({model}), {memory:.1f} GiB RAM, load average "
+            f"{os.getloadavg()[0]:.1f}; numba {numba.__version__}: "
+            f"{numba.config.NUMBA_NUM_THREADS} threads")
+
+
+def _median(values) -> float:
+    return statistics.median(values)
 
 
 def main() -> None:
@@ -256,149 +338,147 @@ def main() -> None:
     parser.add_argument("--sigma-m", type=float, default=0.1, help="candidate 1-sigma, m")
     parser.add_argument("--gate-probability", type=float, default=0.999)
     parser.add_argument("--repeat", type=int, default=1,
-                        help="runs per measurement; the fastest is shown (for a busy machine)")
+                        help="rounds of every measurement, interleaved (for a busy machine)")
     parser.add_argument("--no-cold-compile", action="store_true",
                         help="skip measuring numba's compile time with an empty cache")
     parser.add_argument("--compile-probe", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--child", choices=("link", "naive", "threads"), help=argparse.SUPPRESS)
+    parser.add_argument("--tile", help=argparse.SUPPRESS)
+    parser.add_argument("--n", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--plant", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--save", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.repeat < 1:
         parser.error(f"--repeat: expected at least 1 run, got {args.repeat}")
     if args.compile_probe:
         _compile_probe()
         return
-
-    from scipy.spatial import cKDTree
-    from scipy.stats import chi2 as chi2_distribution
-
-    import pcassoc.association.kernel as kernel
-    from pcassoc import read_lidar
-    from pcassoc.association import candidates_from, link
+    if args.child:
+        {"link": _child_link, "naive": _child_naive, "threads": _child_threads}[args.child](args)
+        return
 
     size_m = 1000.0
     if args.points is not None:
         size_m = max(100.0, round(1000.0 * math.sqrt(
             args.points / (POINTS_PER_KM2_PER_DENSITY * args.density))))
     path = _tile(size_m, args.density, args.seed)
-    t0 = time.perf_counter()
-    points = read_lidar(path)
-    candidates = candidates_from(points, sigma_m=args.sigma_m)
-    t_prepare = time.perf_counter() - t0
-
     counts = sorted(set(args.scatterers) | ({args.baseline} if args.baseline else set()))
-    rng = np.random.default_rng([args.seed, 1])
-    xyz, cov, _ = _plant_scatterers(points, max(counts), rng)
-    chi2 = float(chi2_distribution.ppf(args.gate_probability, 3))
-    largest = np.linalg.eigvalsh(cov[0])[-1]
-    radius = math.sqrt(chi2 * (largest + args.sigma_m**2))
-
-    # warm-up on a small corner of the tile: numba compiles (or loads its cache) here
-    cold = None if args.no_cold_compile else _cold_compile_seconds()
-    near = np.flatnonzero(np.all(np.abs(points.xyz[:, :2] - xyz[0, :2]) < 30.0, axis=1))
-    small = candidates_from(points.subset(near), sigma_m=args.sigma_m)
-    warm = _scatterers(points.xyz[near[:100]] + 0.1, cov, 100, points.crs)
-    t0 = time.perf_counter()
-    link(warm, small)
-    t_warm = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    link(warm, small)
-    t_warm -= time.perf_counter() - t0
-    hits = sum(kernel._search_kernel.stats.cache_hits.values())
-
+    warm = _compile_seconds(cold=False)  # fills numba's cache for the children
+    cold = None if args.no_cold_compile else _compile_seconds(cold=True)
     print(_machine())
-    print(f"tile: {path.name}, {len(points):,} points over {size_m:g} m x {size_m:g} m "
-          f"(read + candidates_from {t_prepare:.1f} s); candidates: the points, σ = "
-          f"{args.sigma_m:g} m")
+    print("numba compile: " + (f"cold {cold:.1f} s (empty cache), " if cold is not None else "")
+          + (f"a fresh process with the cache {warm:.2f} s" if warm is not None else ""))
+
+    with tempfile.TemporaryDirectory(prefix="bench-link-") as tmp:
+        def child(role: str, n: int, save: bool = False) -> dict:
+            argv = ["--child", role, "--tile", str(path), "--n", str(n),
+                    "--plant", str(max(counts)), "--seed", str(args.seed),
+                    "--sigma-m", str(args.sigma_m),
+                    "--gate-probability", str(args.gate_probability)]
+            if save:
+                argv += ["--save", str(Path(tmp) / f"{role}.npz")]
+            return run_child(__file__, argv)
+
+        runs: dict[tuple[str, int], list[dict]] = {}
+        for round_ in range(args.repeat):  # interleaved: a slow hour hits every role alike
+            for n in counts:
+                runs.setdefault(("link", n), []).append(
+                    child("link", n, save=round_ == 0 and n == args.baseline))
+            if args.baseline:
+                runs.setdefault(("naive", args.baseline), []).append(
+                    child("naive", args.baseline, save=round_ == 0))
+                runs.setdefault(("threads", args.baseline), []).append(
+                    child("threads", args.baseline))
+            print(f"round {round_ + 1} of {args.repeat} done", file=sys.stderr, flush=True)
+        saved = ({role: dict(np.load(Path(tmp) / f"{role}.npz")) for role in ("link", "naive")}
+                 if args.baseline else {})
+
+    first = runs[("link", counts[0])][0]
+    print(f"tile: {path.name} over {size_m:g} m x {size_m:g} m; candidates: the points, σ = "
+          f"{args.sigma_m:g} m; in each process read_lidar {_median(r['read_s'] for r in runs[('link', counts[0])]):.1f} s, "
+          f"candidates_from {first['candidates_s']:.1f} s (medians)")
     print(f"scatterers: on ground/building points, Table I Q (heading {HEADING_DEG}°, "
           f"incidence {INCIDENCE_DEG}°, σ r/a/c = {'/'.join(map(str, SIGMA_RAC_M))} m) + noise "
-          f"from Q; gate p = {args.gate_probability} (χ²₃ = {chi2:.2f}), ball radius "
-          f"{radius:.2f} m")
-    print("numba compile: " + (f"cold {cold:.1f} s (empty cache), " if cold is not None else "")
-          + f"warm-up in this run {t_warm:.2f} s (search kernel cache "
-          f"{'hit' if hits else 'miss'}); excluded below")
+          f"from Q; gate p = {args.gate_probability}"
+          + (f", naive ball radius {runs[('naive', args.baseline)][0]['radius_m']:.2f} m"
+             if args.baseline else ""))
+    print(f"each row: one fresh process per round, {args.repeat} round(s) interleaved; "
+          f"seconds are medians, 'whole' min/median")
 
-    spent = _instrument_link()
-    rows = []
-    results = {}
-    for n in counts:
-        scatterers = _scatterers(xyz, cov, n, points.crs)
-        seconds, peak_gib = math.inf, 0.0
-        for _ in range(args.repeat):  # keep the fastest run and the largest peak
-            for key in spent:
-                spent[key] = 0.0
-            with PeakRss() as memory:
-                t0 = time.perf_counter()
-                links = link(scatterers, candidates, method="bhattacharyya",
-                             gate_probability=args.gate_probability)
-                elapsed = time.perf_counter() - t0
-            peak_gib = max(peak_gib, memory.gib)
-            if elapsed < seconds:
-                seconds, stage = elapsed, dict(spent)
-        pairs = int(links.n_candidates.sum())
-        results[n] = (links, seconds, stage["search"])
-        rows.append(("pcassoc.link", n, seconds, stage, pairs, peak_gib,
-                     float(np.mean(links.candidate >= 0))))
-        del links
-        gc.collect()
-
-    if args.baseline:
-        n = args.baseline
-        mu, q = xyz[:n], cov[:n]
-        t_tree = t_query = math.inf
-        peak_gib = 0.0
-        for _ in range(args.repeat):
-            with PeakRss() as memory:
-                t0 = time.perf_counter()
-                tree = cKDTree(candidates.xyz)
-                t_tree = min(t_tree, time.perf_counter() - t0)
-                t0 = time.perf_counter()
-                naive_best, naive_b, naive_count = _naive_link(
-                    tree, candidates, mu, q, np.full(n, radius), chi2)
-                t_query = min(t_query, time.perf_counter() - t0)
-            peak_gib = max(peak_gib, memory.gib)
-            del tree
-        pairs = int(naive_count.sum())
-        rows.append(("naive cKDTree + NumPy", n, t_tree + t_query,
-                     {"checks": 0.0, "build_grid": t_tree, "search": t_query}, pairs,
-                     peak_gib, float(np.mean(naive_best >= 0))))
-
-    def cell(value: float, width: int, digits: int = 2) -> str:
+    def cell(value, width: int, digits: int = 2) -> str:
         return f"{value:{width}.{digits}f}" if value else f"{'n/a':>{width}}"
 
     print()
-    print(f"{'run':<22} {'scatterers':>10} {'total s':>8} {'checks':>7} {'grid/tree':>9} "
-          f"{'search':>8} {'other':>7} {'gated pairs':>13} {'M pairs/s':>9} "
-          f"{'search M/s':>10} {'peak ΔRSS':>10} {'linked':>7}")
-    for label, n, seconds, stage, pairs, gib, linked in rows:
-        other = seconds - sum(stage.values())
-        search_rate = pairs / stage["search"] / 1e6 if stage["search"] else 0.0
-        print(f"{label:<22} {n:>10,} {seconds:8.2f} {cell(stage['checks'], 7)} "
-              f"{cell(stage['build_grid'], 9)} {cell(stage['search'], 8)} {other:7.2f} "
-              f"{pairs:>13,} {pairs / seconds / 1e6:9.2f} {cell(search_rate, 10)} "
-              f"{gib * 1024:6.0f} MiB {100 * linked:6.1f}%")
-    print(f"(grid/tree: pcassoc's build_grid, or the baseline's cKDTree build; search: the "
-          f"compiled kernel, or the baseline's per-scatterer loop; peak ΔRSS by "
-          f"{memory.method})")
-
+    print(f"{'process':<22} {'scatterers':>10} {'whole s':>13} {'step s':>7} {'checks':>7} "
+          f"{'grid/tree':>9} {'search':>7} {'other':>6} {'gated pairs':>12} {'M pairs/s':>9} "
+          f"{'peak RSS':>9} {'step ΔRSS':>10} {'linked':>7}")
+    rows = [("pcassoc.link", ("link", n)) for n in counts]
     if args.baseline:
-        links, seconds, search_s = results[args.baseline]
-        ours = links.candidate
-        same = ours == naive_best
-        ties = np.zeros(n, dtype=bool)
-        differ = np.flatnonzero(~same & (ours >= 0) & (naive_best >= 0))
-        if len(differ):
-            from pcassoc.association.distances import bhattacharyya_distance
-            from pcassoc.types import matrix_from_cov6
+        rows.append(("naive cKDTree + NumPy", ("naive", args.baseline)))
+    for label, key in rows:
+        done = runs[key]
+        whole = [r["wall_s"] for r in done]
+        step = _median(r["step_s"] for r in done)
+        stage = {k: _median(r["stages"][k] for r in done) for k in ("checks", "build_grid",
+                                                                      "search")}
+        pairs = done[0]["pairs"]
+        peak = max(r["peak_kib"] for r in done) / 2**20
+        deltas = [r["step_peak_kib"] - r["rss_before_kib"] for r in done
+                  if r["step_peak_kib"] is not None]
+        delta = f"{max(deltas) / 1024:6.0f} MiB" if deltas else f"{'n/a':>10}"
+        print(f"{label:<22} {key[1]:>10,} {min(whole):6.1f}/{_median(whole):6.1f} {step:7.2f} "
+              f"{cell(stage['checks'], 7)} {cell(stage['build_grid'], 9)} "
+              f"{cell(stage['search'], 7)} {step - sum(stage.values()):6.2f} {pairs:>12,} "
+              f"{pairs / step / 1e6:9.2f} {peak:5.2f} GiB {delta} "
+              f"{100 * done[0]['linked']:6.1f}%")
+    refused = {r["reset"] for done in runs.values() for r in done if r.get("reset")}
+    print(f"(whole: the process from start to exit: start-up, imports, read_lidar, "
+          f"candidates_from, planting, numba's cache load and the step; step: the link call, "
+          f"or the baseline's tree build + loop; grid/tree: pcassoc's build_grid (inside "
+          f"the call) or the cKDTree build; search: the compiled kernel on "
+          f"{first['threads']} threads, or the baseline's Python loop on 1 thread; peak RSS: "
+          f"the process's own peak (VmHWM); step ΔRSS: its peak during the step above its "
+          f"RSS before it"
+          + (f" — n/a: {'; '.join(sorted(refused))})" if refused else ")"))
 
-            b_ours = bhattacharyya_distance(mu[differ], q[differ], candidates.xyz[ours[differ]],
-                                            matrix_from_cov6(candidates.cov6[ours[differ]]))
-            ties[differ] = np.abs(b_ours - naive_b[differ]) <= 1e-9 * np.maximum(
-                1.0, np.abs(naive_b[differ]))
-        print(f"speed-up on {n:,} scatterers: end to end {(t_tree + t_query) / seconds:.1f}x "
-              f"(link {seconds:.2f} s vs tree + loop {t_tree + t_query:.2f} s), search only "
-              f"{t_query / search_s:.0f}x (kernel {search_s:.3f} s vs loop {t_query:.2f} s)")
-        print(f"same linked candidate: {100 * same.mean():.2f}% of {n:,} "
-              f"({int((~same).sum())} differ, {int(ties.sum())} of them exact ties in B); "
-              f"same gated count: {100 * np.mean(links.n_candidates == naive_count):.2f}%")
+    if not args.baseline:
+        return
+    n = args.baseline
+    ours, naive, threads = runs[("link", n)], runs[("naive", n)], runs[("threads", n)]
+    every = threads[0]["threads"]
+
+    def ratio(label: str, slow: list[float], fast: list[float], what: str) -> None:
+        pairs_ = [a / b for a, b in zip(slow, fast)]
+        print(f"  {label:<52} {spread(pairs_, unit='x')}  ({what})")
+
+    print(f"\nratios on the same {n:,} scatterers and the same candidates, paired by round "
+          f"(min / median over the rounds' ratios):")
+    ratio("whole process: naive / pcassoc", [r["wall_s"] for r in naive],
+          [r["wall_s"] for r in ours],
+          f"headline: pcassoc.link with numba on {every} threads against cKDTree + a "
+          f"Python loop on 1 thread, each a whole process, reading the tile included")
+    ratio("association step: tree + loop / link call", [r["step_s"] for r in naive],
+          [r["step_s"] for r in ours],
+          f"the link call, grid build included, on {every} threads, against the cKDTree build"
+          " + the loop on 1 thread; reading and candidates left out")
+    ratio(f"search: Python loop / compiled kernel, {every} threads",
+          [r["stages"]["search"] for r in naive], [r["search_every_s"] for r in threads],
+          f"compiled and parallel against interpreted on 1 thread: not like for like")
+    ratio("search: Python loop / compiled kernel, 1 thread",
+          [r["stages"]["search"] for r in naive], [r["search_one_s"] for r in threads],
+          "compiled against interpreted, both on 1 thread")
+    ratio(f"search: kernel on 1 thread / on {every} threads",
+          [r["search_one_s"] for r in threads], [r["search_every_s"] for r in threads],
+          "the same kernel, the same process")
+
+    ours_best, naive_best = saved["link"]["candidate"], saved["naive"]["candidate"]
+    same = ours_best == naive_best
+    differ = np.flatnonzero(~same & (ours_best >= 0) & (naive_best >= 0))
+    ties = np.abs(saved["link"]["b"][differ] - saved["naive"]["b"][differ]) <= 1e-9 * \
+        np.maximum(1.0, np.abs(saved["naive"]["b"][differ]))
+    print(f"same linked candidate: {100 * same.mean():.2f}% of {n:,} "
+          f"({int((~same).sum())} differ, {int(ties.sum())} of them exact ties in B); "
+          f"same gated count: {100 * np.mean(saved['link']['count'] == saved['naive']['count']):.2f}%")
 
 
 if __name__ == "__main__":

@@ -6,10 +6,13 @@ building points with the Table I covariance (heading 196.2°, incidence 24.2°, 
 0.5, 0.3, 1.5 m) and a position error drawn from it, and written as a PS table (CSV).
 Then ``pcassoc.workflow.associate`` runs on the LAZ tile and the table, as ``pcassoc link``
 does, with ``--voxel`` downsampling and the facet step on ``--processes`` processes (and,
-side by side in the same run, on one process with ``--compare-one-process``).  It prints
-the wall time of the whole call and of each stage (the functions ``associate`` calls,
-timed where it calls them), the gated pairs per second of the link, and the peak RSS of
-this process and of the facet step's child process.
+with ``--compare-one-process``, also on one process).  Each run is a fresh process of its
+own (this script with ``--child``); ``--repeat`` rounds are interleaved, and each figure is
+printed as the min and the median over the rounds.  It prints the wall time of the whole
+process (start to exit) and of each stage (the functions ``associate`` calls, timed where
+it calls them), the gated pairs per second of the link, and memory: the run's own peak
+RSS since its start, each stage's peak, and the peak of each of the facet step's child
+processes (all VmHWM, exact).
 
     .venv/bin/python benchmarks/bench_pipeline.py
     .venv/bin/python benchmarks/bench_pipeline.py --size-m 406 --scatterers 20000   # quick
@@ -19,7 +22,7 @@ from __future__ import annotations
 
 import argparse
 import csv
-import resource
+import statistics
 import sys
 import tempfile
 import time
@@ -30,34 +33,33 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from bench_link import _plant_scatterers, _status_kib  # noqa: E402  (Table I scatterers)
-from bench_lidar import _tile  # noqa: E402  (the shared tile generator and its cache)
-from bench_tiles import _reset_peak  # noqa: E402  (VmHWM back to the current RSS)
-
-import pcassoc.workflow  # noqa: E402
-from pcassoc import read_lidar  # noqa: E402
-from pcassoc.workflow import AssociationOptions, associate  # noqa: E402
+from bench_lidar import (  # noqa: E402  (the shared tile generator and measuring)
+    PeakMeter, _tile, report_result, run_child, spread, status_kib)
+from bench_link import _plant_scatterers  # noqa: E402  (Table I scatterers)
 
 #: The functions ``associate`` calls, by the names its module calls them.
 STAGES = ("read_scatterers", "read_lidar", "voxel_downsample", "check_vertical", "extract_facets",
           "candidates_from", "link", "write_links")
 
 
-def _instrument() -> tuple[dict[str, float], dict[str, float]]:
-    """Wrap the stages: (seconds, peak RSS GiB of this process during the stage)."""
+def _instrument(meter: PeakMeter) -> tuple[dict[str, float], dict[str, int | None]]:
+    """Wrap the stages: (seconds, peak RSS KiB of this process during the stage)."""
+    import pcassoc.workflow
+
     spent = dict.fromkeys(STAGES, 0.0)
-    peak = dict.fromkeys(STAGES, 0.0)
+    peak: dict[str, int | None] = dict.fromkeys(STAGES, 0)
     for name in STAGES:
         original = getattr(pcassoc.workflow, name)
 
         def timed(*args, _original=original, _name=name, **kwargs):
-            _reset_peak()
+            meter.reset()
             t0 = time.perf_counter()
             try:
                 return _original(*args, **kwargs)
             finally:
                 spent[_name] += time.perf_counter() - t0
-                peak[_name] = max(peak[_name], _status_kib("VmHWM") / 2**20)
+                stage = meter.stage_kib()
+                peak[_name] = None if stage is None else max(peak[_name], stage)
 
         setattr(pcassoc.workflow, name, timed)
     return spent, peak
@@ -73,27 +75,46 @@ def _write_table(path: Path, xyz: np.ndarray, cov: np.ndarray) -> None:
                              *(f"{v:.8g}" for v in terms[k])])
 
 
-def _peak_gib(who: int) -> float:
-    return resource.getrusage(who).ru_maxrss / 2**20
-
-
-def _children_peak_gib() -> list[float]:
-    """VmHWM of each live child (the facet step's pool), GiB.
-
-    Read from /proc: ``getrusage(RUSAGE_CHILDREN)`` would count a spawned child's RSS
-    before its exec, i.e. a copy of this process's page table, not its own use.
-    """
+def children_peaks_kib() -> list[tuple[str, int]]:
+    """(name, VmHWM KiB) of each live descendant of this process: each one's own peak
+    since its exec (read from /proc, not ``getrusage(RUSAGE_CHILDREN)``, which would also
+    count the pages of this process a child held before its exec)."""
     import psutil
 
     peaks = []
     for child in psutil.Process().children(recursive=True):
         try:
-            with open(f"/proc/{child.pid}/status") as status:
-                peaks += [int(line.split()[1]) / 2**20 for line in status
-                          if line.startswith("VmHWM:")]
-        except OSError:
+            line = " ".join(child.cmdline())
+            name = ("resource tracker" if "resource_tracker" in line else
+                    "worker" if "spawn_main" in line or "forkserver" in line else child.name())
+            peaks.append((name, status_kib("VmHWM", child.pid)))
+        except (OSError, psutil.Error):
             pass
     return peaks
+
+
+def _child_run(args) -> None:
+    """One pipeline run in this fresh process; reports its figures."""
+    import pcassoc.workflow
+    from pcassoc.workflow import AssociationOptions, associate
+
+    meter = PeakMeter()
+    spent, peak = _instrument(meter)
+    # the facet step, and the start of its processes while the tile is read, on
+    # --processes processes
+    extract, start = pcassoc.workflow.extract_facets, pcassoc.workflow.start_processes
+    pcassoc.workflow.extract_facets = lambda *a, **k: extract(*a, processes=args.processes, **k)
+    pcassoc.workflow.start_processes = lambda n: start(n, processes=args.processes)
+    t0 = time.perf_counter()
+    result = associate([Path(args.tile)], Path(args.table), Path(args.out),
+                       AssociationOptions(voxel_m=args.voxel))
+    total = time.perf_counter() - t0
+    links = result.links
+    report_result({"stages": spent, "stage_peak_kib": peak, "associate_s": total,
+                   "peak_kib": meter.since_start_kib(), "reset": meter.refused,
+                   "children": children_peaks_kib(),
+                   "linked": int((links.status == "linked").sum()), "n": len(links),
+                   "pairs": int(np.sum(links.n_candidates))})
 
 
 def main() -> None:
@@ -107,7 +128,22 @@ def main() -> None:
                         help="processes of the facet step (default: every core)")
     parser.add_argument("--compare-one-process", action="store_true",
                         help="also run the whole pipeline with the facet step on 1 process")
+    parser.add_argument("--repeat", type=int, default=1,
+                        help="rounds of every run, interleaved (for a busy machine)")
+    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--tile", help=argparse.SUPPRESS)
+    parser.add_argument("--table", help=argparse.SUPPRESS)
+    parser.add_argument("--out", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.child:
+        if args.processes == 0:
+            args.processes = None
+        _child_run(args)
+        return
+    if args.repeat < 1:
+        parser.error(f"--repeat: expected at least 1 run, got {args.repeat}")
+
+    from pcassoc import read_lidar
 
     path = _tile(args.size_m, args.density, args.seed)
     with tempfile.TemporaryDirectory() as tmp:
@@ -118,47 +154,55 @@ def main() -> None:
         del points
         _write_table(table, xyz, cov)
         print(f"tile {path.name}: {n_points:,} points; {args.scatterers:,} scatterers; "
-              f"voxel {args.voxel:g} m")
-        spent, peak = _instrument()
-        runs = [args.processes] + ([1] if args.compare_one_process else [])
-        totals = {}
-        for processes in runs:
-            options = AssociationOptions(voxel_m=args.voxel)
-            original = pcassoc.workflow.extract_facets
+              f"voxel {args.voxel:g} m; each run a fresh process, {args.repeat} round(s) "
+              f"interleaved")
+        configs = [args.processes] + ([1] if args.compare_one_process else [])
+        runs: dict[str, list[dict]] = {}
+        for round_ in range(args.repeat):
+            for processes in configs:
+                label = "every core" if processes is None else f"{processes}"
+                out = Path(tmp) / f"out_{label.replace(' ', '_')}_{round_}"
+                runs.setdefault(label, []).append(run_child(__file__, [
+                    "--child", "--tile", str(path), "--table", str(table), "--out", str(out),
+                    "--voxel", str(args.voxel), "--processes", str(processes or 0)]))
+            print(f"round {round_ + 1} of {args.repeat} done", file=sys.stderr, flush=True)
 
-            def facets(*a, _original=original, _processes=processes, **k):
-                return _original(*a, processes=_processes, **k)
-
-            pcassoc.workflow.extract_facets = facets
-            for name in spent:
-                spent[name] = peak[name] = 0.0
-            t0 = time.perf_counter()
-            result = associate([path], table, Path(tmp) / f"out{processes}", options)
-            total = time.perf_counter() - t0
-            pcassoc.workflow.extract_facets = original
-            label = "every core" if processes is None else f"{processes}"
-            totals[label] = total
-            links = result.links
-            print(f"\n-- facet step processes: {label}")
-            print(f"  {'stage':<18} {'seconds':>8}  peak RSS of this process")
-            for name, seconds in spent.items():
-                print(f"  {name:<18} {seconds:8.1f} s  {peak[name]:6.2f} GiB")
-            print(f"  {'rest':<18} {total - sum(spent.values()):8.1f} s")
-            print(f"  {'whole pipeline':<18} {total:8.1f} s   "
-                  f"({n_points / total / 1e6:.2f} M points/s)")
-            linked = int((links.status == "linked").sum())
-            pairs = int(np.sum(links.n_candidates))
-            print(f"  linked {linked:,} of {len(links):,}; {pairs:,} gated pairs, "
-                  f"{pairs / max(spent['link'], 1e-9) / 1e6:.1f} M pairs/s over the link call")
-        children = _children_peak_gib()
-        top = max(peak.values())
-        print(f"\npeak RSS: this process {top:.2f} GiB (stage peaks; since start "
-              f"{_peak_gib(resource.RUSAGE_SELF):.2f} GiB), facet child processes "
-              f"{', '.join(f'{c:.2f}' for c in children) or 'none'} GiB; "
-              f"sum {top + sum(children):.2f} GiB")
-        if len(totals) > 1:
-            print(f"whole pipeline, 1 process / every core: "
-                  f"{totals['1'] / totals['every core']:.2f}x")
+    for label, done in runs.items():
+        median = statistics.median
+        print(f"\n-- facet step processes: {label}")
+        print(f"  {'stage':<18} {'seconds':>8}  peak RSS of the run's process during the stage")
+        for name in STAGES:
+            peaks = [r["stage_peak_kib"][name] for r in done]
+            shown = ("n/a" if None in peaks else f"{max(peaks) / 2**20:5.2f} GiB")
+            print(f"  {name:<18} {median(r['stages'][name] for r in done):8.1f} s  {shown}")
+        rest = [r["associate_s"] - sum(r["stages"].values()) for r in done]
+        print(f"  {'rest':<18} {median(rest):8.1f} s")
+        associate_s = [r["associate_s"] for r in done]
+        print(f"  {'associate call':<18} {median(associate_s):8.1f} s  "
+              f"({n_points / median(associate_s) / 1e6:.2f} M points/s)")
+        whole = [r["wall_s"] for r in done]
+        print(f"  whole process (start to exit, start-up and imports included): "
+              f"{spread(whole, 1, ' s')}")
+        first = done[0]
+        link_s = median(r["stages"]["link"] for r in done)
+        print(f"  linked {first['linked']:,} of {first['n']:,}; {first['pairs']:,} gated pairs, "
+              f"{first['pairs'] / max(link_s, 1e-9) / 1e6:.1f} M pairs/s over the link call")
+        own = max(r["peak_kib"] for r in done) / 2**20
+        children = max(done, key=lambda r: r["peak_kib"])["children"]
+        listed = ", ".join(f"{name} {kib / 2**20:.2f} GiB" for name, kib in children)
+        total = own + sum(kib for _, kib in children) / 2**20
+        print(f"  peak RSS (largest of the rounds): the run's process {own:.2f} GiB since "
+              f"its start; its child processes: {listed or 'none'}; sum {total:.2f} GiB "
+              f"(an upper bound: the peaks need not coincide)")
+        refused = {r["reset"] for r in done if r["reset"]}
+        if refused:
+            print(f"  stage peaks unknown: {'; '.join(sorted(refused))}")
+    if len(runs) > 1:
+        main_label = next(iter(runs))
+        every, one = runs[main_label], runs["1"]
+        ratios = [a["wall_s"] / b["wall_s"] for a, b in zip(one, every)]
+        print(f"\nwhole process, facet step on 1 process / on {main_label} (the rest of the "
+              f"pipeline identical, paired by round): {spread(ratios, unit='x')}")
 
 
 if __name__ == "__main__":
