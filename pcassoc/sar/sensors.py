@@ -83,8 +83,10 @@ PROFILES: dict[str, SensorProfile] = {
                       deviation_mode_since=np.datetime64("2003-12-12", "ns"),
                       azimuth_calibration_m=1.58, range_calibration_m=2.84,
                       azimuth_pixel_m=4.0, range_pixel_m=7.8),
-        # ERS: same product format; no published bistatic/LO rules are applied here
-        SensorProfile("ERS", azimuth_pixel_m=4.0, range_pixel_m=7.9),
+        # ERS: same product format and the same bistatic convention (SNAP's range-Doppler
+        # geocoding applies t_zero_Doppler = t_annotated − r / c to ERS as to ENVISAT);
+        # the LO drift is ASAR's own, and no ERS calibration offsets are published here
+        SensorProfile("ERS", bistatic_azimuth=True, azimuth_pixel_m=4.0, range_pixel_m=7.9),
         # Sentinel-1 SLC (IW/EW TOPS, SM): annotation times are zero-Doppler up to the
         # residual of the IPF's mid-swath bistatic correction; calibration 0 until estimated
         SensorProfile("SENTINEL-1", bistatic_mid_swath=True, azimuth_pixel_m=14.1,

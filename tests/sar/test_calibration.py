@@ -1,16 +1,18 @@
-"""Calibration recovers planted offsets: peaks made by inverting the correction chain."""
+"""Calibration: planted offsets recovered from peaks made by an independent forward model,
+and the real ALOS-1 PALSAR corner reflector against isce3's radar-coding of it."""
 
 from __future__ import annotations
 
-import dataclasses
+import csv
 import json
 
 import numpy as np
+import pyproj
 import pytest
 
+from conftest import shared_file
 from pcassoc.errors import InputError
-from pcassoc.geodesy.ecef import ecef_to_geodetic, geodetic_to_ecef
-from pcassoc.geodesy.plate import epoch_year, itrf_to_etrf
+from pcassoc.geodesy.plate import epoch_year
 from pcassoc.io.corner_reflectors import read_cr_peaks, read_reflectors
 from pcassoc.sar.calibration import (
     CORRECTION_CHAIN,
@@ -19,62 +21,101 @@ from pcassoc.sar.calibration import (
     estimate_calibration,
     surveyed_to_orbit_frame,
 )
-from pcassoc.sar.corrections import lo_drift_ppm
-from pcassoc.sar.geocoding import geo2rdr, rdr2geo
-from pcassoc.sar.positioning import Corrections, ground_speed_m_s, radar_to_ecef
+from pcassoc.sar.orbit import Orbit
+from pcassoc.sar.peak import subpixel_peak
+from pcassoc.sar.positioning import Corrections
+from pcassoc.sar.product import SarProduct
 from pcassoc.sar.products import open_product
-from test_positioning import _asar_like
+from reference_geometry import (
+    SPEED_OF_LIGHT_M_S,
+    CircularOrbit,
+    asar_like_product,
+    at_epoch,
+    enu_rows,
+    geodetic,
+    pysolid_tide_enu_m,
+)
+from test_positioning import _marinkovic_larsen_ppm
 
 A_CAL_M, R_CAL_M = 1.58, 2.84
+ORBIT = CircularOrbit()
+# PROJ's time-dependent Helmert, called directly: ETRF2000 → ITRF2014 (geocentric), and
+# WGS84 geodetic ↔ geocentric (the ellipsoid pcassoc puts surveyed heights on)
+ETRF2000_TO_ITRF2014 = pyproj.Transformer.from_crs("EPSG:7930", "EPSG:7789", always_xy=True)
+TO_GEOCENTRIC = pyproj.Transformer.from_crs("EPSG:4979", "EPSG:4978", always_xy=True)
 
 
-def _epoch_product(product, date):
-    orbit = dataclasses.replace(product.orbit, reference_time=np.datetime64(date, "ns"))
-    return dataclasses.replace(product, orbit=orbit, first_line_time=orbit.datetimes(60.0))
+def _decimal_year(epoch) -> float:
+    """Year + the fraction of it elapsed at ``epoch`` (UTC)."""
+    t = np.datetime64(epoch, "s")
+    year = t.astype("datetime64[Y]")
+    start, end = year.astype("datetime64[s]"), (year + 1).astype("datetime64[s]")
+    return float(year.astype(int) + 1970 + (t - start) / (end - start))
 
 
-def _peak(product, itrf_xyz, height, rng, noise_px, stack):
-    """(line, pixel) whose corrected (t, r), calibration off, sit at the true position
-    minus the calibration offsets: found by iterating radar_to_ecef itself, with the
-    mean tide over the stack's epochs, as estimate_calibration takes it."""
-    t_true, r_true = geo2rdr(product.orbit, itrf_xyz)
-    speed = ground_speed_m_s(product, t_true, itrf_xyz)
-    t_goal, r_goal = t_true - A_CAL_M / speed, r_true - R_CAL_M
-    line = product.time_to_line(product.orbit.datetimes(t_goal))
-    pixel = product.range_to_pixel(r_goal)
-    off = Corrections(calibration=False, tide_mean_epochs=stack)
-    metres_per_pixel = 299_792_458.0 / (2 * product.range_sampling_rate_hz)
-    for _ in range(6):
-        got = radar_to_ecef(product, line, pixel, np.zeros(1), height, off)
-        line = line + (t_goal - got.azimuth_time_s) / product.line_interval_s
-        pixel = pixel + (r_goal - got.slant_range_m) / metres_per_pixel
-    return line + rng.normal(0, noise_px), pixel + rng.normal(0, noise_px)
+def _surveyed_in_itrf(lon, lat, h, epoch) -> np.ndarray:
+    """(N, 3) ECEF in ITRF2014 at ``epoch`` of points surveyed in ETRF2000, by pyproj."""
+    x, y, z = TO_GEOCENTRIC.transform(lon, lat, h)
+    year = np.full(np.shape(x), _decimal_year(epoch))
+    x, y, z, _ = ETRF2000_TO_ITRF2014.transform(x, y, z, year)
+    return np.column_stack([x, y, z])
+
+
+def _planted_peaks(products, reflectors, rng, noise_px):
+    """(product index, CR, line, pixel) of peaks that the ASAR chain (LO drift, bistatic,
+    the tide's deviation from the stack mean; calibration off) brings to the true position
+    minus the calibration offsets.  Made forwards, without pcassoc: the CR moved to ITRF
+    at the epoch by pyproj, radar-coded on the closed-form orbit, displaced by pysolid's
+    tide along the line of sight and the velocity, then the annotation's timing built
+    back: the chain's t = t0 + line Δt (1 + δ) − r / c and r = c/2 (τ0 + pixel / f_s)
+    (1 + δ), δ the Marinkovic & Larsen polynomial, solved for line and pixel."""
+    ids = list(reflectors)
+    lon, lat, h = (np.array([reflectors[i][k] for i in ids]) for k in range(3))
+    epochs = [p.first_line_time for p in products]
+    positions = [_surveyed_in_itrf(lon, lat, h, e) for e in epochs]
+    tides = np.array([pysolid_tide_enu_m(*geodetic(x)[:2], e)
+                      for x, e in zip(positions, epochs)])
+    stack_mean = tides.mean(axis=0)  # estimate_calibration's stack: these epochs
+    peaks = []
+    for index, (product, xyz, tide) in enumerate(zip(products, positions, tides)):
+        t_true, r_true = ORBIT.zero_doppler(xyz)
+        speed = ORBIT.footprint_speed(xyz)
+        los, along, _ = ORBIT.directions(xyz, t_true)
+        rows = enu_rows(*geodetic(xyz)[:2])
+        deviation = tide - stack_mean
+        seen_r = r_true - R_CAL_M + np.sum(deviation * np.einsum("nij,nj->ni", rows, los), 1)
+        seen_t = t_true - (A_CAL_M - np.sum(
+            deviation * np.einsum("nij,nj->ni", rows, along), 1)) / speed
+        scale = 1 + _marinkovic_larsen_ppm(product.first_line_time) * 1e-6
+        t0 = (product.first_line_time - product.orbit.reference_time) / np.timedelta64(1, "s")
+        line = (seen_t + seen_r / SPEED_OF_LIGHT_M_S - t0) / (product.line_interval_s * scale)
+        pixel = (2 * seen_r / (SPEED_OF_LIGHT_M_S * scale) - product.near_range_time_s
+                 ) * product.range_sampling_rate_hz
+        for k, cr in enumerate(ids):
+            peaks.append((index, cr, float(line[k] + rng.normal(0, noise_px)),
+                          float(pixel[k] + rng.normal(0, noise_px))))
+    return peaks
+
+
+@pytest.fixture(scope="module")
+def planted_stack():
+    """18 ASAR epochs 2004-2008 (deviation mode) and five CRs surveyed in ETRF2000."""
+    dates = [f"{y}-{m:02d}-15T21:20:00" for y in range(2004, 2009) for m in (1, 4, 7, 10)][:18]
+    products = [at_epoch(asar_like_product(), d) for d in dates]
+    reflectors = {f"CR{i}": (3.6 + 0.01 * i, 4.27 - 0.005 * i, 5.0 + i) for i in range(5)}
+    return products, reflectors
 
 
 @pytest.mark.parametrize("noise_px", [0.0, 0.02])
-def test_planted_offsets_are_recovered(noise_px):
+def test_planted_offsets_are_recovered(planted_stack, noise_px):
+    products, reflectors = planted_stack
     rng = np.random.default_rng(7)
-    base = _asar_like()
-    dates = [f"{y}-{m:02d}-15T21:20:00" for y in range(2004, 2009) for m in (1, 4, 7, 10)][:18]
-    products = [_epoch_product(base, d) for d in dates]
-    # five reflectors around one ground spot, surveyed in ETRF2000
-    centre = rdr2geo(products[0].orbit, np.array([120.0]), np.array([850e3]), 10.0)
-    lon0, lat0, _ = ecef_to_geodetic(centre)
-    reflectors = {f"CR{i}": (lon0[0] + 0.01 * i, lat0[0] - 0.005 * i, 5.0 + i) for i in range(5)}
-    peaks = []
-    stack = tuple(p.first_line_time for p in products)
-    for index, product in enumerate(products):
-        year = float(epoch_year(product.first_line_time))
-        for cr, (lon, lat, h) in reflectors.items():
-            itrf = itrf_to_etrf(geodetic_to_ecef(lon, lat, h), year, source="ETRF2000",
-                                target="ITRF2014")
-            h_itrf = ecef_to_geodetic(itrf)[2]
-            line, pixel = _peak(product, itrf, h_itrf, rng, noise_px, stack)
-            peaks.append((index, cr, float(line[0]), float(pixel[0])))
+    peaks = _planted_peaks(products, reflectors, rng, noise_px)
     result = estimate_calibration(products, reflectors, peaks, Corrections())
     # 3 sigma of a mean of N peaks with the planted pixel noise (plus 2 mm of modelling)
     n = len(peaks)
-    range_pixel_m = 299_792_458.0 / (2 * base.range_sampling_rate_hz)
+    base = products[0]
+    range_pixel_m = SPEED_OF_LIGHT_M_S / (2 * base.range_sampling_rate_hz)
     azimuth_pixel_m = 7000.0 * base.line_interval_s
     assert result.azimuth_offset_m == pytest.approx(
         A_CAL_M, abs=0.002 + 3 * noise_px * azimuth_pixel_m / np.sqrt(n))
@@ -82,12 +123,15 @@ def test_planted_offsets_are_recovered(noise_px):
         R_CAL_M, abs=0.002 + 3 * noise_px * range_pixel_m / np.sqrt(n))
     assert len(result.table["cr_id"]) == len(peaks)
     if noise_px == 0.0:
-        assert result.range_sigma_m < 1e-3
+        # every peak on its own, not only the mean: the forward model and the chain agree
+        # to micrometres (measured 7 µm azimuth, 1 µm range)
+        np.testing.assert_allclose(result.table["azimuth_difference_m"], A_CAL_M, atol=1e-4)
+        np.testing.assert_allclose(result.table["range_difference_m"], R_CAL_M, atol=1e-4)
     assert "a_cal" in result.summary()
 
 
 def test_bad_peaks_are_named():
-    product = _asar_like()
+    product = asar_like_product()
     with pytest.raises(InputError, match="unknown corner reflector 'CRX'"):
         estimate_calibration([product], {"CR1": (4.0, 52.0, 0.0)},
                              [(0, "CRX", 1.0, 1.0), (0, "CR1", 1.0, 1.0)])
@@ -97,18 +141,103 @@ def test_bad_peaks_are_named():
 
 def test_surveyed_heights_go_to_the_orbit_frame():
     """radar_to_ecef takes reference heights in ITRF at the epoch: ETRF2000 ones are ≈ 7 mm
-    lower at Delft in 2003-2008, which would move the point ≈ 1.7 cm along its range circle."""
+    lower at Delft in 2003-2008 (PROJ's ETRF2000 → ITRF2014 Helmert, called directly),
+    which would move the point ≈ 1.7 cm along its range circle."""
     lon, lat, h = np.array([4.36, 4.37]), np.array([52.01, 52.0]), np.array([45.0, 0.5])
-    xyz, h_itrf = surveyed_to_orbit_frame(lon, lat, h, np.datetime64("2007-02-21T10:00"))
-    expected = itrf_to_etrf(geodetic_to_ecef(lon, lat, h), float(epoch_year(
-        np.datetime64("2007-02-21T10:00"))), source="ETRF2000", target="ITRF2014")
-    np.testing.assert_allclose(xyz, expected, atol=1e-9)
-    np.testing.assert_allclose(h_itrf - h, 0.0073, atol=0.001)
+    epoch = np.datetime64("2007-02-21T10:00")
+    xyz, h_itrf = surveyed_to_orbit_frame(lon, lat, h, epoch)
+    expected = _surveyed_in_itrf(lon, lat, h, epoch)
+    np.testing.assert_allclose(xyz, expected, rtol=0, atol=1e-6)
+    expected_h = geodetic(expected)[2]
+    np.testing.assert_allclose(h_itrf, expected_h, rtol=0, atol=1e-6)
+    assert np.all((0.006 < expected_h - h) & (expected_h - h < 0.009))
     early = surveyed_to_orbit_frame(lon, lat, h, np.datetime64("2003-11-19"))[1]
     assert np.all(early < h_itrf)  # the gap grows with time
 
 
+# --------------------------------------------------------- the real ALOS corner reflector
+
+ALOS_CR = "corner_reflectors/isce3/calib_RSLC_ALPSRP025826990_RIO_BRANCO_CR.h5"
+ALOS_CR_CSV = "corner_reflectors/isce3/Corner_Reflector_Rio_Branco_ALPSRP025826990.csv"
+RSLC = "/science/LSAR/RSLC"
+# the data's own references (shared/data/README.md): isce3's radar-coding of the surveyed
+# CR, and the HH amplitude peak by FFT oversampling; both to 0.01 pixel
+ISCE3_LINE, ISCE3_COLUMN = 50.11, 25.21
+AMPLITUDE_PEAK = (50.07, 25.14)
+
+
+@pytest.fixture(scope="module")
+def alos_rslc():
+    """The NISAR-layout RSLC chip read here (h5py): product geometry, HH chip, the CR, and
+    the pixel spacing in metres from the product's own annotation (isce3's ground-track
+    velocity at the CR's height times the line spacing; the slant-range spacing)."""
+    h5py = pytest.importorskip("h5py")
+    with h5py.File(shared_file(ALOS_CR), "r") as f:
+        g = f[RSLC]
+        epoch = np.datetime64(g["swaths/zeroDopplerTime"].attrs["units"].decode()
+                              .removeprefix("seconds since ").replace(" ", "T"), "ns")
+        orbit = Orbit(epoch, g["metadata/orbit/time"][()], g["metadata/orbit/position"][()],
+                      g["metadata/orbit/velocity"][()], ALOS_CR)
+        first_s = float(g["swaths/zeroDopplerTime"][0])
+        line_s = float(g["swaths/zeroDopplerTimeSpacing"][()])
+        near_m = float(g["swaths/frequencyA/slantRange"][0])
+        spacing_m = float(g["swaths/frequencyA/slantRangeSpacing"][()])
+        frequency = float(g["swaths/frequencyA/processedCenterFrequency"][()])
+        heights = g["metadata/geolocationGrid/heightAboveEllipsoid"][()]
+        velocity = g["metadata/geolocationGrid/groundTrackVelocity"][()][:, 0, 0]
+        raw = g["swaths/frequencyA/HH"][()]
+        look = g["/science/LSAR/identification/lookDirection"][()].decode().lower()
+    product = SarProduct(
+        sensor="GENERIC", orbit=orbit,
+        first_line_time=epoch + np.timedelta64(round(first_s * 1e9), "ns"),
+        line_interval_s=line_s, near_range_time_s=2 * near_m / SPEED_OF_LIGHT_M_S,
+        range_sampling_rate_hz=SPEED_OF_LIGHT_M_S / (2 * spacing_m),
+        wavelength_m=SPEED_OF_LIGHT_M_S / frequency, look_side=look, source=ALOS_CR)
+    with open(shared_file(ALOS_CR_CSV), newline="") as f:
+        row = next(csv.DictReader(f))
+    cr = (float(row["Longitude (deg)"]), float(row["Latitude (deg)"]),
+          float(row["Height above ellipsoid (m)"]))
+    azimuth_m = float(np.interp(cr[2], heights, velocity)) * line_s
+    chip = raw["r"].astype(np.float64) + 1j * raw["i"].astype(np.float64)
+    return product, chip, cr, azimuth_m, spacing_m
+
+
+@pytest.mark.shared_data
+def test_alos_reflector_calibration_against_isce3(alos_rslc):
+    """a_T − a_E and r_T − r_E of the real CR, every correction off (isce3's radar-coding
+    has none): the surveyed CR must radar-code where isce3 put it, so the differences are
+    (50.11 − line) and (25.21 − column) pixels of the annotation's spacing.  Peaks: the
+    data README's HH amplitude peak (published) and pcassoc's complex HH peak (an input:
+    its expectation still comes from isce3's numbers).  The README's amplitude peak and
+    isce3 agree to better than 0.1 pixel, and so must the offsets."""
+    product, chip, cr, azimuth_m, range_m = alos_rslc
+    complex_peak = subpixel_peak(chip)
+    measured = [AMPLITUDE_PEAK, (complex_peak.line, complex_peak.pixel)]
+    peaks = [(0, "CR1", line, column) for line, column in measured]
+    off = Corrections(lo_drift=False, bistatic=False, troposphere=False, ionosphere=False,
+                      solid_earth_tide=False, calibration=False)
+    result = estimate_calibration([product], {"CR1": cr}, peaks, off, frame="ITRF2014")
+    lines, columns = np.array(measured).T
+    # the references are rounded to 0.01 pixel: each difference holds to 0.01 pixel
+    np.testing.assert_allclose(result.table["azimuth_difference_m"],
+                               (ISCE3_LINE - lines) * azimuth_m, rtol=0, atol=0.01 * azimuth_m)
+    np.testing.assert_allclose(result.table["range_difference_m"],
+                               (ISCE3_COLUMN - columns) * range_m, rtol=0, atol=0.01 * range_m)
+    # the published pair alone: 0.04 line (≈ 14 cm) and 0.07 column (≈ 62 cm) apart
+    assert result.table["azimuth_difference_m"][0] == pytest.approx(0.04 * azimuth_m,
+                                                                     abs=0.01 * azimuth_m)
+    assert result.table["range_difference_m"][0] == pytest.approx(0.07 * range_m,
+                                                                   abs=0.01 * range_m)
+    assert abs(result.azimuth_offset_m) < 0.1 * azimuth_m
+    assert abs(result.range_offset_m) < 0.1 * range_m
+
+
 # --------------------------------------------------------------- the simulated experiment
+# Round trips.  samples/make_asar_experiment.py made these peaks with pcassoc's own tide,
+# plate motion, footprint speed and the same bistatic and LO-drift rules, so the tests
+# below check the epoch table's wiring and bookkeeping (each correction's shift, what
+# leaving it out does), not the models' values: those are checked above and in
+# test_positioning.py against references pcassoc did not compute.
 
 
 @pytest.fixture(scope="module")
@@ -136,6 +265,7 @@ def _rows(table, left_out):
 
 
 def test_epoch_table_layout_and_summary(asar_delft):
+    """Round trip (wiring): one row per epoch and left-out correction."""
     products, result, table, _ = asar_delft
     c = table.columns
     assert len(c["epoch"]) == len(products) * (1 + len(CORRECTION_CHAIN))
@@ -149,7 +279,8 @@ def test_epoch_table_layout_and_summary(asar_delft):
 
 
 def test_leaving_a_correction_out_adds_its_shift(asar_delft):
-    """Residual without a correction = residual with the whole chain + its shift."""
+    """Round trip (wiring): residual without a correction = residual with the whole chain
+    + its shift."""
     _, _, table, _ = asar_delft
     none = _rows(table, NOTHING_LEFT_OUT)
     for name in CORRECTION_CHAIN:
@@ -161,8 +292,9 @@ def test_leaving_a_correction_out_adds_its_shift(asar_delft):
 
 
 def test_full_chain_leaves_noise_level_residuals(asar_delft):
-    """0.02 px of peak noise (≈ 8 cm azimuth, 16 cm range) and the 2 cm zenith delay
-    deviations the chain does not know: nothing systematic left, per epoch or overall."""
+    """Round trip: 0.02 px of peak noise (≈ 8 cm azimuth, 16 cm range) and the 2 cm zenith
+    delay deviations the chain does not know: nothing systematic left, per epoch or
+    overall (the sample was made with the chain's own models)."""
     _, result, table, truth = asar_delft
     none = _rows(table, NOTHING_LEFT_OUT)
     geometry = truth["geometry"]
@@ -183,6 +315,8 @@ def test_full_chain_leaves_noise_level_residuals(asar_delft):
 
 
 def test_without_bistatic_azimuth_is_off_by_18_to_19_m(asar_delft):
+    """Round trip (the sample shares the chain's bistatic rule): the table shows the
+    paper's 18-19 m when the term is left out."""
     _, _, table, truth = asar_delft
     rows = _rows(table, "bistatic")
     # r / c · v_ground: ≈ 860 km / c · 6.7 km/s here; the paper: 18.5 m near, 19.5 m far
@@ -195,9 +329,11 @@ def test_without_bistatic_azimuth_is_off_by_18_to_19_m(asar_delft):
 
 
 def test_without_lo_drift_range_follows_the_ppm_polynomial(asar_delft):
+    """Round trip (the sample shares the chain's LO-drift rule); the polynomial itself is
+    written out here, Marinkovic & Larsen 2015."""
     products, _, table, truth = asar_delft
     rows, none = _rows(table, "lo_drift"), _rows(table, NOTHING_LEFT_OUT)
-    delta = lo_drift_ppm(np.array([p.first_line_time for p in products])) * 1e-6
+    delta = np.array([_marinkovic_larsen_ppm(p.first_line_time) for p in products]) * 1e-6
     r = truth["geometry"]["scene_centre_slant_range_m"]
     # the CRs lie within ±1 km of the scene centre's range: δ r to a few millimetres
     np.testing.assert_allclose(rows["range_shift_m"], delta * r, atol=3e-3)
@@ -213,6 +349,7 @@ def test_without_lo_drift_range_follows_the_ppm_polynomial(asar_delft):
 
 
 def test_deviation_mode_shifts_in_the_table(asar_delft):
+    """Round trip (wiring): which corrections deviation mode applies, and their size."""
     products, _, table, _ = asar_delft
     tropo, tide = _rows(table, "troposphere"), _rows(table, "solid_earth_tide")
     full = tropo["correction_mode"] == "full"

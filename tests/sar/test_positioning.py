@@ -1,4 +1,10 @@
-"""The correction chain: each step moves scatterers by its documented amount."""
+"""The correction chain against references pcassoc did not compute.
+
+Expected values come from the closed-form circular orbit of ``reference_geometry`` (zero
+Doppler, line of sight, footprint speed), pyproj, pysolid, and published rules written out
+here: SNAP's ENVISAT/ERS bistatic convention, the Marinkovic & Larsen LO-drift polynomial
+and MintPy's sign for it, the paper's bistatic figures and its Table I.
+"""
 
 from __future__ import annotations
 
@@ -8,50 +14,67 @@ import logging
 import numpy as np
 import pytest
 
+from conftest import shared_file
 from pcassoc.errors import InputError
-from pcassoc.geodesy.ecef import ecef_to_geodetic
-from pcassoc.sar.corrections import (
-    lo_drift_scale,
-    mean_solid_earth_tide_enu_m,
-    same_pass_epochs,
-    tide_radar_shift_m,
-)
-from pcassoc.sar.covariance import jacobian_from_geometry, look_angles
+from pcassoc.sar.corrections import same_pass_epochs
+from pcassoc.sar.covariance import jacobian_from_geometry
 from pcassoc.sar.positioning import Corrections, ground_speed_m_s, radar_to_ecef
 from pcassoc.sar.products import read_sentinel1
-from pcassoc.sar.product import SarProduct
 from pcassoc.sar.sensors import sensor_profile
-from conftest import shared_file
-from test_geocoding import _circular_orbit
+from reference_geometry import (
+    SPEED_OF_LIGHT_M_S,
+    CircularOrbit,
+    annotated_range_m,
+    asar_like_product,
+    at_epoch,
+    enu_rows,
+    geodetic,
+    pysolid_tide_enu_m,
+)
 
 NONE = Corrections(lo_drift=False, bistatic=False, troposphere=False, ionosphere=False,
                    solid_earth_tide=False, calibration=False)
 S1_ANNOTATION = "sar/s1_sarsen/s1a-iw1-slc-vv-20220104t170558-20220104t170623-041314-04e951-004.xml"
+ORBIT = CircularOrbit()
+# ENVISAT flies ≈ 782 km up: its footprint speed, ≈ 6.6 km/s, is the paper's v_fp
+ENVISAT_ORBIT = CircularOrbit(altitude_m=782e3)
 
 
-def _asar_like():
-    # the paper's master epoch, inside ENVISAT's mission (the LO-drift model's span)
-    orbit = dataclasses.replace(_circular_orbit(n=40),
-                                reference_time=np.datetime64("2007-02-21T21:20:00", "ns"))
-    return SarProduct(
-        sensor="ENVISAT-ASAR", orbit=orbit,
-        first_line_time=orbit.datetimes(60.0),
-        line_interval_s=6.05e-4, near_range_time_s=2 * 830e3 / 299_792_458.0,
-        range_sampling_rate_hz=19.20768e6, wavelength_m=0.056236, source="synthetic",
-    )
+def _annotated_time_s(product, line):
+    """Annotated azimuth time of lines, seconds in the orbit's time: t0 + line · Δt."""
+    t0 = (product.first_line_time - product.orbit.reference_time) / np.timedelta64(1, "s")
+    return t0 + np.asarray(line) * product.line_interval_s
+
+
+def _marinkovic_larsen_ppm(epoch):
+    """ASAR LO drift δ (ppm), Marinkovic & Larsen 2015: 0.7037 + 0.3266 Δy − 0.01481 Δy²
+    + 0.00348 Δy³, Δy in years of 365.25 days since 2008-01-01."""
+    dy = (np.datetime64(epoch, "s") - np.datetime64("2008-01-01T00:00:00", "s")) / (
+        np.timedelta64(86400, "s") * 365.25)
+    return 0.7037 + 0.3266 * dy - 0.01481 * dy**2 + 0.00348 * dy**3
+
+
+def _enu(vectors, xyz):
+    """(N, 3) ECEF vectors in the local east, north, up frame of each point."""
+    lon, lat, _ = geodetic(xyz)
+    return np.einsum("nij,nj->ni", enu_rows(lon, lat), vectors)
 
 
 def test_no_correction_is_plain_geocoding():
-    product = _asar_like()
+    """With every correction off the point lies where the annotation puts it: its
+    closed-form zero-Doppler time and range are the annotated ones."""
+    product = asar_like_product()
     line, pixel = np.array([100.0, 2000.0]), np.array([50.0, 3000.0])
     plain = radar_to_ecef(product, line, pixel, np.zeros(2), 0.0, NONE)
-    expected = product.rdr2geo(product.line_to_time(line), product.pixel_to_range(pixel), 0.0)
-    np.testing.assert_allclose(plain.xyz_ecef, expected, atol=1e-3)
+    t, r = ORBIT.zero_doppler(plain.xyz_ecef)
+    np.testing.assert_allclose(t, _annotated_time_s(product, line), rtol=0, atol=1e-8)
+    np.testing.assert_allclose(r, annotated_range_m(product, pixel), rtol=0, atol=1e-4)
+    np.testing.assert_allclose(geodetic(plain.xyz_ecef)[2], 0.0, atol=1e-4)
     assert plain.range_shift_m == {} and plain.azimuth_shift_m == {}
 
 
 def test_each_correction_moves_by_its_amount():
-    product = _asar_like()
+    product = asar_like_product()
     line, pixel = np.array([1000.0]), np.array([2500.0])
     base = radar_to_ecef(product, line, pixel, np.zeros(1), 0.0, NONE)
     full = radar_to_ecef(product, line, pixel, np.zeros(1), 0.0, Corrections())
@@ -70,7 +93,7 @@ def test_each_correction_moves_by_its_amount():
 
 
 def test_full_mode_applies_the_path_delay():
-    product = _asar_like()
+    product = asar_like_product()
     profile = sensor_profile("SENTINEL-1")
     result = radar_to_ecef(product, np.array([10.0]), np.array([10.0]), np.zeros(1), 0.0,
                            Corrections(solid_earth_tide=False), profile)
@@ -80,28 +103,126 @@ def test_full_mode_applies_the_path_delay():
 
 
 def test_bad_rows_are_named():
-    product = _asar_like()
+    product = asar_like_product()
     with pytest.raises(InputError, match="row 1"):
         radar_to_ecef(product, np.array([1.0, np.nan]), np.array([1.0, 2.0]), np.zeros(2), 0.0)
 
 
-def test_lo_drift_scales_the_line_interval_too():
-    product = _asar_like()
-    line, pixel = np.array([1000.0]), np.array([2500.0])
+@pytest.mark.parametrize("sensor", ["ENVISAT-ASAR", "ERS-2"])
+def test_bistatic_follows_snaps_envisat_and_ers_convention(sensor):
+    """SNAP's range-Doppler geocoding (ENVISAT and ERS, every mission but Sentinel-1,
+    TerraSAR-X, COSMO-SkyMed and RADARSAT-2) puts a point of zero-Doppler time t_zd on the
+    line of time t_zd + r / c: zero-Doppler time = annotated time − r / c."""
+    product = asar_like_product(sensor=sensor)
+    line, pixel = np.array([500.0, 1500.0, 2500.0]), np.array([0.0, 2900.0, 5760.0])
+    only = dataclasses.replace(NONE, bistatic=True)
+    got = radar_to_ecef(product, line, pixel, np.zeros(3), 0.0, only)
+    r = annotated_range_m(product, pixel)
+    expected_s = _annotated_time_s(product, line) - r / SPEED_OF_LIGHT_M_S
+    np.testing.assert_allclose(got.azimuth_time_s, expected_s, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(got.slant_range_m, r, rtol=0, atol=1e-6)
+    # the geocoded point agrees: its closed-form zero-Doppler time is the corrected one
+    np.testing.assert_allclose(ORBIT.zero_doppler(got.xyz_ecef)[0], expected_s, atol=1e-8)
+    # and the shift reported in metres is r / c times the footprint speed, backwards
+    speed = ORBIT.footprint_speed(got.xyz_ecef)
+    np.testing.assert_allclose(got.azimuth_shift_m["bistatic"],
+                               -r / SPEED_OF_LIGHT_M_S * speed, rtol=1e-5)
+
+
+def test_bistatic_shift_is_the_papers_18_to_19_m():
+    """ASAR IS2, r ≈ 830–875 km, v_fp ≈ 6.6 km/s: ≈ 18.4–19.3 m along track (the paper:
+    ≈ 18.5 m near range, ≈ 19.5 m far range), against the flight direction."""
+    product = asar_like_product(ENVISAT_ORBIT)
+    pixel = np.array([0.0, 45e3 / (SPEED_OF_LIGHT_M_S / 2 / product.range_sampling_rate_hz)])
+    line = np.array([1000.0, 1000.0])
+    plain = radar_to_ecef(product, line, pixel, np.zeros(2), 0.0, NONE)
+    moved = radar_to_ecef(product, line, pixel, np.zeros(2), 0.0,
+                          dataclasses.replace(NONE, bistatic=True))
+    np.testing.assert_allclose(plain.slant_range_m, [830e3, 875e3], atol=1.0)
+    shift = moved.azimuth_shift_m["bistatic"]
+    assert -18.7 < shift[0] < -18.3 and -19.6 < shift[1] < -19.2
+    # the point itself moves by that much, backwards along the orbit velocity
+    _, velocity = ENVISAT_ORBIT.state(ENVISAT_ORBIT.zero_doppler(plain.xyz_ecef)[0])
+    step = moved.xyz_ecef - plain.xyz_ecef
+    along = np.sum(step * velocity, axis=1) / np.linalg.norm(velocity, axis=1)
+    np.testing.assert_allclose(along, shift, rtol=2e-3)
+
+
+@pytest.mark.parametrize("epoch", ["2003-11-19T21:20:00", "2007-02-21T21:20:00",
+                                   "2010-06-30T21:20:00"])
+def test_lo_drift_is_the_marinkovic_larsen_polynomial(epoch):
+    """Every instrument timing scaled by 1 + δ: range by r δ, the line interval too."""
+    product = at_epoch(asar_like_product(), epoch)
+    line, pixel = np.array([1000.0, 3000.0]), np.array([2500.0, 100.0])
     only = dataclasses.replace(NONE, lo_drift=True)
-    got = radar_to_ecef(product, line, pixel, np.zeros(1), 0.0, only)
-    delta = float(lo_drift_scale(product.first_line_time)) - 1.0
-    # line Δt δ seconds of azimuth time, in along-track metres (≈ 7 km/s here)
-    expected_s = 1000.0 * product.line_interval_s * delta
-    assert 6000.0 < got.azimuth_shift_m["lo_drift"][0] / expected_s < 8000.0
-    assert got.range_shift_m["lo_drift"][0] == pytest.approx(
-        product.pixel_to_range(pixel)[0] * delta, rel=1e-9)
+    got = radar_to_ecef(product, line, pixel, np.zeros(2), 0.0, only)
+    delta = _marinkovic_larsen_ppm(product.first_line_time) * 1e-6  # line 0, 60 s in
+    r = annotated_range_m(product, pixel)
+    np.testing.assert_allclose(got.slant_range_m, r * (1 + delta), rtol=0, atol=1e-6)
+    np.testing.assert_allclose(got.range_shift_m["lo_drift"], r * delta, rtol=1e-9)
+    t0 = _annotated_time_s(product, 0.0)
+    np.testing.assert_allclose(got.azimuth_time_s,
+                               t0 + line * product.line_interval_s * (1 + delta),
+                               rtol=0, atol=1e-10)
+    speed = ORBIT.footprint_speed(got.xyz_ecef)
+    np.testing.assert_allclose(got.azimuth_shift_m["lo_drift"],
+                               line * product.line_interval_s * delta * speed, rtol=1e-5)
+
+
+def test_lo_drift_sign_agrees_with_mintpy():
+    """MintPy's ``correct_local_oscilator_drift`` (after Marinkovic & Larsen 2013) removes
+    from a time series (positive: towards the satellite) a ramp of +3.87e-7 · Δr per year,
+    Δr the range distance from the reference pixel: a fixed target's annotated range
+    shortens with time, the more the farther it is.  Plant two fixed targets 45 km apart
+    that way over 2006-02 → 2007-02 and correct them: their range difference stays put to
+    within the two models' rates (the cubic's slope here is 0.396 ppm/yr, 2 % above
+    MintPy's); the opposite sign would double the 1.7 cm drift instead."""
+    mintpy_per_year = 3.87e-7
+    near, far = np.array([0.0]), np.array([45e3 / (SPEED_OF_LIGHT_M_S / 2 / 19.20768e6)])
+    only = dataclasses.replace(NONE, lo_drift=True)
+    ranges = []
+    for epoch, years in (("2006-02-21T21:20:00", 0.0), ("2007-02-21T21:20:00", 1.0)):
+        product = at_epoch(asar_like_product(), epoch)
+        spacing_m = SPEED_OF_LIGHT_M_S / 2 / product.range_sampling_rate_hz
+        separation = annotated_range_m(product, far) - annotated_range_m(product, near)
+        apparent_m = mintpy_per_year * separation * years  # towards the satellite
+        pixel = np.concatenate([near, far - apparent_m / spacing_m])
+        got = radar_to_ecef(product, np.array([1000.0, 1000.0]), pixel, np.zeros(2), 0.0, only)
+        ranges.append(got.slant_range_m[1] - got.slant_range_m[0])
+    drift = mintpy_per_year * 45e3
+    assert abs(ranges[1] - ranges[0]) < 0.1 * drift
+
+
+def _line_of_sight_enu(positions):
+    """(N, 3) ENU unit vectors of range (sensor to target) and azimuth (orbit velocity)
+    at the positions, from the closed-form orbit."""
+    t, _ = ORBIT.zero_doppler(positions.xyz_ecef)
+    los, along, _ = ORBIT.directions(positions.xyz_ecef, t)
+    return _enu(los, positions.xyz_ecef), _enu(along, positions.xyz_ecef)
+
+
+def test_tide_in_full_mode_is_pysolids_displacement_on_the_line_of_sight():
+    """The tide moves the target by d (ENU, pysolid); the measured range is longer by
+    d · r̂ and the azimuth later by d · â, which the chain removes."""
+    product = asar_like_product()
+    line, pixel = np.array([1000.0, 2000.0]), np.array([2500.0, 100.0])
+    tide_only = dataclasses.replace(NONE, solid_earth_tide=True)
+    full = radar_to_ecef(product, line, pixel, np.zeros(2), 0.0, tide_only,
+                         sensor_profile("SENTINEL-1"))
+    lon, lat, _ = geodetic(full.xyz_ecef)
+    d = pysolid_tide_enu_m(lon, lat, "2007-02-21T21:21:00")  # the first line, 60 s in
+    los, along = _line_of_sight_enu(full)
+    np.testing.assert_allclose(full.range_shift_m["solid_earth_tide"],
+                               -np.sum(d * los, axis=1), rtol=0, atol=2e-5)
+    np.testing.assert_allclose(full.azimuth_shift_m["solid_earth_tide"],
+                               -np.sum(d * along, axis=1), rtol=0, atol=2e-5)
+    assert np.abs(d).max() > 0.05  # decimetres of tide: the check has something to see
 
 
 def test_deviation_mode_removes_only_the_tide_deviation():
-    """ASAR after 2003-12-12: tide(epoch) − mean tide.  A stack of one epoch leaves nothing;
-    in full mode (Sentinel-1 profile) the whole tide is removed."""
-    product = _asar_like()
+    """ASAR after 2003-12-12: tide(epoch) − mean tide over the stack, both from pysolid.
+    A stack of the epoch alone leaves nothing."""
+    product = asar_like_product()
     line, pixel = np.array([1000.0, 2000.0]), np.array([2500.0, 100.0])
     tide_only = dataclasses.replace(NONE, solid_earth_tide=True)
     epoch = product.first_line_time
@@ -109,23 +230,65 @@ def test_deviation_mode_removes_only_the_tide_deviation():
                           dataclasses.replace(tide_only, tide_mean_epochs=(epoch,)))
     np.testing.assert_allclose(alone.range_shift_m["solid_earth_tide"], 0.0, atol=1e-12)
     np.testing.assert_allclose(alone.azimuth_shift_m["solid_earth_tide"], 0.0, atol=1e-12)
-    # default: the mean over the synthetic same-pass stack
-    default = radar_to_ecef(product, line, pixel, np.zeros(2), 0.0, tide_only)
-    full = radar_to_ecef(product, line, pixel, np.zeros(2), 0.0, tide_only,
-                         sensor_profile("SENTINEL-1"))
-    lon, lat, _ = ecef_to_geodetic(default.xyz_ecef)
-    mean = mean_solid_earth_tide_enu_m(lon, lat, same_pass_epochs(epoch))
-    jac = jacobian_from_geometry(product.orbit, default.azimuth_time_s, default.xyz_ecef)
-    expected = tide_radar_shift_m(mean, jac)
-    # deviation − full = + the mean tide's projection (the shift is minus the displacement)
-    np.testing.assert_allclose(
-        default.range_shift_m["solid_earth_tide"] - full.range_shift_m["solid_earth_tide"],
-        expected[:, 0], atol=2e-4)
-    assert np.abs(expected[:, 0]).max() > 0.01  # centimetres: the mean tide matters
+    stack = [f"2007-{month:02d}-{day:02d}T21:21:00" for month in (1, 2, 3, 4)
+             for day in (3, 14, 25)]
+    got = radar_to_ecef(product, line, pixel, np.zeros(2), 0.0,
+                        dataclasses.replace(tide_only, tide_mean_epochs=tuple(
+                            np.datetime64(s, "ns") for s in stack)))
+    lon, lat, _ = geodetic(got.xyz_ecef)
+    mean = np.mean([pysolid_tide_enu_m(lon, lat, s) for s in stack], axis=0)
+    deviation = pysolid_tide_enu_m(lon, lat, "2007-02-21T21:21:00") - mean
+    los, along = _line_of_sight_enu(got)
+    np.testing.assert_allclose(got.range_shift_m["solid_earth_tide"],
+                               -np.sum(deviation * los, axis=1), rtol=0, atol=2e-5)
+    np.testing.assert_allclose(got.azimuth_shift_m["solid_earth_tide"],
+                               -np.sum(deviation * along, axis=1), rtol=0, atol=2e-5)
+    assert np.abs(np.sum(mean * los, axis=1)).max() > 0.01  # the mean matters: centimetres
+
+
+def test_deviation_mode_default_stack_wiring():
+    """Wiring: without ``tide_mean_epochs`` the mean is taken over ``same_pass_epochs``."""
+    product = asar_like_product()
+    line, pixel = np.array([1000.0]), np.array([2500.0])
+    tide_only = dataclasses.replace(NONE, solid_earth_tide=True)
+    default = radar_to_ecef(product, line, pixel, np.zeros(1), 0.0, tide_only)
+    given = radar_to_ecef(product, line, pixel, np.zeros(1), 0.0, dataclasses.replace(
+        tide_only, tide_mean_epochs=tuple(same_pass_epochs(product.first_line_time))))
+    np.testing.assert_array_equal(default.range_shift_m["solid_earth_tide"],
+                                  given.range_shift_m["solid_earth_tide"])
+
+
+def test_jacobian_is_table_one_of_the_paper():
+    """Table I (method.md §3), right-looking, with heading and incidence measured on the
+    closed-form geometry: ∂(e, n, h)/∂r = (cos α sin θ, −sin α sin θ, −cos θ),
+    ∂/∂a = (sin α, cos α, 0), ∂/∂c = (cos α cos θ, −sin α cos θ, sin θ).  Its signs are
+    the paper's look direction; the columns are also checked against the geometry
+    itself (range away from the sensor, azimuth along the velocity, cross range up).
+    Table I takes the velocity as horizontal: it holds to the velocity's vertical
+    component τ at the target."""
+    product = asar_like_product()
+    line, pixel = np.array([0.0, 10000.0, 20000.0]), np.array([0.0, 2900.0, 5760.0])
+    positions = radar_to_ecef(product, line, pixel, np.zeros(3), 30.0, NONE)
+    xyz, t = positions.xyz_ecef, positions.azimuth_time_s
+    got = jacobian_from_geometry(product.orbit, t, xyz)
+    los, along, up = ORBIT.directions(xyz, ORBIT.zero_doppler(xyz)[0])
+    cross = np.cross(los, along)
+    cross *= np.sign(np.sum(cross * up, axis=1))[:, None]
+    geometry = np.stack([_enu(los, xyz), _enu(along, xyz), _enu(cross, xyz)], axis=-1)
+    np.testing.assert_allclose(got, geometry, atol=1e-8)
+    v = _enu(along, xyz)
+    alpha = np.arctan2(v[:, 0], v[:, 1])  # heading, clockwise from north
+    theta = np.arccos(np.sum(-los * up, axis=1))  # incidence
+    ca, sa, ct, st = np.cos(alpha), np.sin(alpha), np.cos(theta), np.sin(theta)
+    table = np.stack([np.stack([ca * st, -sa * st, -ct], axis=-1),
+                      np.stack([sa, ca, 0 * ca], axis=-1),
+                      np.stack([ca * ct, -sa * ct, st], axis=-1)], axis=-1)
+    tau = np.abs(v[:, 2])
+    np.testing.assert_array_less(np.abs(got - table).max(axis=(1, 2)), tau + 1e-6)
 
 
 def test_measured_delay_deviation_is_removed_in_deviation_mode():
-    product = _asar_like()
+    product = asar_like_product()
     line, pixel = np.array([1000.0]), np.array([2500.0])
     date = str(product.first_line_time.astype("datetime64[D]"))
     tropo = dataclasses.replace(NONE, troposphere=True)
@@ -134,9 +297,11 @@ def test_measured_delay_deviation_is_removed_in_deviation_mode():
     for deviation in (0.03, {date: 0.03, "2001-01-01": 1.0}):
         got = radar_to_ecef(product, line, pixel, np.zeros(1), 0.0,
                             dataclasses.replace(tropo, zenith_delay_deviation_m=deviation))
-        _, incidence = look_angles(product.orbit, got.azimuth_time_s, got.xyz_ecef)
+        # the incidence from the closed-form geometry: 1 / cos θ maps zenith to slant
+        los, _, up = ORBIT.directions(got.xyz_ecef, ORBIT.zero_doppler(got.xyz_ecef)[0])
+        cos_incidence = np.sum(-los * up, axis=1)
         assert got.range_shift_m["troposphere"][0] == pytest.approx(
-            -0.03 / np.cos(np.radians(incidence[0])), rel=1e-6)
+            -0.03 / cos_incidence[0], rel=1e-6)
         assert got.slant_range_m[0] == pytest.approx(
             plain.slant_range_m[0] + got.range_shift_m["troposphere"][0], abs=1e-9)
     other_day = dataclasses.replace(tropo, zenith_delay_deviation_m={"2001-01-01": 1.0})

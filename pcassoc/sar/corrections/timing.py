@@ -34,8 +34,12 @@ transmission would give +r / c.  What was found: the Sentinel-1 rule (s1reader's
 transmission rank · PRI before the echo window, so it says nothing about PF-ASAR's
 convention; the ESA/RSL "Guide to ASAR Geocoding" (Small & Schubert 2008, RSL-ASAR-GC-AD),
 the natural reference, was reachable only by its title pages; the paper gives the
-magnitude (18.5 m near, 19.5 m far range), not the sign.  So the sign is kept, unverified.
-The decisive test is on real corner reflectors: with the wrong sign, ``pcassoc calibrate``
+magnitude (18.5 m near, 19.5 m far range), not the sign.  An independent implementation
+does give it: ESA SNAP's range-Doppler geocoding (``RangeDopplerGeocodingOp``; every mission
+but Sentinel-1, TerraSAR-X, COSMO-SkyMed and RADARSAT-2, so ENVISAT and ERS) finds a point's
+zero-Doppler time t_zd and reads it from the image line of time t_zd + r / c: this module's
+t_zd = t_annotated − r / c (tests/sar/test_positioning.py checks the chain against it).
+Real corner reflectors would confirm it at once: with the wrong sign, ``pcassoc calibrate``
 returns an azimuth offset of ≈ ±37 m (twice the shift) instead of the paper's 1.58 m, and
 the azimuth residuals trend by ≈ 2 · Δr / c · v_fp (≈ 2 m over a 45 km swath) with range;
 the simulated experiment cannot decide it (it uses this same model).
