@@ -34,7 +34,6 @@ from pcassoc.export.links import (
     write_links_geojson,
     write_links_ply,
 )
-from pcassoc.geodesy.crs import transformer
 from pcassoc.types import Links, Scatterers, matrix_from_cov6
 
 # (crs, origin x, origin y, heights expected in the GeoJSON)
@@ -306,12 +305,15 @@ def test_geojson_is_rfc7946(tmp_path, case):
 
 
 def test_geojson_positions_match_pyproj(tmp_path, case):
+    """Expected positions from pyproj itself (``Transformer.from_crs``, ``always_xy``), not
+    through pcassoc's transformer cache.  (For RD New + NAP, PROJ finds the NSGI grids
+    that importing pcassoc put on its search path.)"""
     links, heights = case
     collection = strict_json(write_links_geojson(links, tmp_path / "l.geojson").read_text())
     target = "EPSG:4979" if heights else "EPSG:4326"
     source = links.crs if heights else (
         links.crs.sub_crs_list[0] if links.crs.is_compound else links.crs)
-    t = transformer(source, pyproj.CRS(target))
+    t = pyproj.Transformer.from_crs(source, target, always_xy=True)
     for row, feature in enumerate(collection["features"]):
         properties = feature["properties"]
         ps = t.transform(*links.scatterers.xyz[row])
@@ -325,6 +327,17 @@ def test_geojson_positions_match_pyproj(tmp_path, case):
             assert properties["ps_h"] == pytest.approx(ps[2], abs=1e-4)
         else:
             assert properties["ps_h"] is None
+
+
+def test_geojson_position_of_the_rd_origin_is_the_published_one(tmp_path):
+    """The RD origin (x 155 000 m, y 463 000 m, Amersfoort) is at 52.15517440° N,
+    5.38720621° E in ETRS89 / WGS84: the reference point of the published approximation
+    formulas for RD ↔ WGS84 (Schreutelkamp & Strang van Hees, good to about a metre)."""
+    links = make_links("EPSG:7415", 155000.0, 463000.0)  # scatterer 0 at the origin
+    collection = strict_json(write_links_geojson(links, tmp_path / "l.geojson").read_text())
+    properties = collection["features"][0]["properties"]
+    assert properties["ps_lon"] == pytest.approx(5.38720621, abs=1e-5)
+    assert properties["ps_lat"] == pytest.approx(52.15517440, abs=1e-5)
 
 
 def test_geojson_properties(tmp_path, rd_links):
