@@ -55,13 +55,28 @@ def links_summary(links: Links, ambiguous_margin: float) -> str:
     return "\n".join(lines)
 
 
-def truth_summary(shares: dict[str, tuple[float, float]], n: int) -> str:
-    """One line per method: share of ``n`` scatterers linked to the right object and to
-    the right facet."""
-    lines = [f"against the planted truth ({n} scatterers):"]
-    for method, (right_object, right_facet) in shares.items():
-        lines.append(f"  {method:<13} right object {100 * right_object:5.1f} %, right facet "
-                     f"{100 * right_facet:5.1f} %")
+def truth_summary(tables: dict[str, dict[str, tuple[float, float]]], n: int) -> str:
+    """Lines scoring ``n`` scatterers against the planted truth.
+
+    ``tables`` maps a label (``""`` for a single unlabelled table, e.g. ``"with
+    visibility"``) to ``{method: (share right object, share right facet)}``; within a
+    table every method was linked on the same candidates.  The best share of each measure
+    in each table is marked ``*`` (ties all marked), so a baseline that wins shows it.
+    """
+    lines = [f"against the planted truth ({n} scatterers; every method on the same "
+             "candidates, * the best of each column):"]
+    for label, shares in tables.items():
+        indent = "  "
+        if label:
+            lines.append(f"  {label}:")
+            indent = "    "
+        best = [max((s[k] for s in shares.values() if np.isfinite(s[k])), default=np.nan)
+                for k in (0, 1)]
+        for method, values in shares.items():
+            marks = ["*" if len(shares) > 1 and np.isfinite(v) and np.isclose(v, b)
+                     else " " for v, b in zip(values, best)]
+            lines.append(f"{indent}{method:<13} right object {100 * values[0]:5.1f} %"
+                         f"{marks[0]} right facet {100 * values[1]:5.1f} %{marks[1]}")
     return "\n".join(lines)
 
 

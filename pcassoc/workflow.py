@@ -179,17 +179,54 @@ def _true_objects(truth: Truth, scene: TruthScene, links: Links
     return scene.object_of_facet(values), values
 
 
-def truth_report(truth: Truth, by_method: dict[str, Links]) -> str:
+def truth_report(truth: Truth, by_method: dict[str, Links],
+                 without_visibility: dict[str, Links] | None = None) -> str:
     """Share of scatterers linked to their true object (and facet) per method's links
-    (all of the same scatterers)."""
+    (all of the same scatterers, each method on the same candidates).
+
+    ``without_visibility``: the same methods linked to every candidate, when
+    ``by_method`` were linked under the visibility tests; both are reported, labelled.
+    """
     scene = load_truth_scene(truth.scene)
     true_object, true_facet = _true_objects(truth, scene, next(iter(by_method.values())))
-    shares = {}
-    for method, links in by_method.items():
-        score = score_links(links, true_object, scene, true_facet)
-        shares[method] = (score.share_right, score.share_right_facet
-                          if true_facet is not None else float("nan"))
-    return truth_summary(shares, len(next(iter(by_method.values()))))
+
+    def shares(links_by_method: dict[str, Links]) -> dict[str, tuple[float, float]]:
+        out = {}
+        for method, links in links_by_method.items():
+            score = score_links(links, true_object, scene, true_facet)
+            out[method] = (score.share_right, score.share_right_facet
+                           if true_facet is not None else float("nan"))
+        return out
+
+    tables = {"with visibility" if without_visibility else "": shares(by_method)}
+    if without_visibility:
+        tables["without visibility"] = shares(without_visibility)
+    return truth_summary(tables, len(next(iter(by_method.values()))))
+
+
+def _scored_methods(scatterers: Scatterers, candidates: Candidates, facets: Facets | None,
+                    points: Points | None, options: AssociationOptions, links: Links,
+                    seen) -> str:
+    """The truth report of the run's method (``links``) and of ``options.compare``, every
+    method on the same candidates: under the same visibility tests (``seen``, the run's
+    :class:`~pcassoc.association.visible_link.VisibleLinks`) when the run has them, and
+    then also all of them without."""
+    methods = (options.method, *options.compare)
+
+    def plain(method: str) -> Links:
+        return link(scatterers, candidates, method=method,
+                    gate_probability=options.gate_probability)
+
+    if seen is None:
+        return truth_report(options.truth, {m: links if m == options.method else plain(m)
+                                            for m in methods})
+    from .association.visible_link import link_visible
+
+    visible = {m: links if m == options.method else link_visible(
+        scatterers, candidates, facets, points, method=m,
+        gate_probability=options.gate_probability, tracks=seen.tracks).links
+        for m in methods}
+    return truth_report(options.truth, visible, {m: plain(m) for m in methods})
 
 
 def read_city_model(model: CityModel) -> ModelTargets:
@@ -431,10 +468,8 @@ def _associate_downsampled(points: Points | None, scatterers: Scatterers,
                     "coordinates in %s (--ps-crs)?", scatterers.source,
                     options.ps_crs or candidates.crs.name)
     if options.truth is not None:
-        by_method = {method: links if method == options.method else link(
-            scatterers, candidates, method=method, gate_probability=options.gate_probability)
-            for method in (options.method, *options.compare)}
-        report.append(truth_report(options.truth, by_method))
+        report.append(_scored_methods(scatterers, candidates, facets, points, options, links,
+                                      seen))
     outputs = write_links(links, out_dir, ellipsoid_sigma=options.ellipsoid_sigma,
                           ellipsoids=options.ellipsoids)
     if model is not None:

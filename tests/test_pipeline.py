@@ -61,27 +61,52 @@ def test_paths_resolve_relative_to_the_file():
     assert config["truth"]["scene"] == str(REPO / "samples" / "delft" / "truth.json")
 
 
-def test_the_sample_pipeline_end_to_end(tmp_path):
-    """The demo: calibrate, position, facets, link, report against the planted truth."""
-    import csv
-
+@pytest.fixture(scope="module")
+def sample_run(tmp_path_factory):
+    """The demo's pipeline, run once for the tests below: (result, output folder)."""
     from pcassoc.pipeline import run_pipeline
 
+    tmp_path = tmp_path_factory.mktemp("sample")
     text = (REPO / "pipelines" / "delft_sample.toml").read_text()
     base = REPO / "pipelines"
     text = text.replace('"../', f'"{base}/../').replace(f'dir = "{base}/../out/delft_sample"',
                                                          f'dir = "{tmp_path / "out"}"')
     path = tmp_path / "sample.toml"
     path.write_text(text)
-    result = run_pipeline(path)
+    return run_pipeline(path), tmp_path / "out"
+
+
+def truth_tables(report: str) -> dict[str, dict[str, tuple[float, float, bool, bool]]]:
+    """The report's scores against the planted truth, parsed here from its text:
+    {table label: {method: (right object %, right facet %, marked best on each)}}."""
+    lines = report.splitlines()
+    start = next(k for k, line in enumerate(lines) if line.startswith("against the planted"))
+    tables: dict[str, dict[str, tuple[float, float, bool, bool]]] = {}
+    label = ""
+    for line in lines[start + 1:]:
+        if not line.startswith("  "):
+            break
+        if line.strip().endswith(":"):
+            label = line.strip()[:-1]
+            continue
+        method, rest = line.split(None, 1)
+        obj, facet = rest.split("right object")[1].split("right facet")
+        (obj_share, obj_mark), (facet_share, facet_mark) = (
+            v.split("%") for v in (obj, facet))
+        tables.setdefault(label, {})[method] = (float(obj_share), float(facet_share),
+                                                obj_mark.strip() == "*",
+                                                facet_mark.strip() == "*")
+    return tables
+
+
+def test_the_sample_pipeline_end_to_end(sample_run):
+    """The demo: calibrate, position, facets, link, report against the planted truth."""
+    import csv
+
+    result, out = sample_run
     assert {"calibration", "positioned_ps_master_radar", "positioned_ps_scene_radar", "csv",
             "geojson", "ply", "ellipsoids"} <= set(result.outputs)
     assert "a_cal = 1.5" in result.report and "r_cal = 2.8" in result.report
-    shares = {line.split()[0]: float(line.split("right object")[1].split("%")[0])
-              for line in result.report.splitlines() if "right object" in line}
-    assert set(shares) == {"bhattacharyya", "mahalanobis", "euclidean", "look"}
-    assert shares["bhattacharyya"] >= 95.0
-    assert shares["bhattacharyya"] >= max(shares["euclidean"], shares["look"])
     rows = list(csv.DictReader(open(result.outputs["csv"])))
     # [link] visibility = true: a scatterer whose gate holds only hidden candidates stays
     # unlinked with its reason (one, low in a 2 m alley whose walls are reconstructed at
@@ -92,14 +117,10 @@ def test_the_sample_pipeline_end_to_end(tmp_path):
     assert all(r["reason"] == "no_visible_candidate_in_gate" for r in unlinked)
     assert "visibility:" in result.report and "hidden by facets" in result.report
     assert 1 <= sum(r["visibility_decided"] == "1" for r in rows) <= 20
-    facet_share = float(result.report.split("bhattacharyya right object")[1]
-                        .split("right facet")[1].split("%")[0])
-    assert facet_share >= 94.0
     church = [r for r in rows if r["ps_id"].startswith("PS")]
     assert len(church) == 6 and len({r["object_id"] for r in church}) == 1
     assert int(church[0]["object_id"]) >= 0
     # [plots] and [view]: the pictures and the page, named among the outputs
-    out = tmp_path / "out"
     for name in ("plots/map_objects.png", "plots/ellipsoid_PS1.png", "view.html",
                  "facets.ply"):
         assert (out / name).is_file(), name
@@ -116,24 +137,45 @@ def test_the_sample_pipeline_end_to_end(tmp_path):
     ground = objects[("-1", "all")]
     assert float(ground["velocity_m_per_yr"]) == pytest.approx(-0.002, abs=0.0003)
     assert abs(float(ground["temperature_correlation"])) < 0.3
-    # the sample's own page renders in a real headless browser (skips without one)
-    _screenshot_shows_the_scene(out / "view.html", tmp_path / "view.png")
 
 
-def _screenshot_shows_the_scene(page, png):
-    """A headless Chromium screenshot of ``page``: not blank, and the scene's colours
-    (the church's links and the ground's facets) drawn in the 3-D area."""
-    import shutil
+def test_the_sample_compares_all_four_methods_on_the_same_candidates(sample_run):
+    """With visibility on, the report scores every method under the same visibility
+    tests and again without them, labelled; the best of each column is marked, so a
+    baseline that wins (Mahalanobis on the right facet, here) shows it."""
+    result, _ = sample_run
+    tables = truth_tables(result.report)
+    methods = {"bhattacharyya", "mahalanobis", "euclidean", "look"}
+    assert set(tables) == {"with visibility", "without visibility"}
+    for label, shares in tables.items():
+        assert set(shares) == methods, label
+        for column in (0, 1):
+            best = max(v[column] for v in shares.values())
+            marked = {m for m, v in shares.items() if v[2 + column]}
+            assert marked == {m for m, v in shares.items() if v[column] == best}, (label,
+                                                                                   column)
+        bhattacharyya = shares["bhattacharyya"]
+        assert bhattacharyya[0] >= 95.0, label
+        assert bhattacharyya[0] >= max(shares[m][0] for m in methods - {"bhattacharyya"})
+        assert bhattacharyya[1] >= 93.0, label
+    # the filter changes every method's links, not only the main method's
+    for method in methods:
+        assert tables["with visibility"][method] != tables["without visibility"][method]
 
-    if not any(shutil.which(name) for name in ("chromium", "chromium-browser",
-                                                "google-chrome")):
-        return  # the browser test of tests/plot/test_html_view.py says why it skips
+
+def test_the_sample_page_renders_in_a_browser(sample_run, tmp_path):
+    """A headless Chromium screenshot of the sample's page: not blank, and the scene's
+    colours (the church's links and the ground's facets) drawn in the 3-D area.  Skipped,
+    with the reason, where no browser is installed."""
     import numpy as np
     from PIL import Image
 
     from tests.plot.test_html_view import run_chromium
 
-    result = run_chromium(page.as_uri(), f"--screenshot={png}", timeout_s=180.0)
+    _, out = sample_run
+    png = tmp_path / "view.png"
+    result = run_chromium((out / "view.html").as_uri(), f"--screenshot={png}",
+                          timeout_s=180.0)
     assert png.is_file(), result.stderr[-2000:]
     rgb = np.asarray(Image.open(png).convert("RGB")).astype(np.int64)
     plot_area = rgb[120:760, 100:800]

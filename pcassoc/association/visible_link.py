@@ -21,13 +21,14 @@ from .link import link_masked
 from .visibility import (
     FacetVisibility,
     Occluders,
+    Visibility,
     facet_visibility,
     line_of_sight,
     los_groups,
     visible_candidates,
 )
 
-__all__ = ["VisibleLinks", "link_visible"]
+__all__ = ["TrackVisibility", "VisibleLinks", "link_visible", "track_visibility"]
 
 log = logging.getLogger(__name__)
 
@@ -62,6 +63,8 @@ class VisibleLinks:
     #: per line-of-sight group: what the track observes of each facet (shadow, layover),
     #: when facets and a resolution cell were given
     facets: list[FacetVisibility] = ()
+    #: the tests behind these links, to link another method under the same visibility
+    tracks: TrackVisibility | None = None
 
     def summary(self) -> str:
         """A few lines for the run's report."""
@@ -95,11 +98,52 @@ def _merged(scatterers: Scatterers, parts: list[tuple[np.ndarray, Links]]) -> Li
     return Links(scatterers, first.method, first.gate_probability, **columns, crs=first.crs)
 
 
+@dataclass(frozen=True)
+class TrackVisibility:
+    """What each line of sight can see, computed once and shared by every method linked
+    under it (so that methods compared under visibility get the same candidates).
+
+    Attributes
+    ----------
+    groups : list of (rows, Visibility)
+        Per line-of-sight group: (M,) int rows of the scatterers, and the candidates
+        that group's sensor can see.
+    facets : list of FacetVisibility
+        Per group, the observable share, shadow and layover of every facet (empty when
+        no resolution cell or no facets were given).
+    """
+
+    groups: list[tuple[np.ndarray, Visibility]]
+    facets: list[FacetVisibility] = ()
+
+
+def track_visibility(scatterers: Scatterers, candidates: Candidates, facets: Facets | None,
+                     points: Points | None = None, *, incidence_deg: float | None = None,
+                     heading_deg: float | None = None,
+                     resolution_cell_m: tuple[float, float] | None = None
+                     ) -> TrackVisibility:
+    """The visibility tests of every line-of-sight group of ``scatterers`` (parameters as
+    :func:`link_visible`), without linking."""
+    los = line_of_sight(scatterers, incidence_deg, heading_deg)
+    occluders = Occluders.from_facets(facets, points)
+    groups, per_facet = [], []
+    for rows, unit in los_groups(los):
+        visibility = visible_candidates(candidates, facets, -unit, occluders)
+        groups.append((rows, visibility))
+        if resolution_cell_m is not None and facets is not None and len(facets):
+            per_facet.append(facet_visibility(facets, -unit, occluders,
+                                              range_cell_m=resolution_cell_m[0],
+                                              azimuth_cell_m=resolution_cell_m[1]))
+        log.info("visibility, track of %d scatterers: %s", len(rows), visibility.counts())
+    return TrackVisibility(groups, per_facet)
+
+
 def link_visible(scatterers: Scatterers, candidates: Candidates, facets: Facets | None,
                  points: Points | None = None, *, incidence_deg: float | None = None,
                  heading_deg: float | None = None, method: str = "bhattacharyya",
                  gate_probability: float = 0.999, progress: bool = False,
-                 resolution_cell_m: tuple[float, float] | None = None) -> VisibleLinks:
+                 resolution_cell_m: tuple[float, float] | None = None,
+                 tracks: TrackVisibility | None = None) -> VisibleLinks:
     """Link ``scatterers`` to the ``candidates`` their radar can see (see the module doc).
 
     Parameters
@@ -120,12 +164,17 @@ def link_visible(scatterers: Scatterers, candidates: Candidates, facets: Facets 
     resolution_cell_m : (range, azimuth) metres, optional
         The sensor's resolution cell: also compute each facet's shadow and layover per
         track (:func:`~pcassoc.association.visibility.facet_visibility`).
+    tracks : TrackVisibility, optional
+        The tests already run for these scatterers and candidates
+        (:func:`track_visibility`, or ``VisibleLinks.tracks`` of an earlier call): link
+        another method under the same visibility without running them again.
     """
-    los = line_of_sight(scatterers, incidence_deg, heading_deg)
-    occluders = Occluders.from_facets(facets, points)
-    parts, decided, counts, per_facet = [], np.zeros(len(scatterers), dtype=bool), [], []
-    for rows, unit in los_groups(los):
-        visibility = visible_candidates(candidates, facets, -unit, occluders)
+    if tracks is None:
+        tracks = track_visibility(scatterers, candidates, facets, points,
+                                  incidence_deg=incidence_deg, heading_deg=heading_deg,
+                                  resolution_cell_m=resolution_cell_m)
+    parts, decided, counts = [], np.zeros(len(scatterers), dtype=bool), []
+    for rows, visibility in tracks.groups:
         found = link_masked(scatterers.subset(rows), candidates, visibility.usable,
                             method=method, gate_probability=gate_probability,
                             progress=progress)
@@ -133,10 +182,5 @@ def link_visible(scatterers: Scatterers, candidates: Candidates, facets: Facets 
         decided[rows] = found.winner_changed
         counts.append({"scatterers": len(rows), **visibility.counts(),
                        "rays": visibility.rays_cast + visibility.raster_rays,
-                       "seconds": visibility.seconds, "u_to_sensor": -unit})
-        if resolution_cell_m is not None and facets is not None and len(facets):
-            per_facet.append(facet_visibility(facets, -unit, occluders,
-                                              range_cell_m=resolution_cell_m[0],
-                                              azimuth_cell_m=resolution_cell_m[1]))
-        log.info("visibility, track of %d scatterers: %s", len(rows), visibility.counts())
-    return VisibleLinks(_merged(scatterers, parts), decided, counts, per_facet)
+                       "seconds": visibility.seconds, "u_to_sensor": visibility.u_to_sensor})
+    return VisibleLinks(_merged(scatterers, parts), decided, counts, tracks.facets, tracks)

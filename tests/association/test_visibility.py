@@ -453,3 +453,31 @@ def test_real_lod2_models_hide_footprints_and_keep_roofs(name, crs):
     assert fv.in_shadow[rows].mean() > 0.6
     np.testing.assert_array_equal(fv.n_visible, np.bincount(
         candidates.facet_id[vis.usable], minlength=len(facets)))
+
+
+def test_methods_linked_under_one_visibility_see_the_same_candidates():
+    """The tests run once (``tracks``) and a second method linked under them gives what
+    a fresh run of that method gives: baselines are scored on the same candidates."""
+    from pcassoc.association import link_visible
+
+    rng = np.random.default_rng(5)
+    targets, _ = row_of_houses(rng)
+    facets = targets.facets
+    candidates = candidates_from(None, facets)
+    picked = rng.choice(len(facets.point_xyz), 200, replace=False)
+    jac = jacobian_from_angles(np.full(200, HEADING_DEG), np.full(200, INCIDENCE_DEG))
+    cov = jac @ np.diag([0.5**2, 0.3**2, 1.5**2]) @ np.swapaxes(jac, 1, 2)
+    scatterers = Scatterers(tuple(f"P{k}" for k in range(200)),
+                            facets.point_xyz[picked] + rng.normal(0, 0.5, (200, 3)), cov,
+                            look=np.broadcast_to(-U, (200, 3)).copy(), crs=RD)
+    first = link_visible(scatterers, candidates, facets)
+    for method in ("mahalanobis", "euclidean", "look"):
+        again = link_visible(scatterers, candidates, facets, method=method,
+                             tracks=first.tracks)
+        fresh = link_visible(scatterers, candidates, facets, method=method)
+        assert again.links.candidate.tolist() == fresh.links.candidate.tolist(), method
+        usable = first.tracks.groups[0][1].usable
+        linked = again.links.candidate[again.links.candidate >= 0]
+        assert usable[linked].all(), method  # no baseline link to a hidden candidate
+        plain = link(scatterers, candidates, method=method).candidate
+        assert not usable[plain[plain >= 0]].all(), method  # the filter matters here
