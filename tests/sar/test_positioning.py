@@ -323,7 +323,10 @@ def test_bad_correction_inputs_are_named(kwargs, message):
 @pytest.mark.shared_data
 def test_s1_bistatic_moves_targets_along_track_by_the_predicted_amount(caplog):
     """Real IW1 annotation; the IPF's reference (mid-IW2, not in ../shared) is stood in for
-    by IW1's own mid-swath range time, put into the metadata by hand."""
+    by IW1's own mid-swath range time, put into the metadata by hand.  The time shift is
+    checked against s1-reader's formula written out here; its conversion to metres uses
+    pcassoc's own ``ground_speed_m_s`` and the metres listed are regression values, so
+    that part is wiring."""
     alone = read_sentinel1(shared_file(S1_ANNOTATION))
     rate = alone.range_sampling_rate_hz
     tau_mid = alone.near_range_time_s + 0.5 * alone.n_pixels / rate
