@@ -16,8 +16,13 @@ it as LAZ once (cached under benchmarks/.cache/), then times in the same process
 - ``pcassoc.voxel_downsample`` at 0.25 m beside open3d's ``voxel_down_sample``, and
   ``pcassoc.extract_facets`` on the downsampled cloud (``--skip-facets`` to leave out);
 
-and prints points/s for each, with the ratios.  ``--repeat N`` keeps the best of N runs
-of each step (the machine may be shared; ratios within one run are what count).
+and prints points/s for each, with the ratios (each the first step's time over the
+second's, in this process, on the same points), and the cores each step kept busy (its
+CPU time over its wall time: 1.0 for a step on one thread, up to the core count for a
+parallel one; so a ratio of a parallel step to a serial one shows as such).
+``--repeat N`` keeps the best of N runs of each step (the machine may be shared; ratios
+within one run are what count).  The peak RSS printed last is this process's own since
+its start (VmHWM), never reset.
 
     .venv/bin/python benchmarks/bench_lidar.py                 # 1 km², ~20 M points
     .venv/bin/python benchmarks/bench_lidar.py --size-m 200    # a quick run
@@ -27,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
 import statistics
 import subprocess
 import sys
@@ -146,9 +150,6 @@ def spread(values: list[float], digits: int = 2, unit: str = "") -> str:
             f"{statistics.median(values):.{digits}f}{unit} ({len(values)} runs)")
 
 
-def _peak_rss_gib() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
-
 
 def _tile(size_m: float, density: float, seed: int) -> Path:
     cache = HERE / ".cache"
@@ -171,18 +172,21 @@ class Timer:
         self.seconds: dict[str, float] = {}
 
     def __call__(self, label: str, n_points: int, func):
-        best, result = float("inf"), None
+        best, cores, result = float("inf"), 0.0, None
         for _ in range(self.repeat):
             result = None  # free the previous result before the next run
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             result = func()
-            best = min(best, time.perf_counter() - t0)
+            wall = time.perf_counter() - t0
+            if wall < best:
+                best, cores = wall, (time.process_time() - c0) / wall
         self.seconds[label] = best
-        print(f"{label:<44} {best:8.2f} s  {n_points / best / 1e6:8.2f} M points/s",
-              flush=True)
+        print(f"{label:<44} {best:8.2f} s  {n_points / best / 1e6:8.2f} M points/s  "
+              f"{cores:4.1f} cores busy", flush=True)
         return result
 
     def ratio(self, label: str, slow: str, fast: str) -> None:
+        """``slow``'s best time over ``fast``'s, both in this process on the same points."""
         print(f"  {label:<58} {self.seconds[slow] / self.seconds[fast]:6.2f}x")
 
 
@@ -318,7 +322,7 @@ def main() -> None:
     if not args.skip_facets:
         facets = timed("extract_facets", len(down), lambda: extract_facets(down))
         print(f"{len(facets):,} facets")
-    print(f"peak RSS {_peak_rss_gib():.2f} GiB")
+    print(f"peak RSS of this process since its start {own_peak_kib() / 2**20:.2f} GiB")
 
 
 if __name__ == "__main__":

@@ -321,10 +321,6 @@ def _machine() -> str:
             f"{numba.config.NUMBA_NUM_THREADS} threads")
 
 
-def _median(values) -> float:
-    return statistics.median(values)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=float, default=None,
@@ -395,7 +391,7 @@ def main() -> None:
 
     first = runs[("link", counts[0])][0]
     print(f"tile: {path.name} over {size_m:g} m x {size_m:g} m; candidates: the points, σ = "
-          f"{args.sigma_m:g} m; in each process read_lidar {_median(r['read_s'] for r in runs[('link', counts[0])]):.1f} s, "
+          f"{args.sigma_m:g} m; in each process read_lidar {statistics.median(r['read_s'] for r in runs[('link', counts[0])]):.1f} s, "
           f"candidates_from {first['candidates_s']:.1f} s (medians)")
     print(f"scatterers: on ground/building points, Table I Q (heading {HEADING_DEG}°, "
           f"incidence {INCIDENCE_DEG}°, σ r/a/c = {'/'.join(map(str, SIGMA_RAC_M))} m) + noise "
@@ -403,7 +399,7 @@ def main() -> None:
           + (f", naive ball radius {runs[('naive', args.baseline)][0]['radius_m']:.2f} m"
              if args.baseline else ""))
     print(f"each row: one fresh process per round, {args.repeat} round(s) interleaved; "
-          f"seconds are medians, 'whole' min/median")
+          f"'whole' min/median; the step and its parts from the round of the median step")
 
     def cell(value, width: int, digits: int = 2) -> str:
         return f"{value:{width}.{digits}f}" if value else f"{'n/a':>{width}}"
@@ -418,15 +414,14 @@ def main() -> None:
     for label, key in rows:
         done = runs[key]
         whole = [r["wall_s"] for r in done]
-        step = _median(r["step_s"] for r in done)
-        stage = {k: _median(r["stages"][k] for r in done) for k in ("checks", "build_grid",
-                                                                      "search")}
+        middle = sorted(done, key=lambda r: r["step_s"])[(len(done) - 1) // 2]
+        step, stage = middle["step_s"], middle["stages"]  # the round of the median step
         pairs = done[0]["pairs"]
         peak = max(r["peak_kib"] for r in done) / 2**20
         deltas = [r["step_peak_kib"] - r["rss_before_kib"] for r in done
                   if r["step_peak_kib"] is not None]
         delta = f"{max(deltas) / 1024:6.0f} MiB" if deltas else f"{'n/a':>10}"
-        print(f"{label:<22} {key[1]:>10,} {min(whole):6.1f}/{_median(whole):6.1f} {step:7.2f} "
+        print(f"{label:<22} {key[1]:>10,} {min(whole):6.1f}/{statistics.median(whole):6.1f} {step:7.2f} "
               f"{cell(stage['checks'], 7)} {cell(stage['build_grid'], 9)} "
               f"{cell(stage['search'], 7)} {step - sum(stage.values()):6.2f} {pairs:>12,} "
               f"{pairs / step / 1e6:9.2f} {peak:5.2f} GiB {delta} "

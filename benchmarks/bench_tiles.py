@@ -1,18 +1,23 @@
-"""Benchmark of tiled runs: one Dask worker against two, and against one tile alone.
+"""Benchmark of tiled runs: 2 Dask workers against the default in-process run, and 1 worker.
 
 A synthetic city (``make_delft.urban_tile``) is cut into a grid of square LAZ tiles
 (default 4 × 2 tiles of 120 m, 10 points/m²), scatterers are planted on its ground and
 building points with Table I covariances (heading 196.2°, incidence 24.2°, σ r, a, c =
-0.5, 0.3, 1.5 m), and ``pcassoc.tiling.associate_tiles`` links them with facets:
+0.5, 0.3, 1.5 m), and ``pcassoc.tiling.associate_tiles`` links them with facets.  Each run
+is a fresh process of its own (this script with ``--child``), as a ``pcassoc link`` command
+would be; ``--repeat`` rounds are interleaved, and figures are the min and the median:
 
-- in this process (tiles one after another), on a ``LocalCluster`` of 1 worker and of 2
-  workers: wall time, speed-up of 2 workers over 1, and whether the three runs wrote
-  byte-identical ``links.csv`` / ``links.ply``;
+- in-process (tiles one after another, each tile's facet step on every core: what
+  ``pcassoc link`` does without ``--workers``), on a ``LocalCluster`` of 1 worker and of 2
+  workers (its start included): the whole process's wall time (start to exit); the
+  headline, 2 workers against the in-process run; 2 workers against 1 (Dask's scaling);
+  whether the runs wrote byte-identical ``links.csv`` / ``links.ply`` / ``links.geojson``;
 - the machine's ceiling for this speed-up: one tile's job twice on 1 worker against once
   on each of 2 workers at the same time;
-- the peak memory of one tile's job (the one reading the most points with its halo: the
-  whole run given only that tile's scatterers) against the peak of the run over all tiles in this
-  process (VmHWM reset before each; the facet step's child processes are apart).
+- memory: each run's own peak RSS (VmHWM, exact), with the peaks of its facet child
+  processes or of its Dask workers; and one tile's job alone (the run over all tiles given
+  only the scatterers of the tile that reads the most points with its halo) against the
+  run over all tiles, both in-process.
 
     .venv/bin/python benchmarks/bench_tiles.py
     .venv/bin/python benchmarks/bench_tiles.py --tile-m 250 --grid 4 2 --density 15
@@ -33,28 +38,15 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "samples"))
+sys.path.insert(0, str(HERE))
 
 import make_delft  # noqa: E402
+from bench_lidar import (  # noqa: E402  (measuring)
+    PeakMeter, report_result, run_child, spread)
+from bench_pipeline import children_peaks_kib  # noqa: E402
 
 from pcassoc.sar.covariance import jacobian_from_angles  # noqa: E402
-from pcassoc.tiling import associate_tiles  # noqa: E402
 from pcassoc.workflow import AssociationOptions  # noqa: E402
-
-
-def _peak_rss_mib() -> float:
-    with open("/proc/self/status") as status:
-        for line in status:
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024
-    return float("nan")
-
-
-def _reset_peak() -> None:
-    try:
-        with open("/proc/self/clear_refs", "w") as handle:
-            handle.write("5")
-    except OSError:
-        pass
 
 
 def make_tiles(folder: Path, tile_m: float, grid: tuple[int, int], density: float,
@@ -149,6 +141,65 @@ def _scaling_ceiling(tiles: list[Path], table: Path, tile: int) -> tuple[float, 
     return seconds[0], seconds[1]
 
 
+def _worker_peak_kib() -> int:
+    """In a Dask worker: its own VmHWM, KiB (defined here, so it is sent by value)."""
+    with open("/proc/self/status") as status:
+        return next(int(line.split()[1]) for line in status if line.startswith("VmHWM:"))
+
+
+def _child_run(args) -> None:
+    """One tiled run in this fresh process; reports its figures."""
+    import pcassoc.tiling as tiling
+
+    meter = PeakMeter()
+    clients, workers_kib = [], {}
+    if hasattr(tiling, "_client") and hasattr(tiling, "_run_jobs"):
+        # the workers' own peaks, asked of them before the cluster closes
+        make_client, run_jobs = tiling._client, tiling._run_jobs
+
+        def client(*a, **k):
+            pair = make_client(*a, **k)
+            clients.append(pair[0])
+            return pair
+
+        def jobs(*a, **k):
+            try:
+                return run_jobs(*a, **k)
+            finally:
+                for c in clients:
+                    if c is not None:
+                        workers_kib.update(c.run(_worker_peak_kib))
+
+        tiling._client, tiling._run_jobs = client, jobs
+    tiles = sorted(Path(args.tiles).glob("tile_*.laz"))
+    t0 = time.perf_counter()
+    tiling.associate_tiles(tiles, Path(args.table), Path(args.out), AssociationOptions(),
+                           workers=args.workers or None)
+    report_result({"associate_s": time.perf_counter() - t0, "peak_kib": meter.since_start_kib(),
+                   "children": children_peaks_kib(),
+                   "workers": sorted(workers_kib.values()) if workers_kib else None,
+                   "asked_workers": any(c is not None for c in clients)})
+
+
+def _memory(run: dict) -> str:
+    """A run's own peak and its helpers' (facet children or Dask workers), GiB."""
+    own = run["peak_kib"] / 2**20
+    if run["workers"]:
+        helpers = [("worker", kib) for kib in run["workers"]]
+    elif run["asked_workers"] and run["workers"] is None:
+        return f"{own:.2f} GiB, workers' peaks unknown"
+    else:
+        helpers = [(name, kib) for name, kib in run["children"] if name != "resource tracker"]
+    listed = " + ".join(f"{kib / 2**20:.2f}" for _, kib in helpers)
+    total = own + sum(kib for _, kib in helpers) / 2**20
+    return f"{own:.2f}" + (f" + {listed} = {total:.2f}" if helpers else "") + " GiB"
+
+
+def _total_gib(run: dict) -> float:
+    helpers = run["workers"] or [kib for name, kib in run["children"] if name != "resource tracker"]
+    return (run["peak_kib"] + sum(helpers)) / 2**20
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tile-m", type=float, default=120.0)
@@ -156,7 +207,19 @@ def main() -> None:
     parser.add_argument("--density", type=float, default=10.0)
     parser.add_argument("--scatterers", type=int, default=4000)
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--repeat", type=int, default=1,
+                        help="rounds of the timed runs, interleaved (for a busy machine)")
+    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--tiles", help=argparse.SUPPRESS)
+    parser.add_argument("--table", help=argparse.SUPPRESS)
+    parser.add_argument("--out", help=argparse.SUPPRESS)
+    parser.add_argument("--workers", type=int, default=0, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.child:
+        _child_run(args)
+        return
+    if args.repeat < 1:
+        parser.error(f"--repeat: expected at least 1 run, got {args.repeat}")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         t0 = time.perf_counter()
@@ -166,41 +229,58 @@ def main() -> None:
         plant_table(table, tiles, args.scatterers, args.seed)
         print(f"{len(tiles)} tiles of {args.tile_m:g} m, {n_points:,} points, "
               f"{args.scatterers:,} scatterers (made in {time.perf_counter() - t0:.1f} s); "
-              f"{os.cpu_count()} cores")
-        # one tile's job alone, in this process: the run over all tiles with only the
-        # scatterers of the tile whose job reads the most points
+              f"{os.cpu_count()} cores; each run a fresh process, {args.repeat} round(s) "
+              f"interleaved")
+        # one tile's job alone: the run over all tiles with only the scatterers of the
+        # tile whose job reads the most points
         one = _largest_tile(tiles, table)
         one_table = folder / "ps_one.csv"
         _keep_rows_of_tile(table, one_table, tiles, one)
-        # once to warm up (imports, compiled kernels, the facet step's children), then
-        # measured: the runs below start warm too
-        associate_tiles(tiles, one_table, folder / "warm", AssociationOptions())
-        _reset_peak()
-        base = _peak_rss_mib()
-        associate_tiles(tiles, one_table, folder / "one", AssociationOptions())
-        one_tile_mib = _peak_rss_mib() - base
-        runs = {}
-        for name, workers in (("in-process", None), ("1 worker", 1), ("2 workers", 2)):
-            _reset_peak()
-            base = _peak_rss_mib()
-            start = time.perf_counter()
-            result = associate_tiles(tiles, table, folder / name.replace(" ", "_"),
-                                     AssociationOptions(), workers=workers)
-            runs[name] = (time.perf_counter() - start, _peak_rss_mib() - base, result)
-        print(f"\n{'run':<12}{'seconds':>9}{'peak ΔRSS (this process)':>28}")
-        for name, (seconds, peak, _) in runs.items():
-            print(f"{name:<12}{seconds:>9.1f}{peak:>24.0f} MiB")
-        print(f"one tile's job alone ({tiles[one].name} and its halo), in process: peak ΔRSS "
-              f"{one_tile_mib:.0f} MiB; all {len(tiles)} tiles in process: "
-              f"{runs['in-process'][1]:.0f} MiB ({runs['in-process'][1] / max(one_tile_mib, 1):.2f}x)")
-        print(f"2 workers vs 1 worker: {runs['1 worker'][0] / runs['2 workers'][0]:.2f}x faster")
+
+        def run(name: str, workers: int, ps: Path = table) -> dict:
+            out = folder / f"out_{name.replace(' ', '_')}_{len(outputs)}"
+            outputs.append(out)
+            return {**run_child(__file__, ["--child", "--tiles", str(folder), "--table",
+                                           str(ps), "--out", str(out),
+                                           "--workers", str(workers)]), "out": out}
+
+        outputs: list[Path] = []
+        runs: dict[str, list[dict]] = {}
+        configs = (("in-process", 0), ("1 worker", 1), ("2 workers", 2))
+        for round_ in range(args.repeat):
+            for name, workers in configs:
+                runs.setdefault(name, []).append(run(name, workers))
+            print(f"round {round_ + 1} of {args.repeat} done", file=sys.stderr, flush=True)
+        alone = run("one tile", 0, one_table)
+
+        print(f"\n{'run':<12}{'whole process s':>26}   peak RSS: the run's process + its "
+              f"facet children or Dask workers (largest round)")
+        for name, done in runs.items():
+            peak = max(done, key=_total_gib)
+            print(f"{name:<12}{spread([r['wall_s'] for r in done], 1):>26}   {_memory(peak)}")
+        print("(whole process: start to exit, start-up, imports and the cluster's start "
+              "included)")
+
+        def ratio(slow: str, fast: str, what: str) -> None:
+            values = [a["wall_s"] / b["wall_s"] for a, b in zip(runs[slow], runs[fast])]
+            print(f"whole process, {slow} / {fast}: {spread(values, unit='x')} ({what}; "
+                  f"paired by round; above 1: {fast} is faster)")
+
+        ratio("in-process", "2 workers",
+              "headline: 2 workers against the default run without --workers, whose facet "
+              "steps use every core")
+        ratio("1 worker", "2 workers", "Dask's scaling: each worker on one thread")
+        biggest = max(runs["in-process"], key=_total_gib)
+        print(f"one tile's job alone ({tiles[one].name} and its halo), in-process: peak "
+              f"{_memory(alone)}; all {len(tiles)} tiles in-process: {_memory(biggest)} "
+              f"({_total_gib(biggest) / _total_gib(alone):.2f}x)")
         one_worker, two_workers = _scaling_ceiling(tiles, table, one)
         print(f"ceiling of this machine for this work: the {tiles[one].name} job twice, on 1 "
               f"worker {one_worker:.1f} s, on 2 workers at once {two_workers:.1f} s: "
-              f"{one_worker / two_workers:.2f}x")
-        reference = runs["in-process"][2].outputs
-        same = all(runs[n][2].outputs[k].read_bytes() == reference[k].read_bytes()
-                   for n in runs for k in ("csv", "ply", "geojson"))
+              f"{one_worker / two_workers:.2f}x (warm workers, in one process)")
+        reference = outputs[0]
+        same = all((out / f"links.{k}").read_bytes() == (reference / f"links.{k}").read_bytes()
+                   for out in outputs[:-1] for k in ("csv", "ply", "geojson"))
         print(f"byte-identical links.csv / links.ply / links.geojson across the runs: {same}")
 
 
