@@ -24,6 +24,24 @@ Schedulers: in-process, one tile after another (default); ``workers=N`` local pr
 dask.distributed scheduler.  The same input gives the same outputs, in the same order,
 whatever the scheduler.  A finished job is kept in ``OUT/.pcassoc-tiles/`` (keyed by a
 hash of its inputs and options), so a re-run after an interruption skips it.
+
+Errors: one policy whatever the scheduler (:func:`_tile_failure`, applied to what a job
+raises, in this process, on a Dask worker and to what a Dask future raises here):
+
+- a tile's inputs are bad: a :class:`~pcassoc.errors.PcassocError` (a corrupt, truncated
+  or vanished tile, a datum mix-up) or an :class:`OSError` reading them.  That tile failed:
+  without ``keep_going`` the run stops with its one-line message, with ``keep_going`` it is
+  reported and its scatterers are ``unlinked``, reason ``tile_failed``;
+- the job ran out of memory, or the worker running it died (Dask's ``KilledWorker``: the
+  nanny's memory limit, the kernel's OOM killer, a crash in compiled code; a child of the
+  facet step dying is a :class:`~pcassoc.errors.PcassocError` already).  Infrastructure, not
+  a bug, and usually the tile's size: that tile failed too, as above;
+- the Dask cluster is lost (the connection to the scheduler closed, the job's future
+  cancelled): the run stops with a one-line :class:`~pcassoc.errors.PcassocError`, with
+  ``keep_going`` too, as no other tile can run; a re-run computes the tiles not finished;
+- anything else is a bug: the run stops with the original exception and its traceback
+  (Dask sends a worker's exception back with its type and traceback), which the command
+  line shows under ``--debug``.
 """
 
 from __future__ import annotations
@@ -33,6 +51,7 @@ import hashlib
 import logging
 import os
 import pickle
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -144,41 +163,100 @@ def run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOptio
     and ground raster cells of the facet step; ``processes`` the cores of the job: 1 on a
     Dask worker, whose sibling workers have the other cores (then the job runs on one
     thread, :func:`pcassoc.parallel.one_core`), None for all of them.
+
+    A tile that fails (its inputs are bad, or it runs out of memory: "Errors" in the
+    module doc) comes back as an outcome with its ``error``; a bug is raised.
     """
-    with one_core() if processes == 1 else contextlib.nullcontext():
-        return _run_tile_job(job, scatterers, options, index, index_cell_m, processes)
+    try:
+        with one_core() if processes == 1 else contextlib.nullcontext():
+            return _run_tile_job(job, scatterers, options, index, index_cell_m, processes)
+    except Exception as error:
+        failed = _tile_failure(job, error)
+        if failed is None:
+            raise  # a bug: the original exception, with its traceback
+        return failed
+
+
+#: What a tile's bad inputs raise (see "Errors" in the module doc): that tile failed.
+_INPUT_ERRORS = (PcassocError, OSError)
+
+
+def _first_line(error: BaseException) -> str:
+    text = str(error).splitlines()
+    return text[0] if text and text[0] else type(error).__name__
+
+
+def _detail(error: BaseException) -> str:
+    """The error's type and the first line of its message (if any)."""
+    return ": ".join([type(error).__name__, *str(error).splitlines()[:1]])
+
+
+def _dask_errors() -> tuple[tuple[type, ...], tuple[type, ...]]:
+    """Dask's exceptions for (a worker that died, the cluster lost); none before
+    dask.distributed is imported (nothing can raise them then)."""
+    if "distributed" not in sys.modules:
+        return (), ()
+    from distributed import KilledWorker
+    from distributed.client import FutureCancelledError
+    from distributed.comm import CommClosedError
+
+    return (KilledWorker,), (FutureCancelledError, CommClosedError)
+
+
+def _tile_failure(job: TileJob, error: Exception) -> TileOutcome | None:
+    """The failed outcome of ``job`` whose run raised ``error``, or None when ``error`` is a
+    bug (the caller re-raises it); the one error policy of every scheduler (see "Errors" in
+    the module doc).
+
+    Raises
+    ------
+    PcassocError
+        When ``error`` says the Dask cluster is lost.
+    """
+    died, lost = _dask_errors()
+    # first: a closed connection is an OSError too, but it is not the tile's
+    if isinstance(error, lost):
+        raise PcassocError(
+            f"{job.tile}: the Dask cluster was lost while the tile ran ({_detail(error)}); "
+            "no tile can run: a re-run computes the unfinished tiles") from error
+    if isinstance(error, died):
+        message = f"the worker running it died ({_detail(error)})"
+    elif isinstance(error, MemoryError):
+        message = f"out of memory ({_first_line(error)})"
+    elif isinstance(error, _INPUT_ERRORS):  # the tile's name once (its report names it)
+        message = _first_line(error).removeprefix(f"{job.tile}: ")
+    else:
+        return None
+    return TileOutcome(job.number, job.tile, job.rows, error=message)
 
 
 def _run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOptions,
                   index: TileIndex, index_cell_m: tuple[float, float],
                   processes: int | None) -> TileOutcome:
-    try:
-        points = read_lidar(list(job.read_paths), crs=options.lidar_crs, bbox=job.bbox,
-                            sigma_m=options.sigma_lidar_m)
-        points = voxel_downsample(points, options.voxel_m)
-        if options.vertical_check and len(scatterers):
-            # the job's own scatterers against its LiDAR (with the halo): a datum mix-up
-            # fails the tile with the check's one-line reason
-            check_vertical(scatterers, points, tolerance_m=options.vertical_tolerance_m)
-        facets = (extract_facets(points, options.facets, processes=processes)
-                  if options.facets is not None else None)
-        candidates = candidates_from(points, facets)
-        decided = None
-        if options.visibility:
-            # the occluders are the job's facets and points: the halo holds every
-            # building a ray from the tile's candidates can pass (at 24° incidence a ray
-            # climbs 2.2 m per metre, over the roofs within 30 m)
-            from .association.visible_link import link_visible
+    points = read_lidar(list(job.read_paths), crs=options.lidar_crs, bbox=job.bbox,
+                        sigma_m=options.sigma_lidar_m)
+    points = voxel_downsample(points, options.voxel_m)
+    if options.vertical_check and len(scatterers):
+        # the job's own scatterers against its LiDAR (with the halo): a datum mix-up
+        # fails the tile with the check's one-line reason
+        check_vertical(scatterers, points, tolerance_m=options.vertical_tolerance_m)
+    facets = (extract_facets(points, options.facets, processes=processes)
+              if options.facets is not None else None)
+    candidates = candidates_from(points, facets)
+    decided = None
+    if options.visibility:
+        # the occluders are the job's facets and points: the halo holds every
+        # building a ray from the tile's candidates can pass (at 24° incidence a ray
+        # climbs 2.2 m per metre, over the roofs within 30 m)
+        from .association.visible_link import link_visible
 
-            found = link_visible(scatterers, candidates, facets, points,
-                                 method=options.method,
-                                 gate_probability=options.gate_probability)
-            links, decided = found.links, found.decided
-        else:
-            links = link(scatterers, candidates, method=options.method,
-                         gate_probability=options.gate_probability)
-    except (PcassocError, OSError) as error:  # a bad or vanished tile: reported, not a crash
-        return TileOutcome(job.number, job.tile, job.rows, error=str(error).splitlines()[0])
+        found = link_visible(scatterers, candidates, facets, points,
+                             method=options.method,
+                             gate_probability=options.gate_probability)
+        links, decided = found.links, found.decided
+    else:
+        links = link(scatterers, candidates, method=options.method,
+                     gate_probability=options.gate_probability)
     linked = links.status == "linked"
     facet_key = np.zeros((len(links), 4), dtype=np.int64)
     object_key = np.zeros((len(links), 2), dtype=np.int64)
@@ -322,7 +400,14 @@ def merge_outcomes(outcomes: list[TileOutcome], scatterers: Scatterers,
 
 
 def _client(workers: int | None, scheduler: str | None):
-    """A dask.distributed client, or None for in-process."""
+    """A dask.distributed client, or None for in-process.
+
+    The local cluster has no dashboard (its scheduler's HTTP server on a free port, not
+    8787, which another cluster may hold); its workers (and dask.distributed's own log
+    handler here, while it runs) log only critical messages: what a job raises comes back
+    here (re-raised or reported, see "Errors" in the module doc), and a worker's log of it
+    would print it a second time, traceback and all.
+    """
     if workers is None and scheduler is None:
         return None, None
     from distributed import Client, LocalCluster
@@ -332,7 +417,8 @@ def _client(workers: int | None, scheduler: str | None):
     if workers < 1:
         raise InputError(f"--workers: expected at least 1, got {workers}")
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None)
+                           dashboard_address=None, silence_logs=logging.CRITICAL,
+                           scheduler_kwargs={"dashboard_address": ":0"})
     return Client(cluster), cluster
 
 
@@ -486,13 +572,14 @@ def _run_jobs(pending, options, index, cells, cache, client, keep_going, progres
             for future in as_completed(futures):
                 job, digest = futures[future]
                 try:
+                    # a job's own error comes back with its type and the worker's traceback
                     outcome = future.result()
-                except Exception as error:  # noqa: BLE001  the worker died (memory, killed)
-                    # run_tile_job reports bad tiles itself; this is the worker failing
-                    # under it (Dask's KilledWorker, a MemoryError): a failed tile too
-                    detail = ": ".join([type(error).__name__, *str(error).splitlines()[:1]])
-                    outcome = TileOutcome(job.number, job.tile, job.rows,
-                                          error=f"the worker failed ({detail})")
+                except Exception as error:
+                    # run_tile_job applied the policy to its errors on the worker; what
+                    # comes here is a bug it re-raised or the worker, or cluster, failing
+                    outcome = _tile_failure(job, error)
+                    if outcome is None:
+                        raise
                 finish(outcome, digest)
     finally:
         bar.close()
