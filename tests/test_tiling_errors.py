@@ -128,22 +128,20 @@ def test_an_unreadable_tile_fails_alike_in_process_and_on_dask(scene, scheduler,
     assert _outcome(sources, table, tmp_path / "dask", scheduler) == here
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "the LAZ decoder's own words, which pcassoc.io.lidar puts in the message, differ: "
-    "lazrs in parallel (in this process) says 'LazrsError: IoError: failed to fill whole "
-    "buffer', single-threaded (a Dask worker's job, in one_core) 'LazrsError: failed to "
-    "fill whole buffer'"))
 def test_an_undecodable_laz_tile_fails_alike_in_process_and_on_dask(scene, scheduler,
                                                                     tmp_path):
+    """The same error type and message, up to the LAZ decoder's own words in brackets:
+    lazrs decodes in parallel in this process ('IoError: failed to fill whole buffer')
+    and on one thread in a Dask worker's job ('failed to fill whole buffer')."""
     paths, table = scene
     east = paths["east.laz"]
-    messages = []
+    failures = []
     for name, address in (("here", None), ("dask", scheduler)):
         with pytest.raises(PcassocError) as stop:
             associate_tiles([east], table, tmp_path / name, POINTS_ONLY, scheduler=address)
-        assert str(stop.value).startswith(f"{east}: corrupt or truncated point data")
-        messages.append(str(stop.value))
-    assert messages[0] == messages[1]
+        failures.append((type(stop.value), str(stop.value).split(" (")[0]))
+    assert failures[0] == failures[1]
+    assert failures[0][1] == f"{east}: corrupt or truncated point data"
 
 
 def _broken_downsample(*args, **kwargs):
