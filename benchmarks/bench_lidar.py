@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -140,6 +141,19 @@ def run_child(script: str | Path, args: list[str], env: dict | None = None) -> d
         tail = "\n".join(done.stderr.strip().splitlines()[-15:])
         raise RuntimeError(f"child {' '.join(args)} failed (exit {done.returncode}):\n{tail}")
     return {**json.loads(lines[-1][len(RESULT_MARK):]), "wall_s": wall}
+
+
+def add_round_arguments(parser, what: str = "run") -> None:
+    """``--repeat`` (rounds, interleaved) and the hidden ``--child`` of a measured child."""
+    parser.add_argument("--repeat", type=int, default=1,
+                        help=f"rounds of every {what}, interleaved (for a busy machine)")
+    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+
+
+def load_note(at_start: tuple[float, float, float]) -> str:
+    """The machine's load around a benchmark (other work on the cores slows every figure)."""
+    return (f"load average (1 min) {at_start[0]:.1f} at the start, {os.getloadavg()[0]:.1f} "
+            f"at the end, on {os.cpu_count()} cores")
 
 
 def spread(values: list[float], digits: int = 2, unit: str = "") -> str:

@@ -53,7 +53,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from bench_lidar import (  # noqa: E402  (the shared tile generator and measuring)
-    PeakMeter, _tile, report_result, run_child, spread, status_kib)
+    PeakMeter, _tile, load_note, report_result, run_child, spread, status_kib)
 
 #: Points of the bench_lidar tile per km² and per point/m² of design density (24.25 M at 20).
 POINTS_PER_KM2_PER_DENSITY = 1.2123e6
@@ -358,6 +358,7 @@ def main() -> None:
         size_m = max(100.0, round(1000.0 * math.sqrt(
             args.points / (POINTS_PER_KM2_PER_DENSITY * args.density))))
     path = _tile(size_m, args.density, args.seed)
+    load = os.getloadavg()
     counts = sorted(set(args.scatterers) | ({args.baseline} if args.baseline else set()))
     warm = _compile_seconds(cold=False)  # fills numba's cache for the children
     cold = None if args.no_cold_compile else _compile_seconds(cold=True)
@@ -389,10 +390,12 @@ def main() -> None:
         saved = ({role: dict(np.load(Path(tmp) / f"{role}.npz")) for role in ("link", "naive")}
                  if args.baseline else {})
 
-    first = runs[("link", counts[0])][0]
+    first = runs[("link", counts[0])]
     print(f"tile: {path.name} over {size_m:g} m x {size_m:g} m; candidates: the points, σ = "
-          f"{args.sigma_m:g} m; in each process read_lidar {statistics.median(r['read_s'] for r in runs[('link', counts[0])]):.1f} s, "
-          f"candidates_from {first['candidates_s']:.1f} s (medians)")
+          f"{args.sigma_m:g} m; in each process read_lidar "
+          f"{statistics.median(r['read_s'] for r in first):.1f} s, candidates_from "
+          f"{statistics.median(r['candidates_s'] for r in first):.1f} s (medians)")
+    first = first[0]
     print(f"scatterers: on ground/building points, Table I Q (heading {HEADING_DEG}°, "
           f"incidence {INCIDENCE_DEG}°, σ r/a/c = {'/'.join(map(str, SIGMA_RAC_M))} m) + noise "
           f"from Q; gate p = {args.gate_probability}"
@@ -421,7 +424,8 @@ def main() -> None:
         deltas = [r["step_peak_kib"] - r["rss_before_kib"] for r in done
                   if r["step_peak_kib"] is not None]
         delta = f"{max(deltas) / 1024:6.0f} MiB" if deltas else f"{'n/a':>10}"
-        print(f"{label:<22} {key[1]:>10,} {min(whole):6.1f}/{statistics.median(whole):6.1f} {step:7.2f} "
+        print(f"{label:<22} {key[1]:>10,} {min(whole):6.1f}/{statistics.median(whole):6.1f} "
+              f"{step:7.2f} "
               f"{cell(stage['checks'], 7)} {cell(stage['build_grid'], 9)} "
               f"{cell(stage['search'], 7)} {step - sum(stage.values()):6.2f} {pairs:>12,} "
               f"{pairs / step / 1e6:9.2f} {peak:5.2f} GiB {delta} "
@@ -437,6 +441,7 @@ def main() -> None:
           + (f" — n/a: {'; '.join(sorted(refused))})" if refused else ")"))
 
     if not args.baseline:
+        print(load_note(load))
         return
     n = args.baseline
     ours, naive, threads = runs[("link", n)], runs[("naive", n)], runs[("threads", n)]
@@ -471,9 +476,11 @@ def main() -> None:
     differ = np.flatnonzero(~same & (ours_best >= 0) & (naive_best >= 0))
     ties = np.abs(saved["link"]["b"][differ] - saved["naive"]["b"][differ]) <= 1e-9 * \
         np.maximum(1.0, np.abs(saved["naive"]["b"][differ]))
+    same_count = np.mean(saved["link"]["count"] == saved["naive"]["count"])
     print(f"same linked candidate: {100 * same.mean():.2f}% of {n:,} "
           f"({int((~same).sum())} differ, {int(ties.sum())} of them exact ties in B); "
-          f"same gated count: {100 * np.mean(saved['link']['count'] == saved['naive']['count']):.2f}%")
+          f"same gated count: {100 * same_count:.2f}%")
+    print(load_note(load))
 
 
 if __name__ == "__main__":

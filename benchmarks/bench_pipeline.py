@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import os
 import statistics
 import sys
 import tempfile
@@ -34,7 +35,8 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from bench_lidar import (  # noqa: E402  (the shared tile generator and measuring)
-    PeakMeter, _tile, report_result, run_child, spread, status_kib)
+    PeakMeter, _tile, add_round_arguments, load_note, report_result, run_child, spread,
+    status_kib)
 from bench_link import _plant_scatterers  # noqa: E402  (Table I scatterers)
 
 #: The functions ``associate`` calls, by the names its module calls them.
@@ -128,9 +130,7 @@ def main() -> None:
                         help="processes of the facet step (default: every core)")
     parser.add_argument("--compare-one-process", action="store_true",
                         help="also run the whole pipeline with the facet step on 1 process")
-    parser.add_argument("--repeat", type=int, default=1,
-                        help="rounds of every run, interleaved (for a busy machine)")
-    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    add_round_arguments(parser)
     parser.add_argument("--tile", help=argparse.SUPPRESS)
     parser.add_argument("--table", help=argparse.SUPPRESS)
     parser.add_argument("--out", help=argparse.SUPPRESS)
@@ -145,6 +145,7 @@ def main() -> None:
 
     from pcassoc import read_lidar
 
+    load = os.getloadavg()
     path = _tile(args.size_m, args.density, args.seed)
     with tempfile.TemporaryDirectory() as tmp:
         table = Path(tmp) / "ps.csv"
@@ -203,6 +204,7 @@ def main() -> None:
         ratios = [a["wall_s"] / b["wall_s"] for a, b in zip(one, every)]
         print(f"\nwhole process, facet step on 1 process / on {main_label} (the rest of the "
               f"pipeline identical, paired by round): {spread(ratios, unit='x')}")
+    print(load_note(load))
 
 
 if __name__ == "__main__":

@@ -42,7 +42,7 @@ sys.path.insert(0, str(HERE))
 
 import make_delft  # noqa: E402
 from bench_lidar import (  # noqa: E402  (measuring)
-    PeakMeter, report_result, run_child, spread)
+    PeakMeter, add_round_arguments, load_note, report_result, run_child, spread)
 from bench_pipeline import children_peaks_kib  # noqa: E402
 
 from pcassoc.sar.covariance import jacobian_from_angles  # noqa: E402
@@ -207,9 +207,7 @@ def main() -> None:
     parser.add_argument("--density", type=float, default=10.0)
     parser.add_argument("--scatterers", type=int, default=4000)
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--repeat", type=int, default=1,
-                        help="rounds of the timed runs, interleaved (for a busy machine)")
-    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    add_round_arguments(parser, "timed run")
     parser.add_argument("--tiles", help=argparse.SUPPRESS)
     parser.add_argument("--table", help=argparse.SUPPRESS)
     parser.add_argument("--out", help=argparse.SUPPRESS)
@@ -220,6 +218,7 @@ def main() -> None:
         return
     if args.repeat < 1:
         parser.error(f"--repeat: expected at least 1 run, got {args.repeat}")
+    load = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         t0 = time.perf_counter()
@@ -282,6 +281,7 @@ def main() -> None:
         same = all((out / f"links.{k}").read_bytes() == (reference / f"links.{k}").read_bytes()
                    for out in outputs[:-1] for k in ("csv", "ply", "geojson"))
         print(f"byte-identical links.csv / links.ply / links.geojson across the runs: {same}")
+    print(load_note(load))
 
 
 if __name__ == "__main__":
