@@ -85,16 +85,21 @@ def plant_table(path: Path, tiles: list[Path], count: int, seed: int) -> None:
             writer.writerow([f"P{k:06d}", *(f"{v:.4f}" for v in p), *(f"{v:.8g}" for v in terms)])
 
 
-def _largest_tile(tiles: list[Path], table: Path) -> int:
+def _largest_tile(tiles: list[Path], table: Path) -> tuple[int, str]:
     """Index of the tile whose job reads the most points (its own and its halo's, from
-    the headers): the job that needs the most memory."""
+    the headers): the job that needs the most memory; and a line on its halo."""
     from pcassoc.io import index_tiles, read_ps_table
     from pcassoc.tiling import _estimated_points, halo_m, plan_tiles
 
     index = index_tiles(tiles)
     scatterers = read_ps_table(table, target_crs=index.crs)
-    jobs = plan_tiles(index, scatterers, halo_m(scatterers, AssociationOptions(), 60.0))
-    return max(jobs, key=lambda job: _estimated_points(job, index)).number
+    halo = halo_m(scatterers, AssociationOptions(), 60.0)
+    jobs = plan_tiles(index, scatterers, halo)
+    job = max(jobs, key=lambda job: _estimated_points(job, index))
+    read, own = _estimated_points(job, index), int(index.point_count[job.number])
+    return job.number, (f"halo {halo:.1f} m (gate reach + 60 m): the {tiles[job.number].name} "
+                        f"job reads ~{read:,} points (from the headers), {read / own:.2f}x "
+                        f"its tile's own {own:,}")
 
 
 def _keep_rows_of_tile(table: Path, out: Path, tiles: list[Path], tile: int) -> None:
@@ -232,7 +237,8 @@ def main() -> None:
               f"interleaved")
         # one tile's job alone: the run over all tiles with only the scatterers of the
         # tile whose job reads the most points
-        one = _largest_tile(tiles, table)
+        one, halo_line = _largest_tile(tiles, table)
+        print(halo_line)
         one_table = folder / "ps_one.csv"
         _keep_rows_of_tile(table, one_table, tiles, one)
 
