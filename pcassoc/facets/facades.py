@@ -183,8 +183,10 @@ def _ground_heights(around: _Surroundings, xy: np.ndarray, params: WallParams) -
 
 
 def _lower_heights(roof: RoofFacet, roof_number: int, probe: np.ndarray,
-                   around: _Surroundings, params: WallParams) -> np.ndarray:
-    """Height (S,) of the surface under each probe point outside a roof edge (NaN: unknown).
+                   around: _Surroundings, params: WallParams
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Height (S,) of the surface under each probe point outside a roof edge (NaN:
+    unknown), and (S,) bool: it is another roof of the same object.
 
     Another roof of the same object (the nave under a tower), or the points of another
     building, when at least two lie within ``probe_radius_m``; else the ground.  Other
@@ -194,6 +196,8 @@ def _lower_heights(roof: RoofFacet, roof_number: int, probe: np.ndarray,
     hits, owner = _flat_hits(around.roof_tree.query_ball_point(probe, params.probe_radius_m))
     # other roofs only: a simplified outline can cut into this roof's own points
     keep = around.roof_of_point[hits] != roof_number
+    own_roof = np.bincount(owner[keep & (around.roof_object[hits] == roof.object_id)],
+                           minlength=len(probe)) >= 2
     if around.building_tree is not None:
         keep &= around.roof_object[hits] == roof.object_id
         others, other_owner = _flat_hits(
@@ -206,7 +210,25 @@ def _lower_heights(roof: RoofFacet, roof_number: int, probe: np.ndarray,
     lower, counts = _medians(owner, heights, len(probe))
     on_ground = counts < 2
     lower[on_ground] = _ground_heights(around, probe[on_ground], params)
-    return lower
+    return lower, own_roof & ~on_ground
+
+
+def _meets_another_roof(roof: RoofFacet, roof_number: int, xy: np.ndarray,
+                        around: _Surroundings, params: WallParams) -> np.ndarray:
+    """(S,) bool: another roof of the same object reaches the points ``xy`` (S, 2) of this
+    roof's edge at this roof's height (at least two of its points within ``probe_m``
+    lie within half a storey of it): a hip, valley or ridge, where the two roofs meet.
+
+    The probe outside such an edge lands on the other roof, which falls away from the
+    junction; on a steep roof (a spire, a steep gable) it falls more than a storey within
+    ``probe_m``, yet there is no wall under the edge.
+    """
+    hits, owner = _flat_hits(around.roof_tree.query_ball_point(xy, params.probe_m))
+    other = ((around.roof_of_point[hits] != roof_number)
+             & (around.roof_object[hits] == roof.object_id))
+    hits, owner = hits[other], owner[other]
+    level = np.abs(around.roof_z[hits] - _roof_height(roof, xy[owner]))
+    return np.bincount(owner[level < params.min_wall_height_m / 2], minlength=len(xy)) >= 2
 
 
 @dataclass(frozen=True)
@@ -242,14 +264,22 @@ def _pieces_of_roof(roof: RoofFacet, roof_number: int, around: _Surroundings,
         return []
     # a lower surface outside each edge: another roof, or else the ground (all the
     # roof's probes in one lookup)
-    lower_all = _lower_heights(roof, roof_number, np.concatenate(probe), around, params)
+    lower_all, own_roof = _lower_heights(roof, roof_number, np.concatenate(probe), around,
+                                         params)
+    # where the probe landed on another roof of the object, that roof may meet this one
+    junction_all = np.zeros(len(own_roof), dtype=bool)
+    on_edge_all = np.concatenate(on_edge)
+    junction_all[own_roof] = _meets_another_roof(roof, roof_number, on_edge_all[own_roof],
+                                                 around, params)
     ends = np.cumsum([len(edge.s) for edge in edges])
     pieces = []
-    for edge, points, lower in zip(edges, on_edge, np.split(lower_all, ends[:-1])):
-        known = np.isfinite(lower)
+    for edge, points, lower, junction in zip(edges, on_edge, np.split(lower_all, ends[:-1]),
+                                             np.split(junction_all, ends[:-1])):
+        known = np.isfinite(lower) & ~junction
         wall = np.zeros(len(edge.s), dtype=bool)
         wall[known] = _roof_height(roof, points[known]) - lower[known] >= params.min_wall_height_m
-        if np.mean(wall) < 0.6:
+        # the share of the edge with a drop, where no other roof meets it
+        if junction.all() or np.mean(wall[~junction]) < 0.6:
             continue
         pieces.append(_Piece(roof, edge.start, edge.end, float(np.median(lower[wall]))))
     return pieces

@@ -60,6 +60,6 @@ def test_building_facets_lie_inside_bag_footprints(tile):
           f"{np.mean(roof_shares):.1%} ({min(roof_shares):.1%}-{max(roof_shares):.1%}); "
           f"facade centroids within 1 m {np.mean(facade_shares):.1%} "
           f"({min(facade_shares):.1%}-{max(facade_shares):.1%}) over seeds 0-{SEEDS - 1}")
-    # measured here (README): roof points 86 % / 94 %, facades 83 % / 94 % (means)
+    # measured here (README): roof points 86 % / 94 %, facades 84 % / 95 % (means)
     assert np.mean(roof_shares) >= 0.85 and min(roof_shares) >= 0.83
     assert np.mean(facade_shares) >= 0.82 and min(facade_shares) >= 0.78

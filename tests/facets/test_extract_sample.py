@@ -33,15 +33,15 @@ NOISE_SIGMAS = 4.0
 MEMBER_MARGIN_M = 0.5
 #: The facet recovering a true facet: plane within this distance at the true centre.
 MAX_OFFSET_M = 0.1
-#: Today's worst errors of the recovering facets per surface: normal (degrees) and plane
-#: at the true facet's centre (m).
+#: Bounds just above the measured worst errors of the recovering facets per surface:
+#: normal (degrees) and plane at the true facet's centre (m).
 WORST_ERRORS = {"roof": (0.3, 0.005), "facade": (0.7, 0.05)}
-#: Today's splits (further pieces of a recovered true facet) and spurious facets (matching
-#: no true facet), per surface.  The splits are four small scanned patches of walls also
-#: rebuilt from the roof outlines; the spurious facade is a wall rebuilt along a hip of
-#: the tower's spire, above the walls.
+#: The measured splits (further pieces of a recovered true facet) and spurious facets
+#: (matching no true facet), per surface.  The splits are four small scanned patches of
+#: walls also rebuilt from the roof outlines.  A spurious facade would be, e.g., a wall
+#: rebuilt along a hip of the tower's steep spire, where the other roof face falls away.
 MAX_SPLITS = {"roof": 0, "facade": 4}
-MAX_SPURIOUS = {"roof": 0, "facade": 1}
+MAX_SPURIOUS = {"roof": 0, "facade": 0}
 KINDS = ("roof", "facade")
 
 
