@@ -9,6 +9,7 @@ missing file) becomes one line on stderr and exit code 1; usage errors exit with
 from __future__ import annotations
 
 import logging
+import os
 import sys
 from enum import Enum
 from pathlib import Path
@@ -73,6 +74,11 @@ def _main(
     level = logging.WARNING - 10 * verbose if not quiet else logging.ERROR
     logging.basicConfig(level=max(level, logging.DEBUG), stream=sys.stderr,
                         format="%(levelname)s %(name)s: %(message)s")
+    # dask.distributed sets its own loggers' level (INFO) when first imported, after this,
+    # and they log through this handler: the command's level holds for them too, in this
+    # process and in the workers it starts (unless the user set it)
+    os.environ.setdefault("DASK_LOGGING__DISTRIBUTED",
+                          logging.getLevelName(max(level, logging.WARNING)).lower())
 
 
 def _say(text: str) -> None:

@@ -292,10 +292,11 @@ def test_a_bug_in_a_tile_job_through_the_command_line(scene, tmp_path, workers):
     tiles.mkdir()
     (tiles / "west.laz").write_bytes(paths["west.laz"].read_bytes())
     (tmp_path / "sitecustomize.py").write_text(_BREAK_EVERYWHERE)
-    # dask.distributed logs its INFO and WARNING lines (cluster start and close) through
-    # the command's log handler even with -q: told here to keep to errors, as a user can
-    env = {**os.environ, "DASK_LOGGING__DISTRIBUTED": "error", "PYTHONPATH": os.pathsep.join(
-        [str(tmp_path), *filter(None, [os.environ.get("PYTHONPATH")])])}
+    # with -q, dask.distributed's own INFO and WARNING lines (cluster start and close) stay
+    # out of stderr too: the command's level holds for its loggers
+    env = {k: v for k, v in os.environ.items() if k != "DASK_LOGGING__DISTRIBUTED"}
+    env["PYTHONPATH"] = os.pathsep.join([str(tmp_path),
+                                         *filter(None, [os.environ.get("PYTHONPATH")])])
     link = ["link", "--lidar", tiles, "--ps", table, "--keep-going",
             *(["--workers", workers] if workers else [])]
     plain, debug = _pcassoc_at_once(["-q", *link, "--out", tmp_path / "plain"],
