@@ -53,7 +53,7 @@ from pcassoc import extract_facets, read_lidar, voxel_downsample  # noqa: E402
 from pcassoc._open3d import open3d  # noqa: E402
 from pcassoc.facets.planes import estimate_normals  # noqa: E402
 
-#: The cKDTree options the issue proposes (faster builds than the defaults).
+#: Faster cKDTree builds than the defaults (compared with them below).
 FAST_TREE = {"leafsize": 32, "balanced_tree": False, "compact_nodes": False}
 
 
