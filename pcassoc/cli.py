@@ -419,7 +419,7 @@ def link_command(
     scheduler: Scheduler = None,
     keep_going: KeepGoing = False,
 ) -> None:
-    """Link each scatterer to the most probable LiDAR point or facet (method.md section 4).
+    """Link each scatterer to the most probable LiDAR point or facet (docs/method.md section 4).
 
     Writes OUT/links.csv, OUT/links.geojson (RFC 7946), OUT/links.ply and
     OUT/ellipsoids.ply (unless --no-ellipsoids).  Unlinked scatterers stay in the outputs
@@ -499,7 +499,7 @@ def plot(
 
     scene = Scene.from_output_dir(run_dir, lidar or None, lidar_crs=lidar_crs)
     # the per-object time series figure needs the fitted series, which the run's tables
-    # summarise but do not hold: `pcassoc link --plot` draws it (README, limitations)
+    # summarise but do not hold: `pcassoc link --plot` draws it (docs/limitations.md)
     written = write_plots(scene, out or run_dir / "plots", ps,
                           [f.value for f in fmt or [PlotFormat.png]], sigma=ellipsoid_sigma)
     for path in written:

@@ -134,7 +134,7 @@ scoring the share linked to the right object).  Drawn from their own stream
 - ≈ 60 on roofs, ≈ 75 on facades, 45 on the ground; per facet in proportion to the area
   the radar sees (area · cos local incidence), at least 2 on every visible facade and 1
   on every visible roof, so the six visible facades that have *no LiDAR point*
-  (facets 2, 16, 22, 41, 46, 49; README "known limitations") carry PS too; 0.3 m from the
+  (facets 2, 16, 22, 41, 46, 49; docs/limitations.md) carry PS too; 0.3 m from the
   facet edges;
 - SCR uniform in 12–22 dB, sigmas and noise as for the church PS, the same reference
   point; ids ``S001…`` in random order (the id says nothing about the surface);

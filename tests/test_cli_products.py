@@ -173,7 +173,7 @@ def egms(tmp_path_factory):
 
 def _detrended_correlation(days: np.ndarray, values: np.ndarray, driver: np.ndarray) -> float:
     """Pearson r of the residuals of a least-squares line through (days, values) with
-    ``driver`` (the definition in method.md, computed here independently)."""
+    ``driver`` (the definition in docs/method.md, computed here independently)."""
     design = np.column_stack([np.ones_like(days), days])
     residual = values - design @ np.linalg.lstsq(design, values, rcond=None)[0]
     return float(np.corrcoef(residual, driver)[0, 1])

@@ -1,4 +1,5 @@
-"""Association: link each scatterer N(μ, Q) to the most probable real-world point (method.md §4).
+"""Association: link each scatterer N(μ, Q) to the most probable real-world point
+(docs/method.md §4).
 
 - :mod:`.candidates` — LiDAR points and facet members as Gaussians N(μ_i, Q_i);
 - :mod:`.distances` — Bhattacharyya and Mahalanobis distances in plain NumPy (the reference);

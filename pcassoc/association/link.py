@@ -1,4 +1,4 @@
-"""Link every scatterer to its most probable candidate: ``pcassoc.link`` (method.md §4).
+"""Link every scatterer to its most probable candidate: ``pcassoc.link`` (docs/method.md §4).
 
 Gate, then rank (eqs. 15–19): only candidates with d² = dᵀ (Q + Q_i)⁻¹ d below the
 χ²₃ quantile of ``gate_probability`` are ranked, and the one with the smallest

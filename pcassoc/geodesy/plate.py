@@ -3,7 +3,7 @@
 Orbits (and so geocoded scatterers) are in an ITRF realisation *at the acquisition epoch*;
 ground truth in Europe is usually in ETRS89, realised as ETRF2000 in the Netherlands
 (RDNAPTRANS2018 works in ETRF2000).  ETRS89 is fixed to the stable part of the Eurasian
-plate, which moves in ITRF by ≈ 2.5 cm/yr in the Netherlands (method.md §1, τ_tect /
+plate, which moves in ITRF by ≈ 2.5 cm/yr in the Netherlands (docs/method.md §1, τ_tect /
 t_tect), so the two frames drift apart by decimetres over decades.  Comparing a scatterer
 with LiDAR or a surveyed corner reflector therefore needs the frame *and* epoch change.
 

@@ -17,7 +17,7 @@ along this direction only, so a cross-range offset c changes height by ``Δh = c
 is kept (the offset is a pure look-angle change), ``|c| ≪ r`` (arc ≈ chord), and θ is the
 incidence on the local ellipsoid at the point; Earth curvature between P and R is ignored.
 The same projection turns a reference-height error σ_H,R into σ_c,R = σ_H,R / sin θ_R
-(method.md §2).
+(docs/method.md §2).
 
 Precision
 ---------
@@ -55,7 +55,7 @@ __all__ = [
     "scr_from_db",
 ]
 
-#: Lowest SCR (dB) for which the phase-precision approximation is used (method.md §2).
+#: Lowest SCR (dB) for which the phase-precision approximation is used (docs/method.md §2).
 MIN_SCR_DB = 1.0
 
 
@@ -206,7 +206,7 @@ def scr_from_db(scr_db: np.ndarray) -> np.ndarray:
 def phase_sigma_rad(scr: np.ndarray) -> np.ndarray:
     """Interferometric phase precision from the SCR, σ_φ ≈ sqrt(2 / (2·SCR − 0.55)), rad.
 
-    As stated in method.md §2; the approximation is used only for
+    As stated in docs/method.md §2; the approximation is used only for
     SCR > 1 dB.
 
     Parameters

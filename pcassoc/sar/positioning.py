@@ -18,7 +18,7 @@ The chain, for N scatterers of one product (one epoch)::
 Each step is switchable (:class:`Corrections`) and applies only where the sensor profile
 asks for it; the metres each step moved every scatterer are returned with the positions.
 
-"Deviation" mode (ASAR after the 2003-12-12 SWST bias update, method.md §1): the mean
+"Deviation" mode (ASAR after the 2003-12-12 SWST bias update, docs/method.md §1): the mean
 path delay and the mean tide at the calibration sites are already in the annotated
 timing, so only the epoch's deviation from them is removed:
 

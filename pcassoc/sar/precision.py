@@ -15,10 +15,10 @@ temporal / ensemble coherence γ   ``σ_φ,ifg = sqrt(−2 ln γ)``, the residua
                                   interferometric phase (γ = |E exp(j e)| =
                                   exp(−σ_e² / 2) for Gaussian residuals e), then SCR
                                   from ``σ_φ,ifg = sqrt(2 / (2·SCR − 0.55))``
-                                  (method.md §2, inverted)
+                                  (docs/method.md §2, inverted)
 ================================  ====================================================
 
-SCR is floored at :data:`SCR_FLOOR_DB` (the phase relation of method.md holds above 1 dB;
+SCR is floored at :data:`SCR_FLOOR_DB` (the phase relation of docs/method.md holds above 1 dB;
 a floored PS gets the widest ellipsoid the model gives, and its ``sigma_source`` says so).
 
 Range and azimuth (point-target localisation in clutter, Stein 1981; Bamler & Eineder
@@ -32,7 +32,7 @@ term for a 128× oversampled peak search, 0.002 cells, is negligible).
 
 Cross range from the height precision.  A measured height precision σ_h (m) gives
 ``σ_c = σ_h / sin θ`` (:mod:`pcassoc.sar.cross_range`: Δh = c sin θ).  Without one, the
-stack model of method.md §2 (eq. 10, :func:`pcassoc.sar.cross_range.cross_range_sigma_m`)
+stack model of docs/method.md §2 (eq. 10, :func:`pcassoc.sar.cross_range.cross_range_sigma_m`)
 with an effective baseline for a least-squares height over K interferograms,
 ``B_eff = σ_B⊥ · sqrt(K)`` (σ_B⊥: spread of the stack's perpendicular baselines)::
 
@@ -50,11 +50,11 @@ Sensor values (:data:`PRECISION_PROFILES`; every one can be overridden per call)
 - resolution: Sentinel-1 IW SLC 2.7–3.5 m × 22 m (ESA Sentinel-1 user guide, Level-1
   SLC resolutions; 3.1 m = c / (2 · 48.3 MHz), IW2); ERS and ASAR c / (2 B) for their
   15.55 / 16.0 MHz chirps (9.6 / 9.4 m) and half the 10 m antenna (5 m) in azimuth;
-- slant range at mid swath: 850 km for ERS / ASAR IS2 (method.md §1: 830–875 km),
+- slant range at mid swath: 850 km for ERS / ASAR IS2 (docs/method.md §1: 830–875 km),
   880 km for Sentinel-1 IW (693 km orbit, 39° incidence);
 - baseline spread σ_B⊥ (an assumption, not a measurement: set ``baseline_spread_m`` for
   the actual stack): 60 m for Sentinel-1 (its orbital tube of ≈ 100 m radius), 350 m for
-  ERS / ASAR (method.md §2: mean B⊥ ≈ 450 m for the paper's stack).
+  ERS / ASAR (docs/method.md §2: mean B⊥ ≈ 450 m for the paper's stack).
 """
 
 from __future__ import annotations
@@ -82,13 +82,13 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-#: SCR (dB) below which the model does not go (method.md §2: its phase relation > 1 dB)
+#: SCR (dB) below which the model does not go (docs/method.md §2: its phase relation > 1 dB)
 SCR_FLOOR_DB = 2.0
 #: D_A ≈ σ_φ holds for D_A below this (Ferretti et al. 2001)
 AMPLITUDE_DISPERSION_LIMIT = 0.25
 #: oversampling of the processor's sub-pixel peak search assumed for the quantisation term
 _PEAK_OVERSAMPLE = 128
-#: the constant of method.md's phase relation σ_φ² = 2 / (2·SCR − 0.55), halved
+#: the constant of docs/method.md's phase relation σ_φ² = 2 / (2·SCR − 0.55), halved
 _PHASE_OFFSET = 0.275
 
 
@@ -203,7 +203,7 @@ def scr_from_amplitude_dispersion(amplitude_dispersion: object) -> np.ndarray:
 def scr_from_coherence(coherence: object) -> np.ndarray:
     """SCR (linear) from a temporal / ensemble coherence γ in (0, 1).
 
-    ``σ_φ,ifg = sqrt(−2 ln γ)``, then the inverse of method.md's
+    ``σ_φ,ifg = sqrt(−2 ln γ)``, then the inverse of docs/method.md's
     ``σ_φ,ifg = sqrt(2 / (2·SCR − 0.55))``: ``SCR = 1 / σ_φ,ifg² + 0.275``.
 
     Examples

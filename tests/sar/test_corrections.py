@@ -1,4 +1,4 @@
-"""Timing and path-delay corrections against the figures of method.md and the paper."""
+"""Timing and path-delay corrections against the figures of docs/method.md and the paper."""
 
 from __future__ import annotations
 

@@ -259,7 +259,7 @@ def test_deviation_mode_default_stack_wiring():
 
 
 def test_jacobian_is_table_one_of_the_paper():
-    """Table I (method.md §3), right-looking, with heading and incidence measured on the
+    """Table I (docs/method.md §3), right-looking, with heading and incidence measured on the
     closed-form geometry: ∂(e, n, h)/∂r = (cos α sin θ, −sin α sin θ, −cos θ),
     ∂/∂a = (sin α, cos α, 0), ∂/∂c = (cos α cos θ, −sin α cos θ, sin θ).  Its signs are
     the paper's look direction; the columns are also checked against the geometry

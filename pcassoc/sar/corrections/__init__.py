@@ -1,4 +1,4 @@
-"""Timing corrections of radar coordinates (method.md §1), each a separate function."""
+"""Timing corrections of radar coordinates (docs/method.md §1), each a separate function."""
 
 from .atmosphere import (
     ionospheric_slant_delay_m,

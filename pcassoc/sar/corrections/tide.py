@@ -4,7 +4,7 @@ The solid earth deforms under the Moon's and the Sun's attraction by up to ≈ 0
 vertically and a few centimetres horizontally, with diurnal and semi-diurnal periods.  A
 radar measures the target where it is at the acquisition time, while the ground truth
 (survey, LiDAR) is a tide-free position, so the difference enters the timing as τ_set,
-t_set (method.md §1).  Two steps, two functions:
+t_set (docs/method.md §1).  Two steps, two functions:
 
 - :func:`solid_earth_tide_enu_m`: east/north/up displacement of points at one UTC time,
   from the IERS Conventions model (Dehant's ``dehanttideinel``, in Dennis Milbert's

@@ -27,7 +27,7 @@ same sign: annotated ranges shrink as δ grows, and multiplying by (1 + δ) rest
 the satellite half-way between transmission and reception, i.e. r / c after transmission
 and r / c before reception.  The sign therefore depends only on which instant the ASAR
 processor's line times refer to: reception (this module's assumption, following
-method.md's wording that the annotated time is the later one) gives −r / c;
+docs/method.md's wording that the annotated time is the later one) gives −r / c;
 transmission would give +r / c.  What was found: the Sentinel-1 rule (s1reader's
 ``bistatic_delay``, after Gisinger et al. 2021, TGRS 59(2), eq. 21, and the S1-ETAD ATBD)
 *adds* τ / 2 (+ a constant) to the S1 annotated time, but S1 raw-data time tags refer to
