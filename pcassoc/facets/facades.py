@@ -182,6 +182,13 @@ def _ground_heights(around: _Surroundings, xy: np.ndarray, params: WallParams) -
     return height
 
 
+def _other_roof_of_object(roof: RoofFacet, roof_number: int, hits: np.ndarray,
+                          around: _Surroundings) -> np.ndarray:
+    """(H,) bool: the roof points ``hits`` belong to another roof of ``roof``'s object."""
+    return ((around.roof_of_point[hits] != roof_number)
+            & (around.roof_object[hits] == roof.object_id))
+
+
 def _lower_heights(roof: RoofFacet, roof_number: int, probe: np.ndarray,
                    around: _Surroundings, params: WallParams
                    ) -> tuple[np.ndarray, np.ndarray]:
@@ -196,7 +203,7 @@ def _lower_heights(roof: RoofFacet, roof_number: int, probe: np.ndarray,
     hits, owner = _flat_hits(around.roof_tree.query_ball_point(probe, params.probe_radius_m))
     # other roofs only: a simplified outline can cut into this roof's own points
     keep = around.roof_of_point[hits] != roof_number
-    own_roof = np.bincount(owner[keep & (around.roof_object[hits] == roof.object_id)],
+    own_roof = np.bincount(owner[_other_roof_of_object(roof, roof_number, hits, around)],
                            minlength=len(probe)) >= 2
     if around.building_tree is not None:
         keep &= around.roof_object[hits] == roof.object_id
@@ -210,7 +217,7 @@ def _lower_heights(roof: RoofFacet, roof_number: int, probe: np.ndarray,
     lower, counts = _medians(owner, heights, len(probe))
     on_ground = counts < 2
     lower[on_ground] = _ground_heights(around, probe[on_ground], params)
-    return lower, own_roof & ~on_ground
+    return lower, own_roof
 
 
 def _meets_another_roof(roof: RoofFacet, roof_number: int, xy: np.ndarray,
@@ -224,8 +231,7 @@ def _meets_another_roof(roof: RoofFacet, roof_number: int, xy: np.ndarray,
     ``probe_m``, yet there is no wall under the edge.
     """
     hits, owner = _flat_hits(around.roof_tree.query_ball_point(xy, params.probe_m))
-    other = ((around.roof_of_point[hits] != roof_number)
-             & (around.roof_object[hits] == roof.object_id))
+    other = _other_roof_of_object(roof, roof_number, hits, around)
     hits, owner = hits[other], owner[other]
     level = np.abs(around.roof_z[hits] - _roof_height(roof, xy[owner]))
     return np.bincount(owner[level < params.min_wall_height_m / 2], minlength=len(xy)) >= 2
