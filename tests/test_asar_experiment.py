@@ -209,7 +209,7 @@ def test_calibration_estimator_recovers_offsets(exp):
 
 
 def test_pcassoc_calibrate_recovers_the_planted_offsets(tmp_path):
-    """The command on the committed simulated experiment: within 2 cm (issue 3)."""
+    """The command on the committed simulated experiment: within 2 cm."""
     import subprocess
     import sys
 

@@ -1,8 +1,9 @@
 """The radar side: orbits, products, range-Doppler geocoding, corrections, ellipsoids.
 
-Work in progress (issue 3): readers, geocoding, timing/path corrections and covariance
-propagation stand; solid-earth tide, plate motion, calibration, cross range and
-``pcassoc position`` are next.
+Product readers (ENVISAT, Sentinel-1, DORIS, pcassoc's TOML), orbit interpolation,
+geocoding, the timing corrections (bistatic, LO drift, path delay, solid-earth tide, plate
+motion), calibration on corner reflectors, cross range and covariance propagation, and
+the positioning of scatterer tables (``pcassoc position``); see docs/method.md §1–3.
 """
 
 from .orbit import Orbit

@@ -12,8 +12,8 @@ Local-oscillator drift.  ASAR's clock drifted; Marinkovic & Larsen (2015) give, 
 2008-01-01.  Every instrument timing (range time to the first sample, range sampling
 interval, line interval) is scaled by (1 + δ); on range this is ≈ δ · r (≈ 0.3 m per year).
 
-Signs, and where they come from (issue 3 check)
------------------------------------------------
+Signs, and where they come from
+-------------------------------
 *LO drift: r_true = r_annotated · (1 + δ), δ growing with time.*  The oscillator's
 frequency decayed, so the range sampling clock derived from it ran slow: a true interval
 is (1 + δ) nominal ones, and ranges counted in nominal samples come out short by δ · r.
