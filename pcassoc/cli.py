@@ -243,6 +243,13 @@ def calibrate(
         _say(f"wrote {epoch_table}")
 
 
+class Decide(str, Enum):
+    """What a link decides first (see pcassoc.association.link)."""
+
+    object = "object"
+    candidate = "candidate"
+
+
 class Method(str, Enum):
     """Ranking of gated candidates (see pcassoc.association.link)."""
 
@@ -379,6 +386,10 @@ def link_command(
                                         "the Mahalanobis gate.")] = 0.999,
     method: Annotated[Method, typer.Option("--method", help="Ranking of the gated "
                                            "candidates.")] = Method.bhattacharyya,
+    decide: Annotated[Decide, typer.Option(
+        "--decide", help="candidate: link the best-ranked candidate; object: first the "
+        "most probable object of the gate (building or street, weighed over all its "
+        "candidates), then its best-ranked candidate.")] = Decide.candidate,
     no_facets: Annotated[bool, typer.Option("--no-facets", help="Link to the LiDAR points "
                                             "only (no facets, no reconstructed facades).")]
         = False,
@@ -435,6 +446,7 @@ def link_command(
     options = AssociationOptions(
         lidar_crs=lidar_crs, ps_crs=ps_crs, voxel_m=voxel, sigma_lidar_m=sigma_lidar,
         facets=None if no_facets else FacetParams(seed=seed), method=method.value,
+        decide=decide.value,
         gate_probability=gate, ellipsoid_sigma=ellipsoid_sigma, ellipsoids=not no_ellipsoids,
         ps_format=ps_format.value,
         ps_options=_ps_options(None if look_side is None else look_side.value, sensor,

@@ -29,6 +29,9 @@ class Surface(IntEnum):
     GROUND = 1
     ROOF = 2
     FACADE = 3
+    #: the wall–ground junction: ground at a wall's foot and the wall's lowest strip,
+    #: where the double bounce is (candidates only; it belongs to the wall's building)
+    DIHEDRAL = 4
 
     @property
     def label(self) -> str:

@@ -2,10 +2,12 @@
 
 A truth scene is the JSON that ``samples/make_delft.py`` writes: ``facets`` with a
 ``facet_id``, an ``object_id`` (-1 for ground), a ``surface`` label and a ``polygon``
-(K, 3) exterior ring in the scene CRS (metres), optional ``holes``.  A link is right when
+(K, 3) exterior ring in the scene CRS (metres), optional ``holes``; optionally ``footprints``, each an ``object_id`` and a 2-D ``polygon`` (the
+wall outline), for the practitioners' 2-D rule (:func:`footprint_rule`).  A link is right when
 the truth facet nearest to the linked point belongs to the scatterer's true object: this
 judges the link by where it lands on the real scene, independently of how pcassoc's own
-facet extraction numbered or split the objects.
+facet extraction numbered or split the objects.  A link to a ``dihedral`` candidate (the
+ground at a wall's foot, reported as the wall's building) lands on the nearest truth wall.
 """
 
 from __future__ import annotations
@@ -18,10 +20,15 @@ from pathlib import Path
 import numpy as np
 import shapely
 
+from .constants import Surface
 from .errors import InputError
 from .types import Links
 
-__all__ = ["TruthScene", "LinkScore", "load_truth_scene", "score_links"]
+__all__ = ["FOOTPRINT_BUFFERS_M", "TruthScene", "LinkScore", "footprint_rule",
+           "load_truth_scene", "score_links"]
+
+#: buffers of the 2-D nearest-footprint rule the reports score, metres (practice: 1–3 m)
+FOOTPRINT_BUFFERS_M = (1.0, 2.0, 3.0)
 
 
 @dataclass(frozen=True)
@@ -34,6 +41,8 @@ class TruthScene:
     surface: np.ndarray
     polygons: tuple
     holes: tuple
+    #: (object_id, (K, 2) ring) per building footprint, or empty
+    footprints: tuple = ()
 
     def object_of_facet(self, facet_ids: np.ndarray) -> np.ndarray:
         """(N,) true object id of truth facet ids (KeyError-free: unknown ids are refused)."""
@@ -77,12 +86,31 @@ def load_truth_scene(path: str | os.PathLike[str]) -> TruthScene:
             polygons=tuple(np.asarray(f["polygon"], dtype=np.float64) for f in facets),
             holes=tuple([np.asarray(h, dtype=np.float64) for h in f.get("holes", [])]
                         for f in facets),
+            footprints=tuple((int(f["object_id"]), np.asarray(f["polygon"], dtype=np.float64))
+                             for f in data.get("footprints", [])),
         )
     except FileNotFoundError:
         raise InputError(f"{path}: truth scene not found") from None
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as error:
         raise InputError(f"{path}: not a truth scene (facets with facet_id, object_id, "
                          f"surface, polygon): {error}") from None
+
+
+def footprint_rule(xy: np.ndarray, footprints: tuple, buffer_m: float) -> np.ndarray:
+    """The practitioners' 2-D rule: (N,) the object of the footprint nearest to each
+    scatterer's horizontal position (N, 2) m (inside one: distance 0) when it lies within
+    ``buffer_m``, else -1 (the street).  ``footprints``: (object_id, (K, 2) ring) pairs."""
+    out = np.full(len(xy), -1, dtype=np.int64)
+    if not footprints or not len(xy):
+        return out
+    points = shapely.points(np.asarray(xy, dtype=np.float64))
+    distance = np.column_stack([shapely.distance(shapely.Polygon(ring), points)
+                                for _, ring in footprints])
+    nearest = distance.argmin(axis=1)
+    close = distance[np.arange(len(xy)), nearest] <= buffer_m
+    ids = np.array([obj for obj, _ in footprints], dtype=np.int64)
+    out[close] = ids[nearest[close]]
+    return out
 
 
 #: a link lands on a facet when it lies within this distance of it, metres (a few LiDAR
@@ -130,6 +158,11 @@ def score_links(links: Links, true_object: np.ndarray, scene: TruthScene,
     right_facet = np.zeros(len(links), dtype=bool)
     if linked.any():
         d = scene.distance_m(links.xyz[linked])
+        # a dihedral link reports the wall's building: it lands on the nearest truth wall
+        dihedral = links.surface[linked] == Surface.DIHEDRAL
+        walls = scene.surface == Surface.FACADE.label
+        if dihedral.any() and walls.any():
+            d[np.ix_(dihedral, ~walls)] = np.inf
         nearest = d.argmin(axis=1)
         landed[linked] = scene.object_id[nearest]
         distance[linked] = d[np.arange(len(nearest)), nearest]

@@ -19,12 +19,13 @@ Stages, in the order they run (sections in brackets; ``[output]`` and one of
     [ps]             path, crs, format, incidence_deg, heading_deg, look_side, sensor,
                      quality, height, keep_ds, columns (table), series, series_unit
                                                                 or: a table or PS product
-    [link]           method, gate, compare (list), ellipsoid_sigma, ellipsoids (bool),
+    [link]           method, gate, compare (list), decide, ellipsoid_sigma, ellipsoids (bool),
                      vertical_check (bool), vertical_tolerance_m, visibility (bool)
     [deformation]    temperature, seasonal (bool)               with displacement series
     [plots]          formats (list of png, svg), ps (list)      pictures in <dir>/plots
     [view]           enabled (bool)                             <dir>/view.html
-    [truth]          scene, object_column | facet_column        score against planted truth
+    [truth]          scene, object_column | facet_column, kind_column
+                                                               score against planted truth
     [output]         dir, facets (bool: also write the facets of a link run)
 
 Without ``[radar]`` or ``[ps]`` the pipeline stops after the facets (and writes them).
@@ -104,6 +105,7 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
         "method": ((str,), False),
         "gate": (_NUMBER, False),
         "compare": ((list,), False),
+        "decide": ((str,), False),
         "ellipsoid_sigma": (_NUMBER, False),
         "ellipsoids": ((bool,), False),
         "vertical_check": ((bool,), False),
@@ -117,6 +119,7 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
         "scene": ((str,), True),
         "object_column": ((str,), False),
         "facet_column": ((str,), False),
+        "kind_column": ((str,), False),
     },
     "output": {"dir": ((str,), True), "facets": ((bool,), False)},
 }
@@ -368,9 +371,11 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
             facets=params, method=link.get("method", "bhattacharyya"),
             gate_probability=float(link.get("gate", 0.999)),
             compare=tuple(link.get("compare", ())),
+            decide=link.get("decide", "candidate"),
             ellipsoid_sigma=float(link.get("ellipsoid_sigma", 2.0)),
             ellipsoids=link.get("ellipsoids", True),
-            truth=Truth(truth["scene"], truth.get("object_column"), truth.get("facet_column"))
+            truth=Truth(truth["scene"], truth.get("object_column"), truth.get("facet_column"),
+                        truth.get("kind_column"))
             if truth else None,
             ps_crs=ps.get("crs"), ps_format=ps.get("format", "auto"),
             ps_options=_ps_reader_options(ps),

@@ -9,7 +9,8 @@ import numpy as np
 from .constants import Surface
 from .types import Facets, Links
 
-__all__ = ["deformation_summary", "facets_summary", "links_summary", "truth_summary"]
+__all__ = ["deformation_summary", "facets_summary", "kind_summary", "links_summary",
+           "truth_summary"]
 
 
 def facets_summary(facets: Facets) -> str:
@@ -75,8 +76,32 @@ def truth_summary(tables: dict[str, dict[str, tuple[float, float]]], n: int) -> 
         for method, values in shares.items():
             marks = ["*" if len(shares) > 1 and np.isfinite(v) and np.isclose(v, b)
                      else " " for v, b in zip(values, best)]
+            facet = (f"{100 * values[1]:5.1f} %" if np.isfinite(values[1])
+                     else "    — ")
             lines.append(f"{indent}{method:<13} right object {100 * values[0]:5.1f} %"
-                         f"{marks[0]} right facet {100 * values[1]:5.1f} %{marks[1]}")
+                         f"{marks[0]} right facet {facet}{marks[1]}")
+    return "\n".join(lines)
+
+
+def kind_summary(kinds: np.ndarray, true_object: np.ndarray,
+                 found: dict[str, np.ndarray]) -> str:
+    """Lines: per kind of true phase centre (``kinds`` (N,) labels), the share of
+    scatterers whose found object (``found``: name → (N,) object ids, -1 the street)
+    is the true one, and in the last column the share that is right on building or
+    street alone (a house for a house, the street for the street)."""
+    names = sorted(set(kinds.tolist()))
+    lines = ["right object per kind of phase centre (%; last column: building or street "
+             "right):",
+             "  " + " " * 13 + "".join(f"{name[:9]:>10}" for name in names)
+             + f"{'all':>8}{'b/s':>8}"]
+    for method, objects in found.items():
+        right = objects == true_object
+        cells = "".join(f"{100 * right[kinds == name].mean():10.1f}" for name in names)
+        either = (objects >= 0) == (true_object >= 0)
+        lines.append(f"  {method:<13}{cells}{100 * right.mean():8.1f}"
+                     f"{100 * either.mean():8.1f}")
+    counts = "".join(f"{int((kinds == name).sum()):10d}" for name in names)
+    lines.append(f"  {'(scatterers)':<13}{counts}{len(kinds):8d}")
     return "\n".join(lines)
 
 

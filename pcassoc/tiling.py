@@ -252,11 +252,12 @@ def _run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOpti
 
         found = link_visible(scatterers, candidates, facets, points,
                              method=options.method,
-                             gate_probability=options.gate_probability)
+                             gate_probability=options.gate_probability,
+                             decide=options.decide)
         links, decided = found.links, found.decided
     else:
         links = link(scatterers, candidates, method=options.method,
-                     gate_probability=options.gate_probability)
+                     gate_probability=options.gate_probability, decide=options.decide)
     linked = links.status == "linked"
     facet_key = np.zeros((len(links), 4), dtype=np.int64)
     object_key = np.zeros((len(links), 2), dtype=np.int64)

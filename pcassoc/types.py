@@ -15,7 +15,8 @@ import pyproj
 from .constants import Surface
 from .errors import InputError
 
-__all__ = ["Candidates", "DisplacementSeries", "Facets", "Links", "Points", "Scatterers"]
+__all__ = ["Candidates", "DisplacementSeries", "Facets", "Links", "ObjectEvidence", "Points",
+           "Scatterers"]
 
 #: Order of the 6 distinct terms of a symmetric 3×3 covariance stored as a (N, 6) array.
 COV6_TERMS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
@@ -410,6 +411,10 @@ class Candidates:
         Index of the candidate in the input :class:`Points`, -1 for points sampled on
         reconstructed facets.
     crs : pyproj.CRS or None
+    area_m2 : (P,) float64 or None
+        The surface each candidate stands for, m² (its facet's area over its member
+        count; for points on no facet the median of the scanned facets'): weighs the
+        objects of a gate by surface, not by point density.  None: 1 m² each.
     """
 
     xyz: np.ndarray
@@ -419,6 +424,7 @@ class Candidates:
     surface: np.ndarray
     source: np.ndarray
     crs: pyproj.CRS | None = None
+    area_m2: np.ndarray | None = None
     #: search structures built by pcassoc.link, cached per grid cell size (not data)
     index: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -428,9 +434,58 @@ class Candidates:
         _check_shape("Candidates.cov6", self.cov6, (p, 6))
         for name in ("facet_id", "object_id", "surface", "source"):
             _check_shape(f"Candidates.{name}", getattr(self, name), (p,))
+        if self.area_m2 is None:
+            object.__setattr__(self, "area_m2", np.ones(p))
+        _check_shape("Candidates.area_m2", self.area_m2, (p,))
 
     def __len__(self) -> int:
         return len(self.xyz)
+
+
+@dataclass(frozen=True)
+class ObjectEvidence:
+    """Which object each scatterer belongs to, weighed over every candidate in its gate.
+
+    Each gated candidate i gets the probabilistic-data-association weight
+    w_i ∝ exp(−d_i²/2) / sqrt|Q + Q_i| (every gated candidate a priori equally likely to
+    be the phase centre); an object's probability is the sum of its candidates' weights
+    over the gate's (docs/method.md §4).  Object -1 is the street (ground and everything
+    on no building).
+
+    Attributes
+    ----------
+    object_id : (N,) int64
+        The most probable object; -2 when the gate holds no candidate (or more than the
+        search keeps apart, see :data:`pcassoc.association.kernel._MAX_GROUPS`).
+    probability : (N,) float64
+        Its probability (NaN without evidence).
+    competing_object_id : (N,) int64
+        The next most probable object, -2 for none.
+    competing_probability : (N,) float64
+        Its probability (NaN for none).
+    candidate_winner : (N,) int64
+        Row of the best-ranked candidate of any object (the link of ``decide='candidate'``),
+        -1 for none.
+    """
+
+    object_id: np.ndarray
+    probability: np.ndarray
+    competing_object_id: np.ndarray
+    competing_probability: np.ndarray
+    candidate_winner: np.ndarray
+
+    #: the decision is flagged ambiguous when the competing object is at least half as
+    #: probable: the same factor 2 as the Bhattacharyya margin's ln 2
+    AMBIGUOUS_RATIO = 2.0
+
+    def __len__(self) -> int:
+        return len(self.object_id)
+
+    @property
+    def ambiguous(self) -> np.ndarray:
+        """(N,) bool: the competing object is at least half as probable as the chosen one."""
+        with np.errstate(invalid="ignore"):
+            return self.competing_probability * self.AMBIGUOUS_RATIO >= self.probability
 
 
 @dataclass(frozen=True)
@@ -470,6 +525,11 @@ class Links:
     n_candidates : (N,) int64
         Candidates that passed the gate (only usable ones when the link had a mask).
     crs : pyproj.CRS or None
+    objects : ObjectEvidence or None
+        The object decision's evidence (Mahalanobis-gated methods), else None.
+    decide : str
+        'object' (the most probable object first, then its best-ranked candidate) or
+        'candidate' (the best-ranked candidate of any object).
     """
 
     scatterers: Scatterers
@@ -488,6 +548,8 @@ class Links:
     runner_up_bhattacharyya: np.ndarray
     n_candidates: np.ndarray
     crs: pyproj.CRS | None = None
+    objects: ObjectEvidence | None = None
+    decide: str = "candidate"
 
     def __len__(self) -> int:
         return len(self.status)

@@ -22,18 +22,20 @@ from typing import Sequence
 import numpy as np
 
 from .association import METHODS, candidates_from, link
-from .association.link import AMBIGUOUS_MARGIN
+from .association.link import AMBIGUOUS_MARGIN, DECISIONS
 from .association.vertical import check_vertical
 from .constants import DEFAULT_LIDAR_SIGMA_M
 from .errors import CrsError, InputError
-from .evaluation import TruthScene, load_truth_scene, score_links
+from .evaluation import (FOOTPRINT_BUFFERS_M, TruthScene, footprint_rule, load_truth_scene,
+                         score_links)
 from .export.links import write_links
 from .facets import FacetParams, extract_facets, voxel_downsample
 from .facets.extract import start_processes
 from .facets.surfaces import DEFAULT_MODEL_SIGMA_M, DEFAULT_SPACING_M, ModelTargets
 from .export.atomic import check_output_dir
 from .io import lidar_crs, lidar_point_count, read_lidar, read_ps_product
-from .report import deformation_summary, facets_summary, links_summary, truth_summary
+from .report import (deformation_summary, facets_summary, kind_summary, links_summary,
+                     truth_summary)
 from .types import Candidates, Facets, Links, Points, Scatterers
 
 __all__ = ["AssociationOptions", "AssociationResult", "CityModel", "Truth", "associate",
@@ -49,11 +51,14 @@ log = logging.getLogger(__name__)
 @dataclass(frozen=True)
 class Truth:
     """Planted truth for scoring: a truth scene JSON and the PS table column holding each
-    scatterer's true object id (``object_column``) or true facet id (``facet_column``)."""
+    scatterer's true object id (``object_column``) or true facet id (``facet_column``);
+    optionally the column naming each one's kind of phase centre (``kind_column``, e.g.
+    dihedral, facade, curb), for shares per kind."""
 
     scene: str | os.PathLike[str]
     object_column: str | None = None
     facet_column: str | None = None
+    kind_column: str | None = None
 
     def __post_init__(self) -> None:
         if (self.object_column is None) == (self.facet_column is None):
@@ -127,6 +132,9 @@ class AssociationOptions:
     #: (incidence_deg, heading_deg) of the track, for tables without a line of sight
     #: (DePSI, pcassoc tables without angle columns); right-looking
     look_angles_deg: tuple[float, float] | None = None
+    #: what a link decides first: 'object' (the gate's most probable object, then its
+    #: best candidate) or 'candidate' (pcassoc.association.link)
+    decide: str = "candidate"
 
     def __post_init__(self) -> None:
         for method in (self.method, *self.compare):
@@ -134,6 +142,9 @@ class AssociationOptions:
                 raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
         if not 0.0 < self.gate_probability < 1.0:
             raise InputError(f"gate: expected a probability in (0, 1), got {self.gate_probability}")
+        if self.decide not in DECISIONS:
+            raise InputError(f"decide: expected one of {', '.join(DECISIONS)}, got "
+                             f"{self.decide!r}")
         if not (np.isfinite(self.voxel_m) and self.voxel_m >= 0):
             raise InputError(f"voxel: expected a voxel size >= 0 m, got {self.voxel_m}")
         if not (np.isfinite(self.sigma_lidar_m) and self.sigma_lidar_m > 0):
@@ -198,10 +209,33 @@ def truth_report(truth: Truth, by_method: dict[str, Links],
                            if true_facet is not None else float("nan"))
         return out
 
+    first = next(iter(by_method.values()))
+    rules = {}  # the practitioners' 2-D rule, where the truth knows the footprints
+    for buffer_m in FOOTPRINT_BUFFERS_M if scene.footprints else ():
+        rules[f"footprint-{buffer_m:g}m"] = footprint_rule(
+            first.scatterers.xyz[:, :2], scene.footprints, buffer_m)
     tables = {"with visibility" if without_visibility else "": shares(by_method)}
     if without_visibility:
         tables["without visibility"] = shares(without_visibility)
-    return truth_summary(tables, len(next(iter(by_method.values()))))
+    for table in tables.values():
+        table.update({name: (float(np.mean(found == true_object)), float("nan"))
+                      for name, found in rules.items()})
+    text = truth_summary(tables, len(first))
+    if truth.kind_column:
+        kinds = _truth_kinds(truth, first)
+        landed = {m: score_links(links, true_object, scene, true_facet).landed_object
+                  for m, links in by_method.items()}
+        text += "\n" + kind_summary(kinds, true_object, {**landed, **rules})
+    return text
+
+
+def _truth_kinds(truth: Truth, links: Links) -> np.ndarray:
+    extra = links.scatterers.extra
+    if truth.kind_column not in extra:
+        raise InputError(f"{links.scatterers.source}: truth kind column "
+                         f"{truth.kind_column!r} not found; columns carried along: "
+                         f"{', '.join(extra) or 'none'}")
+    return np.asarray([str(v) for v in extra[truth.kind_column]], dtype=object)
 
 
 def _scored_methods(scatterers: Scatterers, candidates: Candidates, facets: Facets | None,
@@ -215,7 +249,7 @@ def _scored_methods(scatterers: Scatterers, candidates: Candidates, facets: Face
 
     def plain(method: str) -> Links:
         return link(scatterers, candidates, method=method,
-                    gate_probability=options.gate_probability)
+                    gate_probability=options.gate_probability, decide=options.decide)
 
     if seen is None:
         return truth_report(options.truth, {m: links if m == options.method else plain(m)
@@ -224,7 +258,8 @@ def _scored_methods(scatterers: Scatterers, candidates: Candidates, facets: Face
 
     visible = {m: links if m == options.method else link_visible(
         scatterers, candidates, facets, points, method=m,
-        gate_probability=options.gate_probability, tracks=seen.tracks).links
+        gate_probability=options.gate_probability, tracks=seen.tracks,
+        decide=options.decide).links
         for m in methods}
     return truth_report(options.truth, visible, {m: plain(m) for m in methods})
 
@@ -422,7 +457,8 @@ def linked_visibly(scatterers: Scatterers, candidates: Candidates, facets: Facet
 
     found = link_visible(scatterers, candidates, facets, points, method=options.method,
                          gate_probability=options.gate_probability, progress=progress,
-                         resolution_cell_m=resolution_cell_m(options))
+                         resolution_cell_m=resolution_cell_m(options),
+                         decide=options.decide)
     flagged = with_visibility_decided(found.links.scatterers, found.decided)
     return dataclasses.replace(found.links, scatterers=flagged), found
 
@@ -460,7 +496,8 @@ def _associate_downsampled(points: Points | None, scatterers: Scatterers,
         report.append(seen.summary())
     else:
         links = link(scatterers, candidates, method=options.method,
-                     gate_probability=options.gate_probability, progress=progress)
+                     gate_probability=options.gate_probability, progress=progress,
+                     decide=options.decide)
     report.append(links_summary(links, AMBIGUOUS_MARGIN))
     outside = links.reason == "outside_candidate_extent"
     if len(links) and outside.all():

@@ -4,7 +4,8 @@ A facet member (a scanned point on a roof, facade or ground facet, or a point sa
 facade reconstructed from roof outlines) carries the covariance and labels of the facet
 step.  A LiDAR point on no facet (vegetation, clutter, small structures) carries σ² I with
 its own precision and the surface kind its class implies (ground for class 2, else other).
-Each LiDAR point is a candidate once.
+Each LiDAR point is a candidate once.  With facets, the wall–ground junctions become
+``dihedral`` candidates of the walls' buildings (:mod:`pcassoc.association.wall_base`).
 """
 
 from __future__ import annotations
@@ -14,12 +15,14 @@ import numpy as np
 from ..constants import LAS_CLASS_GROUND, Surface
 from ..errors import CrsError, InputError
 from ..types import COV6_TERMS, Candidates, Facets, Points
+from .wall_base import DEFAULT_DIHEDRAL_BAND_M, mark_wall_bases
 
 __all__ = ["candidates_from"]
 
 
 def candidates_from(points: Points | None = None, facets: Facets | None = None, *,
-                    sigma_m: float | None = None) -> Candidates:
+                    sigma_m: float | None = None,
+                    dihedral_band_m: float | None = DEFAULT_DIHEDRAL_BAND_M) -> Candidates:
     """Candidates from LiDAR points, facets, or both (see the module doc).
 
     Parameters
@@ -32,6 +35,9 @@ def candidates_from(points: Points | None = None, facets: Facets | None = None, 
     sigma_m : float, optional
         1-sigma precision, metres, for the isotropic candidates, overriding the points'
         own ``sigma_m``.
+    dihedral_band_m : float or None
+        Width of the wall–ground junctions made ``dihedral``, metres
+        (:func:`~pcassoc.association.wall_base.mark_wall_bases`); None: none.
 
     Returns
     -------
@@ -85,5 +91,24 @@ def candidates_from(points: Points | None = None, facets: Facets | None = None, 
         surface[n_members:] = np.where(points.classification[index] == LAS_CLASS_GROUND,
                                        Surface.GROUND, Surface.OTHER)
         source[n_members:] = index
+    area = np.empty(n)
+    scanned_area = np.zeros(0)
+    if members:
+        per_member = facets.area_m2 / np.maximum(facets.n_points, 1)
+        np.take(per_member, facets.point_facet, out=area[:n_members])
+        scanned = ~facets.reconstructed & (facets.n_points > 0)
+        scanned_area = per_member[scanned]
+    if len(index):
+        # points on no facet: the spacing of the scanned surfaces (the same sensor), else
+        # the points' mean spacing over their bounding box
+        if len(scanned_area):
+            area[n_members:] = float(np.median(scanned_area))
+        else:
+            extent = np.ptp(xyz[n_members:, :2], axis=0)
+            area[n_members:] = max(float(extent[0] * extent[1]), 1e-6) / len(index)
     crs = facets.crs if facets is not None else points.crs
-    return Candidates(xyz, cov6, facet_id, object_id, surface, source, crs=crs)
+    candidates = Candidates(xyz, cov6, facet_id, object_id, surface, source, crs=crs,
+                            area_m2=area)
+    if facets is not None and dihedral_band_m is not None:
+        candidates = mark_wall_bases(candidates, facets, dihedral_band_m)
+    return candidates

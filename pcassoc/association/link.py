@@ -11,8 +11,19 @@ Bhattacharyya distance wins.  The baselines of the paper's figure 1 rank differe
   same ball (needs ``Scatterers.look``).
 
 The runner-up is the best-ranked candidate on another object or surface kind than the
-winner's (a facade of the same building, the ground, a neighbour's roof), and the margin B_runner-up − B tells how
-clear the choice was.
+winner's (a facade of the same building, the ground, a neighbour's roof), and the margin
+B_runner-up − B tells how clear the choice was.
+
+Whose is it — the building's or the street's — is decided over the whole gate, not by its
+best point alone (Mahalanobis gates; ``decide``): every gated candidate i weighs
+w_i ∝ exp(−d_i²/2)/sqrt|Q + Q_i| (probabilistic data association: each one a priori as
+likely to be the phase centre), an object's probability is the sum of its candidates'
+weights, and with ``decide='object'`` (the default) the link goes to the best-ranked
+candidate of the most probable object.  A cigar that lies along a wall and touches the
+street at one point is the wall's even when that point ranks first.  The evidence — the
+object's probability, the competing object and its probability — is kept
+(:class:`~pcassoc.types.ObjectEvidence`); ``decide='candidate'`` links the best-ranked
+candidate of any object (the paper's rule) and keeps the same evidence.
 
 A (P,) bool mask ``usable`` restricts the link to some candidates — those the radar can
 see along the line of sight, say: the others are neither gated, counted in
@@ -36,12 +47,17 @@ from scipy.special import chdtri
 from .._numba import numba
 from ..errors import CrsError, InputError
 from ..extent import column_max, column_min
-from ..types import Candidates, Links, Scatterers
-from .kernel import METHOD_CODES, CandidateGrid, build_grid, search
+from ..types import Candidates, Links, ObjectEvidence, Scatterers
+from .kernel import METHOD_CODES, NO_OBJECT, CandidateGrid, build_grid, search
 
-__all__ = ["METHODS", "MaskedLinks", "gate_chi2", "grid_cell_m", "link", "link_masked"]
+__all__ = ["DECISIONS", "METHODS", "MaskedLinks", "gate_chi2", "grid_cell_m", "link",
+           "link_masked"]
 
 METHODS = tuple(METHOD_CODES)
+#: what a link decides first: the object (then its best candidate), or the candidate
+DECISIONS = ("object", "candidate")
+#: methods with a Mahalanobis gate, which weigh the objects in it
+GATED_METHODS = ("bhattacharyya", "mahalanobis")
 
 #: A link is reported ambiguous when the runner-up's B is within this of the winner's:
 #: ln 2, i.e. the winner's Bhattacharyya coefficient exp(−B) is less than twice the
@@ -213,7 +229,8 @@ def _visit_order(xyz: np.ndarray, grid: CandidateGrid) -> np.ndarray:
 
 def link(scatterers: Scatterers, candidates: Candidates, *, method: str = "bhattacharyya",
          gate_probability: float = 0.999, cell_m: float | None = None,
-         progress: bool = False, usable: np.ndarray | None = None) -> Links:
+         progress: bool = False, usable: np.ndarray | None = None,
+         decide: str = "candidate") -> Links:
     """Link each scatterer to its most probable candidate (see the module doc).
 
     Parameters
@@ -234,6 +251,10 @@ def link(scatterers: Scatterers, candidates: Candidates, *, method: str = "bhatt
         Show a progress bar over chunks of scatterers.
     usable : (P,) bool, optional
         Candidates that may be linked (rows of ``candidates``); None: every one.
+    decide : str
+        'object' (default): the most probable object of the gate, then its best-ranked
+        candidate; 'candidate': the best-ranked candidate (see the module doc).  The
+        Euclidean and look baselines always decide by candidate and weigh no objects.
 
     Returns
     -------
@@ -241,7 +262,7 @@ def link(scatterers: Scatterers, candidates: Candidates, *, method: str = "bhatt
         One entry per scatterer, in input order.
     """
     return _link(scatterers, candidates, method, gate_probability, cell_m, progress,
-                 _check_usable(usable, candidates), unmasked=False)[0]
+                 _check_usable(usable, candidates), unmasked=False, decide=decide)[0]
 
 
 @dataclass(frozen=True)
@@ -262,13 +283,20 @@ class MaskedLinks:
 
     @property
     def winner_changed(self) -> np.ndarray:
-        """(N,) bool: the mask changed the linked candidate (to another, or to none)."""
-        return self.links.candidate != self.unmasked_candidate
+        """(N,) bool: the mask changed the best-ranked candidate (to another, or to none).
+
+        The best-ranked one of any object, also when the link decided by object first
+        (``ObjectEvidence.candidate_winner``): what the mask did, not what the object
+        decision did."""
+        chosen = (self.links.candidate if self.links.objects is None
+                  else self.links.objects.candidate_winner)
+        return chosen != self.unmasked_candidate
 
 
 def link_masked(scatterers: Scatterers, candidates: Candidates, usable: np.ndarray, *,
                 method: str = "bhattacharyya", gate_probability: float = 0.999,
-                cell_m: float | None = None, progress: bool = False) -> MaskedLinks:
+                cell_m: float | None = None, progress: bool = False,
+                decide: str = "candidate") -> MaskedLinks:
     """:func:`link` with a mask, and which winners the mask changed, in one search.
 
     Cheaper than two :func:`link` calls: the one pass ranks every gated candidate twice
@@ -293,16 +321,22 @@ def link_masked(scatterers: Scatterers, candidates: Candidates, usable: np.ndarr
         raise InputError("usable: expected a bool mask over the candidates, got None "
                          "(use link() without a mask)")
     links, unmasked = _link(scatterers, candidates, method, gate_probability, cell_m,
-                            progress, mask, unmasked=True)
+                            progress, mask, unmasked=True, decide=decide)
     return MaskedLinks(links, unmasked)
 
 
 def _link(scatterers: Scatterers, candidates: Candidates, method: str,
           gate_probability: float, cell_m: float | None, progress: bool,
-          usable: np.ndarray | None, unmasked: bool) -> tuple[Links, np.ndarray | None]:
+          usable: np.ndarray | None, unmasked: bool, decide: str = "candidate"
+          ) -> tuple[Links, np.ndarray | None]:
     """:func:`link` on a checked mask; also the unmasked winners when ``unmasked``."""
     if method not in METHOD_CODES:
         raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    if decide not in DECISIONS:
+        raise InputError(f"decide: expected one of {', '.join(DECISIONS)}, got {decide!r}")
+    weigh = method in GATED_METHODS
+    if not weigh:
+        decide = "candidate"
     if not 0.0 < gate_probability < 1.0:
         raise InputError(f"gate_probability: expected a probability in (0, 1), got "
                          f"{gate_probability}")
@@ -334,6 +368,16 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
     if group is None:
         group = candidates.index[("group", cell_m)] = (
             (candidates.object_id + 1) * 8 + candidates.surface.astype(np.int64))[grid.order]
+    objects = area = None
+    if weigh:
+        objects = candidates.index.get(("object", cell_m))
+        if objects is None:
+            objects = candidates.index[("object", cell_m)] = np.ascontiguousarray(
+                candidates.object_id[grid.order], dtype=np.int64)
+        area = candidates.index.get(("area", cell_m))
+        if area is None:
+            area = candidates.index[("area", cell_m)] = np.ascontiguousarray(
+                candidates.area_m2[grid.order], dtype=np.float64)
     n = len(scatterers)
     radius = np.sqrt(chi2 * (largest + grid.max_eigenvalue_m2))
     look = scatterers.look if scatterers.look is not None else np.zeros((n, 3))
@@ -350,14 +394,33 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
         from tqdm import tqdm
 
         starts = tqdm(starts, desc="linking", unit="chunk", total=-(-n // _CHUNK))
+    evidence_int = np.empty((n, 4), dtype=np.int64) if weigh else None
+    evidence_float = np.empty((n, 6)) if weigh else None
     visit = _visit_order(scatterers.xyz, grid)
     for start in starts:
         part = visit[start:start + _CHUNK]
         found = search(grid, group, scatterers.xyz[part], q6[part], logdet_q[part], radius[part],
-                       look[part], method, chi2, usable=usable, unmasked=unmasked)
-        for column, values in zip(columns, found):  # the None outputs come last
+                       look[part], method, chi2, usable=usable, unmasked=unmasked,
+                       objects=objects, area_m2=area)
+        for column, values in zip(columns, found[:8]):  # the None outputs come last
             column[part] = values
+        if weigh:
+            evidence_int[part] = found.evidence_int
+            evidence_float[part] = found.evidence_float
     best, second, best_d2, best_b, second_b, count = columns[:6]
+    evidence = None
+    if weigh:
+        best_object = np.where(best >= 0, candidates.object_id[np.maximum(best, 0)], NO_OBJECT)
+        evidence = _evidence(evidence_int, evidence_float, best, best_object, decide)
+        if decide == "object":
+            # the most probable object's best-ranked candidate, and the best of another
+            # group than that one's (NO_OBJECT evidence: the candidate decision stands)
+            moved = (evidence_int[:, 2] >= 0) & (evidence_int[:, 2] != best)
+            best = np.where(moved, evidence_int[:, 2], best)
+            second = np.where(moved, evidence_int[:, 3], second)
+            best_d2 = np.where(moved, evidence_float[:, 2], best_d2)
+            best_b = np.where(moved, evidence_float[:, 3], best_b)
+            second_b = np.where(moved, evidence_float[:, 4], second_b)
 
     linked = best >= 0
     reach = radius[:, None]
@@ -384,6 +447,29 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
         bhattacharyya=np.where(linked, best_b, np.nan),
         mahalanobis2=np.where(linked, best_d2, np.nan),
         runner_up_bhattacharyya=np.where(second >= 0, second_b, np.nan),
-        n_candidates=count, crs=candidates.crs,
+        n_candidates=count, crs=candidates.crs, objects=evidence, decide=decide,
     )
     return links, (columns[7] if unmasked else None)
+
+
+
+def _evidence(evidence_int: np.ndarray, evidence_float: np.ndarray, best: np.ndarray,
+              best_object: np.ndarray, decide: str) -> ObjectEvidence:
+    """The evidence of the linked object — the most probable one (``decide='object'``)
+    or the best-ranked candidate's — against the most probable other object, from the
+    kernel's (N, 4) and (N, 6) outputs, the best-ranked candidates ``best`` (N,) and
+    their objects ``best_object`` (N,)."""
+    top, second = evidence_int[:, 0], evidence_int[:, 1]
+    p_top, p_second, p_best = evidence_float[:, 0], evidence_float[:, 1], evidence_float[:, 5]
+    if decide == "object":
+        chosen, p_chosen, competing, p_competing = top, p_top, second, p_second
+    else:
+        no_evidence = top == NO_OBJECT
+        chosen = np.where(no_evidence, NO_OBJECT, best_object)
+        p_chosen = np.where(no_evidence, np.nan, p_best)
+        is_top = chosen == top
+        competing = np.where(is_top, second, top)
+        p_competing = np.where(is_top, p_second, p_top)
+    return ObjectEvidence(np.array(chosen, dtype=np.int64), np.array(p_chosen, dtype=float),
+                          np.array(competing, dtype=np.int64),
+                          np.array(p_competing, dtype=float), best.copy())

@@ -143,7 +143,8 @@ def link_visible(scatterers: Scatterers, candidates: Candidates, facets: Facets 
                  heading_deg: float | None = None, method: str = "bhattacharyya",
                  gate_probability: float = 0.999, progress: bool = False,
                  resolution_cell_m: tuple[float, float] | None = None,
-                 tracks: TrackVisibility | None = None) -> VisibleLinks:
+                 tracks: TrackVisibility | None = None,
+                 decide: str = "candidate") -> VisibleLinks:
     """Link ``scatterers`` to the ``candidates`` their radar can see (see the module doc).
 
     Parameters
@@ -159,7 +160,7 @@ def link_visible(scatterers: Scatterers, candidates: Candidates, facets: Facets 
         occluding mesh).  None: only the height-raster rule applies.
     points : Points, optional
         The LiDAR, for the height raster of candidates on no facet.
-    method, gate_probability, progress
+    method, gate_probability, progress, decide
         As :func:`~pcassoc.association.link.link`.
     resolution_cell_m : (range, azimuth) metres, optional
         The sensor's resolution cell: also compute each facet's shadow and layover per
@@ -177,7 +178,7 @@ def link_visible(scatterers: Scatterers, candidates: Candidates, facets: Facets 
     for rows, visibility in tracks.groups:
         found = link_masked(scatterers.subset(rows), candidates, visibility.usable,
                             method=method, gate_probability=gate_probability,
-                            progress=progress)
+                            progress=progress, decide=decide)
         parts.append((rows, found.links))
         decided[rows] = found.winner_changed
         counts.append({"scatterers": len(rows), **visibility.counts(),

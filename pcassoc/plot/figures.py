@@ -41,9 +41,10 @@ DPI = 150
 _REPRODUCIBLE_RC = {"svg.hashsalt": "pcassoc", "svg.id": "pcassoc", "svg.fonttype": "path"}
 #: Metadata without dates (PNG has none by default; SVG writes one unless told not to).
 _METADATA = {"png": {}, "svg": {"Date": None}}
-#: Colour of each surface label (hex RGB): roofs red, facades blue, ground brown.
+#: Colour of each surface label (hex RGB): roofs red, facades blue, dihedrals purple,
+#: ground brown.
 SURFACE_COLOURS = {
-    "roof": "#d62728", "facade": "#1f77b4",
+    "roof": "#d62728", "facade": "#1f77b4", "dihedral": "#9467bd",
     "ground": "#{:02x}{:02x}{:02x}".format(*GROUND_COLOUR.tolist()),
     "other": "#{:02x}{:02x}{:02x}".format(*OTHER_COLOUR.tolist()),
 }

@@ -75,6 +75,8 @@ def assert_same_links(a, b):
                 assert np.array_equal(x, y, equal_nan=True), field.name
             else:
                 assert np.array_equal(x, y), field.name
+        elif dataclasses.is_dataclass(x) and field.name != "scatterers":
+            assert_same_links(x, y)  # the object evidence
         elif field.name != "scatterers":
             assert x == y, field.name
 

@@ -1,0 +1,83 @@
+"""Wall-base semantics: the wall–ground junctions as dihedral candidates of the building."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+
+from conftest import one_line
+from pcassoc.association import candidates_from
+from pcassoc.association.wall_base import DEFAULT_DIHEDRAL_BAND_M, mark_wall_bases
+from pcassoc.constants import Surface
+from pcassoc.errors import InputError
+from pcassoc.facets import extract_facets
+from pcassoc.io import read_lidar
+
+BAND = DEFAULT_DIHEDRAL_BAND_M
+
+
+@pytest.fixture(scope="module")
+def sample_points():
+    return read_lidar(Path(__file__).parents[2] / "samples" / "delft" / "delft_lidar.laz")
+
+
+@pytest.fixture(scope="module")
+def sample_facets(sample_points):
+    return extract_facets(sample_points)
+
+
+def feet_by_shapely(facets):
+    """Per facade facet: its foot as a shapely line (the ring's edges at its lowest
+    height), its object, its outward normal, its foot height."""
+    out = []
+    for row in np.flatnonzero(facets.surface == Surface.FACADE):
+        ring = np.asarray(facets.outline[row])
+        low = ring[:, 2].min()
+        edges = [(p, q) for p, q in zip(ring, np.roll(ring, -1, axis=0))
+                 if p[2] <= low + BAND and q[2] <= low + BAND
+                 and np.hypot(*(q - p)[:2]) > 1e-3]
+        if edges:
+            line = shapely.MultiLineString([[p[:2], q[:2]] for p, q in edges])
+            out.append((line, facets.object_id[row], facets.normal[row, :2], low))
+    return out
+
+
+def test_the_sample_junctions_are_ground_in_front_of_a_wall_foot(sample_points, sample_facets):
+    plain = candidates_from(sample_points, sample_facets, dihedral_band_m=None)
+    marked = candidates_from(sample_points, sample_facets)
+    changed = marked.surface != plain.surface
+    dihedral = marked.surface == Surface.DIHEDRAL
+    assert np.array_equal(changed, dihedral)
+    # only ground and facade candidates become dihedrals, and only they change object
+    assert set(plain.surface[dihedral].tolist()) <= {Surface.GROUND, Surface.FACADE}
+    assert np.array_equal(marked.object_id != plain.object_id,
+                          dihedral & (plain.object_id != marked.object_id))
+    assert np.array_equal(marked.facet_id, plain.facet_id)
+    assert (marked.object_id[dihedral] >= 0).all()
+    feet = feet_by_shapely(sample_facets)
+    ground = np.flatnonzero(dihedral & (plain.surface == Surface.GROUND))
+    assert len(ground) > 200
+    points = shapely.points(marked.xyz[ground, :2])
+    # each one within the band of a foot of a wall of the object it got
+    near_own = np.zeros(len(ground), bool)
+    for line, obj, _, low in feet:
+        close = (shapely.distance(line, points) <= BAND + 1e-9) & (
+            np.abs(marked.xyz[ground, 2] - low) <= 2 * BAND)
+        near_own |= close & (marked.object_id[ground] == obj)
+    assert near_own.all()
+    # and ground points far from every foot stay the street's
+    untouched = np.flatnonzero(plain.surface == Surface.GROUND)
+    far = np.ones(len(untouched), bool)
+    pts = shapely.points(plain.xyz[untouched, :2])
+    for line, _, _, _ in feet:
+        far &= shapely.distance(line, pts) > BAND + 1e-6
+    assert far.sum() > 1000
+    assert (marked.surface[untouched[far]] == Surface.GROUND).all()
+    assert (marked.object_id[untouched[far]] == -1).all()
+
+
+def test_the_junction_band_is_a_length():
+    with pytest.raises(InputError) as error:
+        mark_wall_bases(None, None, band_m=0.0)
+    assert one_line(error) == "dihedral band: expected a width > 0 m, got 0.0"
