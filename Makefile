@@ -14,6 +14,7 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(BIN)/pcassoc run pipelines/delft_sample.toml
+	$(BIN)/pcassoc run pipelines/street_sample.toml
 
 # The suite runs on TEST_WORKERS processes (pytest-xdist), a test file to each: ~5 min on
 # 2 cores against ~9 on one.  A fixed count, not one per core: the tests start process
@@ -34,6 +35,7 @@ bench: $(STAMP)
 # Regenerate the embedded sample scene (deterministic: same bytes of data each time).
 sample: $(STAMP)
 	$(BIN)/python samples/make_delft.py samples/delft
+	$(BIN)/python samples/make_street.py samples/street
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

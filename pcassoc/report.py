@@ -53,6 +53,13 @@ def links_summary(links: Links, ambiguous_margin: float) -> str:
     ambiguous = linked & (links.margin < ambiguous_margin)
     lines.append(f"  ambiguous (runner-up on another object or surface within ΔB < {ambiguous_margin:.2f}): "
                  f"{int(ambiguous.sum())}")
+    if links.objects is not None:
+        evidence = links.objects
+        unsure = linked & evidence.ambiguous
+        lines.append(f"  object decided by {links.decide}: {int(unsure.sum())} with a competing "
+                     f"object at least 1/{evidence.AMBIGUOUS_RATIO:g} as probable "
+                     f"({int((unsure & (evidence.competing_object_id == -1)).sum())} of them "
+                     "the street)")
     return "\n".join(lines)
 
 

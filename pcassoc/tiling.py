@@ -69,7 +69,7 @@ from .io import read_lidar
 from .io.tile_index import TileIndex, expand_sources, index_tiles
 from .parallel import one_core
 from .report import links_summary
-from .types import Links, Scatterers
+from .types import Links, ObjectEvidence, Scatterers
 from .workflow import (
     AssociationOptions,
     AssociationResult,
@@ -87,7 +87,7 @@ log = logging.getLogger(__name__)
 #: buildings (and the ground under their walls) next to a tile's scatterers
 DEFAULT_HALO_M = 60.0
 _CACHE_DIR = ".pcassoc-tiles"
-_CACHE_VERSION = 3
+_CACHE_VERSION = 4
 
 
 @dataclass(frozen=True)
@@ -280,7 +280,9 @@ def _run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOpti
         buildings = mine & (keys[:, 0] == 0)
         owned_objects = np.unique(keys[buildings, 1:3], axis=0)
     outside = links.reason == "outside_candidate_extent"
-    columns = {"linked": linked, "outside": outside, "xyz": links.xyz,
+    columns = {"linked": linked, "outside": outside,
+               "wall_in_gate": links.reason == "wall_in_gate_without_candidates",
+               "xyz": links.xyz,
                "surface": links.surface, "bhattacharyya": links.bhattacharyya,
                "mahalanobis2": links.mahalanobis2,
                "runner_up_bhattacharyya": links.runner_up_bhattacharyya,
@@ -290,7 +292,52 @@ def _run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOpti
     if decided is not None:
         columns["visibility_decided"] = decided
         columns["hidden"] = links.reason == "no_visible_candidate_in_gate"
+    if links.objects is not None:
+        columns.update(_evidence_columns(links, facets))
     return TileOutcome(job.number, job.tile, job.rows, columns, owned_facets, owned_objects)
+
+
+def _evidence_columns(links: Links, facets) -> dict[str, np.ndarray]:
+    """The object evidence of a tile's links, its competing objects by canonical key
+    (the tile's object numbers mean nothing in the merged run)."""
+    evidence = links.objects
+    competing = evidence.competing_object_id
+    key = np.zeros((len(links), 2), dtype=np.int64)
+    building = competing >= 0
+    if facets is not None and len(facets) and building.any():
+        mine = facets.object_id >= 0
+        table = np.zeros((int(facets.object_id.max()) + 1, 2), dtype=np.int64)
+        table[facets.object_id[mine]] = facets.order_key[mine, 1:3]
+        key[building] = table[competing[building]]
+    return {"object_probability": evidence.probability,
+            "competing_probability": evidence.competing_probability,
+            "competing_key": key, "competing_building": building,
+            "competing_street": competing == -1, "has_evidence": evidence.object_id != -2}
+
+
+def _merged_evidence(outcomes: list, n: int, object_id: np.ndarray,
+                     object_table: np.ndarray) -> ObjectEvidence | None:
+    """The object evidence of the merged run from the tiles' columns, or None when the
+    tiles carry none."""
+    good = [o for o in outcomes if o.error is None]
+    if not good or "object_probability" not in good[0].columns:
+        return None
+    probability, competing_probability = np.full(n, np.nan), np.full(n, np.nan)
+    competing = np.full(n, -2, dtype=np.int64)
+    has = np.zeros(n, dtype=bool)
+    for outcome in good:
+        c, rows = outcome.columns, outcome.rows
+        probability[rows] = c["object_probability"]
+        competing_probability[rows] = c["competing_probability"]
+        has[rows] = c["has_evidence"]
+        numbered = np.full(len(rows), -2, dtype=np.int64)
+        numbered[c["competing_street"]] = -1
+        building = c["competing_building"]
+        ranked = _rank(c["competing_key"][building], object_table)
+        numbered[building] = np.where(ranked >= 0, ranked, -2)  # not found: unknown
+        competing[rows] = numbered
+    return ObjectEvidence(np.where(has, object_id, -2), probability, competing,
+                          competing_probability, np.full(n, -1, dtype=np.int64))
 
 
 def _job_digest(job: TileJob, scatterers: Scatterers, options: AssociationOptions) -> str:
@@ -356,6 +403,7 @@ def merge_outcomes(outcomes: list[TileOutcome], scatterers: Scatterers,
         c = outcome.columns
         linked[rows] = c["linked"]
         reason[rows[c["outside"]]] = "outside_candidate_extent"
+        reason[rows[c["wall_in_gate"]]] = "wall_in_gate_without_candidates"
         xyz[rows] = c["xyz"]
         surface[rows] = c["surface"]
         for key in floats:
@@ -397,7 +445,8 @@ def merge_outcomes(outcomes: list[TileOutcome], scatterers: Scatterers,
         object_id=object_id, surface=surface, bhattacharyya=floats["bhattacharyya"],
         mahalanobis2=floats["mahalanobis2"],
         runner_up_bhattacharyya=floats["runner_up_bhattacharyya"], n_candidates=count,
-        crs=crs), failed
+        crs=crs, objects=_merged_evidence(outcomes, n, object_id, object_table),
+        decide=options.decide), failed
 
 
 def _client(workers: int | None, scheduler: str | None):

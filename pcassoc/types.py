@@ -16,7 +16,7 @@ from .constants import Surface
 from .errors import InputError
 
 __all__ = ["Candidates", "DisplacementSeries", "Facets", "Links", "ObjectEvidence", "Points",
-           "Scatterers"]
+           "Scatterers", "Walls"]
 
 #: Order of the 6 distinct terms of a symmetric 3×3 covariance stored as a (N, 6) array.
 COV6_TERMS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
@@ -413,8 +413,11 @@ class Candidates:
     crs : pyproj.CRS or None
     area_m2 : (P,) float64 or None
         The surface each candidate stands for, m² (its facet's area over its member
-        count; for points on no facet the median of the scanned facets'): weighs the
-        objects of a gate by surface, not by point density.  None: 1 m² each.
+        count; for points on no facet the local point density's): weighs the objects of
+        a gate by surface, not by point density.  None: 1 m² each.
+    walls : Walls or None
+        The facade facets the candidates were made with (unlinked scatterers whose gate
+        reaches one get the reason ``wall_in_gate_without_candidates``).
     """
 
     xyz: np.ndarray
@@ -425,6 +428,7 @@ class Candidates:
     source: np.ndarray
     crs: pyproj.CRS | None = None
     area_m2: np.ndarray | None = None
+    walls: Walls | None = field(default=None, repr=False, compare=False)
     #: search structures built by pcassoc.link, cached per grid cell size (not data)
     index: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -440,6 +444,26 @@ class Candidates:
 
     def __len__(self) -> int:
         return len(self.xyz)
+
+
+@dataclass(frozen=True)
+class Walls:
+    """The walls (facade facets) of a set of candidates: what tells a scatterer whose gate
+    reaches a wall but none of its candidates.
+
+    Attributes: ``facet_id`` (W,) int64, ``object_id`` (W,) int64, ``normal`` (W, 3) unit
+    outward normals, ``offset_m`` (W,) plane offsets (n · x + d = 0), ``outline`` tuple of
+    W (K, 3) rings, metres in the candidates' CRS.
+    """
+
+    facet_id: np.ndarray
+    object_id: np.ndarray
+    normal: np.ndarray
+    offset_m: np.ndarray
+    outline: tuple
+
+    def __len__(self) -> int:
+        return len(self.facet_id)
 
 
 @dataclass(frozen=True)
@@ -505,8 +529,9 @@ class Links:
     reason : (N,) str
         Why a scatterer is unlinked ('' when linked): 'no_candidate_in_gate',
         'no_visible_candidate_in_gate' (its gate holds candidates, but none that the
-        ``usable`` mask of :func:`pcassoc.link` allows, e.g. none the radar can see) or
-        'outside_candidate_extent'.
+        ``usable`` mask of :func:`pcassoc.link` allows, e.g. none the radar can see),
+        'wall_in_gate_without_candidates' (its gate reaches a wall, but none of the
+        wall's points) or 'outside_candidate_extent'.
     candidate : (N,) int64
         Row of the linked candidate in the :class:`Candidates`, -1 when unlinked.
     runner_up : (N,) int64

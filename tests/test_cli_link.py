@@ -29,9 +29,11 @@ SAMPLE = REPO / "samples" / "delft" / "delft_lidar.laz"
 TRUTH = REPO / "samples" / "delft" / "truth.json"
 ASAR = REPO / "samples" / "asar_delft"
 
-#: links.csv columns before the carried extras (the issue's acceptance, spelled out)
+#: links.csv columns before the carried extras (the documented format, spelled out)
 LINKS_COLUMNS = ("ps_id,status,reason,x,y,z,facet_id,object_id,surface,bhattacharyya,"
-                 "mahalanobis2,n_candidates,runner_up_bhattacharyya,margin,ps_x,ps_y,ps_z,"
+                 "mahalanobis2,n_candidates,runner_up_bhattacharyya,margin,"
+                 "object_probability,competing_object_id,competing_object_probability,"
+                 "object_ambiguous,ps_x,ps_y,ps_z,"
                  "ps_cxx,ps_cxy,ps_cxz,ps_cyy,ps_cyz,ps_czz").split(",")
 #: columns that are empty for an unlinked scatterer
 LINK_ONLY = ("x", "y", "z", "facet_id", "object_id", "surface", "bhattacharyya",

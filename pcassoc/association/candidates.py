@@ -15,9 +15,42 @@ import numpy as np
 from ..constants import LAS_CLASS_GROUND, Surface
 from ..errors import CrsError, InputError
 from ..types import COV6_TERMS, Candidates, Facets, Points
-from .wall_base import DEFAULT_DIHEDRAL_BAND_M, mark_wall_bases
+from .wall_base import DEFAULT_DIHEDRAL_BAND_M, mark_wall_bases, walls_of
 
 __all__ = ["candidates_from"]
+
+
+#: cells of the density a free point's area comes from, metres (anchored at the CRS origin:
+#: a tile with its halo counts the same points as the whole scene)
+_AREA_CELL_M = 1.0
+
+
+def _free_point_area_m2(all_xy: np.ndarray, free_xy: np.ndarray) -> np.ndarray:
+    """(K,) the horizontal area each point on no facet (free_xy (K, 2), m) stands for, m²:
+    the 3 × 3 cells of :data:`_AREA_CELL_M` around it over the number of all candidates
+    (``all_xy`` (P, 2)) in them — the local point density of the whole cloud, so a tree's
+    points share its crown, and a lone ground point between facets is one of many."""
+    if not len(free_xy):
+        return np.zeros(0)
+    cells = np.floor(all_xy / _AREA_CELL_M).astype(np.int64)
+    low = cells.min(axis=0) - 1
+    shape = cells.max(axis=0) - low + 2
+    if int(shape[0]) * int(shape[1]) > 1 << 26:  # a regional extent: sparse counts
+        keys, counts = np.unique(cells, axis=0, return_counts=True)
+        lookup = {tuple(k): int(c) for k, c in zip(keys.tolist(), counts.tolist())}
+        mine = np.floor(free_xy / _AREA_CELL_M).astype(np.int64)
+        total = np.array([sum(lookup.get((x + dx, y + dy), 0) for dx in (-1, 0, 1)
+                              for dy in (-1, 0, 1)) for x, y in mine.tolist()], dtype=float)
+    else:
+        grid = np.bincount((cells[:, 1] - low[1]) * shape[0] + (cells[:, 0] - low[0]),
+                           minlength=int(shape[0] * shape[1])).reshape(shape[1], shape[0])
+        # 3 × 3 sums by padded shifts
+        padded = np.pad(grid, 1)
+        window = sum(padded[1 + dy:1 + dy + grid.shape[0], 1 + dx:1 + dx + grid.shape[1]]
+                     for dx in (-1, 0, 1) for dy in (-1, 0, 1))
+        mine = np.floor(free_xy / _AREA_CELL_M).astype(np.int64) - low
+        total = window[mine[:, 1], mine[:, 0]].astype(float)
+    return 9.0 * _AREA_CELL_M**2 / np.maximum(total, 1.0)
 
 
 def candidates_from(points: Points | None = None, facets: Facets | None = None, *,
@@ -92,23 +125,15 @@ def candidates_from(points: Points | None = None, facets: Facets | None = None, 
                                        Surface.GROUND, Surface.OTHER)
         source[n_members:] = index
     area = np.empty(n)
-    scanned_area = np.zeros(0)
     if members:
         per_member = facets.area_m2 / np.maximum(facets.n_points, 1)
         np.take(per_member, facets.point_facet, out=area[:n_members])
-        scanned = ~facets.reconstructed & (facets.n_points > 0)
-        scanned_area = per_member[scanned]
     if len(index):
-        # points on no facet: the spacing of the scanned surfaces (the same sensor), else
-        # the points' mean spacing over their bounding box
-        if len(scanned_area):
-            area[n_members:] = float(np.median(scanned_area))
-        else:
-            extent = np.ptp(xyz[n_members:, :2], axis=0)
-            area[n_members:] = max(float(extent[0] * extent[1]), 1e-6) / len(index)
+        area[n_members:] = _free_point_area_m2(xyz[:, :2], xyz[n_members:, :2])
     crs = facets.crs if facets is not None else points.crs
     candidates = Candidates(xyz, cov6, facet_id, object_id, surface, source, crs=crs,
-                            area_m2=area)
+                            area_m2=area,
+                            walls=walls_of(facets) if facets is not None else None)
     if facets is not None and dihedral_band_m is not None:
         candidates = mark_wall_bases(candidates, facets, dihedral_band_m)
     return candidates

@@ -33,7 +33,9 @@ search, which winners the mask changed.
 A scatterer with no candidate is kept, with status ``unlinked`` and the reason:
 ``outside_candidate_extent`` (its gate does not reach the candidates' bounding box —
 often a CRS mix-up), ``no_visible_candidate_in_gate`` (its gate holds candidates, but
-none that ``usable`` allows) or ``no_candidate_in_gate``.
+none that ``usable`` allows), ``wall_in_gate_without_candidates`` (its gate reaches a
+wall of the candidates' facets, but none of the wall's points: a wall sampled more
+coarsely than the gate is thin, or scanned only in part) or ``no_candidate_in_gate``.
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ from ..errors import CrsError, InputError
 from ..extent import column_max, column_min
 from ..types import Candidates, Links, ObjectEvidence, Scatterers
 from .kernel import METHOD_CODES, NO_OBJECT, CandidateGrid, build_grid, search
+from .wall_base import walls_in_gate
 
 __all__ = ["DECISIONS", "METHODS", "MaskedLinks", "gate_chi2", "grid_cell_m", "link",
            "link_masked"]
@@ -433,6 +436,13 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
     if usable is not None:
         reason[columns[6]] = "no_visible_candidate_in_gate"
     reason[linked] = ""
+    if candidates.walls is not None:
+        # a gate that reaches a wall but none of its candidates: say so
+        empty = np.flatnonzero(reason == "no_candidate_in_gate")
+        if len(empty):
+            wall = walls_in_gate(scatterers.xyz[empty], scatterers.cov[empty],
+                                 candidates.walls, chi2)
+            reason[empty[wall >= 0]] = "wall_in_gate_without_candidates"
     status = np.full(n, "unlinked", dtype=object)
     status[linked] = "linked"
     rows = np.where(linked, best, 0)

@@ -12,11 +12,12 @@ candidates each test removed (per track), and per scatterer whether it decided t
 from __future__ import annotations
 
 import logging
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..types import Candidates, Facets, Links, Points, Scatterers
+from ..types import Candidates, Facets, Links, ObjectEvidence, Points, Scatterers
 from .link import link_masked
 from .visibility import (
     FacetVisibility,
@@ -86,16 +87,24 @@ def _merged(scatterers: Scatterers, parts: list[tuple[np.ndarray, Links]]) -> Li
     if len(parts) == 1 and np.array_equal(parts[0][0], np.arange(len(scatterers))):
         links = parts[0][1]
         return Links(scatterers, links.method, links.gate_probability,
-                     *(getattr(links, name) for name in _PER_SCATTERER), crs=links.crs)
+                     *(getattr(links, name) for name in _PER_SCATTERER), crs=links.crs,
+                     objects=links.objects, decide=links.decide)
     first = parts[0][1]
-    columns = {}
-    for name in _PER_SCATTERER:
-        sample = getattr(first, name)
+
+    def merged(name: str, of=lambda links: links) -> np.ndarray:
+        sample = getattr(of(first), name)
         out = np.empty((len(scatterers),) + sample.shape[1:], dtype=sample.dtype)
         for rows, links in parts:
-            out[rows] = getattr(links, name)
-        columns[name] = out
-    return Links(scatterers, first.method, first.gate_probability, **columns, crs=first.crs)
+            out[rows] = getattr(of(links), name)
+        return out
+
+    objects = None
+    if first.objects is not None:
+        objects = ObjectEvidence(**{field.name: merged(field.name, lambda k: k.objects)
+                                    for field in dataclasses.fields(ObjectEvidence)})
+    return Links(scatterers, first.method, first.gate_probability,
+                 **{name: merged(name) for name in _PER_SCATTERER}, crs=first.crs,
+                 objects=objects, decide=first.decide)
 
 
 @dataclass(frozen=True)

@@ -23,13 +23,15 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import shapely
 from scipy.spatial import cKDTree
 
 from ..constants import KDTREE_OPTIONS, Surface
 from ..errors import InputError
-from ..types import Candidates, Facets
+from ..types import Candidates, Facets, Walls
 
-__all__ = ["DEFAULT_DIHEDRAL_BAND_M", "mark_wall_bases", "wall_feet"]
+__all__ = ["DEFAULT_DIHEDRAL_BAND_M", "mark_wall_bases", "wall_feet", "walls_in_gate",
+           "walls_of"]
 
 #: Width of the junction, metres: ground this far in front of a wall's foot, and the
 #: wall this high above it.  A few LiDAR spacings (AHN: 0.25–0.3 m) and about half the
@@ -67,6 +69,58 @@ def wall_feet(facets: Facets, band_m: float = DEFAULT_DIHEDRAL_BAND_M
     if not segments:
         return np.zeros((0, 2, 3)), np.zeros(0, dtype=np.int64)
     return np.array(segments), np.array(rows, dtype=np.int64)
+
+
+def walls_of(facets: Facets) -> Walls:
+    """The facade facets of ``facets`` (their planes and outlines)."""
+    rows = np.flatnonzero(facets.surface == Surface.FACADE)
+    return Walls(facets.facet_id[rows].copy(), facets.object_id[rows].copy(),
+                 facets.normal[rows].copy(), facets.offset_m[rows].copy(),
+                 tuple(np.asarray(facets.outline[r], dtype=np.float64) for r in rows))
+
+
+def walls_in_gate(xyz: np.ndarray, cov: np.ndarray, walls: Walls, chi2: float) -> np.ndarray:
+    """(N,) row in ``walls`` of a wall each scatterer's gate reaches, -1 for none.
+
+    A gate {x : (x − μ)ᵀ Q⁻¹ (x − μ) ≤ χ²} reaches a wall's plane n · x + d = 0 when
+    |n · μ + d| ≤ sqrt(χ² nᵀ Q n); it reaches the wall when the plane's point of the gate
+    nearest its centre in that metric, x* = μ − Q n (n · μ + d) / (nᵀ Q n), lies within the
+    wall's outline (a test on that one point: a gate that only grazes a corner is missed).
+    Of several walls, the one whose plane is nearest in the metric.
+
+    Parameters: ``xyz`` (N, 3) m and ``cov`` (N, 3, 3) m² of the scatterers, in the
+    walls' CRS; ``chi2`` the gate's χ²₃ quantile.
+    """
+    out = np.full(len(xyz), -1, dtype=np.int64)
+    if not len(walls) or not len(xyz):
+        return out
+    n = walls.normal                                     # (W, 3)
+    signed = xyz @ n.T + walls.offset_m[None, :]         # (N, W) n · μ + d
+    qn = np.einsum("kij,wj->kwi", cov, n)                # (N, W, 3) Q n
+    nqn = np.einsum("wi,kwi->kw", n, qn)                 # (N, W)
+    metric = np.abs(signed) / np.sqrt(nqn)
+    reach = metric <= np.sqrt(chi2)
+    best = np.full(len(xyz), np.inf)
+    for w in np.unique(np.nonzero(reach)[1]):
+        rows = np.flatnonzero(reach[:, w] & (metric[:, w] < best))
+        if not len(rows):
+            continue
+        nearest = xyz[rows] - qn[rows, w] * (signed[rows, w] / nqn[rows, w])[:, None]
+        ring = walls.outline[w]
+        origin = ring.mean(axis=0)
+        # in-plane axes: horizontal along the wall, then up within the plane
+        along = np.cross([0.0, 0.0, 1.0], n[w])
+        if np.linalg.norm(along) < 1e-9:
+            continue
+        along /= np.linalg.norm(along)
+        up = np.cross(n[w], along)
+        axes = np.stack([along, up])
+        polygon = shapely.Polygon((ring - origin) @ axes.T)
+        inside = shapely.contains_xy(polygon, *((nearest - origin) @ axes.T).T)
+        hit = rows[inside]
+        out[hit] = w
+        best[hit] = metric[hit, w]
+    return out
 
 
 def _near_segment(xyz: np.ndarray, a: np.ndarray, b: np.ndarray, outward: np.ndarray,

@@ -14,7 +14,12 @@ Four files, each written atomically (see :mod:`pcassoc.export.atomic`):
     error below 1e-10, whatever the size of the variance), so the error ellipsoid can be
     rebuilt from the table alone;
     ``bhattacharyya``, ``mahalanobis2``, ``runner_up_bhattacharyya`` and ``margin``
-    (dimensionless) carry 6 decimals.  Cells with no value (every link column of an
+    (dimensionless) carry 6 decimals.  The object decision's evidence
+    (:class:`~pcassoc.types.ObjectEvidence`, Mahalanobis-gated methods):
+    ``object_probability`` of the linked object over every candidate in the gate, the
+    ``competing_object_id`` (the most probable other object; -1 the street) and its
+    ``competing_object_probability``, and ``object_ambiguous`` (1 when the competing
+    object is at least half as probable).  Cells with no value (every link column of an
     unlinked scatterer, a missing runner-up) are empty, never ``nan``.  ``facet_id`` /
     ``object_id`` are ``-1`` for a linked point on no facet / building, as in
     ``facets.csv``.
@@ -122,6 +127,8 @@ ELLIPSOIDS_PLY = "ellipsoids.ply"
 LINKS_CSV_COLUMNS = (
     "ps_id", "status", "reason", "x", "y", "z", "facet_id", "object_id", "surface",
     "bhattacharyya", "mahalanobis2", "n_candidates", "runner_up_bhattacharyya", "margin",
+    "object_probability", "competing_object_id", "competing_object_probability",
+    "object_ambiguous",
     "ps_x", "ps_y", "ps_z", *(f"ps_{name}" for name in COV6_COLUMNS),
 )
 #: The scatterer covariance columns of ``links.csv`` (m², CRS axes), in
@@ -133,7 +140,8 @@ EXTRA_COLUMN_PREFIX = "input_"
 #: Decimals of the float columns: coordinates to 1e-6 m, B and d² to 1e-6.
 _DECIMALS = dict.fromkeys(
     ("x", "y", "z", "ps_x", "ps_y", "ps_z", "bhattacharyya", "mahalanobis2",
-     "runner_up_bhattacharyya", "margin"), 6)
+     "runner_up_bhattacharyya", "margin", "object_probability",
+     "competing_object_probability"), 6)
 #: Significant digits of the covariance columns (their size varies over decades).
 _SIGNIFICANT = dict.fromkeys(PS_COV_COLUMNS, 10)
 #: Columns that are empty for an unlinked scatterer.
@@ -194,6 +202,23 @@ def extra_column_names(names: Iterable[str]) -> dict[str, str]:
     return out
 
 
+def _object_evidence(links: Links, rows: slice) -> dict[str, np.ndarray]:
+    """The object decision's evidence columns for ``rows``: NaN / -2 where there is none
+    (written empty)."""
+    n = len(links.status[rows])
+    evidence = links.objects
+    if evidence is None:
+        return {"object_probability": np.full(n, np.nan),
+                "competing_object_id": np.full(n, -2, dtype=np.int64),
+                "competing_object_probability": np.full(n, np.nan),
+                "object_ambiguous": np.full(n, -2, dtype=np.int64)}
+    known = np.isfinite(evidence.probability[rows])
+    return {"object_probability": evidence.probability[rows],
+            "competing_object_id": np.asarray(evidence.competing_object_id[rows], np.int64),
+            "competing_object_probability": evidence.competing_probability[rows],
+            "object_ambiguous": np.where(known, evidence.ambiguous[rows].astype(np.int64), -2)}
+
+
 def _cells(values, empty: np.ndarray, decimals: int | None = None,
            significant: int | None = None) -> list:
     """(N,) values as Python objects, ``None`` where ``empty`` or not finite; rounded to
@@ -242,6 +267,7 @@ def _table(links: Links, linked: np.ndarray, rows: slice) -> dict[str, list]:
         "n_candidates": np.asarray(links.n_candidates[rows], dtype=np.int64),
         "runner_up_bhattacharyya": links.runner_up_bhattacharyya[rows],
         "margin": links.margin[rows],
+        **_object_evidence(links, rows),
         "ps_x": ps_xyz[:, 0],
         "ps_y": ps_xyz[:, 1],
         "ps_z": ps_xyz[:, 2],
@@ -254,6 +280,8 @@ def _table(links: Links, linked: np.ndarray, rows: slice) -> dict[str, list]:
         empty = unlinked if name in _LINK_ONLY else never
         if name == "reason":
             empty = raw[name] == ""
+        if name in ("competing_object_id", "object_ambiguous"):
+            empty = raw[name] < -1
         table[name] = _cells(raw[name], empty, _DECIMALS.get(name), _SIGNIFICANT.get(name))
     renamed = extra_column_names(links.scatterers.extra)
     for name, values in links.scatterers.extra.items():
@@ -536,7 +564,7 @@ def write_links(
     >>> sorted(paths)
     ['csv', 'ellipsoids', 'geojson', 'ply']
     >>> paths["csv"].read_text().splitlines()[1]
-    'a,unlinked,no_candidate_in_gate,,,,,,,,,0,,,85000.000000,446000.000000,5.000000,1,0,0,1,0,1'
+    'a,unlinked,no_candidate_in_gate,,,,,,,,,0,,,,,,,85000.000000,446000.000000,5.000000,1,0,0,1,0,1'
     """
     folder = Path(out_dir)
     linked = check_links(links)

@@ -81,3 +81,30 @@ def test_the_junction_band_is_a_length():
     with pytest.raises(InputError) as error:
         mark_wall_bases(None, None, band_m=0.0)
     assert one_line(error) == "dihedral band: expected a width > 0 m, got 0.0"
+
+
+def test_a_gate_that_reaches_a_wall_but_none_of_its_points_says_so():
+    """A 10 m × 6 m wall (the plane x = 0, facing east) sampled only on its lower metre,
+    a ground point far away; a thin gate 0.3 m in front of the wall at 4 m height holds
+    no candidate but crosses the wall (its plane is 0.3 m off, 2 sigmas of 0.15 m across
+    it: within sqrt(χ²₃(0.999)) = 4.03), one 0.8 m in front does not (5.3 sigmas)."""
+    from pcassoc.association import link
+    from pcassoc.types import Candidates, Scatterers, Walls
+
+    ring = np.array([[0.0, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 10.0, 6.0], [0.0, 0.0, 6.0]])
+    walls = Walls(np.array([0]), np.array([0]), np.array([[1.0, 0.0, 0.0]]), np.array([0.0]),
+                  (ring,))
+    y, z = np.meshgrid(np.arange(0.25, 10, 0.5), [0.25, 0.75])
+    wall_points = np.column_stack([np.zeros(y.size), y.ravel(), z.ravel()])
+    xyz = np.vstack([wall_points, [[30.0, 5.0, 0.0]]])
+    p = len(xyz)
+    cov6 = np.tile([0.01, 0, 0, 0.01, 0, 0.01], (p, 1))
+    candidates = Candidates(xyz, cov6, np.zeros(p, int), np.zeros(p, int),
+                            np.full(p, Surface.FACADE, np.uint8), np.arange(p), walls=walls)
+    # thin across the wall (x), long along it (y), 0.3 m tall
+    cov = np.diag([0.15**2, 1.0, 0.3**2])
+    ps = Scatterers(("near", "far"), np.array([[0.3, 5.0, 4.0], [0.8, 5.0, 4.0]]),
+                    np.stack([cov, cov]))
+    links = link(ps, candidates)
+    assert links.status.tolist() == ["unlinked", "unlinked"]
+    assert links.reason.tolist() == ["wall_in_gate_without_candidates", "no_candidate_in_gate"]
