@@ -228,11 +228,13 @@ def _earlier(cxyz, j, k):
 def _search_kernel(mu, q6, logdet_q, radius, look, method, chi2, lam,
                    cxyz, ccov, clogdet, cgroup, column_start, ox, oy, cell, nx, ny,
                    best, second, best_d2, best_b, second_b, count,
-                   usable, hidden, unmasked_best, cobject, carea, evidence_int, evidence_float):
+                   usable, hidden, unmasked_best, cobject, carea, evidence_int, evidence_float,
+                   by_group):
     # usable (P,) bool, hidden (N,) bool: both None or both arrays; unmasked_best (N,)
     # int64 or None (then usable is an array); cobject (P,) int64 and carea (P,) float64
     # in grid order, evidence_int (N, 4) int64 and evidence_float (N, 6): all four None or
-    # all arrays.
+    # all arrays; by_group: also keep each group's best-ranked candidate (the object
+    # decision's winner), else the weights alone.
     # Only plain `x is None` tests on them: numba prunes those before typing (nested, not
     # joined by `and`, to keep each one plain).
     n = mu.shape[0]
@@ -380,7 +382,7 @@ def _search_kernel(mu, q6, logdet_q, radius, look, method, chi2, lam,
                             # (with the object evidence: nor its group's best)
                             past_group = True
                             if cobject is not None:
-                                past_group = slot < 0 or low > gs[slot]
+                                past_group = slot < 0 or not by_group or low > gs[slot]
                             if past_group and (low > s2 or (g == g1 and low > s1)):
                                 if unmasked_best is not None:
                                     if usable is not None:
@@ -407,7 +409,7 @@ def _search_kernel(mu, q6, logdet_q, radius, look, method, chi2, lam,
                                     continue
                         m += 1
                         if cobject is not None:
-                            if slot >= 0 and (score < gs[slot] or (
+                            if by_group and slot >= 0 and (score < gs[slot] or (
                                     score == gs[slot] and _earlier(cxyz, j, gj[slot]))):
                                 gs[slot], gj[slot], gd2[slot] = score, j, d2
                                 gb[slot] = score if method == 0 else _bhattacharyya(
@@ -555,7 +557,8 @@ def search(grid: CandidateGrid, group: np.ndarray, mu: np.ndarray, q6: np.ndarra
            logdet_q: np.ndarray,
            radius_m: np.ndarray, look: np.ndarray, method: str, chi2: float,
            usable: np.ndarray | None = None, unmasked: bool = False,
-           objects: np.ndarray | None = None, area_m2: np.ndarray | None = None) -> Found:
+           objects: np.ndarray | None = None, area_m2: np.ndarray | None = None,
+           by_group: bool = True) -> Found:
     """Rank the gated candidates of each scatterer.
 
     Parameters
@@ -595,6 +598,10 @@ def search(grid: CandidateGrid, group: np.ndarray, mu: np.ndarray, q6: np.ndarra
         group than that one's; ``evidence_float`` their probabilities, that candidate's d²
         and B, the other's B, and the probability of the best-ranked candidate's object.  A gate of more than :data:`_MAX_GROUPS` groups,
         or none, gets no evidence (NO_OBJECT, -1, NaN).
+    by_group : bool
+        With ``objects``: also find the best-ranked candidate of the most probable object
+        and of another group (the object decision; more logarithms of B to take).  False:
+        the weights alone (those two rows -1).
 
     Returns
     -------
@@ -631,7 +638,8 @@ def search(grid: CandidateGrid, group: np.ndarray, mu: np.ndarray, q6: np.ndarra
                        grid.column_start, float(grid.origin[0]), float(grid.origin[1]),
                        grid.cell_m, grid.nx, grid.ny,
                        best, second, best_d2, best_b, second_b, count,
-                       usable, hidden, unmasked_best, objects, area_m2, evidence_int, evidence_float)
+                       usable, hidden, unmasked_best, objects, area_m2, evidence_int, evidence_float,
+                       bool(by_group))
     # sorted slots -> candidate rows
     evidence_slots = () if evidence_int is None else (evidence_int[:, 2], evidence_int[:, 3])
     for slots in (best, second, unmasked_best, *evidence_slots):

@@ -404,7 +404,7 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
         part = visit[start:start + _CHUNK]
         found = search(grid, group, scatterers.xyz[part], q6[part], logdet_q[part], radius[part],
                        look[part], method, chi2, usable=usable, unmasked=unmasked,
-                       objects=objects, area_m2=area)
+                       objects=objects, area_m2=area, by_group=decide == "object")
         for column, values in zip(columns, found[:8]):  # the None outputs come last
             column[part] = values
         if weigh:
