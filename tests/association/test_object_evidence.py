@@ -115,3 +115,20 @@ def test_object_evidence_under_a_mask(scene):
 def test_the_baselines_weigh_no_objects(scene):
     scatterers, candidates, _, _ = scene
     assert link(scatterers, candidates, method="euclidean", decide="object").objects is None
+
+
+def test_thread_count_does_not_change_the_object_decision(scene):
+    import numba
+
+    from test_link_mask import assert_same_links
+
+    scatterers, candidates, _, _ = scene
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = link(scatterers, candidates, decide="object")
+        numba.set_num_threads(max(before, 2))
+        two = link(scatterers, candidates, decide="object")
+    finally:
+        numba.set_num_threads(before)
+    assert_same_links(one, two)
