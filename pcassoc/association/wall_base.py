@@ -167,15 +167,9 @@ def mark_wall_bases(candidates: Candidates, facets: Facets,
     roof = np.flatnonzero(candidates.surface == Surface.ROOF)
     trees = {name: cKDTree(candidates.xyz[rows_of, :2], **KDTREE_OPTIONS)
              for name, rows_of in (("ground", ground), ("roof", roof)) if len(rows_of)}
-    on_facet = {}  # facade facet row → its own candidates
-    wall_rows = np.flatnonzero(np.isin(candidates.facet_id, facets.facet_id[np.unique(rows)]))
-    order = np.argsort(candidates.facet_id[wall_rows], kind="stable")
-    wall_rows = wall_rows[order]
-    starts = np.searchsorted(candidates.facet_id[wall_rows], facets.facet_id[np.unique(rows)])
-    ends = np.searchsorted(candidates.facet_id[wall_rows], facets.facet_id[np.unique(rows)],
-                           side="right")
-    for row, lo, hi in zip(np.unique(rows), starts, ends):
-        on_facet[int(row)] = wall_rows[lo:hi]
+    # each facet's own candidates: a range of the candidates sorted by facet
+    by_facet = np.argsort(candidates.facet_id, kind="stable")
+    sorted_facet = candidates.facet_id[by_facet]
     taken = np.zeros(len(candidates), dtype=bool)
     for (a, b), row in zip(segments, rows):
         outward = facets.normal[row, :2]
@@ -196,7 +190,9 @@ def mark_wall_bases(candidates: Candidates, facets: Facets,
             continue  # the wall stands on a roof
         junction = near("ground", ground)
         junction = junction[~taken[junction]]
-        own = on_facet.get(int(row), np.zeros(0, dtype=np.int64))
+        facet = facets.facet_id[row]
+        own = by_facet[np.searchsorted(sorted_facet, facet):
+                       np.searchsorted(sorted_facet, facet, side="right")]
         foot_height = min(float(a[2]), float(b[2]))
         own = own[candidates.xyz[own, 2] <= foot_height + band_m]
         for part in (junction, own):
