@@ -123,18 +123,48 @@ def walls_in_gate(xyz: np.ndarray, cov: np.ndarray, walls: Walls, chi2: float) -
     return out
 
 
-def _near_segment(xyz: np.ndarray, a: np.ndarray, b: np.ndarray, outward: np.ndarray,
-                  band_m: float) -> np.ndarray:
-    """(K,) bool: points (K, 3) within ``band_m`` horizontally of segment a–b, on its
-    ``outward`` side (a horizontal unit normal; 0.1 band of slack behind it), and within
-    ``band_m`` of the segment's height there."""
-    ab = b[:2] - a[:2]
-    t = np.clip(((xyz[:, :2] - a[:2]) @ ab) / float(ab @ ab), 0.0, 1.0)
-    on = a[None, :] + t[:, None] * (b - a)[None, :]
-    horizontal = np.hypot(*(xyz[:, :2] - on[:, :2]).T)
-    ahead = (xyz[:, :2] - on[:, :2]) @ outward
+def _near_segments(xyz: np.ndarray, a: np.ndarray, b: np.ndarray, outward: np.ndarray,
+                   band_m: float) -> np.ndarray:
+    """(K,) bool per pair: point xyz[k] (K, 3) within ``band_m`` horizontally of segment
+    a[k]–b[k] (K, 3), on its ``outward[k]`` side (a horizontal unit normal (K, 2); 0.1
+    band of slack behind it), and within ``band_m`` of the segment's height there."""
+    ab = b[:, :2] - a[:, :2]
+    t = np.clip(np.einsum("ki,ki->k", xyz[:, :2] - a[:, :2], ab)
+                / np.einsum("ki,ki->k", ab, ab), 0.0, 1.0)
+    on = a + t[:, None] * (b - a)
+    offset = xyz[:, :2] - on[:, :2]
+    horizontal = np.hypot(offset[:, 0], offset[:, 1])
+    ahead = np.einsum("ki,ki->k", offset, outward)
     return ((horizontal <= band_m) & (ahead >= -0.1 * band_m)
             & (np.abs(xyz[:, 2] - on[:, 2]) <= band_m))
+
+
+def _pairs_near_feet(xyz: np.ndarray, rows: np.ndarray, segments: np.ndarray,
+                     outward: np.ndarray, band_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(candidate row, segment) pairs, candidate ``rows`` of points (P, 3) within the band
+    of a foot segment (see :func:`_near_segments`): the segments are sampled every half
+    band, the candidates near a sample found in a KD-tree of them, and tested exactly."""
+    if not len(rows):
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    a, b = segments[:, 0], segments[:, 1]
+    step = 0.5 * band_m
+    counts = np.maximum(np.ceil(np.hypot(*(b - a)[:, :2].T) / step), 1).astype(np.int64)
+    t = np.concatenate([np.linspace(0.0, 1.0, k + 1) for k in counts])
+    of_sample = np.repeat(np.arange(len(segments)), counts + 1)
+    samples = a[of_sample, :2] + t[:, None] * (b - a)[of_sample, :2]
+    tree = cKDTree(xyz[rows, :2], **KDTREE_OPTIONS)
+    # a point within the band of a segment is within band + step/2 of one of its samples
+    found = tree.query_ball_point(samples, band_m + step, return_sorted=False)
+    sizes = np.fromiter((len(f) for f in found), dtype=np.int64, count=len(found))
+    if not sizes.sum():
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    segment = np.repeat(of_sample, sizes)
+    candidate = rows[np.concatenate([np.asarray(f, dtype=np.int64) for f in found
+                                     if len(f)])]
+    pair = np.unique(candidate * len(segments) + segment)
+    candidate, segment = pair // len(segments), pair % len(segments)
+    exact = _near_segments(xyz[candidate], a[segment], b[segment], outward[segment], band_m)
+    return candidate[exact], segment[exact]
 
 
 def mark_wall_bases(candidates: Candidates, facets: Facets,
@@ -161,42 +191,35 @@ def mark_wall_bases(candidates: Candidates, facets: Facets,
     segments, rows = wall_feet(facets, band_m)
     surface = candidates.surface.copy()
     object_id = candidates.object_id.copy()
+    outward = facets.normal[rows, :2] if len(rows) else np.zeros((0, 2))
+    norm = np.hypot(outward[:, 0], outward[:, 1])
+    keep = norm > 1e-6
+    segments, rows, outward = segments[keep], rows[keep], outward[keep] / norm[keep, None]
     if not len(segments) or not len(candidates):
         return dataclasses.replace(candidates, surface=surface, index={})
-    ground = np.flatnonzero(candidates.surface == Surface.GROUND)
-    roof = np.flatnonzero(candidates.surface == Surface.ROOF)
-    trees = {name: cKDTree(candidates.xyz[rows_of, :2], **KDTREE_OPTIONS)
-             for name, rows_of in (("ground", ground), ("roof", roof)) if len(rows_of)}
-    # each facet's own candidates: a range of the candidates sorted by facet
+    xyz = candidates.xyz
+    # a foot with roof candidates in its band stands on a roof: no junction
+    _, on_roof = _pairs_near_feet(xyz, np.flatnonzero(candidates.surface == Surface.ROOF),
+                                  segments, outward, band_m)
+    standing = np.ones(len(segments), dtype=bool)
+    standing[on_roof] = False
+    # ground in front of a standing foot: the first such foot's (in facet order) building
+    ground, segment = _pairs_near_feet(xyz, np.flatnonzero(candidates.surface == Surface.GROUND),
+                                       segments, outward, band_m)
+    ground, segment = ground[standing[segment]], segment[standing[segment]]
+    first = np.full(len(candidates), len(segments), dtype=np.int64)
+    np.minimum.at(first, ground, segment)
+    junction = np.flatnonzero(first < len(segments))
+    surface[junction] = Surface.DIHEDRAL
+    object_id[junction] = facets.object_id[rows[first[junction]]]
+    # the wall's own lowest strip, above each standing foot
     by_facet = np.argsort(candidates.facet_id, kind="stable")
     sorted_facet = candidates.facet_id[by_facet]
-    taken = np.zeros(len(candidates), dtype=bool)
-    for (a, b), row in zip(segments, rows):
-        outward = facets.normal[row, :2]
-        norm = float(np.hypot(*outward))
-        if norm < 1e-6:
-            continue
-        outward = outward / norm
-        middle = 0.5 * (a + b)
-        reach = 0.5 * float(np.hypot(*(b - a)[:2])) + band_m
-
-        def near(name: str, rows_of: np.ndarray) -> np.ndarray:
-            if name not in trees:
-                return rows_of[:0]
-            found = rows_of[trees[name].query_ball_point(middle[:2], reach)]
-            return found[_near_segment(candidates.xyz[found], a, b, outward, band_m)]
-
-        if len(near("roof", roof)):
-            continue  # the wall stands on a roof
-        junction = near("ground", ground)
-        junction = junction[~taken[junction]]
+    for (a, b), row in zip(segments[standing], rows[standing]):
         facet = facets.facet_id[row]
         own = by_facet[np.searchsorted(sorted_facet, facet):
                        np.searchsorted(sorted_facet, facet, side="right")]
-        foot_height = min(float(a[2]), float(b[2]))
-        own = own[candidates.xyz[own, 2] <= foot_height + band_m]
-        for part in (junction, own):
-            surface[part] = Surface.DIHEDRAL
-            object_id[part] = facets.object_id[row]
-        taken[junction] = True
+        own = own[xyz[own, 2] <= min(float(a[2]), float(b[2])) + band_m]
+        surface[own] = Surface.DIHEDRAL
+        object_id[own] = facets.object_id[row]
     return dataclasses.replace(candidates, surface=surface, object_id=object_id, index={})
