@@ -296,11 +296,13 @@ def _direction(start: np.ndarray, end: np.ndarray) -> np.ndarray:
 
 
 def _merge(pieces: list[_Piece], params: WallParams) -> list[list[_Piece]]:
-    """Group nearly collinear pieces of one object.
+    """Group nearly collinear pieces of one object, then split each group where its pieces
+    leave a gap along the line.
 
     Greedy, longest piece first (stable order: deterministic): a group is judged by its
     longest piece, whose line is the best known, so a short slanted corner piece never
-    decides where the long edge beside it belongs.
+    decides where the long edge beside it belongs.  A gap along a group's line that
+    another wall of the object covers splits it (:func:`_split_where_set_back`).
     """
     groups: list[list[_Piece]] = []
     cos_merge = np.cos(np.radians(params.merge_angle_deg))
@@ -322,7 +324,50 @@ def _merge(pieces: list[_Piece], params: WallParams) -> list[list[_Piece]]:
                 break
         else:
             groups.append([piece])
-    return groups
+    return [run for group in groups
+            for run in _split_where_set_back(group, groups, cos_merge, params.merge_gap_m)]
+
+
+#: A parallel wall of the same object facing the same way within this distance across
+#: is the same row's wall set back or forward (terraced houses: 0.5–3 m), metres
+_SET_BACK_MAX_M = 5.0
+
+
+def _split_where_set_back(group: list[_Piece], groups: list[list[_Piece]], cos_merge: float,
+                          gap_m: float) -> list[list[_Piece]]:
+    """``group`` split at the gaps along its line (longer than ``gap_m``) that a parallel
+    group of the same object, facing the same way within :data:`_SET_BACK_MAX_M`, covers
+    — there the wall stands elsewhere (a house set back
+    or forward in a terrace), and one wall over the gap would stand in front of it or
+    inside.  A gap no other wall covers (a tree or a car in front of the wall took the
+    drop away) is bridged: the wall goes on.  Each run keeps its longest piece first."""
+    t = _direction(group[0].start, group[0].end)
+
+    def span(piece: _Piece) -> tuple[float, float]:
+        a, b = float(piece.start @ t), float(piece.end @ t)
+        return (a, b) if a <= b else (b, a)
+
+    outward = np.array([t[1], -t[0]])
+    others = [span(p) for g in groups if g is not group
+              and g[0].roof.object_id == group[0].roof.object_id
+              and _direction(g[0].start, g[0].end) @ t >= cos_merge  # facing the same way
+              and abs((g[0].start - group[0].start) @ outward) <= _SET_BACK_MAX_M
+              for p in g]
+    spans = [span(p) for p in group]
+    order = sorted(range(len(group)), key=lambda k: spans[k])
+    runs: list[list[int]] = [[order[0]]]
+    reach = spans[order[0]][1]
+    for k in order[1:]:
+        low, high = reach, spans[k][0]
+        covered = sum(max(0.0, min(high, b) - max(low, a)) for a, b in others)
+        if high - low > gap_m and covered >= 0.5 * (high - low):
+            runs.append([k])
+            reach = spans[k][1]
+        else:
+            runs[-1].append(k)
+            reach = max(reach, spans[k][1])
+    # the pieces of each run in their group order (the longest first)
+    return [[group[k] for k in sorted(run)] for run in runs]
 
 
 def _fit_edge_line(

@@ -73,6 +73,7 @@ class WallParams:
     ground_max_radius_m: float = 16.0
     merge_angle_deg: float = 10.0
     merge_offset_m: float = 0.5
+    merge_gap_m: float = 1.0
     scanned_match_angle_deg: float = 10.0
     scanned_match_offset_m: float = 0.5
     sample_spacing_m: float = 0.5
