@@ -2,9 +2,9 @@
 
 A truth scene is the JSON that ``samples/make_delft.py`` writes: ``facets`` with a
 ``facet_id``, an ``object_id`` (-1 for ground), a ``surface`` label and a ``polygon``
-(K, 3) exterior ring in the scene CRS (metres), optional ``holes``; optionally ``footprints``, each an ``object_id`` and a 2-D ``polygon`` (the
-wall outline), for the practitioners' 2-D rule (:func:`footprint_rule`).  A link is right when
-the truth facet nearest to the linked point belongs to the scatterer's true object: this
+(K, 3) exterior ring in the scene CRS (metres), optional ``holes``; optionally
+``footprints``, each an ``object_id`` and a 2-D ``polygon`` (the wall outline), for the
+practitioners' 2-D rule (:func:`footprint_rule`).  A link is right when the truth facet nearest to the linked point belongs to the scatterer's true object: this
 judges the link by where it lands on the real scene, independently of how pcassoc's own
 facet extraction numbered or split the objects.  A link to a ``dihedral`` candidate (the
 ground at a wall's foot, reported as the wall's building) lands on the nearest truth wall.
@@ -86,14 +86,28 @@ def load_truth_scene(path: str | os.PathLike[str]) -> TruthScene:
             polygons=tuple(np.asarray(f["polygon"], dtype=np.float64) for f in facets),
             holes=tuple([np.asarray(h, dtype=np.float64) for h in f.get("holes", [])]
                         for f in facets),
-            footprints=tuple((int(f["object_id"]), np.asarray(f["polygon"], dtype=np.float64))
-                             for f in data.get("footprints", [])),
+            footprints=_footprints(path, data.get("footprints", [])),
         )
     except FileNotFoundError:
         raise InputError(f"{path}: truth scene not found") from None
+    except InputError:
+        raise  # already one line naming the file
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as error:
         raise InputError(f"{path}: not a truth scene (facets with facet_id, object_id, "
                          f"surface, polygon): {error}") from None
+
+
+def _footprints(path: Path, items: list) -> tuple:
+    """(object_id, (K, 2) ring) per footprint of a truth scene; refuses a ring of fewer
+    than three xy points, naming it."""
+    out = []
+    for k, item in enumerate(items):
+        ring = np.asarray(item["polygon"], dtype=np.float64)
+        if ring.ndim != 2 or ring.shape[1] < 2 or len(ring) < 3 or not np.isfinite(ring).all():
+            raise InputError(f"{path}: footprint {k} (object {item.get('object_id')}): "
+                             "expected a polygon of at least three finite (x, y) points")
+        out.append((int(item["object_id"]), ring[:, :2]))
+    return tuple(out)
 
 
 def footprint_rule(xy: np.ndarray, footprints: tuple, buffer_m: float) -> np.ndarray:

@@ -104,7 +104,8 @@ def kind_summary(kinds: np.ndarray, true_object: np.ndarray,
     for method, objects in found.items():
         right = objects == true_object
         cells = "".join(f"{100 * right[kinds == name].mean():10.1f}" for name in names)
-        either = (objects >= 0) == (true_object >= 0)
+        # unlinked (-2) is neither
+        either = ((objects >= 0) == (true_object >= 0)) & (objects >= -1)
         lines.append(f"  {method:<13}{cells}{100 * right.mean():8.1f}"
                      f"{100 * either.mean():8.1f}")
     counts = "".join(f"{int((kinds == name).sum()):10d}" for name in names)

@@ -69,7 +69,7 @@ from .io import read_lidar
 from .io.tile_index import TileIndex, expand_sources, index_tiles
 from .parallel import one_core
 from .report import links_summary
-from .types import Links, ObjectEvidence, Scatterers
+from .types import Facets, Links, ObjectEvidence, Scatterers
 from .workflow import (
     AssociationOptions,
     AssociationResult,
@@ -262,14 +262,16 @@ def _run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOpti
     facet_key = np.zeros((len(links), 4), dtype=np.int64)
     object_key = np.zeros((len(links), 2), dtype=np.int64)
     on_facet = linked & (links.facet_id >= 0)
-    on_object = on_facet & (links.object_id >= 0)
+    # by the candidate's object, not its facet's: a dihedral is a ground point (of a
+    # ground facet, or of none) that belongs to the wall's building
+    on_object = linked & (links.object_id >= 0)
     facet_owner = np.full(len(links), -1, dtype=np.int64)
     owned_facets = np.zeros((0, 4), np.int64)
     owned_objects = np.zeros((0, 2), np.int64)
     if facets is not None and len(facets):
         keys = facets.order_key
         facet_key[on_facet] = keys[links.facet_id[on_facet]]
-        object_key[on_object] = keys[links.facet_id[on_object], 1:3]
+        object_key[on_object] = _object_keys(facets)[links.object_id[on_object]]
         # a facet (and its object) belongs to the tile holding its canonical cell
         building_cell, ground_cell = index_cell_m
         cell = np.where(keys[:, :1] == 1, ground_cell, building_cell)
@@ -297,7 +299,16 @@ def _run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOpti
     return TileOutcome(job.number, job.tile, job.rows, columns, owned_facets, owned_objects)
 
 
-def _evidence_columns(links: Links, facets) -> dict[str, np.ndarray]:
+def _object_keys(facets: Facets) -> np.ndarray:
+    """(max object id + 1, 2) the canonical key (the building's first raster cell) of
+    each of the facets' objects: what numbers them in the merged run."""
+    building = facets.object_id >= 0
+    table = np.zeros((int(facets.object_id.max(initial=-1)) + 1, 2), dtype=np.int64)
+    table[facets.object_id[building]] = facets.order_key[building, 1:3]
+    return table
+
+
+def _evidence_columns(links: Links, facets: Facets | None) -> dict[str, np.ndarray]:
     """The object evidence of a tile's links, its competing objects by canonical key
     (the tile's object numbers mean nothing in the merged run)."""
     evidence = links.objects
@@ -305,10 +316,7 @@ def _evidence_columns(links: Links, facets) -> dict[str, np.ndarray]:
     key = np.zeros((len(links), 2), dtype=np.int64)
     building = competing >= 0
     if facets is not None and len(facets) and building.any():
-        mine = facets.object_id >= 0
-        table = np.zeros((int(facets.object_id.max()) + 1, 2), dtype=np.int64)
-        table[facets.object_id[mine]] = facets.order_key[mine, 1:3]
-        key[building] = table[competing[building]]
+        key[building] = _object_keys(facets)[competing[building]]
     return {"object_probability": evidence.probability,
             "competing_probability": evidence.competing_probability,
             "competing_key": key, "competing_building": building,

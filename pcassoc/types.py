@@ -441,6 +441,11 @@ class Candidates:
         if self.area_m2 is None:
             object.__setattr__(self, "area_m2", np.ones(p))
         _check_shape("Candidates.area_m2", self.area_m2, (p,))
+        bad = ~(np.isfinite(self.area_m2) & (self.area_m2 > 0))
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise InputError(f"Candidates.area_m2: expected areas > 0 m², got "
+                             f"{float(self.area_m2[row])!r} for candidate {row}")
 
     def __len__(self) -> int:
         return len(self.xyz)

@@ -75,3 +75,20 @@ def test_links_carry_the_object_evidence(street_run):
     # a dihedral is its building's
     assert all(int(r["object_id"]) >= 0 for r in linked if r["surface"] == "dihedral")
     assert sum(r["object_ambiguous"] == "1" for r in linked) > 10
+
+
+def test_a_truth_footprint_that_is_no_polygon_is_refused(tmp_path):
+    import json
+
+    from conftest import one_line
+    from pcassoc.errors import InputError
+    from pcassoc.evaluation import load_truth_scene
+
+    scene = json.loads((REPO / "samples" / "street" / "truth.json").read_text())
+    scene["footprints"][3]["polygon"] = scene["footprints"][3]["polygon"][:2]
+    path = tmp_path / "truth.json"
+    path.write_text(json.dumps(scene))
+    with pytest.raises(InputError) as error:
+        load_truth_scene(path)
+    assert one_line(error) == (f"{path}: footprint 3 (object 3): expected a polygon of at "
+                               "least three finite (x, y) points")

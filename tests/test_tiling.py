@@ -173,3 +173,31 @@ def test_split_equals_merged_with_visibility(tiles, ps_table, tmp_path):
     rows = list(csv.DictReader(open(tiled.outputs["csv"])))
     assert sum(r["visibility_decided"] == "1" for r in rows) > 0  # the tests did decide
     assert _csv(tiled) == _csv(merged)
+
+
+def test_split_street_equals_merged_with_dihedrals_and_object_evidence(tmp_path):
+    """The dense street cut into two tiles along its length: the dihedral links keep
+    their building (the candidate's object, not its ground facet's) and the object
+    evidence is the merged run's, byte for byte."""
+    from pcassoc.tiling import associate_tiles
+
+    street = REPO / "samples" / "street"
+    las = laspy.read(street / "street_lidar.laz")
+    y = np.asarray(las.y)
+    split = float(np.median(y))
+    paths = []
+    for name, mask in (("south", y < split), ("north", y >= split)):
+        part = laspy.LasData(las.header)
+        part.points = las.points[mask].copy()
+        paths.append(tmp_path / f"street_{name}.laz")
+        part.write(paths[-1])
+    options = AssociationOptions(decide="object")
+    table = street / "ps_street.csv"
+    merged = associate(paths, table, tmp_path / "merged", options)
+    tiled = associate_tiles(paths, table, tmp_path / "tiled", options)
+    rows = list(csv.DictReader(open(tiled.outputs["csv"])))
+    dihedral = [r for r in rows if r["surface"] == "dihedral"]
+    assert len(dihedral) > 30 and all(int(r["object_id"]) >= 0 for r in dihedral)
+    assert {float(r["ps_y"]) >= split for r in dihedral} == {False, True}
+    assert sum(r["competing_object_id"] != "" for r in rows) > 100
+    assert _csv(tiled) == _csv(merged)

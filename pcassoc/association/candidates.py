@@ -32,6 +32,14 @@ def _free_point_area_m2(all_xy: np.ndarray, free_xy: np.ndarray) -> np.ndarray:
     points share its crown, and a lone ground point between facets is one of many."""
     if not len(free_xy):
         return np.zeros(0)
+    finite = np.isfinite(all_xy).all(axis=1)
+    if not finite.all() or not np.isfinite(free_xy).all():
+        # a NaN position: the search refuses it, naming the candidate; 1 m² meanwhile
+        out = np.ones(len(free_xy))
+        good = np.isfinite(free_xy).all(axis=1)
+        if finite.any() and good.any():
+            out[good] = _free_point_area_m2(all_xy[finite], free_xy[good])
+        return out
     cells = np.floor(all_xy / _AREA_CELL_M).astype(np.int64)
     low = cells.min(axis=0) - 1
     shape = cells.max(axis=0) - low + 2

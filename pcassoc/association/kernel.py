@@ -596,7 +596,8 @@ def search(grid: CandidateGrid, group: np.ndarray, mu: np.ndarray, q6: np.ndarra
         (the next most probable; :data:`NO_OBJECT` for none), the row of the best-ranked
         candidate of the most probable object and the best-ranked candidate of another
         group than that one's; ``evidence_float`` their probabilities, that candidate's d²
-        and B, the other's B, and the probability of the best-ranked candidate's object.  A gate of more than :data:`_MAX_GROUPS` groups,
+        and B, the other's B, and the probability of the best-ranked candidate's object.
+        A gate of more than :data:`_MAX_GROUPS` groups,
         or none, gets no evidence (NO_OBJECT, -1, NaN).
     by_group : bool
         With ``objects``: also find the best-ranked candidate of the most probable object
@@ -638,7 +639,8 @@ def search(grid: CandidateGrid, group: np.ndarray, mu: np.ndarray, q6: np.ndarra
                        grid.column_start, float(grid.origin[0]), float(grid.origin[1]),
                        grid.cell_m, grid.nx, grid.ny,
                        best, second, best_d2, best_b, second_b, count,
-                       usable, hidden, unmasked_best, objects, area_m2, evidence_int, evidence_float,
+                       usable, hidden, unmasked_best, objects, area_m2, evidence_int,
+                       evidence_float,
                        bool(by_group))
     # sorted slots -> candidate rows
     evidence_slots = () if evidence_int is None else (evidence_int[:, 2], evidence_int[:, 3])

@@ -18,12 +18,12 @@ Whose is it — the building's or the street's — is decided over the whole gat
 best point alone (Mahalanobis gates; ``decide``): every gated candidate i weighs
 w_i ∝ exp(−d_i²/2)/sqrt|Q + Q_i| (probabilistic data association: each one a priori as
 likely to be the phase centre), an object's probability is the sum of its candidates'
-weights, and with ``decide='object'`` (the default) the link goes to the best-ranked
-candidate of the most probable object.  A cigar that lies along a wall and touches the
+weights, and with ``decide='object'`` the link goes to the best-ranked candidate of the
+most probable object.  A cigar that lies along a wall and touches the
 street at one point is the wall's even when that point ranks first.  The evidence — the
 object's probability, the competing object and its probability — is kept
-(:class:`~pcassoc.types.ObjectEvidence`); ``decide='candidate'`` links the best-ranked
-candidate of any object (the paper's rule) and keeps the same evidence.
+(:class:`~pcassoc.types.ObjectEvidence`); ``decide='candidate'`` (the default) links the
+best-ranked candidate of any object (the paper's rule) and keeps the same evidence.
 
 A (P,) bool mask ``usable`` restricts the link to some candidates — those the radar can
 see along the line of sight, say: the others are neither gated, counted in
@@ -255,8 +255,8 @@ def link(scatterers: Scatterers, candidates: Candidates, *, method: str = "bhatt
     usable : (P,) bool, optional
         Candidates that may be linked (rows of ``candidates``); None: every one.
     decide : str
-        'object' (default): the most probable object of the gate, then its best-ranked
-        candidate; 'candidate': the best-ranked candidate (see the module doc).  The
+        'candidate' (default): the best-ranked candidate; 'object': the most probable
+        object of the gate, then its best-ranked candidate (see the module doc).  The
         Euclidean and look baselines always decide by candidate and weigh no objects.
 
     Returns
@@ -460,7 +460,6 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
         n_candidates=count, crs=candidates.crs, objects=evidence, decide=decide,
     )
     return links, (columns[7] if unmasked else None)
-
 
 
 def _evidence(evidence_int: np.ndarray, evidence_float: np.ndarray, best: np.ndarray,

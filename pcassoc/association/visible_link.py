@@ -11,8 +11,8 @@ candidates each test removed (per track), and per scatterer whether it decided t
 
 from __future__ import annotations
 
-import logging
 import dataclasses
+import logging
 from dataclasses import dataclass
 
 import numpy as np

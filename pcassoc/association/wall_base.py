@@ -1,18 +1,18 @@
-"""Wall-base semantics: the wall–ground junction of every wall is a ``dihedral`` surface of
-the wall's building (docs/method.md §4).
+"""Wall-base semantics: the wall–ground junction of every wall is a ``dihedral`` surface of the
+wall's building (docs/method.md §4).
 
 The strongest scatterer of a facade is the double bounce between the wall and the ground in
-front of it; its phase centre lies at the wall's foot.  Its motion is the building's (the
+front of it; its phase centre lies at the wall's foot. Its motion is the building's (the
 bounce needs the wall), but the candidates nearest to it are ground points, whose object is
-the street.  So the candidates of the junction are relabelled: the ground candidates in
-front of a wall's foot (horizontally within ``band_m`` of the foot segment, on the
-outward side, and within ``band_m`` of its height) and the wall's own candidates within
-``band_m`` above its foot get the surface :attr:`~pcassoc.constants.Surface.DIHEDRAL` and
-the wall's object.  They keep their facet (a ground point stays a point of the ground facet,
-and is seen or hidden as one: the ground in front of a wall that faces away from the
-sensor lies in the building's own radar shadow).  A wall whose foot stands on a roof (a party wall above
-a lower neighbour, a dormer) is no wall–ground junction: when roof candidates lie within the
-band of its foot it is left alone.
+the street. So the candidates of the junction are relabelled: the ground candidates in front
+of a wall's foot (horizontally within ``band_m`` of the foot segment, on the outward side,
+and within ``band_m`` of its height) and the wall's own candidates within ``band_m`` above
+its foot get the surface :attr:`~pcassoc.constants.Surface.DIHEDRAL` and the wall's object.
+They keep their facet (a ground point stays a point of the ground facet, and is seen or
+hidden as one: the ground in front of a wall that faces away from the sensor lies in the
+building's own radar shadow). A wall whose foot stands on a roof (a party wall above a lower
+neighbour, a dormer) is no wall–ground junction: when roof candidates lie within the band of
+its foot it is left alone.
 
 Facets from LiDAR and from city models alike: a facade facet's foot is the part of its
 outline ring at its lowest height (edges with both ends within ``band_m`` of it).
@@ -94,8 +94,34 @@ def walls_in_gate(xyz: np.ndarray, cov: np.ndarray, walls: Walls, chi2: float) -
     out = np.full(len(xyz), -1, dtype=np.int64)
     if not len(walls) or not len(xyz):
         return out
-    n = walls.normal                                     # (W, 3)
-    signed = xyz @ n.T + walls.offset_m[None, :]         # (N, W) n · μ + d
+    # walls within reach of a scatterer: its gate's largest semi-axis plus the wall's
+    # size around its centre (bounds the (N, W) work to the walls nearby)
+    centre = np.array([ring.mean(axis=0) for ring in walls.outline])
+    size = np.array([np.linalg.norm(ring - ring.mean(axis=0), axis=1).max()
+                     for ring in walls.outline])
+    reach = np.sqrt(chi2 * np.linalg.eigvalsh(cov)[:, -1])
+    tree = cKDTree(centre, **KDTREE_OPTIONS)
+    for start in range(0, len(xyz), _GATE_CHUNK):
+        rows = np.arange(start, min(start + _GATE_CHUNK, len(xyz)))
+        near = tree.query_ball_point(xyz[rows], reach[rows] + size.max())
+        nearby = np.unique(np.concatenate([np.asarray(k, dtype=np.int64) for k in near]
+                                          + [np.zeros(0, np.int64)]))
+        if len(nearby):
+            found = _walls_in_gate(xyz[rows], cov[rows], walls, nearby, chi2)
+            out[rows] = np.where(found >= 0, nearby[np.maximum(found, 0)], -1)
+    return out
+
+
+#: scatterers tested against the walls at a time
+_GATE_CHUNK = 1024
+
+
+def _walls_in_gate(xyz: np.ndarray, cov: np.ndarray, walls: Walls, which: np.ndarray,
+                   chi2: float) -> np.ndarray:
+    """:func:`walls_in_gate` over the walls ``which``: (N,) index into ``which``, -1."""
+    out = np.full(len(xyz), -1, dtype=np.int64)
+    n = walls.normal[which]                              # (W, 3)
+    signed = xyz @ n.T + walls.offset_m[which][None, :]  # (N, W) n · μ + d
     qn = np.einsum("kij,wj->kwi", cov, n)                # (N, W, 3) Q n
     nqn = np.einsum("wi,kwi->kw", n, qn)                 # (N, W)
     metric = np.abs(signed) / np.sqrt(nqn)
@@ -106,7 +132,7 @@ def walls_in_gate(xyz: np.ndarray, cov: np.ndarray, walls: Walls, chi2: float) -
         if not len(rows):
             continue
         nearest = xyz[rows] - qn[rows, w] * (signed[rows, w] / nqn[rows, w])[:, None]
-        ring = walls.outline[w]
+        ring = walls.outline[which[w]]
         origin = ring.mean(axis=0)
         # in-plane axes: horizontal along the wall, then up within the plane
         along = np.cross([0.0, 0.0, 1.0], n[w])
@@ -124,10 +150,11 @@ def walls_in_gate(xyz: np.ndarray, cov: np.ndarray, walls: Walls, chi2: float) -
 
 
 def _near_segments(xyz: np.ndarray, a: np.ndarray, b: np.ndarray, outward: np.ndarray,
-                   band_m: float) -> np.ndarray:
+                   band_m: float) -> tuple[np.ndarray, np.ndarray]:
     """(K,) bool per pair: point xyz[k] (K, 3) within ``band_m`` horizontally of segment
     a[k]–b[k] (K, 3), on its ``outward[k]`` side (a horizontal unit normal (K, 2); 0.1
-    band of slack behind it), and within ``band_m`` of the segment's height there."""
+    band of slack behind it), and within ``band_m`` of the segment's height there; and
+    (K,) the horizontal distance, metres."""
     ab = b[:, :2] - a[:, :2]
     t = np.clip(np.einsum("ki,ki->k", xyz[:, :2] - a[:, :2], ab)
                 / np.einsum("ki,ki->k", ab, ab), 0.0, 1.0)
@@ -135,17 +162,21 @@ def _near_segments(xyz: np.ndarray, a: np.ndarray, b: np.ndarray, outward: np.nd
     offset = xyz[:, :2] - on[:, :2]
     horizontal = np.hypot(offset[:, 0], offset[:, 1])
     ahead = np.einsum("ki,ki->k", offset, outward)
-    return ((horizontal <= band_m) & (ahead >= -0.1 * band_m)
+    near = ((horizontal <= band_m) & (ahead >= -0.1 * band_m)
             & (np.abs(xyz[:, 2] - on[:, 2]) <= band_m))
+    return near, horizontal
 
 
 def _pairs_near_feet(xyz: np.ndarray, rows: np.ndarray, segments: np.ndarray,
-                     outward: np.ndarray, band_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """(candidate row, segment) pairs, candidate ``rows`` of points (P, 3) within the band
-    of a foot segment (see :func:`_near_segments`): the segments are sampled every half
-    band, the candidates near a sample found in a KD-tree of them, and tested exactly."""
+                     outward: np.ndarray, band_m: float
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(candidate row, segment, horizontal distance) of the candidate ``rows`` of points
+    (P, 3) within the band of a foot segment (see :func:`_near_segments`): the segments
+    are sampled every half band, the candidates near a sample found in a KD-tree of them,
+    and tested exactly."""
+    none = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
     if not len(rows):
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return none
     a, b = segments[:, 0], segments[:, 1]
     step = 0.5 * band_m
     counts = np.maximum(np.ceil(np.hypot(*(b - a)[:, :2].T) / step), 1).astype(np.int64)
@@ -157,14 +188,15 @@ def _pairs_near_feet(xyz: np.ndarray, rows: np.ndarray, segments: np.ndarray,
     found = tree.query_ball_point(samples, band_m + step, return_sorted=False)
     sizes = np.fromiter((len(f) for f in found), dtype=np.int64, count=len(found))
     if not sizes.sum():
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return none
     segment = np.repeat(of_sample, sizes)
     candidate = rows[np.concatenate([np.asarray(f, dtype=np.int64) for f in found
                                      if len(f)])]
     pair = np.unique(candidate * len(segments) + segment)
     candidate, segment = pair // len(segments), pair % len(segments)
-    exact = _near_segments(xyz[candidate], a[segment], b[segment], outward[segment], band_m)
-    return candidate[exact], segment[exact]
+    exact, distance = _near_segments(xyz[candidate], a[segment], b[segment],
+                                     outward[segment], band_m)
+    return candidate[exact], segment[exact], distance[exact]
 
 
 def mark_wall_bases(candidates: Candidates, facets: Facets,
@@ -184,7 +216,7 @@ def mark_wall_bases(candidates: Candidates, facets: Facets,
     -------
     Candidates
         The same rows; ``surface`` and ``object_id`` changed on the junctions (a ground
-        candidate in front of two walls goes to the first wall's object, in facet order).
+        candidate in front of two walls goes to the nearer wall's object).
     """
     if not (np.isfinite(band_m) and band_m > 0):
         raise InputError(f"dihedral band: expected a width > 0 m, got {band_m}")
@@ -199,19 +231,23 @@ def mark_wall_bases(candidates: Candidates, facets: Facets,
         return dataclasses.replace(candidates, surface=surface, index={})
     xyz = candidates.xyz
     # a foot with roof candidates in its band stands on a roof: no junction
-    _, on_roof = _pairs_near_feet(xyz, np.flatnonzero(candidates.surface == Surface.ROOF),
-                                  segments, outward, band_m)
+    _, on_roof, _ = _pairs_near_feet(xyz, np.flatnonzero(candidates.surface == Surface.ROOF),
+                                     segments, outward, band_m)
     standing = np.ones(len(segments), dtype=bool)
     standing[on_roof] = False
-    # ground in front of a standing foot: the first such foot's (in facet order) building
-    ground, segment = _pairs_near_feet(xyz, np.flatnonzero(candidates.surface == Surface.GROUND),
-                                       segments, outward, band_m)
-    ground, segment = ground[standing[segment]], segment[standing[segment]]
-    first = np.full(len(candidates), len(segments), dtype=np.int64)
-    np.minimum.at(first, ground, segment)
-    junction = np.flatnonzero(first < len(segments))
+    # ground in front of a standing foot: the nearest such foot's building (ties: the
+    # first in facet order)
+    ground, segment, distance = _pairs_near_feet(
+        xyz, np.flatnonzero(candidates.surface == Surface.GROUND), segments, outward, band_m)
+    keep = standing[segment]
+    ground, segment, distance = ground[keep], segment[keep], distance[keep]
+    order = np.lexsort((segment, distance, ground))
+    ground, segment = ground[order], segment[order]
+    first = np.ones(len(ground), dtype=bool)
+    first[1:] = ground[1:] != ground[:-1]
+    junction, segment = ground[first], segment[first]
     surface[junction] = Surface.DIHEDRAL
-    object_id[junction] = facets.object_id[rows[first[junction]]]
+    object_id[junction] = facets.object_id[rows[segment]]
     # the wall's own lowest strip, above each standing foot
     by_facet = np.argsort(candidates.facet_id, kind="stable")
     sorted_facet = candidates.facet_id[by_facet]

@@ -333,6 +333,17 @@ def _merge(pieces: list[_Piece], params: WallParams) -> list[list[_Piece]]:
 _SET_BACK_MAX_M = 5.0
 
 
+def _union(spans: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Overlapping intervals merged (sorted, disjoint): what they cover, counted once."""
+    out: list[list[float]] = []
+    for low, high in sorted(spans):
+        if out and low <= out[-1][1]:
+            out[-1][1] = max(out[-1][1], high)
+        else:
+            out.append([low, high])
+    return [(low, high) for low, high in out]
+
+
 def _split_where_set_back(group: list[_Piece], groups: list[list[_Piece]], cos_merge: float,
                           gap_m: float) -> list[list[_Piece]]:
     """``group`` split at the gaps along its line (longer than ``gap_m``) that a parallel
@@ -353,13 +364,14 @@ def _split_where_set_back(group: list[_Piece], groups: list[list[_Piece]], cos_m
               and _direction(g[0].start, g[0].end) @ t >= cos_merge  # facing the same way
               and abs((g[0].start - group[0].start) @ outward) <= _SET_BACK_MAX_M
               for p in g]
+    covering = _union(others)
     spans = [span(p) for p in group]
     order = sorted(range(len(group)), key=lambda k: spans[k])
     runs: list[list[int]] = [[order[0]]]
     reach = spans[order[0]][1]
     for k in order[1:]:
         low, high = reach, spans[k][0]
-        covered = sum(max(0.0, min(high, b) - max(low, a)) for a, b in others)
+        covered = sum(max(0.0, min(high, b) - max(low, a)) for a, b in covering)
         if high - low > gap_m and covered >= 0.5 * (high - low):
             runs.append([k])
             reach = spans[k][1]

@@ -132,3 +132,18 @@ def test_thread_count_does_not_change_the_object_decision(scene):
     finally:
         numba.set_num_threads(before)
     assert_same_links(one, two)
+
+
+def test_candidate_areas_must_be_positive_and_finite():
+    from conftest import one_line
+    from pcassoc.errors import InputError
+
+    xyz = np.zeros((3, 3))
+    cov6 = np.tile([0.01, 0, 0, 0.01, 0, 0.01], (3, 1))
+    ids = np.arange(3)
+    for bad in (-5.0, np.nan, 0.0):
+        with pytest.raises(InputError) as error:
+            Candidates(xyz, cov6, ids, ids, np.ones(3, np.uint8), ids,
+                       area_m2=np.array([1.0, bad, 1.0]))
+        assert one_line(error).startswith("Candidates.area_m2: expected areas > 0 m², got ")
+        assert "candidate 1" in str(error.value)
