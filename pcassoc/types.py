@@ -485,7 +485,7 @@ class ObjectEvidence:
     ----------
     object_id : (N,) int64
         The most probable object; -2 when the gate holds no candidate (or more than the
-        search keeps apart, see :data:`pcassoc.association.kernel._MAX_GROUPS`).
+        search keeps apart, see :data:`pcassoc.association.kernel.MAX_GROUPS`).
     probability : (N,) float64
         Its probability (NaN without evidence).
     competing_object_id : (N,) int64

@@ -60,7 +60,8 @@ from .._numba import numba
 from ..errors import InputError
 from ..extent import column_max, column_min
 
-__all__ = ["CandidateGrid", "Found", "METHOD_CODES", "build_grid", "search"]
+__all__ = ["CandidateGrid", "Found", "MAX_GROUPS", "METHOD_CODES", "NO_OBJECT", "build_grid",
+           "search"]
 
 METHOD_CODES = {"bhattacharyya": 0, "mahalanobis": 1, "euclidean": 2, "look": 3}
 
@@ -71,7 +72,7 @@ _BLOCK = 64
 
 #: groups (object and surface kind) a gate may hold for the object evidence; a gate with
 #: more (a regional floor of tens of metres over a dense city) gets none
-_MAX_GROUPS = 256
+MAX_GROUPS = 256
 
 #: object id meaning "none" in the object evidence (-1 is the street: no building)
 NO_OBJECT = -2
@@ -245,7 +246,7 @@ def _search_kernel(mu, q6, logdet_q, radius, look, method, chi2, lam,
         # scatterers, not per scatterer)
         k_max = 1
         if cobject is not None:
-            k_max = _MAX_GROUPS
+            k_max = MAX_GROUPS
         gkey = np.empty(k_max, dtype=np.int64)
         gobj = np.empty(k_max, dtype=np.int64)
         gw = np.empty(k_max)
@@ -597,7 +598,7 @@ def search(grid: CandidateGrid, group: np.ndarray, mu: np.ndarray, q6: np.ndarra
         candidate of the most probable object and the best-ranked candidate of another
         group than that one's; ``evidence_float`` their probabilities, that candidate's d²
         and B, the other's B, and the probability of the best-ranked candidate's object.
-        A gate of more than :data:`_MAX_GROUPS` groups,
+        A gate of more than :data:`MAX_GROUPS` groups,
         or none, gets no evidence (NO_OBJECT, -1, NaN).
     by_group : bool
         With ``objects``: also find the best-ranked candidate of the most probable object

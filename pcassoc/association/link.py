@@ -40,6 +40,7 @@ coarsely than the gate is thin, or scanned only in part) or ``no_candidate_in_ga
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 
@@ -50,11 +51,14 @@ from .._numba import numba
 from ..errors import CrsError, InputError
 from ..extent import column_max, column_min
 from ..types import Candidates, Links, ObjectEvidence, Scatterers
-from .kernel import METHOD_CODES, NO_OBJECT, CandidateGrid, build_grid, search
+from .kernel import (MAX_GROUPS, METHOD_CODES, NO_OBJECT, CandidateGrid, build_grid,
+                     search)
 from .wall_base import walls_in_gate
 
 __all__ = ["DECISIONS", "METHODS", "MaskedLinks", "gate_chi2", "grid_cell_m", "link",
            "link_masked"]
+
+log = logging.getLogger(__name__)
 
 METHODS = tuple(METHOD_CODES)
 #: what a link decides first: the object (then its best candidate), or the candidate
@@ -415,6 +419,11 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
     if weigh:
         best_object = np.where(best >= 0, candidates.object_id[np.maximum(best, 0)], NO_OBJECT)
         evidence = _evidence(evidence_int, evidence_float, best, best_object, decide)
+        crowded = int(((best >= 0) & (evidence_int[:, 0] == NO_OBJECT)).sum())
+        if crowded:
+            log.warning("%d scatterers' gates hold more than %d objects and surface kinds: "
+                        "no object evidence for them, linked by candidate", crowded,
+                        MAX_GROUPS)
         if decide == "object":
             # the most probable object's best-ranked candidate, and the best of another
             # group than that one's (NO_OBJECT evidence: the candidate decision stands)

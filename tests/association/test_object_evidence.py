@@ -147,3 +147,24 @@ def test_candidate_areas_must_be_positive_and_finite():
                        area_m2=np.array([1.0, bad, 1.0]))
         assert one_line(error).startswith("Candidates.area_m2: expected areas > 0 m², got ")
         assert "candidate 1" in str(error.value)
+
+
+def test_a_gate_with_too_many_objects_is_linked_by_candidate_and_said(caplog):
+    """300 buildings' points within one gate: more groups than the search keeps apart."""
+    import logging
+
+    from pcassoc.association.kernel import MAX_GROUPS
+
+    rng = np.random.default_rng(2)
+    p = MAX_GROUPS + 44
+    xyz = rng.normal(0.0, 0.3, (p, 3))
+    cov6 = np.tile([0.01, 0, 0, 0.01, 0, 0.01], (p, 1))
+    candidates = Candidates(xyz, cov6, np.arange(p), np.arange(p),
+                            np.full(p, 2, np.uint8), np.arange(p))
+    ps = Scatterers(("crowded",), np.zeros((1, 3)), np.eye(3)[None] * 1.0)
+    with caplog.at_level(logging.WARNING, logger="pcassoc.association.link"):
+        links = link(ps, candidates, decide="object")
+    assert links.status[0] == "linked"
+    assert links.candidate[0] == link(ps, candidates, decide="candidate").candidate[0]
+    assert links.objects.object_id[0] == -2 and np.isnan(links.objects.probability[0])
+    assert f"1 scatterers' gates hold more than {MAX_GROUPS} objects" in caplog.text
