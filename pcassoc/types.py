@@ -413,8 +413,8 @@ class Candidates:
     crs : pyproj.CRS or None
     area_m2 : (P,) float64 or None
         The surface each candidate stands for, m² (its facet's area over its member
-        count; for points on no facet the local point density's): weighs the objects of
-        a gate by surface, not by point density.  None: 1 m² each.
+        count; for points on no facet the local density of the LiDAR's own points):
+        weighs the objects of a gate by surface, not by point density.  None: 1 m² each.
     walls : Walls or None
         The facade facets the candidates were made with (unlinked scatterers whose gate
         reaches one get the reason ``wall_in_gate_without_candidates``).

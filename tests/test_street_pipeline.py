@@ -42,8 +42,8 @@ def test_pcassoc_beats_the_2d_footprint_rule_on_the_dense_street(street_run):
     """The planted truth comes from the generator (its own radar visibility model), the
     2-D rule is scored on the same scatterers.  Dihedrals go to their building, curbs to
     the street, and overall pcassoc is ahead of the best buffer (measured 2026-12-17:
-    92.5 % against 85.6 %, dihedrals 91.7 %, curbs 80.0 %; with other seeds of the
-    generator 4–7 points ahead, dihedrals 88–95 %, curbs 76–82 %)."""
+    92.7 % against 85.6 %, dihedrals 91.7 %, curbs 82.0 %; with other seeds of the
+    generator 4.5–7 points ahead, dihedrals 88–95 %, curbs 76–82 %)."""
     result, _ = street_run
     table = kind_table(result.report)
     rules = [name for name in table if name.startswith("footprint-")]

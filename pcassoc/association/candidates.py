@@ -27,9 +27,10 @@ _AREA_CELL_M = 1.0
 
 def _free_point_area_m2(all_xy: np.ndarray, free_xy: np.ndarray) -> np.ndarray:
     """(K,) the horizontal area each point on no facet (free_xy (K, 2), m) stands for, m²:
-    the 3 × 3 cells of :data:`_AREA_CELL_M` around it over the number of all candidates
-    (``all_xy`` (P, 2)) in them — the local point density of the whole cloud, so a tree's
-    points share its crown, and a lone ground point between facets is one of many."""
+    the 3 × 3 cells of :data:`_AREA_CELL_M` around it over the number of the LiDAR's
+    points (``all_xy`` (P, 2), not the points sampled on reconstructed walls) in them —
+    the local density of the whole cloud, so a tree's points share its crown, and a lone
+    ground point between facets is one of many."""
     if not len(free_xy):
         return np.zeros(0)
     finite = np.isfinite(all_xy).all(axis=1)
@@ -137,7 +138,8 @@ def candidates_from(points: Points | None = None, facets: Facets | None = None, 
         per_member = facets.area_m2 / np.maximum(facets.n_points, 1)
         np.take(per_member, facets.point_facet, out=area[:n_members])
     if len(index):
-        area[n_members:] = _free_point_area_m2(xyz[:, :2], xyz[n_members:, :2])
+        # the density of the sensor's own points: not of the points sampled on walls
+        area[n_members:] = _free_point_area_m2(xyz[source >= 0, :2], xyz[n_members:, :2])
     crs = facets.crs if facets is not None else points.crs
     candidates = Candidates(xyz, cov6, facet_id, object_id, surface, source, crs=crs,
                             area_m2=area,
