@@ -26,8 +26,8 @@ from .association.link import AMBIGUOUS_MARGIN, DECISIONS
 from .association.vertical import check_vertical
 from .constants import DEFAULT_LIDAR_SIGMA_M
 from .errors import CrsError, InputError
-from .evaluation import (FOOTPRINT_BUFFERS_M, TruthScene, footprint_rule, load_truth_scene,
-                         score_links)
+from .evaluation import (FOOTPRINT_BUFFERS_M, LinkScore, TruthScene, footprint_rule,
+                         load_truth_scene, score_links)
 from .export.links import write_links
 from .facets import FacetParams, extract_facets, voxel_downsample
 from .facets.extract import start_processes
@@ -199,33 +199,34 @@ def truth_report(truth: Truth, by_method: dict[str, Links],
     ``by_method`` were linked under the visibility tests; both are reported, labelled.
     """
     scene = load_truth_scene(truth.scene)
-    true_object, true_facet = _true_objects(truth, scene, next(iter(by_method.values())))
-
-    def shares(links_by_method: dict[str, Links]) -> dict[str, tuple[float, float]]:
-        out = {}
-        for method, links in links_by_method.items():
-            score = score_links(links, true_object, scene, true_facet)
-            out[method] = (score.share_right, score.share_right_facet
-                           if true_facet is not None else float("nan"))
-        return out
-
     first = next(iter(by_method.values()))
+    true_object, true_facet = _true_objects(truth, scene, first)
+
+    def scored(links_by_method: dict[str, Links]) -> dict[str, LinkScore]:
+        return {method: score_links(links, true_object, scene, true_facet)
+                for method, links in links_by_method.items()}
+
+    def shares(scores: dict[str, LinkScore]) -> dict[str, tuple[float, float]]:
+        return {method: (score.share_right, score.share_right_facet
+                         if true_facet is not None else float("nan"))
+                for method, score in scores.items()}
+
     rules = {}  # the practitioners' 2-D rule, where the truth knows the footprints
     for buffer_m in FOOTPRINT_BUFFERS_M if scene.footprints else ():
         rules[f"footprint-{buffer_m:g}m"] = footprint_rule(
             first.scatterers.xyz[:, :2], scene.footprints, buffer_m)
-    tables = {"with visibility" if without_visibility else "": shares(by_method)}
+    scores = scored(by_method)
+    tables = {"with visibility" if without_visibility else "": shares(scores)}
     if without_visibility:
-        tables["without visibility"] = shares(without_visibility)
+        tables["without visibility"] = shares(scored(without_visibility))
     for table in tables.values():
         table.update({name: (float(np.mean(found == true_object)), float("nan"))
                       for name, found in rules.items()})
     text = truth_summary(tables, len(first))
     if truth.kind_column:
-        kinds = _truth_kinds(truth, first)
-        landed = {m: score_links(links, true_object, scene, true_facet).landed_object
-                  for m, links in by_method.items()}
-        text += "\n" + kind_summary(kinds, true_object, {**landed, **rules})
+        landed = {method: score.landed_object for method, score in scores.items()}
+        text += "\n" + kind_summary(_truth_kinds(truth, first), true_object,
+                                    {**landed, **rules})
     return text
 
 

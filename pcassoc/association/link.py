@@ -332,6 +332,17 @@ def link_masked(scatterers: Scatterers, candidates: Candidates, usable: np.ndarr
     return MaskedLinks(links, unmasked)
 
 
+def _in_grid_order(candidates: Candidates, grid: CandidateGrid, name: str, column
+                   ) -> np.ndarray:
+    """A per-candidate column (``column()``: (P,)) in the grid's slot order, contiguous;
+    made once per candidate set and grid and kept with the grid."""
+    key = (name, grid.cell_m)
+    found = candidates.index.get(key)
+    if found is None:
+        found = candidates.index[key] = np.ascontiguousarray(column()[grid.order])
+    return found
+
+
 def _link(scatterers: Scatterers, candidates: Candidates, method: str,
           gate_probability: float, cell_m: float | None, progress: bool,
           usable: np.ndarray | None, unmasked: bool, decide: str = "candidate"
@@ -371,20 +382,12 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
     # runner-up groups: object and surface kind (not facet: the ground and large roofs
     # come in many adjoining facets, whose competition says nothing to a user); in grid
     # order, kept with the grid
-    group = candidates.index.get(("group", cell_m))
-    if group is None:
-        group = candidates.index[("group", cell_m)] = (
-            (candidates.object_id + 1) * 8 + candidates.surface.astype(np.int64))[grid.order]
+    group = _in_grid_order(candidates, grid, "group", lambda: (
+        (candidates.object_id + 1) * 8 + candidates.surface.astype(np.int64)))
     objects = area = None
     if weigh:
-        objects = candidates.index.get(("object", cell_m))
-        if objects is None:
-            objects = candidates.index[("object", cell_m)] = np.ascontiguousarray(
-                candidates.object_id[grid.order], dtype=np.int64)
-        area = candidates.index.get(("area", cell_m))
-        if area is None:
-            area = candidates.index[("area", cell_m)] = np.ascontiguousarray(
-                candidates.area_m2[grid.order], dtype=np.float64)
+        objects = _in_grid_order(candidates, grid, "object", lambda: candidates.object_id)
+        area = _in_grid_order(candidates, grid, "area", lambda: candidates.area_m2)
     n = len(scatterers)
     radius = np.sqrt(chi2 * (largest + grid.max_eigenvalue_m2))
     look = scatterers.look if scatterers.look is not None else np.zeros((n, 3))
