@@ -15,6 +15,7 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/pcassoc run pipelines/delft_sample.toml
 	$(BIN)/pcassoc run pipelines/street_sample.toml
+	$(BIN)/pcassoc run pipelines/street_footprints.toml
 
 # The suite runs on TEST_WORKERS processes (pytest-xdist), a test file to each: ~5 min on
 # 2 cores against ~9 on one.  A fixed count, not one per core: the tests start process

@@ -108,6 +108,31 @@ KeepGoing = Annotated[bool, typer.Option(
     "--keep-going", help="Report a failed tile and go on with the others (its scatterers "
     "are unlinked, reason tile_failed).")]
 
+# building footprints: walls on their edges (pcassoc.facets.footprint_walls)
+FootprintsFile = Annotated[Optional[Path], typer.Option(
+    "--footprints", help="Building footprints (BAG, BGT, OSM): GeoPackage, GeoJSON, "
+    "Shapefile, FlatGeobuf or CSV with a WKT column; walls stand on their edges.")]
+FootprintsLayer = Annotated[Optional[str], typer.Option(
+    "--footprints-layer", help="Layer of the footprints file (default: its first).")]
+FootprintsCrs = Annotated[Optional[str], typer.Option(
+    "--footprints-crs", help="CRS of the footprints (needed when the file states none, "
+    "e.g. CSV; overrides it otherwise).")]
+FootprintsId = Annotated[Optional[str], typer.Option(
+    "--footprints-id", help="Column of the footprints' ids (default: identificatie, id, "
+    "fid, … whichever is there).")]
+
+
+def _footprints(path: Path | None, layer: str | None, crs: str | None, id_column: str | None):
+    """The footprint options as a FootprintSource, or None (refusing orphan options)."""
+    from .workflow import FootprintSource
+
+    if path is None:
+        if layer or crs or id_column:
+            raise InputError("--footprints-layer/--footprints-crs/--footprints-id: give the "
+                             "footprints (--footprints FILE)")
+        return None
+    return FootprintSource(path, layer, crs, id_column)
+
 
 def _tiled(lidar: list[Path], workers: int | None, scheduler: str | None) -> bool:
     """Tile by tile (pcassoc.tiling) unless one plain file and no scheduler are given."""
@@ -127,6 +152,10 @@ def facets(
     no_reconstruct: Annotated[bool, typer.Option("--no-reconstruct", help="Do not build "
                                                  "facades from roof outlines.")] = False,
     seed: Seed = 0,
+    footprints: FootprintsFile = None,
+    footprints_layer: FootprintsLayer = None,
+    footprints_crs: FootprintsCrs = None,
+    footprints_id: FootprintsId = None,
 ) -> None:
     """Extract building and ground facets from LiDAR tiles.
 
@@ -136,20 +165,24 @@ def facets(
     from .facets import FacetParams, extract_facets, voxel_downsample
     from .facets.extract import start_processes
     from .io import lidar_point_count, read_lidar
-    from .report import facets_summary
+    from .report import facets_summary, footprints_summary
 
     progress = not _state["quiet"]
     # options first: a bad value fails before any tile is read
     params = FacetParams(covariance=covariance.value, reconstruct_facades=not no_reconstruct,
                          seed=seed)
+    source = _footprints(footprints, footprints_layer, footprints_crs, footprints_id)
     if not voxel >= 0:
         raise InputError(f"--voxel: expected a voxel size >= 0 m, got {voxel}")
     start_processes(lidar_point_count(lidar, lidar_crs))  # they start while reading
     points = voxel_downsample(read_lidar(lidar, crs=lidar_crs, sigma_m=sigma_lidar,
                                          progress=progress), voxel)
-    result = extract_facets(points, params, progress=progress)
+    shapes = source.read(points) if source is not None else None
+    result = extract_facets(points, params, progress=progress, footprints=shapes)
     outputs = write_facets(result, out)
     _say(facets_summary(result))
+    if shapes is not None:
+        _say(footprints_summary(result, shapes))
     for path in outputs.values():
         _say(f"wrote {path}")
 
@@ -340,6 +373,10 @@ def link_command(
     lod: Annotated[Optional[str], typer.Option(
         "--lod", help="CityJSON LOD to use, e.g. 2.2 (default: each object's highest).")]
         = None,
+    footprints: FootprintsFile = None,
+    footprints_layer: FootprintsLayer = None,
+    footprints_crs: FootprintsCrs = None,
+    footprints_id: FootprintsId = None,
     model_spacing: Annotated[float, typer.Option(
         "--model-spacing", help="Spacing of the candidate points sampled on the model's "
         "surfaces, metres.")] = 0.5,
@@ -459,6 +496,7 @@ def link_command(
         temperature=temperature, seasonal=not no_seasonal,
         plots=tuple(f.value for f in plot or ()), plot_ps=tuple(plot_ps) if plot_ps else None,
         view=view, write_facets=write_facets,
+        footprints=_footprints(footprints, footprints_layer, footprints_crs, footprints_id),
     )
     if citymodel is None and (citymodel_crs or lod):
         raise InputError("--citymodel-crs/--lod: give the city model (--citymodel FILE)")
@@ -469,6 +507,9 @@ def link_command(
         raise InputError("--workers/--scheduler: a city model is linked in one run, not tile "
                          "by tile; leave them out with --citymodel")
     progress = not _state["quiet"]
+    if lidar and _tiled(lidar, workers, scheduler) and options.footprints is not None:
+        raise InputError("--footprints: not supported on tiled runs yet; give one LiDAR file "
+                         "and leave out --workers/--scheduler")
     if lidar and _tiled(lidar, workers, scheduler):
         from .tiling import associate_tiles
 
@@ -544,12 +585,19 @@ def run(
     workers: Workers = None,
     scheduler: Scheduler = None,
     keep_going: KeepGoing = False,
+    footprints: FootprintsFile = None,
+    footprints_layer: FootprintsLayer = None,
+    footprints_crs: FootprintsCrs = None,
+    footprints_id: FootprintsId = None,
 ) -> None:
-    """Run a declarative pipeline file end to end."""
+    """Run a declarative pipeline file end to end (--footprints replaces the pipeline's
+    [lidar] footprints)."""
     from .pipeline import run_pipeline
 
     result = run_pipeline(pipeline, progress=not _state["quiet"], workers=workers,
-                          scheduler=scheduler, keep_going=keep_going)
+                          scheduler=scheduler, keep_going=keep_going,
+                          footprints=_footprints(footprints, footprints_layer, footprints_crs,
+                                                 footprints_id))
     _say(result.report)
     for path in result.outputs.values():
         _say(f"wrote {path}")

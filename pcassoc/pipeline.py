@@ -8,10 +8,13 @@ the file.
 Stages, in the order they run (sections in brackets; ``[output]`` and one of
 ``[lidar]``, ``[citymodel]`` are required)::
 
-    [lidar]          paths (list), crs, classes, sigma_m       read the tiles
+    [lidar]          paths (list), crs, classes, sigma_m,      read the tiles
+                     footprints, footprints_layer, footprints_crs, footprints_id
+                                                                walls on building footprints
     [downsample]     voxel_m                                    0: off
     [facets]         any FacetParams field (seed, covariance, …)
     [walls]          any WallParams field
+    [footprints]     any FootprintParams field (sigma_m, overhang_m, simplify_m)
     [citymodel]      path, crs, lod, spacing_m, sigma_m         a city model as targets
     [calibration]    reflectors, peaks, frame, solid_earth_tide estimate a_cal, r_cal
     [radar]          product, ps (list), reference_height_m, frame, corrections
@@ -50,10 +53,11 @@ from .constants import DEFAULT_LIDAR_SIGMA_M
 from .errors import ConfigError, InputError
 from .export import write_facets
 from .facets import FacetParams, WallParams, extract_facets, voxel_downsample
+from .facets.options import FootprintParams
 from .facets.extract import start_processes
 from .export.atomic import check_output_dir
 from .io import lidar_crs, lidar_point_count, read_lidar
-from .report import facets_summary
+from .report import facets_summary, footprints_summary
 
 __all__ = ["PipelineResult", "load_pipeline", "run_pipeline"]
 
@@ -70,13 +74,18 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
         "crs": ((str,), False),
         "classes": ((list,), False),
         "sigma_m": (_NUMBER, False),
+        "footprints": ((str,), False),
+        "footprints_layer": ((str,), False),
+        "footprints_crs": ((str,), False),
+        "footprints_id": ((str,), False),
     },
     "downsample": {"voxel_m": (_NUMBER, False)},
     "facets": {
         f.name: ((bool,) if f.type in ("bool", bool) else (str,) if f.type in ("str", str)
                  else (int,) if f.type in ("int", int) else _NUMBER, False)
-        for f in dataclasses.fields(FacetParams) if f.name != "walls"
+        for f in dataclasses.fields(FacetParams) if f.name not in ("walls", "footprints")
     },
+    "footprints": {f.name: (_NUMBER, False) for f in dataclasses.fields(FootprintParams)},
     # lidar_sigma_m is derived from the points' own precision ([lidar] sigma_m)
     "walls": {f.name: (_NUMBER, False) for f in dataclasses.fields(WallParams)
               if f.name != "lidar_sigma_m"},
@@ -125,7 +134,7 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
 }
 _REQUIRED_SECTIONS = ("output",)
 #: keys holding a path (or a list of paths) resolved relative to the pipeline file
-_PATH_KEYS = {("lidar", "paths"), ("calibration", "reflectors"), ("calibration", "peaks"),
+_PATH_KEYS = {("lidar", "paths"), ("lidar", "footprints"), ("calibration", "reflectors"), ("calibration", "peaks"),
               ("radar", "product"), ("radar", "ps"), ("ps", "path"), ("truth", "scene"),
               ("citymodel", "path"), ("deformation", "temperature"), ("output", "dir")}
 #: [ps] keys passed to pcassoc.io.read_ps_product as reader options
@@ -180,7 +189,7 @@ def _check_values(path: Path, config: dict[str, Any]) -> None:
         raise ConfigError(f"{path}: give the targets: a [lidar] section, a [citymodel] "
                           "section or both")
     if "lidar" not in config:
-        for section in ("downsample", "facets", "walls"):
+        for section in ("downsample", "facets", "walls", "footprints"):
             if section in config:
                 raise ConfigError(f"{path}: [{section}] needs a [lidar] section")
     if "lidar" in config:
@@ -283,9 +292,21 @@ def _ps_reader_options(ps: dict[str, Any]) -> dict[str, Any]:
 def _facet_params(path: Path, config: dict[str, Any]) -> FacetParams:
     try:
         return FacetParams(**config.get("facets", {}),
-                           walls=WallParams(**config.get("walls", {})))
+                           walls=WallParams(**config.get("walls", {})),
+                           footprints=FootprintParams(**config.get("footprints", {})))
     except (ValueError, TypeError) as error:
-        raise ConfigError(f"{path}: [facets]/[walls]: {error}") from None
+        raise ConfigError(f"{path}: [facets]/[walls]/[footprints]: {error}") from None
+
+
+def _footprint_source(config: dict[str, Any]):
+    """[lidar] footprints (with its layer, CRS and id column), or None."""
+    from .workflow import FootprintSource
+
+    lidar = config.get("lidar", {})
+    if "footprints" not in lidar:
+        return None
+    return FootprintSource(lidar["footprints"], lidar.get("footprints_layer"),
+                           lidar.get("footprints_crs"), lidar.get("footprints_id"))
 
 
 def _positioned_scatterers(config: dict[str, Any], crs, out_dir: Path, report: list[str],
@@ -339,8 +360,12 @@ def _positioned_scatterers(config: dict[str, Any], crs, out_dir: Path, report: l
 
 
 def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | None = None,
-                 scheduler: str | None = None, keep_going: bool = False) -> PipelineResult:
+                 scheduler: str | None = None, keep_going: bool = False,
+                 footprints=None) -> PipelineResult:
     """Run a pipeline file end to end; see the module doc for its format.
+
+    ``footprints`` (a :class:`~pcassoc.workflow.FootprintSource`) replaces the file's
+    ``[lidar] footprints``.
 
     With several tiles, ``workers`` or ``scheduler``, the association runs tile by tile
     (:func:`pcassoc.tiling.associate_tiles`, on Dask when asked).
@@ -393,6 +418,7 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
             write_facets=config["output"].get("facets", False),
             visibility=link.get("visibility", False),
             look_angles_deg=_look_angles(ps),
+            footprints=footprints if footprints is not None else _footprint_source(config),
         )
     except InputError as error:
         raise ConfigError(f"{path}: {error}") from None
@@ -408,10 +434,18 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
 
     if "radar" not in config and "ps" not in config:
         cloud = voxel_downsample(points(), options.voxel_m)
-        facets = extract_facets(cloud, params, progress=progress)
-        return PipelineResult(write_facets(facets, out_dir), facets_summary(facets))
+        footprints = (options.footprints.read(cloud)
+                      if options.footprints is not None else None)
+        facets = extract_facets(cloud, params, progress=progress, footprints=footprints)
+        summary = facets_summary(facets)
+        if footprints is not None:
+            summary += "\n" + footprints_summary(facets, footprints)
+        return PipelineResult(write_facets(facets, out_dir), summary)
     if tiled and lidar.get("classes"):
         raise ConfigError(f"{path}: lidar.classes is not supported on tiled runs")
+    if tiled and options.footprints is not None:
+        raise ConfigError(f"{path}: lidar.footprints is not supported on tiled runs yet; "
+                          "give one lidar.paths entry and leave out --workers/--scheduler")
     if options.citymodel is not None and (tiled or workers is not None
                                           or scheduler is not None):
         # refused before the model is read (tiled runs refuse it too, later)

@@ -7,7 +7,7 @@ from collections import Counter
 import numpy as np
 
 from .constants import Surface
-from .types import Facets, Links
+from .types import Facets, Footprints, Links
 
 __all__ = ["deformation_summary", "facets_summary", "kind_summary", "links_summary",
            "truth_summary"]
@@ -22,10 +22,37 @@ def facets_summary(facets: Facets) -> str:
         mask = facets.surface == surface
         if not mask.any():
             continue
-        recon = int((mask & facets.reconstructed).sum())
-        extra = f" ({recon} reconstructed from roof outlines)" if recon else ""
+        recon = mask & facets.reconstructed
+        on_footprints = int((recon & np.isin(facets.object_id, list(facets.object_names))).sum())
+        parts = [f"{int(recon.sum()) - on_footprints} reconstructed from roof outlines"
+                 ] if recon.sum() > on_footprints else []
+        parts += [f"{on_footprints} on footprints"] if on_footprints else []
+        extra = f" ({', '.join(parts)})" if parts else ""
         area = float(facets.area_m2[mask].sum())
         lines.append(f"  {surface.label:<7} {int(mask.sum()):>5} facets, {area:>10.1f} m²{extra}")
+    return "\n".join(lines)
+
+
+def footprints_summary(facets: Facets, footprints: Footprints, shown: int = 8) -> str:
+    """Where the footprints and the LiDAR disagree: footprints without LiDAR building
+    points (demolished, or the scan is older) and LiDAR buildings outside every footprint
+    (new, or not in the register), naming the first ``shown`` of each."""
+    used = set(facets.object_names.values())
+    missing = [str(i) for i in footprints.footprint_id if str(i) not in used]
+    objects = np.unique(facets.object_id[facets.object_id >= 0]).tolist()
+    outside = [k for k in objects if k not in facets.object_names]
+
+    def first(items: list) -> str:
+        more = f", … ({len(items) - shown} more)" if len(items) > shown else ""
+        return ", ".join(map(str, items[:shown])) + more
+
+    lines = [f"footprints {footprints.source}: {len(footprints)} read, {len(used)} with LiDAR "
+             "building points (walls on their edges)"]
+    if missing:
+        lines.append(f"  {len(missing)} without LiDAR building points: {first(missing)}")
+    if outside:
+        lines.append(f"  {len(outside)} LiDAR buildings outside every footprint (walls under "
+                     f"their roof outlines): objects {first(outside)}")
     return "\n".join(lines)
 
 

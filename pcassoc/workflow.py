@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+import shapely
 
 from .association import METHODS, candidates_from, link
 from .association.link import AMBIGUOUS_MARGIN, DECISIONS
@@ -34,13 +35,14 @@ from .facets.extract import start_processes
 from .facets.surfaces import DEFAULT_MODEL_SIGMA_M, DEFAULT_SPACING_M, ModelTargets
 from .export.atomic import check_output_dir
 from .io import lidar_crs, lidar_point_count, read_lidar, read_ps_product
-from .report import (deformation_summary, facets_summary, kind_summary, links_summary,
-                     truth_summary)
-from .types import Candidates, Facets, Links, Points, Scatterers
+from .io.footprints import read_footprints
+from .report import (deformation_summary, facets_summary, footprints_summary, kind_summary,
+                     links_summary, truth_summary)
+from .types import Candidates, Facets, Footprints, Links, Points, Scatterers
 
-__all__ = ["AssociationOptions", "AssociationResult", "CityModel", "Truth", "associate",
-           "associate_points", "check_extras_inputs", "linked_visibly", "read_city_model",
-           "read_scatterers", "truth_report", "with_visibility_decided"]
+__all__ = ["AssociationOptions", "AssociationResult", "CityModel", "FootprintSource", "Truth",
+           "associate", "associate_points", "check_extras_inputs", "linked_visibly",
+           "read_city_model", "read_scatterers", "truth_report", "with_visibility_decided"]
 
 #: Suffixes read as meshes (trimesh); every other city model file is read as CityJSON
 MESH_SUFFIXES = (".obj", ".ply", ".glb", ".gltf", ".off", ".stl")
@@ -89,6 +91,32 @@ class CityModel:
 
 
 @dataclass(frozen=True)
+class FootprintSource:
+    """Building footprints to put the walls on (:func:`pcassoc.io.read_footprints`): a
+    vector file (GeoPackage, GeoJSON, Shapefile, FlatGeobuf, … or CSV with a WKT column),
+    its ``layer``, its ``crs`` (needed when the file states none, overrides it otherwise)
+    and the column of the footprints' ids (``id_column``; default the first of the usual
+    names, e.g. the BAG ``identificatie``)."""
+
+    path: str | os.PathLike[str]
+    layer: str | None = None
+    crs: object = None
+    id_column: str | None = None
+
+    def read(self, points: Points) -> Footprints:
+        """The footprints that meet the points' extent (plan view), in their horizontal
+        CRS: those beyond it are not the cloud's to confirm or contradict."""
+        footprints = read_footprints(self.path, layer=self.layer, crs=self.crs,
+                                     id_column=self.id_column, target_crs=points.crs)
+        if not len(points.xyz):
+            return footprints.subset(np.zeros(len(footprints), dtype=bool))
+        low, high = points.xyz[:, :2].min(axis=0), points.xyz[:, :2].max(axis=0)
+        box = shapely.box(low[0], low[1], high[0], high[1])
+        return footprints.subset(shapely.intersects(
+            np.asarray(footprints.geometry, dtype=object), box))
+
+
+@dataclass(frozen=True)
 class AssociationOptions:
     """Options of :func:`associate` (see ``pcassoc link --help`` for their meaning).
 
@@ -119,6 +147,8 @@ class AssociationOptions:
     vertical_check: bool = True
     vertical_tolerance_m: float = 10.0
     citymodel: CityModel | None = None
+    #: building footprints: walls on their edges (pcassoc.facets.footprint_walls)
+    footprints: FootprintSource | None = None
     temperature: str | os.PathLike[str] | None = None
     seasonal: bool = True
     plots: tuple[str, ...] = ()
@@ -431,8 +461,13 @@ def _candidates(points: Points | None, options: AssociationOptions, progress: bo
     """
     facets = None
     if points is not None and options.facets is not None:
-        facets = extract_facets(points, options.facets, progress=progress)
+        footprints = (options.footprints.read(points)
+                      if options.footprints is not None else None)
+        facets = extract_facets(points, options.facets, progress=progress,
+                                footprints=footprints)
         report.append(facets_summary(facets))
+        if footprints is not None:
+            report.append(footprints_summary(facets, footprints))
     if model is not None:
         first = int(facets.object_id.max()) + 1 if facets is not None and len(facets) else 0
         model = _shifted_objects(model, max(first, 0))

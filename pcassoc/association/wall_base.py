@@ -8,6 +8,8 @@ the street. So the candidates of the junction are relabelled: the ground candida
 of a wall's foot (horizontally within ``band_m`` of the foot segment, on the outward side,
 and within ``band_m`` of its height) and the wall's own candidates within ``band_m`` above
 its foot get the surface :attr:`~pcassoc.constants.Surface.DIHEDRAL` and the wall's object.
+The ground's band starts where the ground in front of the foot starts
+(:func:`_hidden_strip_m`): an airborne scan sees none under an overhang.
 They keep their facet (a ground point stays a point of the ground facet, and is seen or
 hidden as one: the ground in front of a wall that faces away from the sensor lies in the
 building's own radar shadow). A wall whose foot stands on a roof (a party wall above a lower
@@ -199,6 +201,49 @@ def _pairs_near_feet(xyz: np.ndarray, rows: np.ndarray, segments: np.ndarray,
     return candidate[exact], segment[exact], distance[exact]
 
 
+#: Widest strip in front of a wall foot that the band skips for want of ground points,
+#: metres: roofs overhang their walls by 0.3–0.6 m and hide the ground under them from an
+#: airborne scanner.
+MAX_HIDDEN_M = 1.0
+#: Foot segments are cut into pieces this long (metres) to find the first ground in front.
+_PIECE_M = 0.5
+
+
+def _hidden_strip_m(xyz: np.ndarray, ground: np.ndarray, segment: np.ndarray,
+                    distance: np.ndarray, segments: np.ndarray,
+                    area_m2: np.ndarray | None) -> np.ndarray:
+    """(S,) width of the strip in front of each foot segment where the LiDAR has no ground,
+    metres (0 … :data:`MAX_HIDDEN_M`).
+
+    Per piece of :data:`_PIECE_M` along the segment, the nearest ground candidate in front
+    (``ground`` rows of ``xyz``, their ``segment`` and horizontal ``distance``); the
+    segment's strip is
+    the median over its pieces, less half the local point spacing (sqrt of the candidates'
+    area), so that ground seen up to the foot gives 0.  The junction is then the ground
+    within the band beyond that strip: a wall on a footprint under a 0.4 m overhang
+    reaches the first ground the scan saw, as a wall reconstructed at the eaves does.
+    """
+    hidden = np.zeros(len(segments))
+    if not len(ground):
+        return hidden
+    length = np.hypot(*(segments[:, 1, :2] - segments[:, 0, :2]).T)
+    a = segments[segment, 0, :2]
+    along = np.einsum("ki,ki->k", xyz[ground, :2] - a, (segments[segment, 1, :2] - a)
+                      ) / np.maximum(length[segment], 1e-9)
+    piece = np.floor(np.clip(along, 0.0, length[segment]) / _PIECE_M).astype(np.int64)
+    key = segment * (int(piece.max()) + 1) + piece
+    order = np.lexsort((distance, key))
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = key[order][1:] != key[order][:-1]
+    nearest = order[first]  # the nearest ground of each piece
+    spacing = np.sqrt(area_m2[ground[nearest]]) if area_m2 is not None else 0.0
+    gap = distance[nearest] - spacing / 2
+    by_segment = segment[nearest]
+    for s in np.unique(by_segment):
+        hidden[s] = float(np.clip(np.median(gap[by_segment == s]), 0.0, MAX_HIDDEN_M))
+    return hidden
+
+
 def mark_wall_bases(candidates: Candidates, facets: Facets,
                     band_m: float = DEFAULT_DIHEDRAL_BAND_M) -> Candidates:
     """Candidates with the wall–ground junctions relabelled ``dihedral`` (see the module doc).
@@ -235,11 +280,13 @@ def mark_wall_bases(candidates: Candidates, facets: Facets,
                                      segments, outward, band_m)
     standing = np.ones(len(segments), dtype=bool)
     standing[on_roof] = False
-    # ground in front of a standing foot: the nearest such foot's building (ties: the
-    # first in facet order)
+    # ground in front of a standing foot, beyond the strip an overhang hides: the nearest
+    # such foot's building (ties: the first in facet order)
     ground, segment, distance = _pairs_near_feet(
-        xyz, np.flatnonzero(candidates.surface == Surface.GROUND), segments, outward, band_m)
-    keep = standing[segment]
+        xyz, np.flatnonzero(candidates.surface == Surface.GROUND), segments, outward,
+        band_m + MAX_HIDDEN_M)
+    hidden = _hidden_strip_m(xyz, ground, segment, distance, segments, candidates.area_m2)
+    keep = standing[segment] & (distance <= hidden[segment] + band_m)
     ground, segment, distance = ground[keep], segment[keep], distance[keep]
     order = np.lexsort((segment, distance, ground))
     ground, segment = ground[order], segment[order]

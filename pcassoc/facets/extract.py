@@ -35,10 +35,11 @@ from ..extent import column_min
 from ..geodesy import horizontal_unit_m, vertical_unit_m
 from .._open3d import open3d
 from ..parallel import SharedWork, batches, one_core, resolve_processes, warm_up
-from ..types import Facets, Points
+from ..types import Facets, Footprints, Points
 from .clustering import cluster_objects, first_cells, raster_cells
 from .covariance import isotropic_covariance, scanned_member_covariance
-from .facades import RoofFacet, ScannedFacade, reconstruct_facades
+from .facades import RoofFacet, ScannedFacade, reconstruct_facades, surroundings
+from .footprint_walls import footprint_cell, footprint_owner, footprint_walls, polygons_of
 from .options import FACADE_SIDE_OFFSET_M, FACADE_SIDE_RADIUS_M, FacetParams
 from .outline import alpha_outline
 from .planes import PlaneFit, horizontal_azimuth, plane_basis, segment_planes
@@ -322,18 +323,20 @@ def _building_axes(rows: list[_Row]) -> dict[int, float]:
 
 
 def _walls(points: Points, building_rows: list[_Row], ground: np.ndarray, building: np.ndarray,
-           labels: np.ndarray, params: FacetParams) -> list:
-    """Facades reconstructed under the roof edges of ``building_rows`` (none when
-    ``params.reconstruct_facades`` is off); ``ground`` and ``building``: the rows of
-    those classes in ``points``, ``labels`` the building points' object ids."""
+           labels: np.ndarray, params: FacetParams, footprint_of: dict) -> list:
+    """Facades under the roof edges of ``building_rows`` (none when
+    ``params.reconstruct_facades`` is off), on the footprints' edges for the objects in
+    ``footprint_of`` (object id → footprint geometry); ``ground`` and ``building``: the
+    rows of those classes in ``points``, ``labels`` the building points' object ids."""
     if not params.reconstruct_facades:
         return []
     scanned = [ScannedFacade(r.object_id, r.normal, r.offset_m, r.outline)
                for r in building_rows if r.surface == Surface.FACADE]
-    return reconstruct_facades(
-        [RoofFacet(r.object_id, r.normal, r.offset_m, r.member_xyz,
-                   points.sigma_m[r.member_source])
-         for r in building_rows if r.surface == Surface.ROOF],
+    roofs = [RoofFacet(r.object_id, r.normal, r.offset_m, r.member_xyz,
+                       points.sigma_m[r.member_source])
+             for r in building_rows if r.surface == Surface.ROOF]
+    walls = reconstruct_facades(
+        [r for r in roofs if r.object_id not in footprint_of],
         points.xyz[ground],
         scanned,
         params.walls,
@@ -341,6 +344,87 @@ def _walls(points: Points, building_rows: list[_Row], ground: np.ndarray, buildi
         building_xyz=points.xyz[building],
         building_object=labels,
     )
+    if footprint_of:
+        around = surroundings([], points.xyz[ground], points.xyz[building], labels)
+        for object_id, geometry in sorted(footprint_of.items()):
+            walls += footprint_walls(
+                geometry, object_id, [r for r in roofs if r.object_id == object_id],
+                [f for f in scanned if f.object_id == object_id], around, params.walls,
+                params.footprints)
+    return walls
+
+
+def _objects(building_xy: np.ndarray, footprints: Footprints | None, params: FacetParams
+             ) -> tuple[np.ndarray, np.ndarray, dict[int, int]]:
+    """Building objects: (B,) object id of each building point (-1: none), (K, 2) the
+    canonical raster cell of each object, and object id → footprint index.
+
+    Without footprints the objects are the plan-view clusters.  With them, points in (or
+    within ``overhang_m`` of) a footprint are its building, when it has at least
+    ``min_object_points``; the rest are clustered.  Objects are numbered in raster order
+    of their canonical cell (a footprint's: of its smallest vertex), footprints first on
+    a tie, so the numbering does not depend on the extent of the cloud.
+    """
+    if footprints is None or not len(footprints):
+        labels = cluster_objects(building_xy, params.cluster_cell_m, params.min_object_points)
+        n_objects = int(labels.max()) + 1 if len(labels) else 0
+        return labels, first_cells(raster_cells(building_xy, params.cluster_cell_m), labels,
+                                   n_objects), {}
+    owner = footprint_owner(building_xy, footprints.geometry, params.footprints.overhang_m)
+    counts = np.bincount(owner[owner >= 0], minlength=len(footprints))
+    kept = np.flatnonzero(counts >= params.min_object_points)
+    owner[(owner >= 0) & (counts[np.maximum(owner, 0)] < params.min_object_points)] = -1
+    rest = np.flatnonzero(owner < 0)
+    clusters = np.full(len(building_xy), -1, dtype=np.int64)
+    clusters[rest] = cluster_objects(building_xy[rest], params.cluster_cell_m,
+                                     params.min_object_points)
+    n_clusters = int(clusters.max()) + 1 if len(rest) else 0
+    cluster_cells = first_cells(raster_cells(building_xy, params.cluster_cell_m), clusters,
+                                n_clusters)
+    cells = np.vstack([np.array([footprint_cell(footprints.geometry[k], params.cluster_cell_m)
+                                 for k in kept]).reshape(-1, 2), cluster_cells])
+    kind = np.r_[np.zeros(len(kept), np.int64), np.ones(n_clusters, np.int64)]
+    index = np.r_[kept, np.arange(n_clusters)]
+    order = np.lexsort((index, kind, cells[:, 1], cells[:, 0]))
+    new_id = np.empty(len(order), dtype=np.int64)
+    new_id[order] = np.arange(len(order))
+    labels = np.full(len(building_xy), -1, dtype=np.int64)
+    of_footprint = np.full(len(footprints), -1, dtype=np.int64)
+    of_footprint[kept] = new_id[:len(kept)]
+    inside = owner >= 0
+    labels[inside] = of_footprint[owner[inside]]
+    clustered = clusters >= 0
+    labels[clustered] = new_id[len(kept) + clusters[clustered]]
+    return labels, cells[order], {int(new_id[k]): int(f) for k, f in enumerate(kept)}
+
+
+def _clipped(row: _Row, geometry) -> None:
+    """Clip a roof row's outline to its footprint (plan view); its members stay (the
+    overhang's points are scanned roof)."""
+    n = row.normal
+    if abs(n[2]) < 1e-6 or row.area_m2 <= 0:
+        return
+    plan = shapely.Polygon(row.outline[:, :2])
+    if not plan.is_valid:
+        plan = shapely.make_valid(plan)
+    clipped = plan.intersection(geometry)
+    parts = [p for p in polygons_of(clipped) if isinstance(p, shapely.Polygon) and p.area > 0] \
+        if not clipped.is_empty and hasattr(clipped, "area") else []
+    if not parts:
+        return
+    part = shapely.geometry.polygon.orient(max(parts, key=lambda p: p.area), 1.0)
+    xy = np.asarray(part.exterior.coords)[:-1]
+
+    def on_plane(xy: np.ndarray) -> np.ndarray:
+        z = -(n[0] * xy[:, 0] + n[1] * xy[:, 1] + row.offset_m) / n[2]
+        return np.column_stack([xy, z])
+
+    outline = on_plane(xy)
+    if n[2] < 0:  # counter-clockwise seen from the normal side
+        outline = outline[::-1]
+    row.outline = outline
+    row.centroid = on_plane(np.array([[part.centroid.x, part.centroid.y]]))[0]
+    row.area_m2 = float(part.area / abs(n[2]))
 
 
 def _require_metric(points: Points) -> None:
@@ -356,7 +440,7 @@ def _require_metric(points: Points) -> None:
 
 def extract_facets(
     points: Points, params: FacetParams = FacetParams(), *, progress: bool = False,
-    processes: int | None = None,
+    processes: int | None = None, footprints: Footprints | None = None,
 ) -> Facets:
     """Planar facets of buildings and ground, with per-point covariances.
 
@@ -374,6 +458,13 @@ def extract_facets(
         available core.  Clouds of fewer than :data:`PARALLEL_MIN_POINTS` building and
         ground points, and calls inside a daemonic process (a Dask worker), use this
         process alone.  The facets do not depend on it.
+    footprints : Footprints, optional
+        Building footprints in the points' horizontal CRS.  Each with building points in
+        or near it (``params.footprints.overhang_m``) is an object: its walls stand on
+        its edges (:mod:`pcassoc.facets.footprint_walls`), its roofs' outlines are clipped
+        to it, and ``Facets.object_names`` gives its footprint id.  Building points
+        outside every footprint form objects of their own, with walls under their roof
+        outlines.
 
     Returns
     -------
@@ -417,12 +508,11 @@ def extract_facets(
             "facets need a classified cloud"
         )
     building_xy = points.xyz[building, :2]
-    labels = cluster_objects(building_xy, params.cluster_cell_m, params.min_object_points)
-    n_objects = int(labels.max()) + 1 if len(labels) else 0
-    # canonical key of each building: its first raster cell (objects are numbered in
-    # that order, so building facets come out sorted by it)
-    object_cell = first_cells(raster_cells(building_xy, params.cluster_cell_m), labels,
-                              n_objects)
+    # canonical key of each building: its first raster cell, or its footprint's (objects
+    # are numbered in that order, so building facets come out sorted by it)
+    labels, object_cell, footprint_index = _objects(building_xy, footprints, params)
+    n_objects = len(object_cell)
+    footprint_of = {k: footprints.geometry[f] for k, f in footprint_index.items()}
     buildings = _Buildings(cKDTree(building_xy, **KDTREE_OPTIONS) if len(building) else None,
                            points.xyz[building, 2], labels)
     order = np.argsort(labels, kind="stable")
@@ -461,12 +551,14 @@ def extract_facets(
             own_roofs = np.concatenate(own_roofs) if own_roofs else np.zeros((0, 3))
             for number, row in enumerate(found):
                 row.order_key = (KIND_BUILDING, int(cell[0]), int(cell[1]), number)
+                if row.surface == Surface.ROOF and object_id in footprint_of:
+                    _clipped(row, footprint_of[object_id])
                 if row.surface == Surface.FACADE:
                     row.normal, row.offset_m = _orient_facade(
                         row.normal, row.offset_m, row.centroid, object_id, own_roofs,
                         buildings)
             rows.extend(found)
-        walls = _walls(points, rows, ground, building, labels, params)
+        walls = _walls(points, rows, ground, building, labels, params, footprint_of)
         segmented = [segments for batch in work.results()[n_building_tasks:]
                      for segments in batch]
     for k, cell in enumerate(ground_cells):
@@ -494,10 +586,12 @@ def extract_facets(
     keys = np.array([r.order_key for r in rows], dtype=np.int64).reshape(-1, 4)
     rows = [rows[i] for i in np.lexsort(keys.T[::-1])]
     log.info("%d facets from %d objects", len(rows), n_objects)
-    return _assemble(rows, points, params)
+    names = {k: str(footprints.footprint_id[f]) for k, f in footprint_index.items()}
+    return _assemble(rows, points, params, names)
 
 
-def _assemble(rows: list[_Row], points: Points, params: FacetParams) -> Facets:
+def _assemble(rows: list[_Row], points: Points, params: FacetParams,
+              object_names: dict[int, str]) -> Facets:
     m = len(rows)
     n_members = np.array([len(r.member_xyz) for r in rows], dtype=np.int64)
     ends = np.cumsum(n_members)
@@ -534,4 +628,5 @@ def _assemble(rows: list[_Row], points: Points, params: FacetParams) -> Facets:
         crs=points.crs,
         params=asdict(params),
         order_key=np.array([r.order_key for r in rows], dtype=np.int64).reshape(m, 4),
+        object_names=object_names,
     )

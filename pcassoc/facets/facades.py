@@ -34,7 +34,8 @@ from .options import WallParams
 from .outline import alpha_outline
 from .planes import horizontal_azimuth
 
-__all__ = ["RoofFacet", "ScannedFacade", "WallFacet", "reconstruct_facades"]
+__all__ = ["RoofFacet", "ScannedFacade", "WallFacet", "reconstruct_facades", "sampled_wall",
+           "surroundings"]
 
 log = logging.getLogger(__name__)
 
@@ -474,8 +475,6 @@ def _wall_from_group(
     origin = anchor + e0 * outward0
     t = t0 + k * outward0
     t /= np.linalg.norm(t)
-    normal = np.array([t[1], -t[0], 0.0])
-    offset = float(-(normal[:2] @ origin))
     # outline in (u along the wall, z) coordinates: convex hull of all pieces
     uz = []
     for p in group:
@@ -486,36 +485,74 @@ def _wall_from_group(
     hull = shapely.MultiPoint(uz).convex_hull
     if not isinstance(hull, shapely.Polygon) or hull.area < 1.0:
         return None
-    hull = shapely.geometry.polygon.orient(hull, 1.0)
-    ring = np.asarray(hull.exterior.coords)[:-1]
+    lidar_sigma = _lidar_sigma(group, params)
+    sigma_in_plane = float(np.sqrt(params.sample_spacing_m**2 / 12.0 + lidar_sigma**2))
+    return sampled_wall(group[0].roof.object_id, origin, t, hull, params.sample_spacing_m,
+                        sigma_in_plane, sigma_in_plane, float(np.hypot(sigma_e, lidar_sigma)))
+
+
+def sampled_wall(object_id: int, origin: np.ndarray, t: np.ndarray, uz: shapely.Polygon,
+                 spacing_m: float, sigma_along_m: float, sigma_up_m: float,
+                 sigma_across_m: float) -> WallFacet:
+    """A vertical wall through ``origin`` (2,) along the unit direction ``t`` (2,), its
+    outward normal on the right of ``t``; ``uz`` its outline in (distance along ``t``,
+    height) coordinates, metres.  Candidate points on a grid of ``spacing_m`` inside
+    it, each with the 1-sigma uncertainties along the wall, up and across it."""
+    uz = shapely.geometry.polygon.orient(uz, 1.0)
+    ring = np.asarray(uz.exterior.coords)[:-1]
     polygon = np.column_stack(
         [origin[0] + ring[:, 0] * t[0], origin[1] + ring[:, 0] * t[1], ring[:, 1]]
     )
-    # candidate points on a regular grid inside the wall
-    (u0, z0, u1, z1) = hull.bounds
-    h = params.sample_spacing_m
+    normal = np.array([t[1], -t[0], 0.0])
+    offset = float(-(normal[:2] @ origin))
+    (u0, z0, u1, z1) = uz.bounds
+    h = spacing_m
     gu, gz = np.meshgrid(np.arange(u0 + h / 2, u1, h), np.arange(z0 + h / 2, z1, h))
     gu, gz = gu.ravel(), gz.ravel()
-    inside = shapely.contains_xy(hull, gu, gz)
+    inside = shapely.contains_xy(uz, gu, gz)
     gu, gz = gu[inside], gz[inside]
     samples = np.column_stack([origin[0] + gu * t[0], origin[1] + gu * t[1], gz])
-    lidar_sigma = _lidar_sigma(group, params)
-    sigma_across = float(np.hypot(sigma_e, lidar_sigma))
-    sigma_in_plane = float(np.sqrt(h**2 / 12.0 + lidar_sigma**2))
     basis = np.vstack([np.array([t[0], t[1], 0.0]), np.array([0.0, 0.0, 1.0]), normal])
-    cov = plane_covariance(basis, sigma_in_plane, sigma_in_plane, sigma_across)
-    centre_u, centre_z = hull.centroid.x, hull.centroid.y
+    cov = plane_covariance(basis, sigma_along_m, sigma_up_m, sigma_across_m)
+    centre_u, centre_z = uz.centroid.x, uz.centroid.y
     centroid = np.array([origin[0] + centre_u * t[0], origin[1] + centre_u * t[1], centre_z])
     return WallFacet(
-        group[0].roof.object_id,
+        object_id,
         normal,
         offset,
         polygon,
         centroid,
-        float(hull.area),
+        float(uz.area),
         samples,
         np.broadcast_to(cov, (len(samples), 3, 3)).copy(),
-        sigma_across,
+        sigma_across_m,
+    )
+
+
+def surroundings(roofs: list[RoofFacet], ground_xyz: np.ndarray,
+                 building_xyz: np.ndarray | None, building_object: np.ndarray | None
+                 ) -> _Surroundings:
+    """The lookups of what lies outside roof edges: ``roofs``' points, the raw building
+    points (B, 3) with their objects (B,) (or None), the ground points (G, 3), metres."""
+    if (building_xyz is None) != (building_object is None) or (
+            building_xyz is not None and len(building_xyz) != len(building_object)):
+        raise InputError("building_xyz and building_object: expected both (of one length) "
+                         "or neither")
+    roof_xyz = np.concatenate([r.xyz for r in roofs]) if roofs else np.zeros((0, 3))
+    sizes = [len(r.xyz) for r in roofs]
+    return _Surroundings(
+        roof_tree=cKDTree(roof_xyz[:, :2], **KDTREE_OPTIONS),
+        roof_of_point=np.repeat(np.arange(len(roofs)), sizes),
+        roof_object=np.repeat(np.array([r.object_id for r in roofs], dtype=np.int64), sizes),
+        roof_z=roof_xyz[:, 2],
+        building_tree=(cKDTree(building_xyz[:, :2], **KDTREE_OPTIONS)
+                       if building_xyz is not None else None),
+        building_object=(np.asarray(building_object, dtype=np.int64)
+                         if building_object is not None else np.zeros(0, np.int64)),
+        building_z=building_xyz[:, 2] if building_xyz is not None else np.zeros(0),
+        ground_tree=(cKDTree(ground_xyz[:, :2], **KDTREE_OPTIONS)
+                     if len(ground_xyz) else None),
+        ground_z=ground_xyz[:, 2] if len(ground_xyz) else np.zeros(0),
     )
 
 
@@ -561,29 +598,10 @@ def reconstruct_facades(
     """
     if not roofs:
         return []
-    if (building_xyz is None) != (building_object is None) or (
-            building_xyz is not None and len(building_xyz) != len(building_object)):
-        raise InputError("building_xyz and building_object: expected both (of one length) "
-                         "or neither")
-    roof_xyz = np.concatenate([r.xyz for r in roofs])
-    sizes = [len(r.xyz) for r in roofs]
     if len(ground_xyz) == 0:
         # no ground class: walls cannot be footed, except on lower roofs
         log.warning("no ground points: facades are reconstructed only above lower roofs")
-    around = _Surroundings(
-        roof_tree=cKDTree(roof_xyz[:, :2], **KDTREE_OPTIONS),
-        roof_of_point=np.repeat(np.arange(len(roofs)), sizes),
-        roof_object=np.repeat(np.array([r.object_id for r in roofs], dtype=np.int64), sizes),
-        roof_z=roof_xyz[:, 2],
-        building_tree=(cKDTree(building_xyz[:, :2], **KDTREE_OPTIONS)
-                       if building_xyz is not None else None),
-        building_object=(np.asarray(building_object, dtype=np.int64)
-                         if building_object is not None else np.zeros(0, np.int64)),
-        building_z=building_xyz[:, 2] if building_xyz is not None else np.zeros(0),
-        ground_tree=(cKDTree(ground_xyz[:, :2], **KDTREE_OPTIONS)
-                     if len(ground_xyz) else None),
-        ground_z=ground_xyz[:, 2] if len(ground_xyz) else np.zeros(0),
-    )
+    around = surroundings(roofs, ground_xyz, building_xyz, building_object)
     by_object: dict[int, list[_Piece]] = {}
     for number, roof in enumerate(roofs):
         by_object.setdefault(roof.object_id, []).extend(

@@ -16,7 +16,7 @@ from ..constants import DEFAULT_LIDAR_SIGMA_M
 from ..errors import InputError
 
 __all__ = ["COVARIANCE_MODELS", "FACADE_SIDE_OFFSET_M", "FACADE_SIDE_RADIUS_M", "FacetParams",
-           "WallParams"]
+           "FootprintParams", "WallParams"]
 
 #: Member covariance models of :class:`FacetParams`.
 COVARIANCE_MODELS = ("anisotropic", "isotropic")
@@ -27,7 +27,7 @@ FACADE_SIDE_OFFSET_M = 1.0
 #: ... within this radius, metres.
 FACADE_SIDE_RADIUS_M = 0.75
 
-_MAY_BE_ZERO = {"outline_simplify_m"}
+_MAY_BE_ZERO = {"outline_simplify_m", "simplify_m"}
 
 
 def _check_fields(options: object) -> None:
@@ -95,6 +95,34 @@ class WallParams:
 
 
 @dataclass(frozen=True)
+class FootprintParams:
+    """Options of walls built on building footprints (metres).
+
+    Attributes
+    ----------
+    sigma_m : float
+        1-sigma horizontal accuracy of the footprint edges: the across-wall uncertainty of
+        the walls built on them.  0.3 m is the accuracy the Dutch BGT requires of its
+        building outlines (and the tolerance within which BAG and BGT outlines of one
+        building are taken to agree); give the stated accuracy of other sources.
+    overhang_m : float
+        Building points up to this far outside a footprint belong to its building (the
+        eaves overhang the wall the footprint traces); farther ones form LiDAR buildings
+        of their own.
+    simplify_m : float
+        Footprint rings are simplified by this much first (0: not at all), so that nearly
+        collinear vertices do not cut one wall into many.
+    """
+
+    sigma_m: float = 0.3
+    overhang_m: float = 1.0
+    simplify_m: float = 0.05
+
+    def __post_init__(self) -> None:
+        _check_fields(self)
+
+
+@dataclass(frozen=True)
 class FacetParams:
     """Options of :func:`extract_facets` (metres, degrees).
 
@@ -127,6 +155,8 @@ class FacetParams:
         RANSAC seed; the same input and seed give the same facets.
     walls : WallParams
         Options of facade reconstruction.
+    footprints : FootprintParams
+        Options of the walls built on building footprints, when footprints are given.
 
     Notes
     -----
@@ -150,6 +180,7 @@ class FacetParams:
     covariance: str = "anisotropic"
     seed: int = 0
     walls: WallParams = WallParams()
+    footprints: FootprintParams = FootprintParams()
 
     def __post_init__(self) -> None:
         if self.covariance not in COVARIANCE_MODELS:
@@ -159,6 +190,9 @@ class FacetParams:
         _check_fields(self)
         if not isinstance(self.walls, WallParams):
             raise InputError(f"walls: expected WallParams, got {type(self.walls).__name__}")
+        if not isinstance(self.footprints, FootprintParams):
+            raise InputError("footprints: expected FootprintParams, got "
+                             f"{type(self.footprints).__name__}")
 
     @property
     def context_radius_m(self) -> float:

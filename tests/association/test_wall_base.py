@@ -8,7 +8,7 @@ import shapely
 
 from conftest import one_line
 from pcassoc.association import candidates_from
-from pcassoc.association.wall_base import DEFAULT_DIHEDRAL_BAND_M, mark_wall_bases
+from pcassoc.association.wall_base import DEFAULT_DIHEDRAL_BAND_M, MAX_HIDDEN_M, mark_wall_bases
 from pcassoc.constants import Surface
 from pcassoc.errors import InputError
 from pcassoc.facets import extract_facets
@@ -59,19 +59,32 @@ def test_the_sample_junctions_are_ground_in_front_of_a_wall_foot(sample_points, 
     ground = np.flatnonzero(dihedral & (plain.surface == Surface.GROUND))
     assert len(ground) > 200
     points = shapely.points(marked.xyz[ground, :2])
-    # each one within the band of a foot of a wall of the object it got
+    all_ground = np.flatnonzero(plain.surface == Surface.GROUND)
+    all_points = shapely.points(plain.xyz[all_ground, :2])
+    # each one within the band of a foot of a wall of the object it got, the band starting
+    # where the ground in front of the foot starts (bounded here by the median over 0.5 m
+    # pieces of the foot of the nearest ground point in front: no less than the strip
+    # pcassoc skips)
     near_own = np.zeros(len(ground), bool)
-    for line, obj, _, low in feet:
-        close = (shapely.distance(line, points) <= BAND + 1e-9) & (
+    for line, obj, normal, low in feet:
+        d = shapely.distance(line, all_points)
+        ahead = ((plain.xyz[all_ground, :2] - np.asarray(line.centroid.coords)[0]) @ normal
+                 > -0.1 * BAND) & (d <= BAND + MAX_HIDDEN_M)
+        start = 0.0
+        if ahead.any():
+            piece = np.floor(shapely.line_locate_point(
+                shapely.line_merge(line), all_points[ahead]) / 0.5)
+            start = np.median([d[ahead][piece == k].min() for k in np.unique(piece)])
+        close = (shapely.distance(line, points) <= BAND + start + 1e-9) & (
             np.abs(marked.xyz[ground, 2] - low) <= 2 * BAND)
         near_own |= close & (marked.object_id[ground] == obj)
     assert near_own.all()
     # and ground points far from every foot stay the street's
-    untouched = np.flatnonzero(plain.surface == Surface.GROUND)
+    untouched = all_ground
     far = np.ones(len(untouched), bool)
-    pts = shapely.points(plain.xyz[untouched, :2])
+    pts = all_points
     for line, _, _, _ in feet:
-        far &= shapely.distance(line, pts) > BAND + 1e-6
+        far &= shapely.distance(line, pts) > BAND + MAX_HIDDEN_M + 1e-6
     assert far.sum() > 1000
     assert (marked.surface[untouched[far]] == Surface.GROUND).all()
     assert (marked.object_id[untouched[far]] == -1).all()
