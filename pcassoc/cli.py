@@ -164,7 +164,7 @@ def facets(
     from .export import write_facets
     from .facets import FacetParams, extract_facets, voxel_downsample
     from .facets.extract import start_processes
-    from .io import lidar_point_count, read_lidar
+    from .io import lidar_crs as _lidar_crs, lidar_point_count, read_lidar
     from .report import facets_summary, footprints_summary
 
     progress = not _state["quiet"]
@@ -174,15 +174,24 @@ def facets(
     source = _footprints(footprints, footprints_layer, footprints_crs, footprints_id)
     if not voxel >= 0:
         raise InputError(f"--voxel: expected a voxel size >= 0 m, got {voxel}")
+    shapes = source.read(_lidar_crs(lidar, lidar_crs)) if source is not None else None
     start_processes(lidar_point_count(lidar, lidar_crs))  # they start while reading
     points = voxel_downsample(read_lidar(lidar, crs=lidar_crs, sigma_m=sigma_lidar,
                                          progress=progress), voxel)
-    shapes = source.read(points) if source is not None else None
+    if shapes is not None:
+        from .workflow import footprints_meeting
+
+        shapes = footprints_meeting(shapes, points)
     result = extract_facets(points, params, progress=progress, footprints=shapes)
     outputs = write_facets(result, out)
     _say(facets_summary(result))
     if shapes is not None:
-        _say(footprints_summary(result, shapes))
+        from .export.footprint_check import write_footprint_check
+        from .facets.footprint_walls import footprint_check
+
+        check = footprint_check(result, shapes)
+        outputs["footprints"] = write_footprint_check(check, out)
+        _say(footprints_summary(check))
     for path in outputs.values():
         _say(f"wrote {path}")
 

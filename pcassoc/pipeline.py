@@ -375,6 +375,7 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
         CityModel,
         Truth,
         associate_points,
+        footprints_meeting,
         read_city_model,
         read_scatterers,
     )
@@ -433,14 +434,21 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
                           sigma_m=options.sigma_lidar_m, progress=progress)
 
     if "radar" not in config and "ps" not in config:
-        cloud = voxel_downsample(points(), options.voxel_m)
-        footprints = (options.footprints.read(cloud)
+        footprints = (options.footprints.read(lidar_crs(lidar["paths"], lidar.get("crs")))
                       if options.footprints is not None else None)
-        facets = extract_facets(cloud, params, progress=progress, footprints=footprints)
-        summary = facets_summary(facets)
+        cloud = voxel_downsample(points(), options.voxel_m)
         if footprints is not None:
-            summary += "\n" + footprints_summary(facets, footprints)
-        return PipelineResult(write_facets(facets, out_dir), summary)
+            footprints = footprints_meeting(footprints, cloud)
+        facets = extract_facets(cloud, params, progress=progress, footprints=footprints)
+        summary, written = facets_summary(facets), write_facets(facets, out_dir)
+        if footprints is not None:
+            from .export.footprint_check import write_footprint_check
+            from .facets.footprint_walls import footprint_check
+
+            check = footprint_check(facets, footprints)
+            written["footprints"] = write_footprint_check(check, out_dir)
+            summary += "\n" + footprints_summary(check)
+        return PipelineResult(written, summary)
     if tiled and lidar.get("classes"):
         raise ConfigError(f"{path}: lidar.classes is not supported on tiled runs")
     if tiled and options.footprints is not None:
@@ -455,6 +463,8 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
     # headers and the city model first: bad inputs fail before tiles are decoded
     model = read_city_model(options.citymodel) if options.citymodel is not None else None
     crs = lidar_crs(lidar["paths"], lidar.get("crs")) if lidar else model.facets.crs
+    footprints = (options.footprints.read(crs)
+                  if lidar and options.footprints is not None else None)
     check_output_dir(out_dir)
     report: list[str] = []
     outputs: dict[str, Path] = {}
@@ -476,6 +486,6 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
         cloud = voxel_downsample(points(), options.voxel_m) if lidar else None
         result = associate_points(cloud, scatterers, out_dir,
                                   dataclasses.replace(options, voxel_m=0.0), progress=progress,
-                                  model=model)
+                                  model=model, footprints=footprints)
     report.append(result.report)
     return PipelineResult({**outputs, **result.outputs}, "\n".join(report))

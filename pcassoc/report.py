@@ -7,7 +7,8 @@ from collections import Counter
 import numpy as np
 
 from .constants import Surface
-from .types import Facets, Footprints, Links
+from .facets.footprint_walls import NO_FOOTPRINT, NO_LIDAR, WALLS, FootprintCheck
+from .types import Facets, Links
 
 __all__ = ["deformation_summary", "facets_summary", "kind_summary", "links_summary",
            "truth_summary"]
@@ -33,21 +34,20 @@ def facets_summary(facets: Facets) -> str:
     return "\n".join(lines)
 
 
-def footprints_summary(facets: Facets, footprints: Footprints, shown: int = 8) -> str:
+def footprints_summary(check: FootprintCheck, shown: int = 8) -> str:
     """Where the footprints and the LiDAR disagree: footprints without LiDAR building
     points (demolished, or the scan is older) and LiDAR buildings outside every footprint
     (new, or not in the register), naming the first ``shown`` of each."""
-    used = set(facets.object_names.values())
-    missing = [str(i) for i in footprints.footprint_id if str(i) not in used]
-    objects = np.unique(facets.object_id[facets.object_id >= 0]).tolist()
-    outside = [k for k in objects if k not in facets.object_names]
+    missing = check.footprint_id[check.of(NO_LIDAR)].tolist()
+    outside = check.object_id[check.of(NO_FOOTPRINT)].tolist()
 
     def first(items: list) -> str:
         more = f", … ({len(items) - shown} more)" if len(items) > shown else ""
         return ", ".join(map(str, items[:shown])) + more
 
-    lines = [f"footprints {footprints.source}: {len(footprints)} read, {len(used)} with LiDAR "
-             "building points (walls on their edges)"]
+    read = int((~check.of(NO_FOOTPRINT)).sum())
+    lines = [f"footprints {check.source}: {read} read, {int(check.of(WALLS).sum())} with "
+             "LiDAR building points (walls on their edges)"]
     if missing:
         lines.append(f"  {len(missing)} without LiDAR building points: {first(missing)}")
     if outside:

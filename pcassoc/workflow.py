@@ -32,6 +32,8 @@ from .evaluation import (FOOTPRINT_BUFFERS_M, LinkScore, TruthScene, footprint_r
 from .export.links import write_links
 from .facets import FacetParams, extract_facets, voxel_downsample
 from .facets.extract import start_processes
+from .facets.footprint_walls import FootprintCheck, footprint_check
+from .export.footprint_check import write_footprint_check
 from .facets.surfaces import DEFAULT_MODEL_SIGMA_M, DEFAULT_SPACING_M, ModelTargets
 from .export.atomic import check_output_dir
 from .io import lidar_crs, lidar_point_count, read_lidar, read_ps_product
@@ -41,7 +43,8 @@ from .report import (deformation_summary, facets_summary, footprints_summary, ki
 from .types import Candidates, Facets, Footprints, Links, Points, Scatterers
 
 __all__ = ["AssociationOptions", "AssociationResult", "CityModel", "FootprintSource", "Truth",
-           "associate", "associate_points", "check_extras_inputs", "linked_visibly",
+           "associate", "associate_points", "check_extras_inputs", "footprints_meeting",
+           "linked_visibly",
            "read_city_model", "read_scatterers", "truth_report", "with_visibility_decided"]
 
 #: Suffixes read as meshes (trimesh); every other city model file is read as CityJSON
@@ -103,17 +106,21 @@ class FootprintSource:
     crs: object = None
     id_column: str | None = None
 
-    def read(self, points: Points) -> Footprints:
-        """The footprints that meet the points' extent (plan view), in their horizontal
-        CRS: those beyond it are not the cloud's to confirm or contradict."""
-        footprints = read_footprints(self.path, layer=self.layer, crs=self.crs,
-                                     id_column=self.id_column, target_crs=points.crs)
-        if not len(points.xyz):
-            return footprints.subset(np.zeros(len(footprints), dtype=bool))
-        low, high = points.xyz[:, :2].min(axis=0), points.xyz[:, :2].max(axis=0)
-        box = shapely.box(low[0], low[1], high[0], high[1])
-        return footprints.subset(shapely.intersects(
-            np.asarray(footprints.geometry, dtype=object), box))
+    def read(self, target_crs: object) -> Footprints:
+        """The footprints, in the horizontal CRS of ``target_crs`` (the LiDAR's)."""
+        return read_footprints(self.path, layer=self.layer, crs=self.crs,
+                               id_column=self.id_column, target_crs=target_crs)
+
+
+def footprints_meeting(footprints: Footprints, points: Points) -> Footprints:
+    """The footprints that meet the points' extent (plan view): those beyond it are not
+    the cloud's to confirm or contradict."""
+    if not len(points.xyz):
+        return footprints.subset(np.zeros(len(footprints), dtype=bool))
+    low, high = points.xyz[:, :2].min(axis=0), points.xyz[:, :2].max(axis=0)
+    box = shapely.box(low[0], low[1], high[0], high[1])
+    return footprints.subset(shapely.intersects(np.asarray(footprints.geometry, dtype=object),
+                                                box))
 
 
 @dataclass(frozen=True)
@@ -405,6 +412,8 @@ def associate(lidar: Sequence[str | os.PathLike[str]] | None, ps: str | os.PathL
         raise CrsError(f"{model.source}: the city model is in {model.facets.crs.name}, the "
                        f"LiDAR in {crs.name}; give both in one CRS")
     scatterers = read_scatterers(ps, options, crs)
+    footprints = (options.footprints.read(crs)
+                  if lidar and options.footprints is not None else None)
     points = None
     if lidar:
         if options.facets is not None:  # the facet step's processes start while reading
@@ -413,23 +422,28 @@ def associate(lidar: Sequence[str | os.PathLike[str]] | None, ps: str | os.PathL
         points = voxel_downsample(read_lidar(lidar, crs=options.lidar_crs,
                                              sigma_m=options.sigma_lidar_m, progress=progress),
                                   options.voxel_m)
-    return _associate_downsampled(points, scatterers, out_dir, options, progress, model)
+    return _associate_downsampled(points, scatterers, out_dir, options, progress, model,
+                                  footprints)
 
 
 def associate_points(points: Points | None, scatterers: Scatterers,
                      out_dir: str | os.PathLike[str],
                      options: AssociationOptions = AssociationOptions(), *,
-                     progress: bool = False, model: ModelTargets | None = None
-                     ) -> AssociationResult:
+                     progress: bool = False, model: ModelTargets | None = None,
+                     footprints: Footprints | None = None) -> AssociationResult:
     """:func:`associate` on LiDAR points (or None) and scatterers already read (same CRS),
-    and optionally a city model's targets already read (:func:`read_city_model`)."""
+    and optionally a city model's targets already read (:func:`read_city_model`) and the
+    footprints of ``options.footprints`` already read in the points' CRS."""
     if points is None and model is None:
         raise InputError("associate_points: give LiDAR points, a city model or both")
     check_output_dir(out_dir)
     check_extras_inputs(scatterers, options)
     if points is not None:
         points = voxel_downsample(points, options.voxel_m)
-    return _associate_downsampled(points, scatterers, out_dir, options, progress, model)
+        if footprints is None and options.footprints is not None:
+            footprints = options.footprints.read(points.crs)
+    return _associate_downsampled(points, scatterers, out_dir, options, progress, model,
+                                  footprints)
 
 
 def _shifted_objects(model: ModelTargets, first: int) -> ModelTargets:
@@ -449,25 +463,27 @@ def _model_points(model: ModelTargets) -> Points:
 
 
 def _candidates(points: Points | None, options: AssociationOptions, progress: bool,
-                report: list[str], model: ModelTargets | None
-                ) -> tuple[Candidates, Facets | None, ModelTargets | None]:
+                report: list[str], model: ModelTargets | None,
+                footprints: Footprints | None = None
+                ) -> tuple[Candidates, Facets | None, ModelTargets | None,
+                           FootprintCheck | None]:
     """Candidates from the facets (summarised into ``report``), ``points`` and the model,
-    the facets (LiDAR and model) when pictures need them, and the model with its object
-    ids apart from the LiDAR's.
+    the facets (LiDAR and model) when pictures need them, the model with its object
+    ids apart from the LiDAR's, and how the footprints matched (when given).
 
     Otherwise the facets are dropped on return: the candidates hold copies of their
     member points, and the link's search grid needs the memory (gigabytes on a 20
     M-point tile).
     """
-    facets = None
+    facets = check = None
     if points is not None and options.facets is not None:
-        footprints = (options.footprints.read(points)
-                      if options.footprints is not None else None)
+        footprints = footprints_meeting(footprints, points) if footprints is not None else None
         facets = extract_facets(points, options.facets, progress=progress,
                                 footprints=footprints)
         report.append(facets_summary(facets))
         if footprints is not None:
-            report.append(footprints_summary(facets, footprints))
+            check = footprint_check(facets, footprints)
+            report.append(footprints_summary(check))
     if model is not None:
         first = int(facets.object_id.max()) + 1 if facets is not None and len(facets) else 0
         model = _shifted_objects(model, max(first, 0))
@@ -478,7 +494,7 @@ def _candidates(points: Points | None, options: AssociationOptions, progress: bo
                                                                          model.facets])
     candidates = candidates_from(points, facets)
     keep = bool(options.plots) or options.view or options.write_facets or options.visibility
-    return candidates, facets if keep else None, model
+    return candidates, facets if keep else None, model, check
 
 
 def linked_visibly(scatterers: Scatterers, candidates: Candidates, facets: Facets | None,
@@ -517,15 +533,16 @@ def resolution_cell_m(options: AssociationOptions) -> tuple[float, float]:
 
 def _associate_downsampled(points: Points | None, scatterers: Scatterers,
                            out_dir: str | os.PathLike[str], options: AssociationOptions,
-                           progress: bool, model: ModelTargets | None = None
-                           ) -> AssociationResult:
+                           progress: bool, model: ModelTargets | None = None,
+                           footprints: Footprints | None = None) -> AssociationResult:
     report = []
     if options.vertical_check:
         surface = points if points is not None else _model_points(model)
         report.append(check_vertical(
             scatterers, surface, tolerance_m=options.vertical_tolerance_m,
             surface_name="LiDAR" if points is not None else "city-model").summary())
-    candidates, facets, model = _candidates(points, options, progress, report, model)
+    candidates, facets, model, check = _candidates(points, options, progress, report, model,
+                                                   footprints)
     seen = None
     if options.visibility:
         links, seen = linked_visibly(scatterers, candidates, facets, points, options, progress)
@@ -545,6 +562,8 @@ def _associate_downsampled(points: Points | None, scatterers: Scatterers,
                                       seen))
     outputs = write_links(links, out_dir, ellipsoid_sigma=options.ellipsoid_sigma,
                           ellipsoids=options.ellipsoids)
+    if check is not None:
+        outputs["footprints"] = write_footprint_check(check, out_dir)
     if model is not None:
         from .export.model_objects import write_model_objects
 

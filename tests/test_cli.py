@@ -101,3 +101,34 @@ def test_run_the_sample_pipeline(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "outputs are in" in result.stdout
     _check_outputs(tmp_path / "out", 50)
+
+
+STREET = REPO / "samples" / "street"
+
+
+def test_facets_with_footprints_writes_the_match(tmp_path):
+    result = _run("facets", "--lidar", STREET / "street_lidar.laz", "--out", tmp_path / "f",
+                  "--footprints", STREET / "footprints.geojson")
+    assert result.returncode == 0, result.stderr
+    assert "17 read, 17 with LiDAR building points" in result.stdout
+    assert "58 on footprints" in result.stdout
+    rows = (tmp_path / "f" / "footprints.csv").read_text().splitlines()
+    assert rows[0] == "footprint_id,object_id,status,source" and len(rows) == 18
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--footprints-crs", "EPSG:28992"], "--footprints-layer/--footprints-crs/--footprints-id: "
+     "give the footprints (--footprints FILE)"),
+    (["--footprints", "{dir}/fp.csv"], "no CRS recorded"),
+    (["--footprints", STREET / "footprints.geojson", "--footprints-layer", "panden"],
+     "panden"),
+])
+def test_footprint_options_fail_in_one_line(tmp_path, extra, message):
+    (tmp_path / "fp.csv").write_text('id,wkt\na,"POLYGON ((0 0, 1 0, 1 1, 0 0))"\n')
+    args = [str(a).replace("{dir}", str(tmp_path)) for a in extra]
+    result = _run("facets", "--lidar", STREET / "street_lidar.laz", "--out", tmp_path / "f",
+                  *args)
+    assert result.returncode == 1
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], result.stderr
+    assert not (tmp_path / "f").exists()

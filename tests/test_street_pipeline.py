@@ -9,19 +9,30 @@ import pytest
 from conftest import REPO
 
 
-@pytest.fixture(scope="module")
-def street_run(tmp_path_factory):
-    """pipelines/street_sample.toml, run once: (result, output folder)."""
+def _run_street(tmp_path_factory, name: str):
+    """pipelines/<name>.toml, run once into a temporary folder: (result, output folder)."""
     from pcassoc.pipeline import run_pipeline
 
-    tmp_path = tmp_path_factory.mktemp("street")
+    tmp_path = tmp_path_factory.mktemp(name)
     base = REPO / "pipelines"
-    text = (base / "street_sample.toml").read_text()
+    text = (base / f"{name}.toml").read_text()
     text = text.replace('"../', f'"{base}/../').replace(
-        f'dir = "{base}/../out/street_sample"', f'dir = "{tmp_path / "out"}"')
+        f'dir = "{base}/../out/{name}"', f'dir = "{tmp_path / "out"}"')
     path = tmp_path / "street.toml"
     path.write_text(text)
     return run_pipeline(path), tmp_path / "out"
+
+
+@pytest.fixture(scope="module")
+def street_run(tmp_path_factory):
+    """pipelines/street_sample.toml, run once."""
+    return _run_street(tmp_path_factory, "street_sample")
+
+
+@pytest.fixture(scope="module")
+def street_footprints_run(tmp_path_factory):
+    """pipelines/street_footprints.toml (the same street, with the houses' footprints)."""
+    return _run_street(tmp_path_factory, "street_footprints")
 
 
 def kind_table(report: str) -> dict[str, dict[str, float]]:
@@ -92,3 +103,42 @@ def test_a_truth_footprint_that_is_no_polygon_is_refused(tmp_path):
         load_truth_scene(path)
     assert one_line(error) == (f"{path}: footprint 3 (object 3): expected a polygon of at "
                                "least three finite (x, y) points")
+
+
+def _within_1m(links_csv) -> dict[str, float]:
+    """Share (%) of links within 1 m of their true phase centre, per kind and 'all'."""
+    import numpy as np
+
+    rows = list(csv.DictReader(open(links_csv)))
+    near = np.array([r["status"] == "linked" and sum(
+        (float(r[a]) - float(r[f"true_{a}"])) ** 2 for a in "xyz") <= 1.0 for r in rows])
+    kinds = np.array([r["truth_kind"] for r in rows])
+    out = {k: 100.0 * near[kinds == k].mean() for k in set(kinds.tolist())}
+    out["all"] = 100.0 * near.mean()
+    return out
+
+
+def test_footprints_put_each_house_on_its_own_and_its_walls_at_their_feet(
+        street_run, street_footprints_run):
+    """Given the footprints the 2-D rule uses, each house is an object with walls on its
+    footprint (measured 2026-12-17: 93.2 % right object against 85.6 % for the best
+    buffer, 92.7 % without footprints; links within 1 m of the true phase centre 76.5 %
+    against 74.2 %, facades 88 % against 81 %)."""
+    result, out = street_footprints_run
+    rows = list(csv.DictReader(open(out / "footprints.csv")))
+    assert len(rows) == 17 and {r["status"] for r in rows} == {"walls"}
+    assert "17 read, 17 with LiDAR building points" in result.report
+    with_fp, without = kind_table(result.report), kind_table(street_run[0].report)
+    rules = [name for name in with_fp if name.startswith("footprint-")]
+    best_rule = max(with_fp[name]["all"] for name in rules)
+    assert with_fp["bhattacharyya"]["all"] >= without["bhattacharyya"]["all"]
+    assert with_fp["bhattacharyya"]["all"] >= best_rule + 7.0
+    assert with_fp["bhattacharyya"]["curb"] >= 85.0
+    near_fp, near = _within_1m(out / "links.csv"), _within_1m(street_run[1] / "links.csv")
+    assert near_fp["all"] > near["all"] + 1.5
+    assert near_fp["facade"] > near["facade"] + 5.0
+    # links name one of the 17 houses (or the street)
+    linked = [r for r in csv.DictReader(open(out / "links.csv")) if r["status"] == "linked"]
+    assert {int(r["object_id"]) for r in linked} <= set(range(17)) | {-1}
+    assert len({int(r["object_id"]) for r in linked} - {-1}) == 17
+

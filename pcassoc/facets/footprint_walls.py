@@ -27,17 +27,20 @@ footprint's edges are walls).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import shapely
 from scipy.spatial import cKDTree
 
 from ..constants import KDTREE_OPTIONS
+from ..types import Facets, Footprints
 from .facades import (RoofFacet, ScannedFacade, WallFacet, _covers, _flat_hits,
                       _ground_heights, _medians, _Surroundings, sampled_wall)
 from .options import FootprintParams, WallParams
 
-__all__ = ["TOP_RADIUS_M", "footprint_cell", "footprint_owner", "footprint_walls",
-           "polygons_of"]
+__all__ = ["FootprintCheck", "TOP_RADIUS_M", "footprint_cell", "footprint_check",
+           "footprint_owner", "footprint_walls", "polygons_of"]
 
 #: Radius of the roof points that give a wall's top at a station, metres: at AHN densities
 #: (8–20 points/m²) some 25–60 points.
@@ -236,3 +239,42 @@ def footprint_walls(geometry, object_id: int, roofs: list[RoofFacet],
             if not any(_covers(facade, wall, params, cos_match) for facade in scanned):
                 walls.append(wall)
     return walls
+
+
+#: Status of a row of :class:`FootprintCheck`.
+WALLS, NO_LIDAR, NO_FOOTPRINT = "walls", "no_lidar_points", "lidar_building_without_footprint"
+
+
+@dataclass(frozen=True)
+class FootprintCheck:
+    """How the footprints and the LiDAR buildings matched, a row each: every footprint
+    (``footprint_id``, its ``object_id`` or -1) with ``status`` ``"walls"`` (it is a
+    building object, with walls on its edges) or ``"no_lidar_points"`` (demolished, or the
+    scan is older), then every LiDAR building outside all footprints (``footprint_id``
+    ``""``, status ``"lidar_building_without_footprint"``: new, or not in the register).
+    Arrays (R,); ``source`` the footprints' file."""
+
+    footprint_id: np.ndarray
+    object_id: np.ndarray
+    status: np.ndarray
+    source: str
+
+    def of(self, status: str) -> np.ndarray:
+        """(R,) bool: the rows of one status."""
+        return self.status == status
+
+
+def footprint_check(facets: Facets, footprints: Footprints) -> FootprintCheck:
+    """Match ``footprints`` with the objects of ``facets`` (made with them)."""
+    by_name = {name: k for k, name in facets.object_names.items()}
+    ids = [str(i) for i in footprints.footprint_id]
+    objects = [by_name.get(i, -1) for i in ids]
+    outside = [k for k in np.unique(facets.object_id[facets.object_id >= 0]).tolist()
+               if k not in facets.object_names]
+    return FootprintCheck(
+        np.array(ids + [""] * len(outside), dtype=object),
+        np.array(objects + outside, dtype=np.int64),
+        np.array([WALLS if k >= 0 else NO_LIDAR for k in objects] + [NO_FOOTPRINT] * len(outside),
+                 dtype=object),
+        footprints.source)
+

@@ -7,7 +7,7 @@ import shapely
 
 from pcassoc.constants import Surface
 from pcassoc.facets import FacetParams, extract_facets
-from pcassoc.facets.footprint_walls import footprint_owner
+from pcassoc.facets.footprint_walls import footprint_check, footprint_owner
 from pcassoc.report import footprints_summary
 from pcassoc.types import Footprints, Points
 
@@ -145,7 +145,12 @@ def test_disagreements_are_reported(scene):
     # its walls stand under its roof outline, not on a footprint
     walls = _walls(facets, shed[0])
     assert len(walls) == 4 and facets.reconstructed[walls].all()
-    text = footprints_summary(facets, footprints)
+    check = footprint_check(facets, footprints)
+    assert check.footprint_id.tolist() == ["A", "B", "EMPTY", ""]
+    assert check.status.tolist() == ["walls", "walls", "no_lidar_points",
+                                     "lidar_building_without_footprint"]
+    assert check.object_id.tolist() == [_object(facets, "A"), _object(facets, "B"), -1, shed[0]]
+    text = footprints_summary(check)
     assert "1 without LiDAR building points: EMPTY" in text
     assert f"1 LiDAR buildings outside every footprint" in text and f"objects {shed[0]}" in text
 
@@ -200,7 +205,7 @@ def test_real_ahn_tiles_with_bag_footprints(tile):
               if ((facets.object_id == k) & (facets.surface == Surface.ROOF)).any()]
     assert len(roofed) >= len(facets.object_names) - 1
     # what the footprints and the scan disagree on is listed
-    text = footprints_summary(facets, footprints)
+    text = footprints_summary(footprint_check(facets, footprints))
     assert f"{len(footprints)} read, {len(facets.object_names)} with LiDAR" in text
     unused = len(footprints) - len(facets.object_names)
     assert (f"{unused} without LiDAR building points" in text) == (unused > 0)
