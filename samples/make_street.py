@@ -291,7 +291,8 @@ def _design_rows(rng: np.random.Generator) -> list[House]:
     return houses
 
 
-def _house_building(object_id: int, house: House, plinth: GroundPlane) -> Building:
+def _house_building(object_id: int, house: House, plinth: GroundPlane,
+                    overhang_m: float = OVERHANG_M) -> Building:
     """The walls and roof parts of a house (see the module doc)."""
     centre = _to_rd(*house.centre_st)
     azimuth = math.atan2(*_street_axes()[0][::-1])  # counter-clockwise from east
@@ -300,7 +301,7 @@ def _house_building(object_id: int, house: House, plinth: GroundPlane) -> Buildi
     walls = flat_block("walls", centre, house.width_m, house.depth_m, house.eave_m,
                        azimuth, base, plinth)
     on_eaves = GroundPlane(tuple(centre), eave_z, 0.0, 0.0)
-    wide = house.depth_m + 2 * OVERHANG_M
+    wide = house.depth_m + 2 * overhang_m
     if house.roof == "gabled":
         rise = wide / 2 * math.tan(math.radians(house.pitch_deg))
         roof = gabled_house("roof", centre, house.width_m, wide, FASCIA_M, FASCIA_M + rise,
@@ -536,8 +537,9 @@ def _ring(points: np.ndarray) -> list[list[float]]:
     return make_delft._ring(points)
 
 
-def build_street(seed: int = DEFAULT_SEED) -> Street:
-    """The street scene (see the module doc), deterministic for ``seed``.
+def build_street(seed: int = DEFAULT_SEED, overhang_m: float = OVERHANG_M) -> Street:
+    """The street scene (see the module doc), deterministic for ``seed``; the roofs
+    overhang the street and back walls by ``overhang_m`` (0: not at all).
 
     Examples
     --------
@@ -550,7 +552,9 @@ def build_street(seed: int = DEFAULT_SEED) -> Street:
     ground = GroundPlane(STREET_ORIGIN_RD, GROUND_NAP_M, *GROUND_SLOPE)
     plinth = GroundPlane(STREET_ORIGIN_RD, GROUND_NAP_M + CURB_HEIGHT_M, *GROUND_SLOPE)
     houses = _design_rows(rng_design)
-    buildings = [_house_building(k, h, plinth) for k, h in enumerate(houses)]
+    if not (math.isfinite(overhang_m) and 0.0 <= overhang_m <= 2.0):
+        raise ValueError(f"overhang: expected 0-2 m, got {overhang_m}")
+    buildings = [_house_building(k, h, plinth, overhang_m) for k, h in enumerate(houses)]
     rows = {row: [k for k, h in enumerate(houses) if h.row == row] for row in ("west", "east")}
     s_min = min(h.s0_m for h in houses) - END_MARGIN_M
     s_max = max(h.s0_m + h.width_m for h in houses) + END_MARGIN_M
@@ -636,7 +640,7 @@ def build_street(seed: int = DEFAULT_SEED) -> Street:
         "noise": f"Gaussian, sigma {LIDAR_NOISE_SIGMA_M} m along the normal and 0.3 sigma "
                  "in-plane, truncated at 4 sigma",
         "street": {"origin_rd_m": list(STREET_ORIGIN_RD), "azimuth_deg": STREET_AZIMUTH_DEG,
-                   "width_m": STREET_WIDTH_M, "overhang_m": OVERHANG_M,
+                   "width_m": STREET_WIDTH_M, "overhang_m": overhang_m,
                    "curb_height_m": CURB_HEIGHT_M, "road_nap_m_at_origin": GROUND_NAP_M,
                    "facing_the_sensor": "west row street facades, east row back facades"},
         "objects": objects,
@@ -675,15 +679,21 @@ def _facing_cos(facet: Facet, u: np.ndarray) -> float:
     return float(facet.frame.normal @ u)
 
 
-def _eave_edges(facet: Facet, footprint: Polygon) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Edges (p0, p1) of a roof facet's ring that run along its overhang edge: both ends
-    and the middle :data:`OVERHANG_M` outside the wall outline."""
+def _eave_edges(facet: Facet, footprint: Polygon, overhang_m: float
+                ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Edges (p0, p1) of a roof facet's ring that run along its eave: level, along the
+    street (the street and back sides: the party walls have no eaves), both ends and the
+    middle ``overhang_m`` outside the wall outline (on it, without overhang)."""
     ring = facet.ring_xyz()
+    along = _street_axes()[0]
     out = []
     for p0, p1 in zip(ring, np.roll(ring, -1, axis=0)):
         probes = shapely.points(np.array([p0[:2], p1[:2], (p0[:2] + p1[:2]) / 2]))
-        if np.allclose(shapely.distance(footprint, probes), OVERHANG_M, atol=1e-6) \
-                and abs(p0[2] - p1[2]) < 1e-6:
+        direction = (p1[:2] - p0[:2]) / max(float(np.linalg.norm(p1[:2] - p0[:2])), 1e-12)
+        if (not shapely.contains(footprint, probes).any()  # not the ridge, inside
+                and np.allclose(shapely.distance(footprint.exterior, probes), overhang_m,
+                                atol=1e-6)
+                and abs(p0[2] - p1[2]) < 1e-6 and abs(float(direction @ along)) > 0.99):
             out.append((p0, p1))
     return out
 
@@ -742,7 +752,8 @@ def _candidates(street: Street, kind: str, rng: np.random.Generator, u: np.ndarr
         pool, edges = [], []
         for k, f in enumerate(facets):
             if f.role == "roof" and _facing_cos(f, u) > radar_shadow.FACING_COS:
-                for edge in _eave_edges(f, street.footprints[f.object_id]):
+                for edge in _eave_edges(f, street.footprints[f.object_id],
+                                        street.scene.truth["street"]["overhang_m"]):
                     pool.append(k)
                     edges.append(edge)
         lengths = [float(np.linalg.norm(e[1] - e[0])) for e in edges]
@@ -912,12 +923,15 @@ def write_street(street: Street, ps: PlantedScatterers, outdir: str | Path) -> S
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Command line: ``python samples/make_street.py OUTDIR [--seed N]``."""
+    """Command line: ``python samples/make_street.py OUTDIR [--seed N] [--overhang M]``."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("outdir", type=Path, help="folder for the four files")
     parser.add_argument("--seed", type=int, default=DEFAULT_SEED)
+    parser.add_argument("--overhang", type=float, default=OVERHANG_M,
+                        help=f"roof overhang over the street and back walls, metres "
+                             f"(default {OVERHANG_M})")
     args = parser.parse_args(argv)
-    street = build_street(args.seed)
+    street = build_street(args.seed, args.overhang)
     ps = plant_scatterers(street, args.seed)
     paths = write_street(street, ps, args.outdir)
     counts = {k: int((ps.kind == k).sum()) for k in PS_KINDS}

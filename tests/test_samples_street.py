@@ -238,3 +238,24 @@ def test_lidar_sees_roofs_and_open_ground_only(written, truth):
         assert _distance_to_facet(facets[k], xyz[on]).max() < 0.2 + 2e-3
     area = sum(f["area_m2"] for f in facets if f["surface"] == "roof")
     assert 11.0 <= (surface == "roof").sum() / area <= 19.0
+
+
+def test_without_overhang_the_roofs_end_at_the_walls_and_the_eaves_on_them(tmp_path):
+    street = make_street.build_street(overhang_m=0.0)
+    make_street.write_street(street, make_street.plant_scatterers(street), tmp_path)
+    truth = json.loads((tmp_path / "truth.json").read_text())
+    assert truth["street"]["overhang_m"] == 0.0
+    footprints = {f["object_id"]: Polygon(f["polygon"]) for f in truth["footprints"]}
+    for obj in truth["objects"]:
+        assert Polygon(obj["roof_outline"]).area == pytest.approx(
+            footprints[obj["object_id"]].area, abs=1e-3)
+    with open(tmp_path / "ps_street.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    eaves = [r for r in rows if r["truth_kind"] == "eave"]
+    assert len(eaves) == make_street.PS_COUNTS["eave"]
+    for row in eaves:  # on the wall's top edge, along the street
+        p = _xyz([row], "true_")
+        fp = footprints[int(row["truth_object"])]
+        assert shapely.distance(fp.exterior, shapely.Point(p[0, :2])) < 1e-3
+    with pytest.raises(ValueError, match="overhang"):
+        make_street.build_street(overhang_m=-0.1)
