@@ -516,9 +516,6 @@ def link_command(
         raise InputError("--workers/--scheduler: a city model is linked in one run, not tile "
                          "by tile; leave them out with --citymodel")
     progress = not _state["quiet"]
-    if lidar and _tiled(lidar, workers, scheduler) and options.footprints is not None:
-        raise InputError("--footprints: not supported on tiled runs yet; give one LiDAR file "
-                         "and leave out --workers/--scheduler")
     if lidar and _tiled(lidar, workers, scheduler):
         from .tiling import associate_tiles
 

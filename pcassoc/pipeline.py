@@ -451,9 +451,6 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
         return PipelineResult(written, summary)
     if tiled and lidar.get("classes"):
         raise ConfigError(f"{path}: lidar.classes is not supported on tiled runs")
-    if tiled and options.footprints is not None:
-        raise ConfigError(f"{path}: lidar.footprints is not supported on tiled runs yet; "
-                          "give one lidar.paths entry and leave out --workers/--scheduler")
     if options.citymodel is not None and (tiled or workers is not None
                                           or scheduler is not None):
         # refused before the model is read (tiled runs refuse it too, later)

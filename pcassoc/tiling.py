@@ -69,10 +69,11 @@ from .io import read_lidar
 from .io.tile_index import TileIndex, expand_sources, index_tiles
 from .parallel import one_core
 from .report import links_summary
-from .types import Facets, Links, ObjectEvidence, Scatterers
+from .types import Facets, Footprints, Links, ObjectEvidence, Scatterers
 from .workflow import (
     AssociationOptions,
     AssociationResult,
+    footprints_meeting,
     read_scatterers,
     truth_report,
     with_visibility_decided,
@@ -87,7 +88,7 @@ log = logging.getLogger(__name__)
 #: buildings (and the ground under their walls) next to a tile's scatterers
 DEFAULT_HALO_M = 60.0
 _CACHE_DIR = ".pcassoc-tiles"
-_CACHE_VERSION = 4
+_CACHE_VERSION = 5
 
 
 @dataclass(frozen=True)
@@ -155,21 +156,24 @@ _LINK_COLUMNS = ("linked", "outside", "xyz", "surface", "bhattacharyya", "mahala
 
 def run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOptions,
                  index: TileIndex, index_cell_m: tuple[float, float],
-                 processes: int | None = 1) -> TileOutcome:
+                 processes: int | None = 1, footprints: Footprints | None = None
+                 ) -> TileOutcome:
     """Read, extract facets, link ``scatterers`` (the job's rows); see the module doc.
 
     ``index`` tells which tile owns a canonical cell (the one whose bounds hold its
     centre, or the nearest: cells at the survey's edge); ``index_cell_m`` the building
     and ground raster cells of the facet step; ``processes`` the cores of the job: 1 on a
     Dask worker, whose sibling workers have the other cores (then the job runs on one
-    thread, :func:`pcassoc.parallel.one_core`), None for all of them.
+    thread, :func:`pcassoc.parallel.one_core`), None for all of them; ``footprints``
+    those of ``options.footprints`` that meet the job's extent, in the tiles' CRS.
 
     A tile that fails (its inputs are bad, or it runs out of memory: "Errors" in the
     module doc) comes back as an outcome with its ``error``; a bug is raised.
     """
     try:
         with one_core() if processes == 1 else contextlib.nullcontext():
-            return _run_tile_job(job, scatterers, options, index, index_cell_m, processes)
+            return _run_tile_job(job, scatterers, options, index, index_cell_m, processes,
+                                 footprints)
     except Exception as error:
         failed = _tile_failure(job, error)
         if failed is None:
@@ -232,7 +236,7 @@ def _tile_failure(job: TileJob, error: Exception) -> TileOutcome | None:
 
 def _run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOptions,
                   index: TileIndex, index_cell_m: tuple[float, float],
-                  processes: int | None) -> TileOutcome:
+                  processes: int | None, footprints: Footprints | None) -> TileOutcome:
     points = read_lidar(list(job.read_paths), crs=options.lidar_crs, bbox=job.bbox,
                         sigma_m=options.sigma_lidar_m)
     points = voxel_downsample(points, options.voxel_m)
@@ -240,7 +244,10 @@ def _run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOpti
         # the job's own scatterers against its LiDAR (with the halo): a datum mix-up
         # fails the tile with the check's one-line reason
         check_vertical(scatterers, points, tolerance_m=options.vertical_tolerance_m)
-    facets = (extract_facets(points, options.facets, processes=processes)
+    if footprints is not None:
+        footprints = footprints_meeting(footprints, points)
+    facets = (extract_facets(points, options.facets, processes=processes,
+                             footprints=footprints)
               if options.facets is not None else None)
     candidates = candidates_from(points, facets)
     decided = None
@@ -351,7 +358,10 @@ def _merged_evidence(outcomes: list, n: int, object_id: np.ndarray,
 def _job_digest(job: TileJob, scatterers: Scatterers, options: AssociationOptions) -> str:
     digest = hashlib.sha256()
     digest.update(repr((_CACHE_VERSION, job.number, job.bbox, options)).encode())
-    for path in job.read_paths:
+    read = list(job.read_paths)
+    if options.footprints is not None:
+        read.append(options.footprints.path)
+    for path in read:
         stat = os.stat(path)
         digest.update(f"{os.path.abspath(path)}:{stat.st_size}:{stat.st_mtime_ns}".encode())
     for array in (scatterers.xyz, scatterers.cov):
@@ -507,6 +517,8 @@ def associate_tiles(sources: Sequence[str | os.PathLike[str]] | str,
     out_dir = check_output_dir(out_dir)
     index, unreadable = _index(sources, options, keep_going)
     scatterers = read_scatterers(ps, options, index.crs)
+    footprints = (options.footprints.read(index.crs)
+                  if options.footprints is not None and options.facets is not None else None)
     halo = halo_m(scatterers, options, halo_extra_m)
     jobs = plan_tiles(index, scatterers, halo)
     cells = ((options.facets.cluster_cell_m, options.facets.ground_cell_m)
@@ -526,7 +538,7 @@ def associate_tiles(sources: Sequence[str | os.PathLike[str]] | str,
     client, cluster = _client(workers, scheduler)
     try:
         outcomes += _run_jobs(pending, options, index, cells, cache, client, keep_going,
-                              progress)
+                              progress, footprints)
     finally:
         if client is not None:
             client.close()
@@ -594,7 +606,18 @@ def _estimated_points(job: TileJob, index: TileIndex) -> int:
     return int(total)
 
 
-def _run_jobs(pending, options, index, cells, cache, client, keep_going, progress):
+def _job_footprints(job: TileJob, footprints: Footprints | None) -> Footprints | None:
+    """The footprints that meet a job's extent (tile and halo), or None."""
+    if footprints is None:
+        return None
+    xmin, ymin, xmax, ymax = job.bbox
+    bounds = footprints.bounds()
+    return footprints.subset((bounds[:, 0] <= xmax) & (bounds[:, 2] >= xmin)
+                             & (bounds[:, 1] <= ymax) & (bounds[:, 3] >= ymin))
+
+
+def _run_jobs(pending, options, index, cells, cache, client, keep_going, progress,
+              footprints=None):
     from tqdm import tqdm
 
     bar = tqdm(total=len(pending), desc="tiles", unit="tile", disable=not progress)
@@ -615,7 +638,8 @@ def _run_jobs(pending, options, index, cells, cache, client, keep_going, progres
         if client is None:
             for job, part, digest in pending:
                 # one tile at a time here, its facet step on every core
-                finish(run_tile_job(job, part, options, index, cells, processes=None), digest)
+                finish(run_tile_job(job, part, options, index, cells, processes=None,
+                                    footprints=_job_footprints(job, footprints)), digest)
         else:
             from distributed import as_completed
 
@@ -624,6 +648,7 @@ def _run_jobs(pending, options, index, cells, cache, client, keep_going, progres
             # the later ones are known)
             size = {job.number: _estimated_points(job, index) for job, _, _ in pending}
             futures = {client.submit(run_tile_job, job, part, options, index, cells,
+                                     footprints=_job_footprints(job, footprints),
                                      pure=False, priority=size[job.number]):
                        (job, digest)
                        for job, part, digest in sorted(pending, key=lambda p: -size[p[0].number])}

@@ -175,14 +175,9 @@ def test_split_equals_merged_with_visibility(tiles, ps_table, tmp_path):
     assert _csv(tiled) == _csv(merged)
 
 
-def test_split_street_equals_merged_with_dihedrals_and_object_evidence(tmp_path):
-    """The dense street cut into two tiles along its length: the dihedral links keep
-    their building (the candidate's object, not its ground facet's) and the object
-    evidence is the merged run's, byte for byte."""
-    from pcassoc.tiling import associate_tiles
-
-    street = REPO / "samples" / "street"
-    las = laspy.read(street / "street_lidar.laz")
+def _split_street(tmp_path) -> tuple[list, float]:
+    """The dense street's LiDAR cut into two tiles at its median y: (paths, split y)."""
+    las = laspy.read(REPO / "samples" / "street" / "street_lidar.laz")
     y = np.asarray(las.y)
     split = float(np.median(y))
     paths = []
@@ -191,6 +186,42 @@ def test_split_street_equals_merged_with_dihedrals_and_object_evidence(tmp_path)
         part.points = las.points[mask].copy()
         paths.append(tmp_path / f"street_{name}.laz")
         part.write(paths[-1])
+    return paths, split
+
+
+def test_split_street_with_footprints_equals_merged(tmp_path):
+    """With footprints, each house is its footprint's object in both tiles; the houses
+    the cut runs through are whole in the tile that owns them (the halo)."""
+    from pcassoc.tiling import associate_tiles
+    from pcassoc.workflow import FootprintSource
+
+    street = REPO / "samples" / "street"
+    paths, split = _split_street(tmp_path)
+    options = AssociationOptions(decide="object",
+                                 footprints=FootprintSource(street / "footprints.geojson"))
+    table = street / "ps_street.csv"
+    merged = associate(paths, table, tmp_path / "merged", options)
+    tiled = associate_tiles(paths, table, tmp_path / "tiled", options)
+    rows = list(csv.DictReader(open(tiled.outputs["csv"])))
+    objects = {int(r["object_id"]) for r in rows if r["status"] == "linked"} - {-1}
+    assert len(objects) == 17  # one per house, on both sides of the cut
+    assert {float(r["ps_y"]) >= split for r in rows if int(r["object_id"] or -1) >= 0} \
+        == {False, True}
+    assert _csv(tiled) == _csv(merged)
+    # without footprints the houses of a row are one object: the footprints did count
+    plain = associate_tiles(paths, table, tmp_path / "plain", AssociationOptions(decide="object"))
+    assert len({int(r["object_id"]) for r in csv.DictReader(open(plain.outputs["csv"]))
+                if r["status"] == "linked"} - {-1}) < 17
+
+
+def test_split_street_equals_merged_with_dihedrals_and_object_evidence(tmp_path):
+    """The dense street cut into two tiles along its length: the dihedral links keep
+    their building (the candidate's object, not its ground facet's) and the object
+    evidence is the merged run's, byte for byte."""
+    from pcassoc.tiling import associate_tiles
+
+    street = REPO / "samples" / "street"
+    paths, split = _split_street(tmp_path)
     options = AssociationOptions(decide="object")
     table = street / "ps_street.csv"
     merged = associate(paths, table, tmp_path / "merged", options)

@@ -386,6 +386,13 @@ def _objects(building_xy: np.ndarray, footprints: Footprints | None, params: Fac
     kind = np.r_[np.zeros(len(kept), np.int64), np.ones(n_clusters, np.int64)]
     index = np.r_[kept, np.arange(n_clusters)]
     order = np.lexsort((index, kind, cells[:, 1], cells[:, 0]))
+    ordered = cells[order]
+    shared = np.flatnonzero((ordered[1:] == ordered[:-1]).all(axis=1))
+    if len(shared):
+        # tiled runs tell objects apart by this cell (pcassoc.tiling): say so
+        log.warning("%d pairs of building objects share their canonical %g m cell (first: "
+                    "cell %s); a tiled run counts each pair as one object",
+                    len(shared), params.cluster_cell_m, ordered[shared[0]].tolist())
     new_id = np.empty(len(order), dtype=np.int64)
     new_id[order] = np.arange(len(order))
     labels = np.full(len(building_xy), -1, dtype=np.int64)

@@ -174,11 +174,12 @@ def _amsterdam(tile: str, source: str):
     from conftest import shared_file
 
     from pcassoc.io import read_lidar
-    from pcassoc.workflow import FootprintSource
+    from pcassoc.workflow import FootprintSource, footprints_meeting
 
     points = read_lidar([shared_file(f"lidar/ahn_amsterdam/{tile}")], crs="EPSG:7415")
-    footprints = FootprintSource(shared_file(f"lidar/ahn_amsterdam/{source}_buildings_demo.csv"),
-                                 crs="EPSG:28992").read(points)
+    footprints = footprints_meeting(FootprintSource(
+        shared_file(f"lidar/ahn_amsterdam/{source}_buildings_demo.csv"),
+        crs="EPSG:28992").read(points.crs), points)
     return points, footprints, extract_facets(points, FacetParams(), footprints=footprints)
 
 
