@@ -405,6 +405,30 @@ def _objects(building_xy: np.ndarray, footprints: Footprints | None, params: Fac
     return labels, cells[order], {int(new_id[k]): int(f) for k, f in enumerate(kept)}
 
 
+def _flat_roof(points: Points, index: np.ndarray, found: list[_Row], object_id: int,
+               geometry, params: FacetParams) -> _Row | None:
+    """A flat roof over a footprint whose building points gave no roof plane (too few,
+    or too rough): its outline the footprint's (largest part), at the median height of
+    the points no other facet took, which are its members; their robust spread is its
+    RMSE (the 3D BAG's LoD 1 answer: a block at a height of the points)."""
+    taken = np.concatenate([r.member_source for r in found]) if found else np.zeros(0, int)
+    members = np.setdiff1d(index, taken)
+    if len(members) < 3:
+        return None
+    z = points.xyz[members, 2]
+    height = float(np.median(z))
+    rmse = max(float(1.4826 * np.median(np.abs(z - height))), float(np.median(
+        points.sigma_m[members])))
+    part = shapely.geometry.polygon.orient(max(polygons_of(geometry), key=lambda p: p.area), 1.0)
+    xy = np.asarray(part.exterior.coords)[:-1]
+    normal = np.array([0.0, 0.0, 1.0])
+    return _Row(object_id, Surface.ROOF, normal, -height,
+                np.column_stack([xy, np.full(len(xy), height)]),
+                np.array([part.centroid.x, part.centroid.y, height]), float(part.area), rmse,
+                False, points.xyz[members],
+                _member_cov(points, members, normal, rmse, float(part.area), params), members)
+
+
 def _clipped(row: _Row, geometry) -> None:
     """Clip a roof row's outline to its footprint (plan view); its members stay (the
     overhang's points are scanned roof)."""
@@ -553,6 +577,10 @@ def extract_facets(
             cell = object_cell[object_id]
             found = _rows_of(points, groups[object_id][0], object_id, segmented[object_id],
                              params, ground=False)
+            if object_id in footprint_of and not any(r.surface == Surface.ROOF for r in found):
+                flat = _flat_roof(points, groups[object_id][0], found, object_id,
+                                  footprint_of[object_id], params)
+                found += [flat] if flat is not None else []
             # facades point outwards, to the lower side of the wall
             own_roofs = [r.member_xyz for r in found if r.surface == Surface.ROOF]
             own_roofs = np.concatenate(own_roofs) if own_roofs else np.zeros((0, 3))

@@ -200,11 +200,10 @@ def test_real_ahn_tiles_with_bag_footprints(tile):
         boundary = footprints.geometry[k].simplify(FacetParams().footprints.simplify_m).boundary
         members = facets.point_xyz[np.isin(facets.point_facet, walls)]
         assert shapely.distance(boundary, shapely.points(members[:, :2])).max() < 1e-6
-    # every footprint object but one small shed-like part (fewer points than a roof plane
-    # needs) gets a roof
+    # and a roof (a flat one where the points gave no plane)
     roofed = [k for k in facets.object_names
               if ((facets.object_id == k) & (facets.surface == Surface.ROOF)).any()]
-    assert len(roofed) >= len(facets.object_names) - 1
+    assert len(roofed) == len(facets.object_names)
     # what the footprints and the scan disagree on is listed
     text = footprints_summary(footprint_check(facets, footprints))
     assert f"{len(footprints)} read, {len(facets.object_names)} with LiDAR" in text
@@ -268,3 +267,71 @@ def test_the_dihedral_band_starts_where_the_ground_is_seen_under_the_overhang(sc
     # the strip is the median first ground less half a spacing (12 points/m²: 0.14 m)
     assert out.max() == pytest.approx(OVERHANG_M + DEFAULT_DIHEDRAL_BAND_M, abs=0.15)
     assert out.max() > OVERHANG_M + 0.5 * DEFAULT_DIHEDRAL_BAND_M
+
+
+def test_a_footprint_whose_points_give_no_plane_gets_a_flat_roof_at_their_median():
+    rng = np.random.default_rng(3)
+    hut = shapely.box(X0, Y0, X0 + 4, Y0 + 3)
+    # 80 points scattered 1 m up and down: no plane within the 0.2 m RANSAC distance
+    xy = np.column_stack([rng.uniform(X0, X0 + 4, 80), rng.uniform(Y0, Y0 + 3, 80)])
+    z = 3.0 + rng.uniform(-1.0, 1.0, 80)
+    ground = np.column_stack([rng.uniform(X0 - 10, X0 + 14, 4000),
+                              rng.uniform(Y0 - 10, Y0 + 13, 4000)])
+    ground = ground[~shapely.contains_xy(hut, *ground.T)]
+    xyz = np.vstack([np.column_stack([xy, z]), np.column_stack([ground, np.zeros(len(ground))])])
+    classes = np.r_[np.full(80, 6), np.full(len(ground), 2)].astype(np.uint8)
+    points = Points(xyz, classes, np.full(len(xyz), 0.05), np.zeros(len(xyz), np.int32),
+                    crs=pyproj.CRS("EPSG:7415"))
+    footprints = Footprints(np.array(["hut"], dtype=object), (hut,), None, "planted")
+    facets = extract_facets(points, FacetParams(), footprints=footprints)
+    roofs = np.flatnonzero((facets.object_id == 0) & (facets.surface == Surface.ROOF))
+    assert len(roofs) == 1
+    assert facets.normal[roofs[0]].tolist() == [0.0, 0.0, 1.0]
+    assert facets.centroid[roofs[0], 2] == pytest.approx(np.median(z), abs=1e-9)
+    assert shapely.Polygon(facets.outline[roofs[0]][:, :2]).equals(hut)
+    assert facets.n_points[roofs[0]] == 80
+    # and the walls reach up to it
+    walls = _walls(facets, 0)
+    assert len(walls) == 4
+    assert all(facets.outline[w][:, 2].max() == pytest.approx(np.median(z), abs=0.01)
+               for w in walls)
+
+
+
+def test_every_footprint_format_gives_the_same_facets(scene, tmp_path):
+    """GeoPackage, GeoJSON with a CRS member and in lon/lat without one, Shapefile and
+    CSV with WKT: the same footprints, so the same facets (the lon/lat round trip to within
+    a micrometre)."""
+    import warnings
+
+    import pyogrio.raw
+
+    from pcassoc.workflow import FootprintSource
+
+    points, _, reference = scene
+    shapes, ids = [A, B, EMPTY], np.array(["A", "B", "EMPTY"], dtype=object)
+    to_lonlat = pyproj.Transformer.from_crs("EPSG:28992", "EPSG:4326", always_xy=True)
+    lonlat = [shapely.transform(g, lambda xy: np.column_stack(to_lonlat.transform(*xy.T)))
+              for g in shapes]
+    files = {}
+    for name, driver, geometry, crs in (("fp.gpkg", "GPKG", shapes, "EPSG:28992"),
+                                        ("fp.geojson", "GeoJSON", shapes, "EPSG:28992"),
+                                        ("lonlat.geojson", "GeoJSON", lonlat, None),
+                                        ("fp.shp", "ESRI Shapefile", shapes, "EPSG:28992")):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            pyogrio.raw.write(str(tmp_path / name), geometry=np.array(
+                [shapely.to_wkb(g) for g in geometry], dtype=object), field_data=[ids],
+                fields=["identificatie"], crs=crs, geometry_type="Polygon", driver=driver)
+        files[name] = FootprintSource(tmp_path / name)
+    (tmp_path / "fp.csv").write_text("identificatie,wkt\n" + "".join(
+        f'{i},"{shapely.to_wkt(g, rounding_precision=-1)}"\n' for i, g in zip(ids, shapes)))
+    files["fp.csv"] = FootprintSource(tmp_path / "fp.csv", crs="EPSG:28992")
+    assert "crs" not in (tmp_path / "lonlat.geojson").read_text()
+    for name, source in files.items():
+        facets = extract_facets(points, FacetParams(), footprints=source.read(points.crs))
+        assert facets.object_names == reference.object_names, name
+        assert len(facets) == len(reference), name
+        np.testing.assert_array_equal(facets.surface, reference.surface, err_msg=name)
+        np.testing.assert_allclose(facets.point_xyz, reference.point_xyz, atol=1e-6,
+                                   err_msg=name)
