@@ -203,8 +203,10 @@ def footprint_walls(geometry, object_id: int, roofs: list[RoofFacet],
     -------
     list of WallFacet, edge by edge along the rings (deterministic).
     """
-    geometry = geometry.simplify(footprint.simplify_m, preserve_topology=True) \
-        if footprint.simplify_m > 0 else geometry
+    if footprint.simplify_m > 0:
+        simpler = geometry.simplify(footprint.simplify_m, preserve_topology=True)
+        # a footprint smaller than the tolerance keeps its own outline
+        geometry = simpler if simpler.is_valid and simpler.area > 0 else geometry
     h = params.sample_spacing_m
     edges, edge_of, s = _stations(geometry, h)
     if not edges:
