@@ -15,6 +15,16 @@ positions (1 cm in ENVISAT headers, 4.6 s apart) into mm/s of velocity, which ti
 zero-Doppler plane by decimetres at 850 km range.  scipy has no multi-point Hermite
 interpolator, hence the few lines here.
 
+**Separate velocities** (``velocities="separate"``).  Not every product's velocities are
+the derivative of its positions: Sentinel-1 products processed with the downlink orbit
+(``orbitSource`` Downlink) annotate velocities that differ from the positions' derivative
+by a smooth few mm/s, and the processor put those velocities in the zero-Doppler equation.
+An interpolation that ties velocity to position then tilts the zero-Doppler plane by
+decimetres.  In that mode positions and velocities are each interpolated on their own, by
+local Lagrange polynomials through :data:`LAGRANGE_NODES` vectors (the acceleration is the
+velocity polynomial's derivative), so a point is radar-coded with the velocities the
+processor used.
+
 Times are float64 seconds from an explicit ``reference_time`` (``datetime64[ns]``, UTC);
 frames are ECEF (EPSG:4978), metres.
 """
@@ -27,12 +37,18 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["Orbit"]
+__all__ = ["LAGRANGE_NODES", "ORBIT_VELOCITIES", "Orbit"]
 
 #: State vectors per local Hermite polynomial (position and velocity at each) for sparse
 #: orbits, and the spacing up to which two (a cubic) are used instead.
 _HERMITE_NODES = 4
 _CUBIC_MAX_SPACING_S = 10.0
+#: State vectors of each local Lagrange polynomial (degree 7) of ``velocities="separate"``
+#: (the number SNAP and s1-reader use for Sentinel-1 orbits).
+LAGRANGE_NODES = 8
+#: How velocities are interpolated: tied to the positions (``"hermite"``), or on their own
+#: (``"separate"``: the velocities the processor used, see the module doc).
+ORBIT_VELOCITIES = ("hermite", "separate")
 
 
 @dataclass(frozen=True)
@@ -51,6 +67,9 @@ class Orbit:
         ECEF velocities, metres per second.
     source : str
         Where the state vectors came from (file name), for error messages.
+    velocities : {"hermite", "separate"}
+        Velocities tied to the positions (Hermite, the default) or interpolated on their
+        own (see the module doc).
     """
 
     reference_time: np.datetime64
@@ -58,7 +77,9 @@ class Orbit:
     position_m: np.ndarray
     velocity_m_s: np.ndarray
     source: str = ""
+    velocities: str = "hermite"
     _coefficients: np.ndarray = field(init=False, repr=False, compare=False)
+    _velocity_coefficients: np.ndarray | None = field(init=False, repr=False, compare=False)
     _scale_s: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -72,9 +93,34 @@ class Orbit:
             raise InputError(f"{where}state vectors contain NaN or infinity")
         if not np.all(np.diff(self.time_s) > 0):
             raise InputError(f"{where}state vector times must be strictly increasing")
+        if self.velocities not in ORBIT_VELOCITIES:
+            raise InputError(f"{where}orbit velocities: expected one of "
+                             f"{', '.join(ORBIT_VELOCITIES)}, got {self.velocities!r}")
         scale = float(np.median(np.diff(self.time_s)))
         object.__setattr__(self, "_scale_s", scale)
-        object.__setattr__(self, "_coefficients", self._fit_intervals(scale))
+        if self.velocities == "hermite":
+            object.__setattr__(self, "_coefficients", self._fit_intervals(scale))
+            object.__setattr__(self, "_velocity_coefficients", None)
+        else:
+            object.__setattr__(self, "_coefficients",
+                               self._fit_lagrange(scale, self.position_m))
+            object.__setattr__(self, "_velocity_coefficients",
+                               self._fit_lagrange(scale, self.velocity_m_s))
+
+    def _fit_lagrange(self, scale: float, values: np.ndarray) -> np.ndarray:
+        """(K-1, n, 3) coefficients of each interval's polynomial in u = (t - t_i)/scale
+        through the ``values`` (K, 3) of the n = min(:data:`LAGRANGE_NODES`, K) vectors
+        centred on the interval (values only: the Lagrange polynomial)."""
+        k = len(self.time_s)
+        n = min(LAGRANGE_NODES, k)
+        degrees = np.arange(n)
+        coefficients = np.empty((k - 1, n, 3))
+        for i in range(k - 1):
+            first = min(max(i - (n // 2 - 1), 0), k - n)
+            nodes = np.arange(first, first + n)
+            u = (self.time_s[nodes] - self.time_s[i]) / scale
+            coefficients[i] = np.linalg.solve(u[:, None] ** degrees, values[nodes])
+        return coefficients
 
     def _fit_intervals(self, scale: float) -> np.ndarray:
         """(K-1, 2n, 3) coefficients of each interval's polynomial in u = (t - t_i)/scale."""
@@ -144,14 +190,19 @@ class Orbit:
         interval = np.clip(np.searchsorted(self.time_s, t, side="right") - 1, 0,
                            len(self.time_s) - 2)
         u = (t - self.time_s[interval]) / self._scale_s
-        c = self._coefficients[interval]  # (N, 2n, 3)
-        out = []
-        for nu in range(derivatives + 1):
-            # Horner on the nu-th derivative of sum_j c_j u^j, rescaled to seconds
-            degree = c.shape[1] - 1
-            value = np.zeros((len(t), 3))
-            for j in range(degree, nu - 1, -1):
-                factor = np.prod(np.arange(j - nu + 1, j + 1)) if nu else 1.0
-                value = value * u[:, None] + factor * c[:, j, :]
-            out.append(value / self._scale_s**nu)
+        if self._velocity_coefficients is None:
+            c = self._coefficients[interval]  # (N, 2n, 3)
+            return tuple(self._derivative(c, u, nu) for nu in range(derivatives + 1))
+        out = [self._derivative(self._coefficients[interval], u, 0)]
+        velocity = self._velocity_coefficients[interval]
+        out += [self._derivative(velocity, u, nu) for nu in range(derivatives)]
         return tuple(out)
+
+    def _derivative(self, c: np.ndarray, u: np.ndarray, nu: int) -> np.ndarray:
+        """(N, 3) the nu-th time derivative of sum_j c_j u^j (c (N, J, 3)), by Horner."""
+        degree = c.shape[1] - 1
+        value = np.zeros((len(u), 3))
+        for j in range(degree, nu - 1, -1):
+            factor = np.prod(np.arange(j - nu + 1, j + 1)) if nu else 1.0
+            value = value * u[:, None] + factor * c[:, j, :]
+        return value / self._scale_s**nu

@@ -150,7 +150,9 @@ def test_ers_products_are_named_from_the_product_name(asar_path, tmp_path):
     data[:len(new)] = new
     path = tmp_path / "ers.E2"
     path.write_bytes(bytes(data))
-    assert read_envisat(path).sensor == "ERS-2"
+    ers = read_envisat(path)
+    assert ers.sensor == "ERS-2"
+    assert ers.orbit.velocities == "hermite"  # ERS: the cubic Hermite fits its grids best
 
 
 # -------------------------------------------------------------------------- bad inputs
@@ -237,3 +239,27 @@ def test_the_image_data_may_be_absent(asar_path, product):
     # the DSD announces 628 MB of MDS; the file ends after the annotation
     mds = product.metadata["DSD"]["MDS1"]
     assert asar_path.stat().st_size == mds["DS_OFFSET"] < mds["DS_OFFSET"] + mds["DS_SIZE"]
+
+
+def _zero_doppler_offsets_us(orbit, grid) -> np.ndarray:
+    """Azimuth offset (µs) of each tie point from zero Doppler on ``orbit``."""
+    target = geodetic_to_ecef(grid.lon, grid.lat, grid.height)
+    position, velocity = orbit.interpolate(orbit.seconds(grid.azimuth_time))
+    speed = np.linalg.norm(velocity, axis=1)
+    return np.sum((target - position) * velocity, axis=1) / speed**2 * 1e6
+
+
+def test_asar_velocities_interpolated_on_their_own_fit_the_header_grid_better(product):
+    """The header's 5 vectors (positions rounded to 1 cm): velocities on their own put the
+    tie points within −13…+4 µs of zero Doppler, tied to the positions within −22…+34 µs
+    (measured 2026-12-17)."""
+    from pcassoc.sar.orbit import Orbit
+
+    assert product.orbit.velocities == "separate"
+    grid = product.geolocation
+    separate = _zero_doppler_offsets_us(product.orbit, grid)
+    o = product.orbit
+    hermite = _zero_doppler_offsets_us(
+        Orbit(o.reference_time, o.time_s, o.position_m, o.velocity_m_s, o.source), grid)
+    assert -15.0 < separate.min() and separate.max() < 6.0
+    assert np.abs(hermite).max() > 2 * np.abs(separate).max()

@@ -487,3 +487,30 @@ def test_annotation_with_a_key_removed_or_broken(tmp_path, old, new, expected):
     with pytest.raises(ProductError) as err:
         read_sentinel1(path)
     one_line(err, str(path), expected)
+
+
+def _along_track_m(product) -> np.ndarray:
+    """Along-track offset (m) of each geolocation tie point from zero Doppler."""
+    grid = product.geolocation
+    to_ecef = pyproj.Transformer.from_crs("EPSG:4979", "EPSG:4978", always_xy=True)
+    ground = np.column_stack(to_ecef.transform(grid.lon, grid.lat, grid.height))
+    position, velocity = product.orbit.interpolate(product.orbit.seconds(grid.azimuth_time))
+    return np.einsum("ij,ij->i", ground - position, velocity) / np.linalg.norm(velocity, axis=1)
+
+
+def test_a_downlink_orbit_has_its_velocities_interpolated_on_their_own(tmp_path, product):
+    """orbitSource Downlink: velocities on their own (pcassoc.sar.orbit); Auxiliary
+    (this product): tied to the positions.  On an auxiliary orbit both agree to ~1 cm at
+    the tie points (the velocities are the positions' derivative there)."""
+    assert product.orbit.velocities == "hermite"
+    assert product.metadata["orbit_velocities"] == "hermite"
+    text = shared_file(ANNOTATION).read_text()
+    old = "<orbitSource>Auxiliary</orbitSource>"
+    assert old in text
+    path = tmp_path / "s1a-iw1-slc-vv-downlink.xml"
+    path.write_text(text.replace(old, "<orbitSource>Downlink</orbitSource>"))
+    downlink = read_sentinel1(path)
+    assert downlink.orbit.velocities == "separate"
+    assert downlink.metadata["orbit_velocities"] == "separate"
+    np.testing.assert_allclose(_along_track_m(downlink), _along_track_m(product), atol=0.015)
+    assert np.abs(_along_track_m(downlink)).max() < 0.05

@@ -20,6 +20,7 @@ def _as_toml(product) -> str:
         f"range_sampling_rate_hz = {product.range_sampling_rate_hz!r}",
         f"wavelength_m = {product.wavelength_m!r}",
         f'look_side = "{product.look_side}"',
+        f'orbit_velocities = "{product.orbit.velocities}"',
     ]
     for t, p, v in zip(product.orbit.datetimes(product.orbit.time_s), product.orbit.position_m,
                        product.orbit.velocity_m_s):
@@ -66,6 +67,7 @@ velocity_m_s = [-80.0, 0.0, 7499.0]
     (lambda t: t.replace('"2007-02-21T21:23:45.5"', '"yesterday"'), "first_line_time"),
     (lambda t: t.replace("wavelength_m = 0.056", "wavelength_m = -1.0"), "wavelength_m"),
     (lambda t: "sensor = [", "not valid TOML"),
+    (lambda t: 'orbit_velocities = "spline"\n' + t, "orbit velocities: expected one of"),
 ])
 def test_bad_descriptions_name_the_key(tmp_path, edit, message):
     path = tmp_path / "p.toml"

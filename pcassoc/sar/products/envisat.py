@@ -199,7 +199,8 @@ def _read(path: Path, where: str) -> SarProduct:
 
     first_line_time = _mjd_to_datetime(mpp["first_zero_doppler_time"])
     last_line_time = _mjd_to_datetime(mpp["last_zero_doppler_time"])
-    orbit = _orbit(mpp["orbit_state_vectors"], first_line_time, where)
+    orbit = _orbit(mpp["orbit_state_vectors"], first_line_time, where,
+                   _header_velocities(sensor))
     terrain_height_m = float(mpp["avg_scene_height_ellpsoid"])
     if not np.isfinite(terrain_height_m):
         raise ProductError(f"{where}: {MPP_ADS}: avg_scene_height_ellpsoid is not a number")
@@ -375,14 +376,28 @@ def _record_to_dict(record: np.void, exclude: tuple[str, ...] = ()) -> dict:
     return out
 
 
-def _orbit(vectors: np.ndarray, reference_time: np.datetime64, where: str) -> Orbit:
+def _header_velocities(sensor: str) -> str:
+    """How a product's header state vectors are interpolated (pcassoc.sar.orbit).
+
+    ENVISAT ASAR: the velocities on their own.  Against the header's own geolocation grid
+    (the pyroSAR test product, 5 vectors 4.6 s apart) the tie points' zero-Doppler
+    offsets are −12…+4 µs so, against −22…+34 µs with velocities tied to the positions
+    (whose 1 cm rounding the Hermite polynomial turns into mm/s of velocity).  ERS (5
+    vectors 4.3 s apart, float32 range times, the processor's own orbit between vectors):
+    the cubic Hermite fits its grids best."""
+    return "hermite" if sensor.startswith("ERS") else "separate"
+
+
+def _orbit(vectors: np.ndarray, reference_time: np.datetime64, where: str,
+           velocities: str = "hermite") -> Orbit:
     """The annotated state vectors (positions 1e-2 m, velocities 1e-5 m/s) as an Orbit."""
     times = _mjd_to_datetime(vectors["state_vect_time"])
     time_s = (times - reference_time).astype(np.int64) * 1e-9
     position = np.column_stack([vectors[k] for k in ("x_pos", "y_pos", "z_pos")]) * 1e-2
     velocity = np.column_stack([vectors[k] for k in ("x_vel", "y_vel", "z_vel")]) * 1e-5
     return Orbit(reference_time, time_s, position.astype(np.float64),
-                 velocity.astype(np.float64), source=f"{where}: {MPP_ADS}")
+                 velocity.astype(np.float64), source=f"{where}: {MPP_ADS}",
+                 velocities=velocities)
 
 
 def _geolocation_grid(records: np.ndarray, height_m: float) -> GeolocationGrid:

@@ -375,7 +375,18 @@ def _orbit_from_annotation(doc: _Node) -> Orbit:
         position_m=position,
         velocity_m_s=velocity,
         source=doc.source,
+        velocities=_annotated_velocities(doc),
     )
+
+
+def _annotated_velocities(doc: _Node) -> str:
+    """How the annotation's velocities are interpolated (pcassoc.sar.orbit): on their own
+    for a product processed with the downlink orbit (``orbitSource`` Downlink: its
+    velocities are not its positions' derivative, and the processor used them), tied to
+    the positions otherwise (Auxiliary: restituted or precise orbits, consistent)."""
+    key = "imageAnnotation/processingInformation/orbitSource"
+    source = doc.text(key).strip() if doc.has(key) else ""
+    return "separate" if source.lower() == "downlink" else "hermite"
 
 
 def _geolocation_grid(doc: _Node) -> GeolocationGrid:
@@ -607,7 +618,8 @@ def read_sentinel1(
         orbit_source = str(orbit_file)
         log.info("%s: orbit from %s (%d state vectors)", source, orbit_file, len(orbit.time_s))
 
-    metadata: dict = {"orbit_source": orbit_source, "productLastLineUtcTime": last_line_time}
+    metadata: dict = {"orbit_source": orbit_source, "orbit_velocities": orbit.velocities,
+                      "productLastLineUtcTime": last_line_time}
     for node, key in ((header, "missionId"), (header, "productType"), (header, "mode"),
                       (header, "swath"), (header, "polarisation"), (info, "pass"),
                       (header, "startTime"), (header, "stopTime")):

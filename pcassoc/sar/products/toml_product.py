@@ -12,6 +12,9 @@ Example::
     heading_deg = 196.2                            # optional
     n_lines = 30000                                # optional
     n_pixels = 5177                                # optional
+    orbit_velocities = "hermite"                   # optional: or "separate" (velocities
+                                                   # not the positions' derivative, e.g.
+                                                   # a Sentinel-1 downlink orbit)
 
     [[state_vectors]]                              # at least 2, ECEF (EPSG:4978)
     time = "2007-02-21T21:23:40"
@@ -46,7 +49,8 @@ _REQUIRED = {
     "wavelength_m": _NUMBER,
     "state_vectors": (list,),
 }
-_OPTIONAL = {"look_side": (str,), "heading_deg": _NUMBER, "n_lines": (int,), "n_pixels": (int,)}
+_OPTIONAL = {"look_side": (str,), "heading_deg": _NUMBER, "n_lines": (int,), "n_pixels": (int,),
+             "orbit_velocities": (str,)}
 _VECTOR_KEYS = {"time", "position_m", "velocity_m_s"}
 
 
@@ -96,8 +100,12 @@ def read_toml_product(path: str | os.PathLike[str]) -> SarProduct:
         raise ProductError(f"{path}: state_vectors: at least 2 are needed, got {len(times)}")
     time_array = np.array(times, dtype="datetime64[ns]")
     reference = time_array[0]
-    orbit = Orbit(reference, (time_array - reference).astype(np.int64) * 1e-9,
-                  np.array(positions), np.array(velocities), str(path))
+    try:
+        orbit = Orbit(reference, (time_array - reference).astype(np.int64) * 1e-9,
+                      np.array(positions), np.array(velocities), str(path),
+                      velocities=config.get("orbit_velocities", "hermite"))
+    except ValueError as error:  # one line naming the file
+        raise ProductError(str(error)) from None
     try:
         return SarProduct(
             sensor=config["sensor"],
