@@ -108,6 +108,17 @@ KeepGoing = Annotated[bool, typer.Option(
     "--keep-going", help="Report a failed tile and go on with the others (its scatterers "
     "are unlinked, reason tile_failed).")]
 
+# the solid-earth tide's implementation (pcassoc.sar.corrections.tide)
+class TideModel(str, Enum):
+    pytmd = "pytmd"
+    pysolid = "pysolid"
+
+
+TideModelOption = Annotated[TideModel, typer.Option(
+    "--tide-model", help="Implementation of the IERS 2010 solid-earth tide: pyTMD (MIT, "
+    "default) or pysolid (GPL-3.0: pip install pcassoc[tide]).")]
+
+
 # building footprints: walls on their edges (pcassoc.facets.footprint_walls)
 FootprintsFile = Annotated[Optional[Path], typer.Option(
     "--footprints", help="Building footprints (BAG, BGT, OSM): GeoPackage, GeoJSON, "
@@ -221,6 +232,7 @@ def position(
     no_troposphere: Annotated[bool, typer.Option("--no-troposphere")] = False,
     no_ionosphere: Annotated[bool, typer.Option("--no-ionosphere")] = False,
     no_tide: Annotated[bool, typer.Option("--no-tide", help="No solid-earth tide.")] = False,
+    tide_model: TideModelOption = TideModel.pytmd,
     no_calibration: Annotated[bool, typer.Option("--no-calibration")] = False,
 ) -> None:
     """Position scatterers in 3-D with their error ellipsoids (the radar side).
@@ -239,7 +251,7 @@ def position(
     corrections = Corrections(
         lo_drift=not no_lo_drift, bistatic=not no_bistatic, troposphere=not no_troposphere,
         ionosphere=not no_ionosphere, solid_earth_tide=not no_tide,
-        calibration=not no_calibration,
+        calibration=not no_calibration, tide_model=tide_model.value,
     )
     sar = open_product(product, orbit)
     table = read_radar_ps(ps)
@@ -259,6 +271,7 @@ def calibrate(
     frame: Annotated[str, typer.Option("--frame", help="Frame of the surveyed coordinates.")] =
         "ETRF2000",
     no_tide: Annotated[bool, typer.Option("--no-tide", help="No solid-earth tide.")] = False,
+    tide_model: TideModelOption = TideModel.pytmd,
     epoch_table: Annotated[Optional[Path], typer.Option(
         "--epoch-table", help="Also write the per-epoch correction table (CSV: the shift "
         "of each correction and the CR residuals with each one left out) and print its "
@@ -271,7 +284,7 @@ def calibrate(
     from .sar.positioning import Corrections
 
     stack = load_cr_stack(reflectors, peaks)
-    corrections = Corrections(solid_earth_tide=not no_tide)
+    corrections = Corrections(solid_earth_tide=not no_tide, tide_model=tide_model.value)
     result = estimate_calibration(stack.products, stack.reflectors, stack.peaks, corrections,
                                   frame)
     write_calibration_differences(result, out)

@@ -16,8 +16,9 @@ Stages, in the order they run (sections in brackets; ``[output]`` and one of
     [walls]          any WallParams field
     [footprints]     any FootprintParams field (sigma_m, overhang_m, simplify_m)
     [citymodel]      path, crs, lod, spacing_m, sigma_m         a city model as targets
-    [calibration]    reflectors, peaks, frame, solid_earth_tide estimate a_cal, r_cal
-    [radar]          product, ps (list), reference_height_m, frame, corrections
+    [calibration]    reflectors, peaks, frame, solid_earth_tide, tide_model
+                                                                estimate a_cal, r_cal
+    [radar]          product, ps (list), reference_height_m, frame, corrections, tide_model
                      position radar-coordinate PS tables (with the calibration above)
     [ps]             path, crs, format, incidence_deg, heading_deg, look_side, sensor,
                      quality, height, keep_ds, columns (table), series, series_unit
@@ -50,6 +51,7 @@ from typing import Any
 
 from .association import METHODS
 from .constants import DEFAULT_LIDAR_SIGMA_M
+from .sar.corrections.tide import DEFAULT_TIDE_MODEL, TIDE_MODELS
 from .errors import ConfigError, InputError
 from .export import write_facets
 from .facets import FacetParams, WallParams, extract_facets, voxel_downsample
@@ -94,6 +96,7 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
         "peaks": ((str,), True),
         "frame": ((str,), False),
         "solid_earth_tide": ((bool,), False),
+        "tide_model": ((str,), False),
     },
     "radar": {
         "product": ((str,), True),
@@ -101,6 +104,7 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
         "reference_height_m": (_NUMBER, False),
         "frame": ((str,), False),
         "corrections": ((dict,), False),
+        "tide_model": ((str,), False),
     },
     "ps": {"path": ((str,), True), "crs": ((str,), False), "format": ((str,), False),
            "incidence_deg": (_NUMBER, False), "heading_deg": (_NUMBER, False),
@@ -216,6 +220,11 @@ def _check_values(path: Path, config: dict[str, Any]) -> None:
             if not isinstance(value, bool):
                 raise ConfigError(f"{path}: radar.corrections.{key} must be true or false, "
                                   f"got {value!r}")
+    for section in ("radar", "calibration"):
+        model = config.get(section, {}).get("tide_model", DEFAULT_TIDE_MODEL)
+        if model not in TIDE_MODELS:
+            raise ConfigError(f"{path}: {section}.tide_model: expected one of "
+                              f"{', '.join(TIDE_MODELS)}, got {model!r}")
     if "calibration" in config and "radar" not in config:
         raise ConfigError(f"{path}: [calibration] needs a [radar] section to apply it to")
     link = config.get("link", {})
@@ -335,7 +344,8 @@ def _positioned_scatterers(config: dict[str, Any], crs, out_dir: Path, report: l
         stack = load_cr_stack(calibration["reflectors"], calibration["peaks"])
         result = estimate_calibration(
             stack.products, stack.reflectors, stack.peaks,
-            Corrections(solid_earth_tide=calibration.get("solid_earth_tide", True)),
+            Corrections(solid_earth_tide=calibration.get("solid_earth_tide", True),
+                        tide_model=calibration.get("tide_model", DEFAULT_TIDE_MODEL)),
             calibration.get("frame", "ETRF2000"))
         report.append("calibration: " + result.summary())
         outputs["calibration"] = write_calibration_differences(result,
@@ -343,7 +353,8 @@ def _positioned_scatterers(config: dict[str, Any], crs, out_dir: Path, report: l
         profile = dataclasses.replace(profile, azimuth_calibration_m=result.azimuth_offset_m,
                                       range_calibration_m=result.range_offset_m)
         stack_epochs = tuple(p.first_line_time for p in stack.products)
-    corrections = Corrections(**switches, tide_mean_epochs=stack_epochs)
+    corrections = Corrections(**switches, tide_mean_epochs=stack_epochs,
+                              tide_model=radar.get("tide_model", DEFAULT_TIDE_MODEL))
     parts = []
     for ps_path in radar["ps"]:
         table = read_radar_ps(ps_path)

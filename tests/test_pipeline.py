@@ -41,6 +41,10 @@ GOOD = '[lidar]\npaths = ["a.laz"]\n[output]\ndir = "out"\n'
     (GOOD + '[citymodel]\npath = "house.city.json"\n', "\\[citymodel\\] need scatterers"),
     (GOOD + '[plots]\nformats = ["png"]\n[view]\n', "\\[plots\\]/\\[view\\] need scatterers"),
     (GOOD + '[ps]\n', "missing key ps.path"),
+    (GOOD + '[radar]\nproduct = "p.toml"\nps = ["a.csv"]\ntide_model = "iers"\n',
+     "radar.tide_model: expected one of pytmd, pysolid"),
+    (GOOD + '[footprints]\nsigma_m = "small"\n',
+     "footprints.sigma_m must be"),
 ])
 def test_bad_pipeline_files(tmp_path, text, message):
     path = tmp_path / "bad.toml"

@@ -61,6 +61,7 @@ from .corrections import (
     tide_radar_shift_m,
     tropospheric_slant_delay_m,
 )
+from .corrections.tide import DEFAULT_TIDE_MODEL, TIDE_MODELS
 from .covariance import jacobian_from_geometry, look_angles
 from .cross_range_geocoding import geocode_with_cross_range
 from .geocoding import rdr2geo
@@ -89,6 +90,9 @@ class Corrections:
     tide_mean_epochs : sequence of datetime64
         Acquisition times (UTC) of the stack whose mean tide the annotation holds
         ("deviation" mode).  Empty: the synthetic same-pass stack around the epoch.
+    tide_model : {"pytmd", "pysolid"}
+        The implementation of the IERS solid-earth tide
+        (:mod:`pcassoc.sar.corrections.tide`; pysolid is an optional extra).
     """
 
     lo_drift: bool = True
@@ -100,8 +104,12 @@ class Corrections:
     tec_tecu: float = 10.0
     zenith_delay_deviation_m: float | Mapping[object, float] = 0.0
     tide_mean_epochs: tuple[np.datetime64, ...] = ()
+    tide_model: str = DEFAULT_TIDE_MODEL
 
     def __post_init__(self) -> None:
+        if self.tide_model not in TIDE_MODELS:
+            raise InputError(f"tide model: expected one of {', '.join(TIDE_MODELS)}, got "
+                             f"{self.tide_model!r}")
         deviation = self.zenith_delay_deviation_m
         if isinstance(deviation, Mapping):
             by_date = {}
@@ -278,10 +286,14 @@ def radar_to_ecef(
         range_shift["ionosphere"] = -delay
         r = r - delay
     if corrections.solid_earth_tide:
-        displacement = solid_earth_tide_enu_m(lon, lat, epoch)
-        if mode == "deviation":
-            displacement = displacement - mean_solid_earth_tide_enu_m(
-                lon, lat, corrections.tide_mean_epochs or same_pass_epochs(epoch))
+        mean = 0.0
+        if mode == "deviation":  # first: the stack's epochs at once (pcassoc's tide keeps
+            # each epoch's field, so the epoch's own tide below is then at hand)
+            mean = mean_solid_earth_tide_enu_m(
+                lon, lat, corrections.tide_mean_epochs or same_pass_epochs(epoch),
+                model=corrections.tide_model)
+        displacement = solid_earth_tide_enu_m(lon, lat, epoch,
+                                              model=corrections.tide_model) - mean
         shifts = tide_radar_shift_m(displacement, jacobian_from_geometry(orbit, t, xyz))
         range_shift["solid_earth_tide"] = -shifts[:, 0]
         azimuth_shift["solid_earth_tide"] = -shifts[:, 1]

@@ -111,7 +111,8 @@ def test_planted_offsets_are_recovered(planted_stack, noise_px):
     products, reflectors = planted_stack
     rng = np.random.default_rng(7)
     peaks = _planted_peaks(products, reflectors, rng, noise_px)
-    result = estimate_calibration(products, reflectors, peaks, Corrections())
+    # the peaks carry pysolid's tide (the forward model's reference): so does the chain
+    result = estimate_calibration(products, reflectors, peaks, Corrections(tide_model="pysolid"))
     # 3 sigma of a mean of N peaks with the planted pixel noise (plus 2 mm of modelling)
     n = len(peaks)
     base = products[0]

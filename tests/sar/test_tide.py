@@ -12,6 +12,7 @@ from pcassoc.sar.corrections.tide import (
     mean_solid_earth_tide_enu_m,
     same_pass_epochs,
     solid_earth_tide_enu_m,
+    solid_earth_tide_series_enu_m,
     tide_radar_shift_m,
 )
 from pcassoc.sar.covariance import jacobian_from_angles
@@ -23,7 +24,7 @@ DAY = np.datetime64("2007-02-21T00:00:00", "ns") + np.arange(25) * np.timedelta6
 @pytest.fixture(scope="module")
 def delft_day() -> np.ndarray:
     """(25, 3) hourly east/north/up tide at Delft over the paper's master date."""
-    return np.vstack([solid_earth_tide_enu_m(DELFT_LON, DELFT_LAT, t) for t in DAY])
+    return solid_earth_tide_series_enu_m(DELFT_LON, DELFT_LAT, DAY)[:, 0]
 
 
 def test_magnitudes_are_plausible_at_delft(delft_day):
@@ -46,8 +47,33 @@ def test_matches_pysolid_time_series_route():
 
     secs, e, n, u = solid_point(DELFT_LAT, DELFT_LON, 2007, 2, 21, 60)
     k = int(np.flatnonzero(secs == 10 * 3600 + 17 * 60)[0])
-    ours = solid_earth_tide_enu_m(DELFT_LON, DELFT_LAT, np.datetime64("2007-02-21T10:17:00"))
+    ours = solid_earth_tide_enu_m(DELFT_LON, DELFT_LAT, np.datetime64("2007-02-21T10:17:00"),
+                                  model="pysolid")
     np.testing.assert_allclose(ours[0], [e[k], n[k], u[k]], atol=1e-6)
+
+
+@pytest.mark.parametrize("lon, lat, day", [(DELFT_LON, DELFT_LAT, (2007, 2, 21)),
+                                           (14.36, 49.55, (2020, 6, 1)),
+                                           (-70.6, -33.4, (2021, 3, 15))])
+def test_pytmd_agrees_with_pysolid_to_two_millimetres(lon, lat, day):
+    """Two implementations of the IERS 2010 model: pyTMD's (the default, its own
+    ephemerides) against pysolid's day series (its own time stepping), every 10 minutes."""
+    from pysolid.solid import solid_point
+
+    secs, e, n, u = solid_point(lat, lon, *day, 60)
+    every = np.flatnonzero(secs % 600 == 0)
+    start = np.datetime64(f"{day[0]:04d}-{day[1]:02d}-{day[2]:02d}T00:00:00", "ns")
+    ours = solid_earth_tide_series_enu_m(
+        lon, lat, start + secs[every].astype(np.int64) * np.timedelta64(1, "s"))[:, 0]
+    theirs = np.column_stack([e[every], n[every], u[every]])
+    # measured 2026-12-17: 1.4 mm at Delft, 1.8 mm at Santiago
+    assert np.abs(ours - theirs).max() < 2e-3
+    assert np.ptp(theirs[:, 1]) > 0.01  # north really varies: its sign is tested
+
+
+def test_an_unknown_tide_model_is_refused():
+    with pytest.raises(InputError, match="tide model: expected one of pytmd, pysolid"):
+        solid_earth_tide_enu_m(DELFT_LON, DELFT_LAT, "2007-02-21T10:00:00", model="iers")
 
 
 def test_datetime_inputs_agree():

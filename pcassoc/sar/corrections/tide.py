@@ -7,10 +7,14 @@ radar measures the target where it is at the acquisition time, while the ground 
 t_set (docs/method.md §1).  Two steps, two functions:
 
 - :func:`solid_earth_tide_enu_m`: east/north/up displacement of points at one UTC time,
-  from the IERS Conventions model (Dehant's ``dehanttideinel``, in Dennis Milbert's
-  Fortran ``solid.for``: degree 2 and 3 tides, latitude dependence and out-of-phase
-  corrections, frequency-dependent Love numbers), as wrapped by pysolid.  The result is in
-  the conventional tide-free system of ITRF (the permanent tide is included, not removed).
+  from the IERS Conventions (2010) model: degree 2 and 3 tides, latitude dependence and
+  out-of-phase corrections, frequency-dependent Love numbers.  Two implementations
+  (``model``): pyTMD's (``"pytmd"``, the default: MIT, pure Python with its own lunar and
+  solar ephemerides, no model files, vectorised over points and times) and pysolid's
+  (``"pysolid"``: Dehant's ``dehanttideinel`` in Dennis Milbert's Fortran ``solid.for``,
+  what MintPy and the ISCE/OPERA workflows use; GPL-3.0, an optional extra).  They agree
+  to ≤ 2 mm (``tests/sar/test_tide.py``).  The result is in the conventional tide-free
+  system of ITRF (the permanent tide is included, not removed).
 - :func:`tide_radar_shift_m`: that displacement projected on the range and azimuth
   directions of a Jacobian J = ∂(e, n, h)/∂(r, a, c) (:mod:`pcassoc.sar.covariance`).
 
@@ -29,17 +33,19 @@ north at 52° N).  Without a stack, :func:`same_pass_epochs` gives the acquisiti
 synthetic one: the epoch's UTC time of day every 5 days over a year centred on it
 (73 epochs; 0.1 mm from daily sampling, within 3 mm of the 44-epoch stack mean there).
 
-Why pysolid and not pyTMD: pysolid is small, its core is the compiled IERS routine
-itself, and it is what MintPy and the ISCE/OPERA workflows use for InSAR tide
-corrections, so results compare with theirs.  pyTMD is built for ocean tides and loading
-(model files, many dependencies); the solid-earth tide needs none of that.  pysolid's
-licence is GPL-3.0-or-later (package metadata), unlike pcassoc's MIT: it is imported only
-when a tide is computed, so the rest of pcassoc works without it.
+Why pyTMD by default: its solid-earth tide (``pyTMD.compute.SET_displacements`` with
+``method="ephemerides"``) needs no tide-model files, only its built-in ephemerides, and it
+is MIT like pcassoc.  Its north component is positive towards the colatitude (south), so
+it is negated here.  pysolid's licence is GPL-3.0-or-later (package metadata): it is
+imported only when asked for (``model="pysolid"``, ``pip install pcassoc[tide]``).
 
-Cost: the point route makes one Fortran call per point (≈ 5 µs in the model, ≈ 13 µs
-with the Python loop around it: ≈ 13 ms per 1 000 points, 0.13 s per 10 000).  For more
-than :data:`GRID_ROUTE_MIN_POINTS` points the tide is evaluated once on a regular lat/lon
-grid around them (0.1° by default; the whole Netherlands is ≈ 1 200 nodes, ≈ 6 ms) and
+Cost: a pyTMD call costs ≈ 0.3 s whatever its size (xarray set-up), then ≈ 15 µs a
+point; pysolid's point route makes one Fortran call per point (≈ 13 µs with the Python
+loop).  So pyTMD always takes the grid route below, evaluates every epoch asked for at
+once, and keeps each epoch's grid field (the last 4096): a stack's mean tide is computed
+in one call, and each product's own epoch is then at hand.  pysolid takes the grid route
+for more than :data:`GRID_ROUTE_MIN_POINTS` points.  On that route the tide is evaluated
+on a regular lat/lon grid around the points (0.1° by default; the whole Netherlands is ≈ 1 200 nodes, ≈ 6 ms) and
 interpolated bilinearly: the tide varies over thousands of kilometres (degree 2 and 3
 harmonics), so the interpolation error at 0.1° is below a micrometre (measured: 0.1 µm
 over the Netherlands; 40 µm for points spread over the globe, where the grid is
@@ -58,15 +64,21 @@ import numpy as np
 from ...errors import InputError, MissingDependencyError
 
 __all__ = [
+    "DEFAULT_TIDE_MODEL",
     "GRID_ROUTE_MIN_POINTS",
+    "TIDE_MODELS",
     "mean_solid_earth_tide_enu_m",
     "same_pass_epochs",
     "solid_earth_tide_enu_m",
+    "solid_earth_tide_series_enu_m",
     "tide_radar_shift_m",
 ]
 
 logger = logging.getLogger(__name__)
 
+#: The two implementations of the IERS model (module doc), and the one used by default.
+TIDE_MODELS = ("pytmd", "pysolid")
+DEFAULT_TIDE_MODEL = "pytmd"
 #: Above this many points, ``method="auto"`` evaluates on a grid and interpolates.
 GRID_ROUTE_MIN_POINTS = 100
 #: Default grid spacing of the grid route, degrees.
@@ -85,7 +97,8 @@ SAME_PASS_STEP_DAYS = 5
 
 def solid_earth_tide_enu_m(lon_deg: np.ndarray, lat_deg: np.ndarray, epoch: object, *,
                            method: str = "auto",
-                           grid_step_deg: float = DEFAULT_GRID_STEP_DEG) -> np.ndarray:
+                           grid_step_deg: float = DEFAULT_GRID_STEP_DEG,
+                           model: str = DEFAULT_TIDE_MODEL) -> np.ndarray:
     """Solid-earth tide displacement (east, north, up; m) of points at one UTC time.
 
     Parameters
@@ -94,7 +107,7 @@ def solid_earth_tide_enu_m(lon_deg: np.ndarray, lat_deg: np.ndarray, epoch: obje
         Geodetic longitude and latitude, degrees; shape (N,) or scalars (broadcast).
     epoch : datetime64, datetime.datetime or ISO string
         The acquisition time, UTC (an aware ``datetime`` is converted to UTC).  It is
-        rounded to the second, as the model takes whole seconds (≤ 0.03 mm error).
+        rounded to the second, as pysolid takes whole seconds (≤ 0.03 mm error).
     method : {"auto", "points", "grid"}
         ``"points"``: one model evaluation per point.  ``"grid"``: evaluate on a regular
         grid of ``grid_step_deg`` around the points and interpolate bilinearly.
@@ -102,6 +115,8 @@ def solid_earth_tide_enu_m(lon_deg: np.ndarray, lat_deg: np.ndarray, epoch: obje
     grid_step_deg : float
         Grid spacing of the grid route, degrees (coarsened automatically when the points
         span so much that the grid would exceed 250 000 nodes).
+    model : {"pytmd", "pysolid"}
+        The implementation (module doc).
 
     Returns
     -------
@@ -111,8 +126,8 @@ def solid_earth_tide_enu_m(lon_deg: np.ndarray, lat_deg: np.ndarray, epoch: obje
     Raises
     ------
     InputError
-        Latitudes outside [−90, 90], non-finite coordinates, an unknown method, or an
-        epoch outside 1901–2099.
+        Latitudes outside [−90, 90], non-finite coordinates, an unknown method or model,
+        or an epoch outside 1901–2099.
 
     Examples
     --------
@@ -122,6 +137,27 @@ def solid_earth_tide_enu_m(lon_deg: np.ndarray, lat_deg: np.ndarray, epoch: obje
     >>> bool(np.abs(d[0, 2]) < 0.4 and np.abs(d[0, :2]).max() < 0.15)
     True
     """
+    return _tides(lon_deg, lat_deg, [epoch], method, grid_step_deg, model)[0]
+
+
+def solid_earth_tide_series_enu_m(lon_deg: np.ndarray, lat_deg: np.ndarray, epochs: object,
+                                  *, method: str = "auto", model: str = DEFAULT_TIDE_MODEL
+                                  ) -> np.ndarray:
+    """(E, N, 3) :func:`solid_earth_tide_enu_m` of the points at each of ``epochs`` (a
+    sequence of UTC times), in one evaluation (pyTMD: one call for all).
+
+    >>> t = np.datetime64("2007-02-21T10:00:00") + np.arange(3) * np.timedelta64(1, "h")
+    >>> solid_earth_tide_series_enu_m([4.36, 5.0], [52.01, 52.5], t).shape
+    (3, 2, 3)
+    """
+    times = list(np.atleast_1d(np.asarray(epochs)))
+    return _tides(lon_deg, lat_deg, times, method, DEFAULT_GRID_STEP_DEG, model)
+
+
+def _tides(lon_deg, lat_deg, epochs: list, method: str, grid_step_deg: float,
+           model: str) -> np.ndarray:
+    """(E, N, 3) the tide of the points at each of ``epochs`` (checks as documented in
+    :func:`solid_earth_tide_enu_m`)."""
     lon, lat = np.broadcast_arrays(np.atleast_1d(np.asarray(lon_deg, dtype=np.float64)),
                                    np.atleast_1d(np.asarray(lat_deg, dtype=np.float64)))
     lon, lat = lon.ravel(), lat.ravel()
@@ -132,20 +168,61 @@ def solid_earth_tide_enu_m(lon_deg: np.ndarray, lat_deg: np.ndarray, epoch: obje
                          f"{np.abs(lat).max():.6g}")
     if method not in ("auto", "points", "grid"):
         raise InputError(f"method: expected 'auto', 'points' or 'grid', got {method!r}")
+    if model not in TIDE_MODELS:
+        raise InputError(f"tide model: expected one of {', '.join(TIDE_MODELS)}, got {model!r}")
     if not grid_step_deg > 0.0:
         raise InputError(f"grid_step_deg: expected a positive step, got {grid_step_deg!r}")
-    civil = _civil_time(epoch)
+    civil = [_civil_time(epoch) for epoch in epochs]
     lon = (lon + 180.0) % 360.0 - 180.0
     if lon.size == 0:
-        return np.zeros((0, 3))
+        return np.zeros((len(epochs), 0, 3))
+    evaluate = _pytmd_points if model == "pytmd" else _pysolid_points
+    # pyTMD always on the grid (within a micrometre): a call costs ≈ 0.3 s whatever its
+    # size, and a grid's fields can be kept and shared by the epochs of a stack
+    if method == "grid" or (method == "auto" and (model == "pytmd"
+                                                  or lon.size > GRID_ROUTE_MIN_POINTS)):
+        return _tide_on_grid(evaluate, civil, lon, lat, grid_step_deg,
+                             cache=model == "pytmd")
+    return evaluate(civil, lon, lat)
+
+
+def _pysolid_points(civil: list, lon: np.ndarray, lat: np.ndarray) -> np.ndarray:
+    """(E, N, 3) pysolid's tide at each point and civil time, one call each."""
     solid_grid = _solid_grid()
-    if method == "grid" or (method == "auto" and lon.size > GRID_ROUTE_MIN_POINTS):
-        return _tide_on_grid(solid_grid, civil, lon, lat, grid_step_deg)
-    out = np.empty((lon.size, 3))
-    for i, (lo, la) in enumerate(zip(lon, lat, strict=True)):
-        e, n, u = solid_grid(*civil, la, 1.0, 1, lo, 1.0, 1)
-        out[i] = e[0, 0], n[0, 0], u[0, 0]
+    out = np.empty((len(civil), lon.size, 3))
+    for k, time in enumerate(civil):
+        for i, (lo, la) in enumerate(zip(lon, lat, strict=True)):
+            e, n, u = solid_grid(*time, la, 1.0, 1, lo, 1.0, 1)
+            out[k, i] = e[0, 0], n[0, 0], u[0, 0]
     return out
+
+
+def _pytmd_points(civil: list, lon: np.ndarray, lat: np.ndarray) -> np.ndarray:
+    """(E, N, 3) pyTMD's tide at each point and civil time, in one call."""
+    return _pytmd_call(civil, lon, lat)
+
+
+#: pyTMD grid fields kept by :func:`_grid_fields`: (civil time, grid) → (n_lat, n_lon, 3).
+_CACHED_FIELDS = 4096
+_FIELD_CACHE: dict = {}
+
+
+def _pytmd_call(civil: list, lon: np.ndarray, lat: np.ndarray) -> np.ndarray:
+    """(E, N, 3) pyTMD's tide at each point and civil time, in one call."""
+    try:
+        from pyTMD.compute import SET_displacements
+    except ImportError as error:  # a core dependency: a broken installation
+        raise MissingDependencyError(f"the solid-earth tide needs pyTMD ({error})") from None
+    times = np.array([np.datetime64(_dt.datetime(*c), "ns") for c in civil])
+    n = lon.size
+    tide = SET_displacements(np.tile(lon, len(civil)), np.tile(lat, len(civil)),
+                             np.repeat(times, n), method="ephemerides", crs=4326,
+                             type="trajectory", standard="datetime", tide_system="tide_free",
+                             variable=["N", "E", "R"])
+    # pyTMD's N points to the colatitude (south): north is its negative
+    enu = np.stack([np.asarray(tide["E"]).ravel(), -np.asarray(tide["N"]).ravel(),
+                    np.asarray(tide["R"]).ravel()], axis=-1)
+    return enu.reshape(len(civil), n, 3)
 
 
 def tide_radar_shift_m(displacement_enu: np.ndarray, jacobian: np.ndarray) -> np.ndarray:
@@ -199,7 +276,8 @@ def tide_radar_shift_m(displacement_enu: np.ndarray, jacobian: np.ndarray) -> np
 
 
 def mean_solid_earth_tide_enu_m(lon_deg: np.ndarray, lat_deg: np.ndarray,
-                                epochs: object, *, method: str = "auto") -> np.ndarray:
+                                epochs: object, *, method: str = "auto",
+                                model: str = DEFAULT_TIDE_MODEL) -> np.ndarray:
     """Mean solid-earth tide displacement (east, north, up; m) of points over epochs.
 
     The part of the tide that is constant over a stack: for ASAR products in "deviation"
@@ -212,6 +290,8 @@ def mean_solid_earth_tide_enu_m(lon_deg: np.ndarray, lat_deg: np.ndarray,
     epochs : sequence of datetime64 (or anything :func:`solid_earth_tide_enu_m` takes)
         The acquisition times, UTC; at least one.
     method : {"auto", "points", "grid"}
+        As in :func:`solid_earth_tide_enu_m`.
+    model : {"pytmd", "pysolid"}
         As in :func:`solid_earth_tide_enu_m`.
 
     Returns
@@ -234,10 +314,7 @@ def mean_solid_earth_tide_enu_m(lon_deg: np.ndarray, lat_deg: np.ndarray,
     times = list(np.atleast_1d(np.asarray(epochs)))
     if not times:
         raise InputError("epochs: the mean tide needs at least one acquisition time")
-    total = solid_earth_tide_enu_m(lon_deg, lat_deg, times[0], method=method)
-    for epoch in times[1:]:
-        total = total + solid_earth_tide_enu_m(lon_deg, lat_deg, epoch, method=method)
-    return total / len(times)
+    return _tides(lon_deg, lat_deg, times, method, DEFAULT_GRID_STEP_DEG, model).mean(axis=0)
 
 
 def same_pass_epochs(epoch: object, span_days: int = SAME_PASS_SPAN_DAYS,
@@ -272,8 +349,9 @@ def _solid_grid() -> Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]]:
         from pysolid.solid import solid_grid
     except ImportError as error:
         raise MissingDependencyError(
-            "the solid-earth tide needs pysolid (GPL-3.0-or-later) with its compiled "
-            f"solid.for: install it with `pip install pcassoc[tide]`, or pass --no-tide ({error})"
+            "the solid-earth tide model pysolid (GPL-3.0-or-later) is not installed: "
+            "install it with `pip install pcassoc[tide]`, or use the default model "
+            f"(--tide-model pytmd) ({error})"
         ) from None
     return solid_grid
 
@@ -304,10 +382,12 @@ def _civil_time(epoch: object) -> tuple[int, int, int, int, int, int]:
     return civil.year, civil.month, civil.day, civil.hour, civil.minute, civil.second
 
 
-def _tide_on_grid(solid_grid: Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]],
-                  civil: tuple[int, ...], lon: np.ndarray, lat: np.ndarray,
-                  step_deg: float) -> np.ndarray:
-    """Evaluate the tide on a lat/lon grid around the points and interpolate bilinearly."""
+def _tide_on_grid(evaluate: Callable[..., np.ndarray], civil: list, lon: np.ndarray,
+                  lat: np.ndarray, step_deg: float, cache: bool = False) -> np.ndarray:
+    """(E, N, 3): the tide evaluated (``evaluate(civil, lon, lat)``) on a lat/lon grid
+    around the points, at every civil time, and interpolated bilinearly; with ``cache``
+    the grid's field at each civil time is kept (the last :data:`_CACHED_FIELDS`), and
+    those not kept are evaluated together."""
     lat_lo, lat_hi = float(lat.min()), float(lat.max())
     lon_lo, lon_hi = float(lon.min()), float(lon.max())
     step = float(step_deg)
@@ -324,11 +404,25 @@ def _tide_on_grid(solid_grid: Callable[..., tuple[np.ndarray, np.ndarray, np.nda
         logger.info("solid-earth tide grid coarsened to %.3g° for a %dx%d grid",
                     step, n_lat, n_lon)
     # a node a step past the pole (points at ±90°) is evaluated but gets zero weight below
-    east, north, up = solid_grid(*civil, lat0, step, n_lat, lon0, step, n_lon)
-    fields = np.stack([east, north, up], axis=-1)  # (n_lat, n_lon, 3)
+    node_lat, node_lon = np.meshgrid(lat0 + step * np.arange(n_lat),
+                                     lon0 + step * np.arange(n_lon), indexing="ij")
+    node_lon = (node_lon + 180.0) % 360.0 - 180.0
+    nodes = (node_lon.ravel(), np.minimum(node_lat.ravel(), 90.0))
+    if not cache:
+        fields = evaluate(civil, *nodes).reshape(len(civil), n_lat, n_lon, 3)
+    else:
+        grid = (lat0, lon0, n_lat, n_lon, step)
+        missing = list(dict.fromkeys(c for c in civil if (c, grid) not in _FIELD_CACHE))
+        if missing:
+            for c, field in zip(missing, evaluate(missing, *nodes).reshape(
+                    len(missing), n_lat, n_lon, 3)):
+                if len(_FIELD_CACHE) >= _CACHED_FIELDS:
+                    _FIELD_CACHE.pop(next(iter(_FIELD_CACHE)))
+                _FIELD_CACHE[(c, grid)] = field
+        fields = np.stack([_FIELD_CACHE[(c, grid)] for c in civil])
     fi = np.clip((lat - lat0) / step, 0.0, n_lat - 1 - 1e-12)
     fj = np.clip((lon - lon0) / step, 0.0, n_lon - 1 - 1e-12)
     i, j = np.floor(fi).astype(np.intp), np.floor(fj).astype(np.intp)
     wi, wj = (fi - i)[:, None], (fj - j)[:, None]
-    return ((1 - wi) * (1 - wj) * fields[i, j] + (1 - wi) * wj * fields[i, j + 1]
-            + wi * (1 - wj) * fields[i + 1, j] + wi * wj * fields[i + 1, j + 1])
+    return ((1 - wi) * (1 - wj) * fields[:, i, j] + (1 - wi) * wj * fields[:, i, j + 1]
+            + wi * (1 - wj) * fields[:, i + 1, j] + wi * wj * fields[:, i + 1, j + 1])
