@@ -28,7 +28,9 @@ def write_scatterers_csv(result, path: str | os.PathLike[str]) -> Path:
     Columns: :data:`SCATTERER_COLUMNS`, then :data:`GEOMETRY_COLUMNS` (left out when the
     result carries no geometry), then the radar columns (input line/pixel, corrected
     azimuth time and slant range, the range/azimuth shift of each applied correction in
-    metres) and any extra input columns, carried along.
+    metres) and any extra input columns, carried along; last, when the chain could not
+    apply a correction the sensor needs, ``skipped_corrections`` (``name: reason``, the
+    same on every row: the file says it, not only the log).
     """
     geometry = result.incidence_deg is not None
     shifts = [(f"range_{k}_m", v) for k, v in result.range_shift_m.items()] + [
@@ -36,6 +38,8 @@ def write_scatterers_csv(result, path: str | os.PathLike[str]) -> Path:
     header = list(SCATTERER_COLUMNS) + (list(GEOMETRY_COLUMNS) if geometry else [])
     header += ["line", "pixel", "azimuth_time", "slant_range_m"]
     header += [name for name, _ in shifts] + list(result.extra)
+    skipped = "; ".join(f"{k}: {v}" for k, v in result.skipped.items())
+    header += ["skipped_corrections"] if skipped else []
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(header)
@@ -49,6 +53,7 @@ def write_scatterers_csv(result, path: str | os.PathLike[str]) -> Path:
                 f"{result.slant_range_m[i]:.4f}"]
         row += [f"{values[i]:.4f}" for _, values in shifts]
         row += [result.extra[name][i] for name in result.extra]
+        row += [skipped] if skipped else []
         writer.writerow(row)
     path = Path(path)
     atomic_write_text(path, buffer.getvalue())

@@ -35,7 +35,7 @@ residual without it is the full-chain residual plus the shift.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -72,6 +72,8 @@ class CalibrationResult:
 
     ``table`` columns: ``epoch`` (datetime64), ``cr_id``, ``azimuth_difference_m``
     (a_T − a_E), ``range_difference_m`` (r_T − r_E), one row per measured peak.
+    ``skipped``: correction → (epochs it could not be applied to, of how many, reason),
+    for corrections the sensor needs that some products did not allow.
     """
 
     azimuth_offset_m: float
@@ -79,12 +81,16 @@ class CalibrationResult:
     range_offset_m: float
     range_sigma_m: float
     table: dict
+    skipped: dict = field(default_factory=dict)
 
     def summary(self) -> str:
         n = len(self.table["cr_id"])
-        return (f"a_cal = {self.azimuth_offset_m:.3f} m (sigma {self.azimuth_sigma_m:.3f} m), "
+        text = (f"a_cal = {self.azimuth_offset_m:.3f} m (sigma {self.azimuth_sigma_m:.3f} m), "
                 f"r_cal = {self.range_offset_m:.3f} m (sigma {self.range_sigma_m:.3f} m) "
                 f"from {n} corner-reflector peaks")
+        for name, (count, total, reason) in self.skipped.items():
+            text += f"; NOT APPLIED: {name} on {count} of {total} epochs ({reason})"
+        return text
 
 
 @dataclass(frozen=True)
@@ -265,8 +271,12 @@ def estimate_calibration(
     corrections = _stack_corrections(corrections, products)
     rows: dict[str, list] = {"epoch": [], "cr_id": [], "azimuth_difference_m": [],
                              "range_difference_m": []}
+    skipped: dict[str, tuple[int, int, str]] = {}
     for group in groups:
-        da, dr, _ = _differences(group, corrections, frame)
+        da, dr, measured = _differences(group, corrections, frame)
+        for name, reason in measured.skipped.items():
+            count = skipped.get(name, (0, 0, reason))[0]
+            skipped[name] = (count + 1, len(groups), reason)
         rows["epoch"] += [group.product.first_line_time] * len(group.ids)
         rows["cr_id"] += group.ids
         rows["azimuth_difference_m"] += list(da)
@@ -274,7 +284,7 @@ def estimate_calibration(
     table = {k: np.array(v) for k, v in rows.items()}
     da, dr = table["azimuth_difference_m"], table["range_difference_m"]
     return CalibrationResult(float(da.mean()), float(da.std(ddof=1)), float(dr.mean()),
-                             float(dr.std(ddof=1)), table)
+                             float(dr.std(ddof=1)), table, skipped)
 
 
 def correction_epoch_table(

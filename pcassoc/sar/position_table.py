@@ -11,7 +11,7 @@ association step can rebuild the line of sight.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pyproj
@@ -52,6 +52,8 @@ class PositionedScatterers:
         How far each applied correction moved each scatterer, metres.
     extra : dict of str to (N,) str
         Input columns carried along.
+    skipped : dict of str to str
+        Corrections the sensor needs that the product did not allow, with the reason.
     incidence_deg : (N,) float64 or None
         Incidence at the target (ellipsoid normal to the direction to the sensor), degrees.
     heading_deg : (N,) float64 or None
@@ -79,6 +81,7 @@ class PositionedScatterers:
     incidence_deg: np.ndarray | None = None
     heading_deg: np.ndarray | None = None
     look_side: str | None = None
+    skipped: dict = field(default_factory=dict)
 
 
 def position_scatterers(
@@ -141,4 +144,5 @@ def position_scatterers(
         azimuth_time=product.orbit.datetimes(positions.azimuth_time_s),
         slant_range_m=positions.slant_range_m, range_shift_m=positions.range_shift_m,
         azimuth_shift_m=positions.azimuth_shift_m, extra=scatterers.extra,
+        skipped=positions.skipped,
     )

@@ -40,6 +40,8 @@ Sign conventions of the bistatic and LO-drift terms, with their sources:
 
 from __future__ import annotations
 
+import logging
+
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -56,6 +58,7 @@ from .corrections import (
     mean_solid_earth_tide_enu_m,
     s1_bistatic_azimuth_shift_s,
     s1_bistatic_parameters,
+    s1_bistatic_unavailable,
     same_pass_epochs,
     solid_earth_tide_enu_m,
     tide_radar_shift_m,
@@ -67,6 +70,8 @@ from .cross_range_geocoding import geocode_with_cross_range
 from .geocoding import rdr2geo
 from .product import SarProduct
 from .sensors import SensorProfile, sensor_profile
+
+log = logging.getLogger(__name__)
 
 __all__ = ["Corrections", "Positions", "ground_speed_m_s", "radar_to_ecef"]
 
@@ -174,6 +179,9 @@ class Positions:
         Corrected one-way slant ranges, metres.
     range_shift_m, azimuth_shift_m : dict of str to (N,) float64
         How far each applied correction moved each scatterer, metres.
+    skipped : dict of str to str
+        Corrections switched on that the sensor needs but the product does not allow,
+        with the reason (each also logged as a warning).
     """
 
     xyz_ecef: np.ndarray
@@ -181,6 +189,12 @@ class Positions:
     slant_range_m: np.ndarray
     range_shift_m: dict = field(default_factory=dict)
     azimuth_shift_m: dict = field(default_factory=dict)
+    skipped: dict = field(default_factory=dict)
+
+
+def _warn_skipped(source: str, correction: str, reason: str) -> None:
+    """Log a warning that a correction the sensor needs was not applied to a product."""
+    log.warning("%s: the %s correction is not applied: %s", source, correction, reason)
 
 
 def ground_speed_m_s(product: SarProduct, t: np.ndarray, xyz: np.ndarray) -> np.ndarray:
@@ -241,6 +255,7 @@ def radar_to_ecef(
     epoch = product.first_line_time
     t0 = float(orbit.seconds(epoch))
     range_shift: dict[str, np.ndarray] = {}
+    skipped: dict[str, str] = {}
     azimuth_shift: dict[str, np.ndarray] = {}
 
     r = product.pixel_to_range(pixel)
@@ -256,10 +271,13 @@ def radar_to_ecef(
         azimuth_shift["bistatic"] = -shift_s  # s, converted to metres below
     elif profile.bistatic_mid_swath and corrections.bistatic:
         parameters = s1_bistatic_parameters(product.metadata, product.source)
-        if parameters is not None:  # else no correction (logged at debug level)
+        if parameters is not None:
             shift_s = s1_bistatic_azimuth_shift_s(2.0 * r / SPEED_OF_LIGHT_M_S, *parameters)
             t = t + shift_s
             azimuth_shift["bistatic"] = shift_s  # s, converted to metres below
+        else:  # metres of azimuth bias: never silent
+            skipped["bistatic"] = s1_bistatic_unavailable(product.metadata)
+            _warn_skipped(product.source, "bistatic", skipped["bistatic"])
     # a first position for the angles the remaining corrections depend on
     xyz = geocode_with_cross_range(orbit, t, r, cross_range_m, reference_height_m,
                                    product.look_side)
@@ -306,4 +324,4 @@ def radar_to_ecef(
         t = t + profile.azimuth_calibration_m / ground_speed
     xyz = geocode_with_cross_range(orbit, t, r, cross_range_m, reference_height_m,
                                    product.look_side)
-    return Positions(xyz, t, r, range_shift, azimuth_shift)
+    return Positions(xyz, t, r, range_shift, azimuth_shift, skipped)

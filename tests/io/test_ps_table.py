@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 
 import numpy as np
 import pyarrow as pa
@@ -266,6 +267,18 @@ def test_position_output_reads_back(tmp_path):
     assert ps.extra["scr_db"].tolist() == ["13", "15", "17", "19"]
     assert ps.extra["azimuth_time"][0].startswith("2007-02-21T21:34:56.123456")
     assert ps.look is None
+
+
+def test_a_skipped_correction_is_written_on_every_row(tmp_path):
+    positioned = dataclasses.replace(_positioned(3, np.random.default_rng(5)), skipped={
+        "bistatic": "rank, pri not in the product metadata"})
+    path = write_scatterers_csv(positioned, tmp_path / "scatterers.csv")
+    ps = read_ps_table(path, crs="EPSG:7415", target_crs="EPSG:7415")
+    assert ps.extra["skipped_corrections"].tolist() == [
+        "bistatic: rank, pri not in the product metadata"] * 3
+    # nothing skipped: no such column
+    plain = write_scatterers_csv(_positioned(3, np.random.default_rng(5)), tmp_path / "p.csv")
+    assert "skipped_corrections" not in plain.read_text().splitlines()[0]
 
 
 def test_position_output_with_geometry_gives_the_line_of_sight(tmp_path):

@@ -366,3 +366,17 @@ def test_deviation_mode_shifts_in_the_table(asar_delft):
     years = np.array([epoch_year(p.first_line_time) for p in products])
     slope = np.polyfit(years, np.hypot(plate["azimuth_shift_m"], plate["range_shift_m"]), 1)[0]
     assert 0.015 < slope < 0.03
+
+
+def test_a_correction_the_products_do_not_allow_is_said_in_the_summary(planted_stack):
+    """Sentinel-1 products without the bistatic keys (rank, PRI, mid-swath time): the term
+    is not applied, and the calibration says on how many epochs and why."""
+    import dataclasses
+
+    products, reflectors = planted_stack
+    s1 = [dataclasses.replace(p, sensor="SENTINEL-1A", metadata={}) for p in products[:3]]
+    peaks = [(k, cr, 1000.0 + k, 2000.0 + 3 * k) for k in range(3) for cr in reflectors]
+    result = estimate_calibration(s1, reflectors, peaks, Corrections(tide_model="pysolid"))
+    count, total, reason = result.skipped["bistatic"]
+    assert (count, total) == (3, 3) and "bistaticDelayCorrectionApplied" in reason
+    assert "NOT APPLIED: bistatic on 3 of 3 epochs" in result.summary()

@@ -16,6 +16,7 @@ from pcassoc.sar.corrections import (
     lo_drift_scale,
     s1_bistatic_azimuth_shift_s,
     s1_bistatic_parameters,
+    s1_bistatic_unavailable,
     saastamoinen_zenith_delay_m,
     standard_atmosphere,
     tropospheric_slant_delay_m,
@@ -95,19 +96,21 @@ def test_s1_bistatic_shift_bad_inputs(args, message):
         s1_bistatic_azimuth_shift_s(*args)
 
 
-def test_s1_bistatic_parameters_only_when_the_annotation_allows(caplog):
+def test_s1_bistatic_parameters_only_when_the_annotation_allows():
     full = {"bistaticDelayCorrectionApplied": True, "rank": 9, "pri": 5.8e-4,
             "mid_swath_range_time_s": 5.84e-3}
     assert s1_bistatic_parameters(full) == (5.84e-3, 9, 5.8e-4)
-    with caplog.at_level(logging.DEBUG, logger="pcassoc.sar.corrections.timing"):
-        assert s1_bistatic_parameters({**full, "bistaticDelayCorrectionApplied": False},
-                                      "p.xml") is None
-        without = {k: v for k, v in full.items() if k != "mid_swath_range_time_s"}
-        assert s1_bistatic_parameters(without, "q.xml") is None
-        assert s1_bistatic_parameters({}, "r.xml") is None
-    assert "p.xml" in caplog.text and "bistaticDelayCorrectionApplied=False" in caplog.text
-    assert "q.xml: no Sentinel-1 bistatic correction: mid_swath_range_time_s" in caplog.text
-    assert all(record.levelno == logging.DEBUG for record in caplog.records)
+    assert s1_bistatic_unavailable(full) is None
+    off = {**full, "bistaticDelayCorrectionApplied": False}
+    assert s1_bistatic_parameters(off, "p.xml") is None
+    assert "bistaticDelayCorrectionApplied=False" in s1_bistatic_unavailable(off)
+    without = {k: v for k, v in full.items() if k != "mid_swath_range_time_s"}
+    assert s1_bistatic_parameters(without, "q.xml") is None
+    assert s1_bistatic_unavailable(without) == ("mid_swath_range_time_s not in the product "
+                                                "metadata")
+    assert s1_bistatic_parameters({}, "r.xml") is None
+    # (the positioning chain warns and records what it could not apply:
+    # tests/sar/test_positioning.py)
 
 
 def test_lo_drift_polynomial_and_its_effect_on_range():

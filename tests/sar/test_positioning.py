@@ -359,11 +359,15 @@ def test_s1_bistatic_moves_targets_along_track_by_the_predicted_amount(caplog):
     _, velocity = product.orbit.interpolate(base.azimuth_time_s)
     along = np.sum(step * velocity, axis=1) / (distance * np.linalg.norm(velocity, axis=1))
     assert np.all(along > 0.97)
-    # the annotation read alone (no IW2 beside it): no correction, said at debug level
-    with caplog.at_level(logging.DEBUG, logger="pcassoc.sar.corrections.timing"):
+    # the annotation read alone (no IW2 beside it): no correction, and it says so, as a
+    # warning and in the result
+    with caplog.at_level(logging.WARNING, logger="pcassoc.sar.positioning"):
         plain = radar_to_ecef(alone, line, pixel, zeros, 0.0, only)
     assert "bistatic" not in plain.azimuth_shift_m
     np.testing.assert_allclose(plain.xyz_ecef, base.xyz_ecef, atol=1e-6)
-    assert "mid_swath_range_time_s not in the product metadata" in caplog.text
+    assert plain.skipped == {"bistatic": "mid_swath_range_time_s not in the product metadata"}
+    assert "the bistatic correction is not applied: mid_swath_range_time_s" in caplog.text
+    assert any(r.levelno == logging.WARNING for r in caplog.records)
+    assert moved.skipped == {}
     # and the switch turns it off
     assert "bistatic" not in radar_to_ecef(product, line, pixel, zeros, 0.0, NONE).azimuth_shift_m

@@ -83,3 +83,40 @@ def test_good_description_reads(tmp_path):
     product = open_product(path)
     assert product.sensor == "GENERIC" and product.look_side == "right"
     assert len(product.orbit.time_s) == 2
+
+
+@pytest.mark.shared_data
+def test_sentinel1_as_toml_carries_the_bistatic_keys(tmp_path):
+    """A Sentinel-1 product written as TOML with its four bistatic keys positions like the
+    annotation; without them the term is not applied, and the result says so."""
+    import dataclasses
+
+    from pcassoc.sar.positioning import Corrections, radar_to_ecef
+    from pcassoc.sar.products import read_sentinel1
+
+    alone = read_sentinel1(shared_file(
+        "sar/s1_sarsen/s1a-iw1-slc-vv-20220104t170558-20220104t170623-041314-04e951-004.xml"))
+    tau_mid = alone.near_range_time_s + 0.5 * alone.n_pixels / alone.range_sampling_rate_hz
+    product = dataclasses.replace(
+        alone, metadata={**alone.metadata, "mid_swath_range_time_s": tau_mid})
+    text = _as_toml(product) + "".join([
+        "bistatic_delay_applied = true\n", f"rank = {product.metadata['rank']}\n",
+        f"pri_s = {product.metadata['pri']!r}\n", f"mid_swath_range_time_s = {tau_mid!r}\n"])
+    # the TOML keys go before the first [[state_vectors]] table
+    head, vectors = text.split("[[state_vectors]]", 1)
+    keys = text[text.index("bistatic_delay_applied"):]
+    path = tmp_path / "s1.toml"
+    path.write_text(head + keys + "[[state_vectors]]" + vectors.replace(keys, ""))
+    toml = open_product(path)
+    only = Corrections(lo_drift=False, troposphere=False, ionosphere=False,
+                       solid_earth_tide=False, calibration=False)
+    line, pixel = np.array([700.0, 700.0]), np.array([100.0, 20000.0])
+    ours = radar_to_ecef(toml, line, pixel, np.zeros(2), 0.0, only)
+    theirs = radar_to_ecef(product, line, pixel, np.zeros(2), 0.0, only)
+    assert ours.skipped == {} and "bistatic" in ours.azimuth_shift_m
+    np.testing.assert_allclose(ours.azimuth_shift_m["bistatic"],
+                               theirs.azimuth_shift_m["bistatic"], rtol=1e-9)
+    np.testing.assert_allclose(ours.xyz_ecef, theirs.xyz_ecef, atol=1e-3)
+    path.write_text(_as_toml(product))  # without the keys
+    bare = radar_to_ecef(open_product(path), line, pixel, np.zeros(2), 0.0, only)
+    assert set(bare.skipped) == {"bistatic"} and "bistatic" not in bare.azimuth_shift_m

@@ -19,6 +19,7 @@ from .timing import (
     lo_drift_scale,
     s1_bistatic_azimuth_shift_s,
     s1_bistatic_parameters,
+    s1_bistatic_unavailable,
 )
 
 __all__ = [
@@ -30,6 +31,7 @@ __all__ = [
     "mean_solid_earth_tide_enu_m",
     "s1_bistatic_azimuth_shift_s",
     "s1_bistatic_parameters",
+    "s1_bistatic_unavailable",
     "saastamoinen_zenith_delay_m",
     "same_pass_epochs",
     "solid_earth_tide_enu_m",

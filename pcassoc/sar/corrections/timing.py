@@ -241,15 +241,33 @@ def s1_bistatic_azimuth_shift_s(
     return 0.5 * tau + 0.5 * float(mid_swath_range_time_s) - int(rank) * float(pri_s)
 
 
+def s1_bistatic_unavailable(metadata: Mapping) -> str | None:
+    """Why the Sentinel-1 bistatic azimuth term cannot be applied to a product (its
+    metadata, as :func:`pcassoc.sar.products.read_sentinel1` or a TOML description fills
+    it), or None when it can.
+
+    It needs the annotation to say the IPF applied its bulk bistatic correction
+    (``bistaticDelayCorrectionApplied``), and the mid-swath range time
+    (``mid_swath_range_time_s``), ``rank`` and ``pri``.
+
+    >>> s1_bistatic_unavailable({"bistaticDelayCorrectionApplied": True, "rank": 9})
+    'mid_swath_range_time_s, pri not in the product metadata'
+    """
+    applied = metadata.get("bistaticDelayCorrectionApplied")
+    if applied is not True:
+        return ("the product does not say the IPF applied its bulk bistatic correction "
+                f"(bistaticDelayCorrectionApplied={applied!r})")
+    missing = [key for key in ("mid_swath_range_time_s", "rank", "pri") if key not in metadata]
+    if missing:
+        return f"{', '.join(missing)} not in the product metadata"
+    return None
+
+
 def s1_bistatic_parameters(metadata: Mapping, source: str = "product"
                            ) -> tuple[float, int, float] | None:
     """(τ_mid s, rank, PRI s) for :func:`s1_bistatic_azimuth_shift_s` from a product's
-    metadata (as :func:`pcassoc.sar.products.read_sentinel1` fills it), or None.
-
-    None, with a debug-level log message naming ``source`` and what is missing, when the
-    annotation does not say the IPF applied its bulk bistatic correction
-    (``bistaticDelayCorrectionApplied``) or lacks the mid-swath range time
-    (``mid_swath_range_time_s``), ``rank`` or ``pri``: the model then does not apply.
+    metadata, or None when :func:`s1_bistatic_unavailable` gives a reason (``source``
+    names the product in messages of callers).
 
     Examples
     --------
@@ -259,17 +277,7 @@ def s1_bistatic_parameters(metadata: Mapping, source: str = "product"
     >>> s1_bistatic_parameters({"rank": 9}) is None
     True
     """
-    applied = metadata.get("bistaticDelayCorrectionApplied")
-    if applied is not True:
-        log.debug("%s: no Sentinel-1 bistatic correction: the annotation does not say the IPF "
-                  "applied its bulk bistatic correction (bistaticDelayCorrectionApplied=%r)",
-                  source, applied)
-        return None
-    missing = [key for key in ("mid_swath_range_time_s", "rank", "pri") if key not in metadata]
-    if missing:
-        log.debug("%s: no Sentinel-1 bistatic correction: %s not in the product metadata "
-                  "(for IW/EW the reference swath's annotation, IW2/EW3, must be beside the "
-                  "one read)", source, ", ".join(missing))
+    if s1_bistatic_unavailable(metadata) is not None:
         return None
     return (float(metadata["mid_swath_range_time_s"]), int(metadata["rank"]),
             float(metadata["pri"]))

@@ -15,6 +15,13 @@ Example::
     orbit_velocities = "hermite"                   # optional: or "separate" (velocities
                                                    # not the positions' derivative, e.g.
                                                    # a Sentinel-1 downlink orbit)
+    # Sentinel-1 (the bistatic azimuth term; all four, or the term is not applied and
+    # every output says so): from the annotation's downlinkInformation and the IW2/EW3
+    # swath's mid range time
+    bistatic_delay_applied = true                  # bistaticDelayCorrectionApplied
+    rank = 9
+    pri_s = 5.8237e-4
+    mid_swath_range_time_s = 5.84e-3
 
     [[state_vectors]]                              # at least 2, ECEF (EPSG:4978)
     time = "2007-02-21T21:23:40"
@@ -50,7 +57,12 @@ _REQUIRED = {
     "state_vectors": (list,),
 }
 _OPTIONAL = {"look_side": (str,), "heading_deg": _NUMBER, "n_lines": (int,), "n_pixels": (int,),
-             "orbit_velocities": (str,)}
+             "orbit_velocities": (str,), "bistatic_delay_applied": (bool,), "rank": (int,),
+             "pri_s": _NUMBER, "mid_swath_range_time_s": _NUMBER}
+#: TOML keys → the product metadata keys the Sentinel-1 chain reads (as the annotation
+#: reader names them)
+_METADATA = {"bistatic_delay_applied": "bistaticDelayCorrectionApplied", "rank": "rank",
+             "pri_s": "pri", "mid_swath_range_time_s": "mid_swath_range_time_s"}
 _VECTOR_KEYS = {"time", "position_m", "velocity_m_s"}
 
 
@@ -81,7 +93,7 @@ def read_toml_product(path: str | os.PathLike[str]) -> SarProduct:
                 raise ProductError(f"{path}: missing key {key!r}")
             continue
         value = config[key]
-        if isinstance(value, bool) or not isinstance(value, types):
+        if isinstance(value, bool) != (bool in types) or not isinstance(value, types):
             raise ProductError(f"{path}: {key} must be {' or '.join(t.__name__ for t in types)}, "
                                f"got {value!r}")
     times, positions, velocities = [], [], []
@@ -120,6 +132,8 @@ def read_toml_product(path: str | os.PathLike[str]) -> SarProduct:
             n_lines=config.get("n_lines"),
             n_pixels=config.get("n_pixels"),
             source=str(path),
+            metadata={target: config[key] for key, target in _METADATA.items()
+                      if key in config},
         )
     except ProductError:
         raise
