@@ -350,8 +350,7 @@ def _positioned_scatterers(config: dict[str, Any], crs, out_dir: Path, report: l
         report.append("calibration: " + result.summary())
         outputs["calibration"] = write_calibration_differences(result,
                                                                out_dir / "calibration.csv")
-        profile = dataclasses.replace(profile, azimuth_calibration_m=result.azimuth_offset_m,
-                                      range_calibration_m=result.range_offset_m)
+        profile = result.profile(profile)
         stack_epochs = tuple(p.first_line_time for p in stack.products)
     corrections = Corrections(**switches, tide_mean_epochs=stack_epochs,
                               tide_model=radar.get("tide_model", DEFAULT_TIDE_MODEL))

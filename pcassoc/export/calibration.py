@@ -11,14 +11,14 @@ __all__ = ["write_calibration_differences", "write_epoch_table"]
 
 
 def write_calibration_differences(result, path: str | os.PathLike[str]) -> Path:
-    """CSV ``epoch,cr_id,azimuth_difference_m,range_difference_m`` (m) of a
-    :class:`~pcassoc.sar.calibration.CalibrationResult`, one row per peak, atomically."""
-    lines = ["epoch,cr_id,azimuth_difference_m,range_difference_m"]
+    """CSV ``epoch,cr_id,azimuth_difference_m,range_difference_m,sensor`` (m) of a
+    :class:`~pcassoc.sar.calibration.CalibrationResult`, one row per peak, atomically
+    (``sensor``: the product's platform, e.g. SENTINEL-1A, for per-platform offsets)."""
+    lines = ["epoch,cr_id,azimuth_difference_m,range_difference_m,sensor"]
     table = result.table
-    for epoch, cr, da, dr in zip(*(table[k] for k in ("epoch", "cr_id",
-                                                      "azimuth_difference_m",
-                                                      "range_difference_m"))):
-        lines.append(f"{epoch},{cr},{da:.4f},{dr:.4f}")
+    for epoch, cr, da, dr, sensor in zip(*(table[k] for k in (
+            "epoch", "cr_id", "azimuth_difference_m", "range_difference_m", "sensor"))):
+        lines.append(f"{epoch},{cr},{da:.4f},{dr:.4f},{sensor}")
     path = Path(path)
     atomic_write_text(path, "\n".join(lines) + "\n")
     return path

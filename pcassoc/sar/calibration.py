@@ -45,7 +45,7 @@ from ..geodesy.plate import epoch_year, itrf_to_etrf
 from .geocoding import geo2rdr
 from .positioning import Corrections, ground_speed_m_s, radar_to_ecef
 from .product import SarProduct
-from .sensors import sensor_profile
+from .sensors import SensorProfile, sensor_profile
 
 __all__ = [
     "CORRECTION_CHAIN",
@@ -73,7 +73,9 @@ class CalibrationResult:
     ``table`` columns: ``epoch`` (datetime64), ``cr_id``, ``azimuth_difference_m``
     (a_T − a_E), ``range_difference_m`` (r_T − r_E), one row per measured peak.
     ``skipped``: correction → (epochs it could not be applied to, of how many, reason),
-    for corrections the sensor needs that some products did not allow.
+    for corrections the sensor needs that some products did not allow.  ``by_platform``:
+    when the stack mixes platforms of one mission (Sentinel-1A and 1B), each one's
+    (a_cal, sigma, r_cal, sigma, peaks); :meth:`profile` puts them into a sensor profile.
     """
 
     azimuth_offset_m: float
@@ -82,12 +84,23 @@ class CalibrationResult:
     range_sigma_m: float
     table: dict
     skipped: dict = field(default_factory=dict)
+    by_platform: dict = field(default_factory=dict)
+
+    def profile(self, profile: SensorProfile) -> SensorProfile:
+        """``profile`` with these offsets: the stack's, and each platform's own."""
+        return dataclasses.replace(
+            profile, azimuth_calibration_m=self.azimuth_offset_m,
+            range_calibration_m=self.range_offset_m,
+            calibration_by_platform={k: (v[0], v[2]) for k, v in self.by_platform.items()})
 
     def summary(self) -> str:
         n = len(self.table["cr_id"])
         text = (f"a_cal = {self.azimuth_offset_m:.3f} m (sigma {self.azimuth_sigma_m:.3f} m), "
                 f"r_cal = {self.range_offset_m:.3f} m (sigma {self.range_sigma_m:.3f} m) "
                 f"from {n} corner-reflector peaks")
+        for platform, (a, sa, r, sr, count) in self.by_platform.items():
+            text += (f"; {platform}: a_cal = {a:.3f} m (sigma {sa:.3f}), r_cal = {r:.3f} m "
+                     f"(sigma {sr:.3f}) from {count} peaks")
         for name, (count, total, reason) in self.skipped.items():
             text += f"; NOT APPLIED: {name} on {count} of {total} epochs ({reason})"
         return text
@@ -269,8 +282,8 @@ def estimate_calibration(
     """
     groups = _group_peaks(products, reflectors, peaks)
     corrections = _stack_corrections(corrections, products)
-    rows: dict[str, list] = {"epoch": [], "cr_id": [], "azimuth_difference_m": [],
-                             "range_difference_m": []}
+    rows: dict[str, list] = {"epoch": [], "sensor": [], "cr_id": [],
+                             "azimuth_difference_m": [], "range_difference_m": []}
     skipped: dict[str, tuple[int, int, str]] = {}
     for group in groups:
         da, dr, measured = _differences(group, corrections, frame)
@@ -278,13 +291,23 @@ def estimate_calibration(
             count = skipped.get(name, (0, 0, reason))[0]
             skipped[name] = (count + 1, len(groups), reason)
         rows["epoch"] += [group.product.first_line_time] * len(group.ids)
+        rows["sensor"] += [str(group.product.sensor).upper()] * len(group.ids)
         rows["cr_id"] += group.ids
         rows["azimuth_difference_m"] += list(da)
         rows["range_difference_m"] += list(dr)
     table = {k: np.array(v) for k, v in rows.items()}
     da, dr = table["azimuth_difference_m"], table["range_difference_m"]
+    platforms = sorted(set(rows["sensor"]))
+    by_platform = {}
+    if len(platforms) > 1:  # one mission's units apart (a stack of one: the overall)
+        for platform in platforms:
+            mine = table["sensor"] == platform
+            a, r = da[mine], dr[mine]
+            spread = (lambda x: float(x.std(ddof=1)) if len(x) > 1 else float("nan"))
+            by_platform[platform] = (float(a.mean()), spread(a), float(r.mean()), spread(r),
+                                     int(mine.sum()))
     return CalibrationResult(float(da.mean()), float(da.std(ddof=1)), float(dr.mean()),
-                             float(dr.std(ddof=1)), table, skipped)
+                             float(dr.std(ddof=1)), table, skipped, by_platform)
 
 
 def correction_epoch_table(

@@ -317,11 +317,12 @@ def radar_to_ecef(
         azimuth_shift["solid_earth_tide"] = -shifts[:, 1]
         r = r - shifts[:, 0]
         t = t - shifts[:, 1] / ground_speed
-    if corrections.calibration and (profile.range_calibration_m or profile.azimuth_calibration_m):
-        range_shift["calibration"] = np.full(len(r), profile.range_calibration_m)
-        azimuth_shift["calibration"] = np.full(len(r), profile.azimuth_calibration_m)
-        r = r + profile.range_calibration_m
-        t = t + profile.azimuth_calibration_m / ground_speed
+    a_cal, r_cal = profile.calibration_m(product.sensor)
+    if corrections.calibration and (a_cal or r_cal):
+        range_shift["calibration"] = np.full(len(r), r_cal)
+        azimuth_shift["calibration"] = np.full(len(r), a_cal)
+        r = r + r_cal
+        t = t + a_cal / ground_speed
     xyz = geocode_with_cross_range(orbit, t, r, cross_range_m, reference_height_m,
                                    product.look_side)
     return Positions(xyz, t, r, range_shift, azimuth_shift, skipped)

@@ -9,7 +9,9 @@ already absorb the mean delay), and its calibration offsets.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
@@ -42,6 +44,11 @@ class SensorProfile:
         Acquisitions from this date use ``"deviation"`` whatever ``atmosphere_mode`` says.
     azimuth_calibration_m, range_calibration_m : float
         Calibration offsets a_cal, r_cal added to azimuth and range, metres.
+    calibration_by_platform : mapping of str to (float, float)
+        Offsets (a_cal, r_cal) of single platforms of the mission (``"SENTINEL-1A"``),
+        which replace the two above for products of that platform: the units of one
+        mission differ (on a real Sentinel-1 reflector, 1A and 1B by 0.34 m in azimuth and
+        0.13 m in range).
     azimuth_pixel_m, range_pixel_m : float
         Nominal pixel spacing (azimuth on ground, slant range), metres.
     """
@@ -56,8 +63,13 @@ class SensorProfile:
     range_calibration_m: float = 0.0
     azimuth_pixel_m: float = 4.0
     range_pixel_m: float = 8.0
+    calibration_by_platform: Mapping[str, tuple[float, float]] = field(
+        default_factory=dict, compare=False)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "calibration_by_platform", MappingProxyType(
+            {str(k).upper(): (float(a), float(r))
+             for k, (a, r) in dict(self.calibration_by_platform).items()}))
         if self.atmosphere_mode not in ("full", "deviation"):
             raise InputError(
                 f"{self.name}: atmosphere_mode must be 'full' or 'deviation', "
@@ -66,6 +78,12 @@ class SensorProfile:
         if self.bistatic_azimuth and self.bistatic_mid_swath:
             raise InputError(f"{self.name}: bistatic_azimuth (r / c) and bistatic_mid_swath "
                              "are two rules for the same term; choose one")
+
+    def calibration_m(self, sensor: str) -> tuple[float, float]:
+        """(a_cal, r_cal), metres, for a product of ``sensor`` (its platform's own offsets
+        when the profile has them, else the profile's)."""
+        return self.calibration_by_platform.get(
+            str(sensor).upper(), (self.azimuth_calibration_m, self.range_calibration_m))
 
     def correction_mode(self, epoch: np.datetime64) -> str:
         """'full' or 'deviation' for an acquisition at ``epoch``."""

@@ -380,3 +380,34 @@ def test_a_correction_the_products_do_not_allow_is_said_in_the_summary(planted_s
     count, total, reason = result.skipped["bistatic"]
     assert (count, total) == (3, 3) and "bistaticDelayCorrectionApplied" in reason
     assert "NOT APPLIED: bistatic on 3 of 3 epochs" in result.summary()
+
+
+def test_platforms_of_one_mission_get_their_own_offsets(planted_stack):
+    """Alternate epochs from two platforms whose peaks differ by a planted 0.34 m in
+    azimuth (about one line here: shifted by hand) get one offset each, and a profile made
+    from the result applies each platform's own."""
+    import dataclasses
+
+    from pcassoc.sar.sensors import sensor_profile
+
+    products, reflectors = planted_stack
+    rng = np.random.default_rng(7)
+    peaks = _planted_peaks(products, reflectors, rng, 0.0)
+    named = [dataclasses.replace(p, sensor="ENVISAT-ASAR-B" if k % 2 else "ENVISAT-ASAR")
+             for k, p in enumerate(products)]
+    # platform B's peaks a line later: its azimuth offset is a line's ground distance less
+    line_m = 7000.0 * products[0].line_interval_s
+    shifted = [(k, cr, line + (1.0 if k % 2 else 0.0), pixel) for k, cr, line, pixel in peaks]
+    result = estimate_calibration(named, reflectors, shifted, Corrections(tide_model="pysolid"))
+    assert set(result.by_platform) == {"ENVISAT-ASAR", "ENVISAT-ASAR-B"}
+    a_a, _, r_a, _, n_a = result.by_platform["ENVISAT-ASAR"]
+    a_b, _, r_b, _, n_b = result.by_platform["ENVISAT-ASAR-B"]
+    assert n_a + n_b == len(peaks)
+    assert a_a == pytest.approx(A_CAL_M, abs=0.002)
+    assert a_a - a_b == pytest.approx(line_m, rel=0.1)  # a line at ≈ 7 km/s footprint speed
+    assert r_a == pytest.approx(r_b, abs=0.002)
+    assert "ENVISAT-ASAR-B: a_cal" in result.summary()
+    profile = result.profile(sensor_profile("ENVISAT-ASAR"))
+    assert profile.calibration_m("envisat-asar-b") == pytest.approx((a_b, r_b))
+    assert profile.calibration_m("ENVISAT-ASAR") == pytest.approx((a_a, r_a))
+    assert set(result.table["sensor"]) == {"ENVISAT-ASAR", "ENVISAT-ASAR-B"}

@@ -20,3 +20,13 @@ def test_names_as_products_spell_them():
         sensor_profile("TERRASAR-X")
     with pytest.raises(InputError, match="atmosphere_mode"):
         SensorProfile("X", atmosphere_mode="half")
+
+
+def test_a_platform_of_the_mission_has_its_own_calibration():
+    import dataclasses
+
+    s1 = dataclasses.replace(sensor_profile("SENTINEL-1"), azimuth_calibration_m=0.1,
+                             range_calibration_m=0.2,
+                             calibration_by_platform={"sentinel-1b": (0.44, 0.07)})
+    assert s1.calibration_m("SENTINEL-1B") == (0.44, 0.07)
+    assert s1.calibration_m("SENTINEL-1A") == (0.1, 0.2)  # no own offsets: the mission's
