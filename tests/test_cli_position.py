@@ -150,12 +150,29 @@ def test_cross_range_needs_a_reference_height(tmp_path):
     assert result.stderr.count("\n") == 1
 
 
-def test_burst_products_refuse_line_pixel(tmp_path):
+def test_burst_products_take_line_pixel_burst_by_burst(tmp_path):
+    """Line 3000 of the IW1 SLC lies in its second burst (lines 1501–3001): its time is
+    that burst's annotated start plus 1499 lines, not t0 + 3000 lines (0.33 s later).
+    The lone IW1 annotation lacks the IW2 mid-swath time: the bistatic term is not
+    applied, and stderr and the table say so."""
+    import csv
+
+    from pcassoc.sar.products import read_sentinel1
+
     annotation = shared_file("sar/s1_sarsen/s1a-iw1-slc-vv-20220104t170558-20220104t170623-"
                              "041314-04e951-004.xml")
     table = tmp_path / "ps.csv"
     table.write_text("id,line,pixel,height_m,sigma_r_m,sigma_a_m,sigma_c_m\n"
                      "A,3000,10000,20.0,0.1,0.5,1.0\n")
     result = _run("position", "--product", annotation, "--ps", table, "--out",
-                  tmp_path / "o.csv", "--crs", "EPSG:32633")
-    assert result.returncode == 1 and "azimuth_time,slant_range_m" in result.stderr
+                  tmp_path / "o.csv", "--crs", "EPSG:32633", "--no-tide", "--no-troposphere",
+                  "--no-ionosphere")
+    assert result.returncode == 0, result.stderr
+    assert "the bistatic correction is not applied" in result.stderr
+    row = next(csv.DictReader(open(tmp_path / "o.csv")))
+    product = read_sentinel1(annotation)
+    start = product.metadata["bursts"]["azimuth_time"][1]
+    expected = start + np.timedelta64(int(round(1499 * product.line_interval_s * 1e9)), "ns")
+    got = np.datetime64(row["azimuth_time"], "ns")
+    assert abs((got - expected) / np.timedelta64(1, "us")) < 1.0
+    assert row["skipped_corrections"].startswith("bistatic: mid_swath_range_time_s")

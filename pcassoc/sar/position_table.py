@@ -102,13 +102,6 @@ def position_scatterers(
     estimated by :func:`~pcassoc.sar.calibration.estimate_calibration`).
     ``plate_frame`` is passed to :func:`pcassoc.geodesy.frames.ecef_to_crs`.
     """
-    bursts = product.metadata.get("bursts") if isinstance(product.metadata, dict) else None
-    if scatterers.line is not None and bursts and len(bursts.get("azimuth_time", [])) > 1:
-        raise InputError(
-            f"{scatterers.source}: {product.source} is a burst (TOPS) product whose lines do "
-            "not map to one time axis; give azimuth_time,slant_range_m columns instead of "
-            "line,pixel"
-        )
     if scatterers.line is not None:
         line, pixel = scatterers.line, scatterers.pixel
     else:

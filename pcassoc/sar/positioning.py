@@ -260,10 +260,11 @@ def radar_to_ecef(
 
     r = product.pixel_to_range(pixel)
     scale = float(lo_drift_scale(epoch)) if (profile.lo_drift and corrections.lo_drift) else 1.0
-    t = t0 + line * product.line_interval_s * scale
+    offset_s = product.line_offset_s(line)  # burst by burst for TOPS
+    t = t0 + offset_s * scale
     if scale != 1.0:
         range_shift["lo_drift"] = r * (scale - 1.0)
-        azimuth_shift["lo_drift"] = line * product.line_interval_s * (scale - 1.0)  # s
+        azimuth_shift["lo_drift"] = offset_s * (scale - 1.0)  # s
         r = r * scale
     if profile.bistatic_azimuth and corrections.bistatic:
         shift_s = bistatic_azimuth_shift_s(r)

@@ -111,15 +111,48 @@ class SarProduct:
                 raise InputError(f"{where}{name}: expected a value > 0, got {value!r}")
 
     # --- image coordinates <-> time and range -----------------------------------------
+    def _bursts_s(self) -> tuple[int, np.ndarray] | None:
+        """(lines per burst, (B,) start of each burst in seconds after
+        ``first_line_time``) of a burst (TOPS) product, or None."""
+        bursts = self.metadata.get("bursts") if isinstance(self.metadata, dict) else None
+        if not bursts or len(bursts.get("azimuth_time", ())) == 0:
+            return None
+        starts = np.asarray(bursts["azimuth_time"], dtype="datetime64[ns]") - self.first_line_time
+        return int(bursts["lines_per_burst"]), starts.astype(np.int64) * 1e-9
+
+    def line_offset_s(self, line: np.ndarray) -> np.ndarray:
+        """Seconds after ``first_line_time`` of (fractional) lines.
+
+        ``line · Δt``; for a burst (TOPS) product within each line's burst: burst k holds
+        lines k·L … (k+1)·L − 1 and starts at its own annotated time (the bursts overlap
+        in time, so the stacked lines are no single time axis).
+        """
+        line = np.asarray(line, dtype=np.float64)
+        bursts = self._bursts_s()
+        if bursts is None:
+            return line * self.line_interval_s
+        lines, starts = bursts
+        k = np.clip(np.floor(line / lines), 0, len(starts) - 1).astype(np.int64)
+        return starts[k] + (line - k * lines) * self.line_interval_s
+
     def line_to_time(self, line: np.ndarray) -> np.ndarray:
-        """Azimuth time (datetime64[ns]) of (fractional) lines."""
-        ns = np.round(np.asarray(line, dtype=np.float64) * self.line_interval_s * 1e9)
+        """Azimuth time (datetime64[ns]) of (fractional) lines (burst by burst for TOPS)."""
+        ns = np.round(self.line_offset_s(line) * 1e9)
         return self.first_line_time + ns.astype(np.int64).astype("timedelta64[ns]")
 
     def time_to_line(self, azimuth_time: np.ndarray) -> np.ndarray:
-        """Fractional line of azimuth times (datetime64)."""
+        """Fractional line of azimuth times (datetime64).  For a burst (TOPS) product, in
+        the burst whose middle is nearest the time (bursts overlap: a time lies in two)."""
         delta = np.asarray(azimuth_time, dtype="datetime64[ns]") - self.first_line_time
-        return delta.astype(np.int64) * 1e-9 / self.line_interval_s
+        offset = delta.astype(np.int64) * 1e-9
+        bursts = self._bursts_s()
+        if bursts is None:
+            return offset / self.line_interval_s
+        lines, starts = bursts
+        middle = starts + 0.5 * lines * self.line_interval_s
+        k = np.abs(np.atleast_1d(offset)[:, None] - middle[None, :]).argmin(axis=1)
+        out = k * lines + (np.atleast_1d(offset) - starts[k]) / self.line_interval_s
+        return out.reshape(np.shape(offset))
 
     def pixel_to_range(self, pixel: np.ndarray) -> np.ndarray:
         """One-way slant range (m) of (fractional) pixels."""

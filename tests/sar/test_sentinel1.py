@@ -120,18 +120,29 @@ def test_bursts(product):
     assert bursts["lines_per_burst"] * 9 == product.n_lines
 
 
-def test_bursts_overlap_so_line_to_time_holds_in_the_first_burst_only(product):
-    """The gotcha: burst k starts at its own time, not at t0 + k·L·Δt (bursts overlap)."""
+def test_line_timing_holds_in_every_burst(product):
+    """Burst k starts at its own annotated time, not at t0 + k·L·Δt (bursts overlap by
+    ≈ 0.33 s each): line ↔ time goes burst by burst.  Checked against the geolocation
+    grid's own (line, azimuth time) tie rows, which the annotation gives independently."""
     bursts = product.metadata["bursts"]
     grid = product.geolocation
+    lines = bursts["lines_per_burst"]
     for k in range(1, 9):
         start = bursts["azimuth_time"][k]
         row = grid.azimuth_time[grid.line == bursts["first_line"][k]]
         # the grid row at the burst's first line is at the burst's time (to < 1 ms) ...
         assert np.abs(row - start).max() < np.timedelta64(1, "ms")
-        # ... while t0 + line·Δt runs ahead by ≈ k · 0.327 s
-        ahead = (product.line_to_time(bursts["first_line"][k]) - start) / np.timedelta64(1, "s")
-        assert ahead == pytest.approx(k * 0.3268, abs=0.01)
+        # ... and so is the line's time now; the stacked-lines rule runs ≈ k · 0.327 s ahead
+        assert product.line_to_time(bursts["first_line"][k]) == start
+        stacked = product.first_line_time + np.timedelta64(
+            int(round(bursts["first_line"][k] * product.line_interval_s * 1e9)), "ns")
+        assert (stacked - start) / np.timedelta64(1, "s") == pytest.approx(k * 0.3268, abs=0.01)
+    off = (product.line_to_time(grid.line) - grid.azimuth_time) / np.timedelta64(1, "s")
+    assert np.abs(off).max() < 1e-3
+    # time to line, in the burst whose middle is nearest: the round trip at mid-burst lines
+    middle = np.arange(9) * lines + lines / 2 + 0.25
+    np.testing.assert_allclose(product.time_to_line(product.line_to_time(middle)), middle,
+                               atol=1e-4)
 
 
 # ---------------------------------------------------------------------- SAFE folder and zip

@@ -99,9 +99,8 @@ What remains unmodelled for Sentinel-1
   from the burst centre).  Up to a few decimetres of range at the burst ends.  It needs
   the burst each target lies in and the time-varying DC and FM-rate polynomials; its sign
   could not be pinned down from the implementations read (OPERA COMPASS revised how it
-  applies the range and azimuth look-up tables in its PR #85), and a target's burst is
-  not tracked by :mod:`pcassoc.sar.positioning` (``line_to_time`` holds in the first burst
-  only), so it is not added here.  For SM (no steering) it reduces to the DC polynomial
+  applies the range and azimuth look-up tables in its PR #85), so it is not added here
+  yet (a target's burst is known from its line: :meth:`SarProduct.line_offset_s`).  For SM (no steering) it reduces to the DC polynomial
   at τ over K_r and would be the simpler first step.
 - *Azimuth FM-rate mismatch* (ETAD ATBD; s1-reader ``az_fm_rate_mismatch_…``): the IPF
   focuses with an FM rate from a reference ellipsoid height; the true rate at the target's

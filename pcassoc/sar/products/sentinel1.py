@@ -26,11 +26,11 @@ naming the file and the element path.
 Gotchas
 -------
 - IW/EW SLC images are a stack of bursts that overlap in time: ``first_line_time`` is
-  ``productFirstLineUtcTime`` (the first line of the first burst), and
-  :meth:`SarProduct.line_to_time` (``t0 + line · Δt``) only holds *within the first
-  burst*.  Burst ``k`` starts at line ``k · linesPerBurst`` at its own annotated time
-  (``metadata["bursts"]["azimuth_time"][k]``); lines where ``first_valid_sample`` is
-  ``-1`` hold no valid data.  The geolocation grid carries its own azimuth times and is
+  ``productFirstLineUtcTime`` (the first line of the first burst); burst ``k`` starts at
+  line ``k · linesPerBurst`` at its own annotated time
+  (``metadata["bursts"]["azimuth_time"][k]``), which :meth:`SarProduct.line_to_time`
+  and the positioning chain use burst by burst (``t0 + line · Δt`` holds in the first
+  burst only); lines where ``first_valid_sample`` is ``-1`` hold no valid data.  The geolocation grid carries its own azimuth times and is
   unaffected.
 - Annotation times are UTC with microsecond digits; they are parsed exactly into
   ``datetime64[ns]`` (never through float seconds).
@@ -574,8 +574,7 @@ def read_sentinel1(
 
     Notes
     -----
-    For TOPS (IW/EW) SLCs, ``SarProduct.line_to_time`` holds only within the first
-    burst; see the module's Gotchas.
+    For TOPS (IW/EW) SLCs, lines map to time burst by burst; see the module's Gotchas.
 
     Examples
     --------
