@@ -155,8 +155,6 @@ def test_burst_products_take_line_pixel_burst_by_burst(tmp_path):
     that burst's annotated start plus 1499 lines, not t0 + 3000 lines (0.33 s later).
     The lone IW1 annotation lacks the IW2 mid-swath time: the bistatic term is not
     applied, and stderr and the table say so."""
-    import csv
-
     from pcassoc.sar.products import read_sentinel1
 
     annotation = shared_file("sar/s1_sarsen/s1a-iw1-slc-vv-20220104t170558-20220104t170623-"
