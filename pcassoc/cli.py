@@ -263,11 +263,19 @@ def position(
 
 @app.command()
 def calibrate(
-    reflectors: Annotated[Path, typer.Option("--reflectors", help="Surveyed corner "
-                                             "reflectors (CSV: cr_id, lon, lat, h; ETRF2000).")],
-    peaks: Annotated[Path, typer.Option("--peaks", help="Measured peaks (CSV: product, cr_id, "
-                                        "line, pixel; product paths relative to the table).")],
     out: Annotated[Path, typer.Option("--out", help="Per-peak differences (CSV).")],
+    reflectors: Annotated[Optional[Path], typer.Option(
+        "--reflectors", help="Surveyed corner reflectors (CSV: cr_id, lon, lat, h; "
+        "ETRF2000); with --peaks.")] = None,
+    peaks: Annotated[Optional[Path], typer.Option(
+        "--peaks", help="Measured peaks (CSV: product, cr_id, line, pixel; product paths "
+        "relative to the table); with --reflectors.")] = None,
+    station: Annotated[Optional[Path], typer.Option(
+        "--station", help="A gecoris station log (JSON, .json.gz) instead of --reflectors "
+        "and --peaks: its good epochs, orbits, timing and peaks.")] = None,
+    stack_id: Annotated[Optional[str], typer.Option(
+        "--stack", help="The stack of the station log (its id, e.g. s1_asc175), when it "
+        "holds several.")] = None,
     frame: Annotated[str, typer.Option("--frame", help="Frame of the surveyed coordinates.")] =
         "ETRF2000",
     no_tide: Annotated[bool, typer.Option("--no-tide", help="No solid-earth tide.")] = False,
@@ -283,7 +291,19 @@ def calibrate(
     from .sar.calibration import correction_epoch_table, estimate_calibration
     from .sar.positioning import Corrections
 
-    stack = load_cr_stack(reflectors, peaks)
+    if station is not None:
+        if reflectors is not None or peaks is not None:
+            raise InputError("--station: give a station log or --reflectors with --peaks, "
+                             "not both")
+        from .io.gecoris import read_gecoris_station
+
+        stack = read_gecoris_station(station, stack_id)
+    elif reflectors is None or peaks is None:
+        raise InputError("calibrate: give --reflectors and --peaks, or --station")
+    elif stack_id is not None:
+        raise InputError("--stack: names a stack of a station log (--station)")
+    else:
+        stack = load_cr_stack(reflectors, peaks)
     corrections = Corrections(solid_earth_tide=not no_tide, tide_model=tide_model.value)
     result = estimate_calibration(stack.products, stack.reflectors, stack.peaks, corrections,
                                   frame)

@@ -1,0 +1,81 @@
+"""gecoris station logs: the real Sentinel-1 reflector LHE-KU-1 (ascending track 175)."""
+
+from __future__ import annotations
+
+import gzip
+import json
+
+import numpy as np
+import pytest
+
+from conftest import one_line, shared_file
+from pcassoc.errors import InputError
+from pcassoc.io import read_gecoris_station
+from pcassoc.sar.calibration import estimate_calibration
+from pcassoc.sar.positioning import Corrections
+
+LOG = "corner_reflectors/gecoris/LHE-KU-1_s1_asc175.json.gz"
+
+pytestmark = pytest.mark.shared_data
+
+
+@pytest.fixture(scope="module")
+def station():
+    return read_gecoris_station(shared_file(LOG))
+
+
+def test_the_good_epochs_of_the_stack_are_read(station):
+    raw = json.loads(gzip.decompress(shared_file(LOG).read_bytes()))
+    rows = raw["stacks"][0]["data"]["array"]
+    assert len(station.products) == sum(bool(r[2]) for r in rows) == 62
+    lon, lat, h = station.reflectors["LHE-KU-1"]
+    assert (lon, lat) == pytest.approx((np.degrees(raw["ascending"]["longitude"]),
+                                        np.degrees(raw["ascending"]["latitude"])), abs=1e-12)
+    assert h == 460.2245
+    product = station.products[0]
+    # the peak's slant range (one-way range time and RSR, gecoris's convention) is the
+    # distance the log stores for the epoch (a few decimetres: the log's is modelled)
+    good = [r for r in rows if r[2]]
+    _, _, line, pixel = station.peaks[0]
+    assert (line, pixel) == (good[0][5], good[0][6])
+    assert product.pixel_to_range(pixel) == pytest.approx(good[0][9], abs=1.0)
+    assert product.metadata["rank"] == 8 and product.metadata["pri"] > 0
+
+
+def test_the_full_chain_meets_the_reflector(station):
+    """|mean azimuth difference| ≤ 0.25 m and |mean range difference| ≤ 0.15 m with every
+    correction (measured 2026-12-17: +0.173 m and −0.050 m; gecoris's own stored means
+    +0.116 m and −0.111 m, with its tide evaluated near midnight and the Doppler range
+    shift applied)."""
+    result = estimate_calibration(station.products, station.reflectors, station.peaks,
+                                  Corrections(), "ETRF2000")
+    assert abs(result.azimuth_offset_m) <= 0.25
+    assert abs(result.range_offset_m) <= 0.15
+    assert result.skipped == {}
+
+
+def test_the_bistatic_term_is_applied_from_the_station_log(station):
+    """It removes ≈ 1.95 m of azimuth bias on this stack (data README); the tide is off
+    here for speed: it does not change the difference."""
+    no_tide = Corrections(solid_earth_tide=False)
+    with_term = estimate_calibration(station.products, station.reflectors, station.peaks,
+                                     no_tide, "ETRF2000")
+    without = estimate_calibration(station.products, station.reflectors, station.peaks,
+                                   Corrections(solid_earth_tide=False, bistatic=False),
+                                   "ETRF2000")
+    assert without.azimuth_offset_m - with_term.azimuth_offset_m == pytest.approx(1.95,
+                                                                                  abs=0.05)
+
+
+def test_bad_logs_fail_in_one_line(tmp_path):
+    with pytest.raises(InputError) as error:
+        read_gecoris_station(tmp_path / "absent.json")
+    assert "station log not found" in one_line(error)
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    with pytest.raises(InputError) as error:
+        read_gecoris_station(bad)
+    assert "not a gecoris station log" in one_line(error)
+    with pytest.raises(InputError) as error:
+        read_gecoris_station(shared_file(LOG), stack="s1_dsc22")
+    assert "no stack 's1_dsc22'; the log has s1_asc175" in one_line(error)
