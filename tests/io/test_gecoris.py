@@ -79,3 +79,36 @@ def test_bad_logs_fail_in_one_line(tmp_path):
     with pytest.raises(InputError) as error:
         read_gecoris_station(shared_file(LOG), stack="s1_dsc22")
     assert "no stack 's1_dsc22'; the log has s1_asc175" in one_line(error)
+
+
+def test_a_station_epoch_written_as_toml_calibrates_the_same(station, tmp_path):
+    """The TOML description carries every key the chain needs (the bistatic ones too):
+    an epoch of the station log written as TOML gives the same differences."""
+    from pcassoc import open_product
+
+    product = station.products[0]
+    meta = product.metadata
+    lines = [f'sensor = "{product.sensor}"', f'first_line_time = "{product.first_line_time}"',
+             f"line_interval_s = {product.line_interval_s!r}",
+             f"near_range_time_s = {product.near_range_time_s!r}",
+             f"range_sampling_rate_hz = {product.range_sampling_rate_hz!r}",
+             f"wavelength_m = {product.wavelength_m!r}", 'look_side = "right"',
+             "bistatic_delay_applied = true", f"rank = {meta['rank']}",
+             f"pri_s = {meta['pri']!r}",
+             f"mid_swath_range_time_s = {meta['mid_swath_range_time_s']!r}"]
+    orbit = product.orbit
+    for t, p, v in zip(orbit.datetimes(orbit.time_s), orbit.position_m, orbit.velocity_m_s):
+        lines += ["[[state_vectors]]", f'time = "{t}"',
+                  f"position_m = [{', '.join(map(repr, p.tolist()))}]",
+                  f"velocity_m_s = [{', '.join(map(repr, v.tolist()))}]"]
+    path = tmp_path / "epoch.toml"
+    path.write_text("\n".join(lines) + "\n")
+    corrections = Corrections(solid_earth_tide=False)
+    peak = [(0, *station.peaks[0][1:])]
+    ours = estimate_calibration([open_product(path), open_product(path)], station.reflectors,
+                                peak * 2, corrections, "ETRF2000")
+    theirs = estimate_calibration([product, product], station.reflectors, peak * 2,
+                                  corrections, "ETRF2000")
+    assert ours.skipped == theirs.skipped == {}
+    assert ours.azimuth_offset_m == pytest.approx(theirs.azimuth_offset_m, abs=1e-4)
+    assert ours.range_offset_m == pytest.approx(theirs.range_offset_m, abs=1e-4)
