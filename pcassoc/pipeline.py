@@ -470,8 +470,9 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
     # headers and the city model first: bad inputs fail before tiles are decoded
     model = read_city_model(options.citymodel) if options.citymodel is not None else None
     crs = lidar_crs(lidar["paths"], lidar.get("crs")) if lidar else model.facets.crs
+    # tiled runs read them once, in pcassoc.tiling
     footprints = (options.footprints.read(crs)
-                  if lidar and options.footprints is not None else None)
+                  if lidar and not tiled and options.footprints is not None else None)
     check_output_dir(out_dir)
     report: list[str] = []
     outputs: dict[str, Path] = {}

@@ -608,12 +608,7 @@ def _estimated_points(job: TileJob, index: TileIndex) -> int:
 
 def _job_footprints(job: TileJob, footprints: Footprints | None) -> Footprints | None:
     """The footprints that meet a job's extent (tile and halo), or None."""
-    if footprints is None:
-        return None
-    xmin, ymin, xmax, ymax = job.bbox
-    bounds = footprints.bounds()
-    return footprints.subset((bounds[:, 0] <= xmax) & (bounds[:, 2] >= xmin)
-                             & (bounds[:, 1] <= ymax) & (bounds[:, 3] >= ymin))
+    return None if footprints is None else footprints.meeting(*job.bbox)
 
 
 def _run_jobs(pending, options, index, cells, cache, client, keep_going, progress,

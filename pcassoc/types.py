@@ -316,6 +316,11 @@ class Footprints:
         """(F, 4) float64: xmin, ymin, xmax, ymax of each footprint, in ``crs`` units."""
         return shapely.bounds(_object_array(self.geometry)).reshape(-1, 4)
 
+    def meeting(self, xmin: float, ymin: float, xmax: float, ymax: float) -> "Footprints":
+        """The footprints that meet the box (plan view, ``crs`` units)."""
+        box = shapely.box(xmin, ymin, xmax, ymax)
+        return self.subset(shapely.intersects(_object_array(self.geometry), box))
+
     def subset(self, mask_or_index: np.ndarray | Sequence[int] | slice) -> "Footprints":
         """The footprints selected by a boolean mask of length F, an index array or a
         slice (order kept)."""

@@ -20,7 +20,6 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
-import shapely
 
 from .association import METHODS, candidates_from, link
 from .association.link import AMBIGUOUS_MARGIN, DECISIONS
@@ -118,9 +117,7 @@ def footprints_meeting(footprints: Footprints, points: Points) -> Footprints:
     if not len(points.xyz):
         return footprints.subset(np.zeros(len(footprints), dtype=bool))
     low, high = points.xyz[:, :2].min(axis=0), points.xyz[:, :2].max(axis=0)
-    box = shapely.box(low[0], low[1], high[0], high[1])
-    return footprints.subset(shapely.intersects(np.asarray(footprints.geometry, dtype=object),
-                                                box))
+    return footprints.meeting(*low, *high)
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,7 @@ from scipy.spatial import cKDTree
 
 from ..constants import KDTREE_OPTIONS, Surface
 from ..errors import InputError
+from ..facets.facades import _medians
 from ..types import Candidates, Facets, Walls
 
 __all__ = ["DEFAULT_DIHEDRAL_BAND_M", "mark_wall_bases", "wall_feet", "walls_in_gate",
@@ -238,9 +239,9 @@ def _hidden_strip_m(xyz: np.ndarray, ground: np.ndarray, segment: np.ndarray,
     nearest = order[first]  # the nearest ground of each piece
     spacing = np.sqrt(area_m2[ground[nearest]]) if area_m2 is not None else 0.0
     gap = distance[nearest] - spacing / 2
-    by_segment = segment[nearest]
-    for s in np.unique(by_segment):
-        hidden[s] = float(np.clip(np.median(gap[by_segment == s]), 0.0, MAX_HIDDEN_M))
+    median, counts = _medians(segment[nearest], gap, len(segments))
+    some = counts > 0
+    hidden[some] = np.clip(median[some], 0.0, MAX_HIDDEN_M)
     return hidden
 
 

@@ -346,11 +346,16 @@ def _walls(points: Points, building_rows: list[_Row], ground: np.ndarray, buildi
     )
     if footprint_of:
         around = surroundings([], points.xyz[ground], points.xyz[building], labels)
+        roofs_of: dict[int, list] = {}
+        scanned_of: dict[int, list] = {}
+        for roof in roofs:
+            roofs_of.setdefault(roof.object_id, []).append(roof)
+        for facade in scanned:
+            scanned_of.setdefault(facade.object_id, []).append(facade)
         for object_id, geometry in sorted(footprint_of.items()):
-            walls += footprint_walls(
-                geometry, object_id, [r for r in roofs if r.object_id == object_id],
-                [f for f in scanned if f.object_id == object_id], around, params.walls,
-                params.footprints)
+            walls += footprint_walls(geometry, object_id, roofs_of.get(object_id, []),
+                                     scanned_of.get(object_id, []), around, params.walls,
+                                     params.footprints)
     return walls
 
 
@@ -439,8 +444,7 @@ def _clipped(row: _Row, geometry) -> None:
     if not plan.is_valid:
         plan = shapely.make_valid(plan)
     clipped = plan.intersection(geometry)
-    parts = [p for p in polygons_of(clipped) if isinstance(p, shapely.Polygon) and p.area > 0] \
-        if not clipped.is_empty and hasattr(clipped, "area") else []
+    parts = [p for p in polygons_of(clipped) if isinstance(p, shapely.Polygon) and p.area > 0]
     if not parts:
         return
     part = shapely.geometry.polygon.orient(max(parts, key=lambda p: p.area), 1.0)

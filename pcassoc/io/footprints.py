@@ -33,7 +33,6 @@ import itertools
 import json
 import logging
 import os
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -353,12 +352,6 @@ class _Labels:
     def __call__(self, k: int) -> str:
         line = f", line {int(self.lines[k])}" if self.lines is not None else ""
         return f"{self.source}: feature {k} (id {self.ids[k]!r}{line})"
-
-
-def _object_array(geometry: Sequence) -> np.ndarray:
-    array = np.empty(len(geometry), dtype=object)
-    array[:] = list(geometry)
-    return array
 
 
 def _kind(geometry: object) -> str:

@@ -168,14 +168,19 @@ def read_gecoris_station(path: str | os.PathLike[str], stack: str | None = None
         raise InputError(f"{path}: not a gecoris station log ({error!r} missing or "
                          "malformed)") from None
     products, peaks = [], []
-    for row in rows:
-        if not row[_GOOD]:
+    for number, row in enumerate(rows):
+        try:
+            good, date = row[_GOOD], str(row[_DATE])
+            peak = (float(row[_AZIMUTH]), float(row[_RANGE])) if good else None
+        except (IndexError, KeyError, TypeError, ValueError):
+            raise InputError(f"{path}: stack {chosen.get('id')!r} row {number}: expected "
+                             "date, time, good flag, RCS, peak, azimuth, range, …") from None
+        if not good:
             continue
-        date = str(row[_DATE])
         if date not in metadata:
             raise InputError(f"{path}: epoch {date} has a peak but no stack metadata")
         products.append(_product(path, date, metadata[date]))
-        peaks.append((len(products) - 1, name, float(row[_AZIMUTH]), float(row[_RANGE])))
+        peaks.append((len(products) - 1, name, *peak))
     if not products:
         raise InputError(f"{path}: stack {chosen.get('id')!r} has no epoch marked good")
     return CornerReflectorStack(products=products, reflectors={name: reflector}, peaks=peaks)

@@ -300,10 +300,12 @@ def estimate_calibration(
     platforms = sorted(set(rows["sensor"]))
     by_platform = {}
     if len(platforms) > 1:  # one mission's units apart (a stack of one: the overall)
+        def spread(x: np.ndarray) -> float:
+            return float(x.std(ddof=1)) if len(x) > 1 else float("nan")
+
         for platform in platforms:
             mine = table["sensor"] == platform
             a, r = da[mine], dr[mine]
-            spread = (lambda x: float(x.std(ddof=1)) if len(x) > 1 else float("nan"))
             by_platform[platform] = (float(a.mean()), spread(a), float(r.mean()), spread(r),
                                      int(mine.sum()))
     return CalibrationResult(float(da.mean()), float(da.std(ddof=1)), float(dr.mean()),

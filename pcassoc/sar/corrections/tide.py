@@ -197,17 +197,12 @@ def _pysolid_points(civil: list, lon: np.ndarray, lat: np.ndarray) -> np.ndarray
     return out
 
 
-def _pytmd_points(civil: list, lon: np.ndarray, lat: np.ndarray) -> np.ndarray:
-    """(E, N, 3) pyTMD's tide at each point and civil time, in one call."""
-    return _pytmd_call(civil, lon, lat)
-
-
 #: pyTMD grid fields kept by :func:`_grid_fields`: (civil time, grid) → (n_lat, n_lon, 3).
 _CACHED_FIELDS = 4096
 _FIELD_CACHE: dict = {}
 
 
-def _pytmd_call(civil: list, lon: np.ndarray, lat: np.ndarray) -> np.ndarray:
+def _pytmd_points(civil: list, lon: np.ndarray, lat: np.ndarray) -> np.ndarray:
     """(E, N, 3) pyTMD's tide at each point and civil time, in one call."""
     try:
         from pyTMD.compute import SET_displacements
