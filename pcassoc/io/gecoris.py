@@ -22,8 +22,9 @@ range (m), …):
   reference swath) the swath's own mid range time;
 - the peak (azimuth, range) as the (line, pixel) of the epoch.
 
-The log does not name the platform of an epoch (Sentinel-1A or 1B), so the products are
-``SENTINEL-1`` and the calibration is the stack's.
+The log does not name the unit of an epoch (Sentinel-1A or 1B): it is found from the
+orbit's phase (:func:`pcassoc.sar.constellation.sentinel1_unit`), so that a stack of both
+units is calibrated per unit as well.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..sar.constellation import named_unit
 from ..sar.orbit import Orbit
 from ..sar.product import SarProduct
 from .corner_reflectors import CornerReflectorStack
@@ -108,7 +110,7 @@ def _product(path: Path, date: str, meta: dict) -> SarProduct:
                     "mid_swath_range_time_s": near_two_way_s + float(meta["nRange"]) / rsr,
                     "orbit_source": "gecoris orbitFit"}
         return SarProduct(
-            sensor="SENTINEL-1", orbit=orbit,
+            sensor=named_unit("SENTINEL-1", orbit), orbit=orbit,
             first_line_time=day + np.timedelta64(int(round(start * 1e9)), "ns"),
             line_interval_s=1.0 / float(meta["PRF"]), near_range_time_s=near_two_way_s,
             range_sampling_rate_hz=rsr / 2.0, wavelength_m=float(meta["wavelength"]),

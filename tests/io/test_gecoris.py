@@ -112,3 +112,30 @@ def test_a_station_epoch_written_as_toml_calibrates_the_same(station, tmp_path):
     assert ours.skipped == theirs.skipped == {}
     assert ours.azimuth_offset_m == pytest.approx(theirs.azimuth_offset_m, abs=1e-4)
     assert ours.range_offset_m == pytest.approx(theirs.range_offset_m, abs=1e-4)
+
+
+def test_the_units_alternate_and_calibrate_apart_as_gecoris_measured(station):
+    """The log names no unit; pcassoc finds it from each epoch's orbit.  Sentinel-1A and
+    1B fly the same track 6 days apart, so the units alternate every 6 days and repeat
+    every 12.  Each unit's offsets differ as gecoris's own stored differences, grouped by
+    that 6-day lattice (independent of the orbit-phase test), differ: 0.347 m in azimuth
+    and 0.135 m in range (1A lower)."""
+    days = np.array([p.first_line_time.astype("datetime64[D]") for p in station.products])
+    lattice = ((days - days[0]).astype(np.int64) // 6) % 2
+    units = np.array([p.sensor for p in station.products])
+    assert set(units) == {"SENTINEL-1A", "SENTINEL-1B"}
+    assert all(len(set(units[lattice == k])) == 1 for k in (0, 1))
+    raw = json.loads(gzip.decompress(shared_file(LOG).read_bytes()))
+    good = [r for r in raw["stacks"][0]["data"]["array"] if r[2]]
+    first_a = units[lattice == 0][0] == "SENTINEL-1A"
+    is_a = (lattice == 0) == first_a
+    gecoris_az = np.array([r[7] for r in good])
+    gecoris_rg = np.array([r[8] for r in good])
+    expected = (gecoris_az[is_a].mean() - gecoris_az[~is_a].mean(),
+                gecoris_rg[is_a].mean() - gecoris_rg[~is_a].mean())
+    result = estimate_calibration(station.products, station.reflectors, station.peaks,
+                                  Corrections(), "ETRF2000")
+    a, b = result.by_platform["SENTINEL-1A"], result.by_platform["SENTINEL-1B"]
+    assert a[4] == b[4] == 31
+    assert a[0] - b[0] == pytest.approx(expected[0], abs=0.03)
+    assert a[2] - b[2] == pytest.approx(expected[1], abs=0.03)

@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import ProductError
+from ..constellation import named_unit
 from ..orbit import Orbit
 from ..product import SarProduct
 
@@ -120,7 +121,7 @@ def read_toml_product(path: str | os.PathLike[str]) -> SarProduct:
         raise ProductError(str(error)) from None
     try:
         return SarProduct(
-            sensor=config["sensor"],
+            sensor=named_unit(config["sensor"], orbit),
             orbit=orbit,
             first_line_time=_time(config["first_line_time"], f"{path}: first_line_time"),
             line_interval_s=float(config["line_interval_s"]),
