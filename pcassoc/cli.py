@@ -227,13 +227,24 @@ def position(
     frame: Annotated[PlateFrame, typer.Option(
         "--frame", help="Plate frame of the output: auto (ETRF2000 for European CRSs "
         "recognised by datum name), ETRF2000 or ITRF.")] = PlateFrame.auto,
-    no_lo_drift: Annotated[bool, typer.Option("--no-lo-drift")] = False,
-    no_bistatic: Annotated[bool, typer.Option("--no-bistatic")] = False,
-    no_troposphere: Annotated[bool, typer.Option("--no-troposphere")] = False,
-    no_ionosphere: Annotated[bool, typer.Option("--no-ionosphere")] = False,
+    no_lo_drift: Annotated[bool, typer.Option(
+        "--no-lo-drift", help="No local-oscillator drift correction (ENVISAT).")] = False,
+    no_bistatic: Annotated[bool, typer.Option(
+        "--no-bistatic", help="No bistatic azimuth correction.")] = False,
+    no_doppler_range: Annotated[bool, typer.Option(
+        "--no-doppler-range", help="No range-Doppler coupling correction (Sentinel-1).")
+    ] = False,
+    no_fm_rate_mismatch: Annotated[bool, typer.Option(
+        "--no-fm-rate-mismatch", help="No azimuth FM-rate mismatch correction "
+        "(Sentinel-1).")] = False,
+    no_troposphere: Annotated[bool, typer.Option(
+        "--no-troposphere", help="No tropospheric path delay.")] = False,
+    no_ionosphere: Annotated[bool, typer.Option(
+        "--no-ionosphere", help="No ionospheric path delay.")] = False,
     no_tide: Annotated[bool, typer.Option("--no-tide", help="No solid-earth tide.")] = False,
     tide_model: TideModelOption = TideModel.pytmd,
-    no_calibration: Annotated[bool, typer.Option("--no-calibration")] = False,
+    no_calibration: Annotated[bool, typer.Option(
+        "--no-calibration", help="Do not add the profile's calibration offsets.")] = False,
 ) -> None:
     """Position scatterers in 3-D with their error ellipsoids (the radar side).
 
@@ -249,8 +260,10 @@ def position(
 
     target = crs_from_user_input(crs, "--crs")
     corrections = Corrections(
-        lo_drift=not no_lo_drift, bistatic=not no_bistatic, troposphere=not no_troposphere,
-        ionosphere=not no_ionosphere, solid_earth_tide=not no_tide,
+        lo_drift=not no_lo_drift, bistatic=not no_bistatic,
+        doppler_range=not no_doppler_range, fm_rate_mismatch=not no_fm_rate_mismatch,
+        troposphere=not no_troposphere, ionosphere=not no_ionosphere,
+        solid_earth_tide=not no_tide,
         calibration=not no_calibration, tide_model=tide_model.value,
     )
     sar = open_product(product, orbit)

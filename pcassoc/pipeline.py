@@ -34,7 +34,7 @@ Stages, in the order they run (sections in brackets; ``[output]`` and one of
 
 Without ``[radar]`` or ``[ps]`` the pipeline stops after the facets (and writes them).
 ``[radar].corrections`` is a table of booleans: ``lo_drift``, ``bistatic``,
-``troposphere``, ``ionosphere``, ``solid_earth_tide``, ``calibration``.
+``doppler_range``, ``fm_rate_mismatch``, ``troposphere``, ``ionosphere``, ``solid_earth_tide``, ``calibration``.
 
 The sample (``pipelines/delft_sample.toml``, what ``make demo`` runs) uses every stage.
 """
@@ -66,8 +66,8 @@ __all__ = ["PipelineResult", "load_pipeline", "run_pipeline"]
 log = logging.getLogger(__name__)
 
 _NUMBER = (int, float)
-_CORRECTIONS = ("lo_drift", "bistatic", "troposphere", "ionosphere", "solid_earth_tide",
-                "calibration")
+_CORRECTIONS = ("lo_drift", "bistatic", "doppler_range", "fm_rate_mismatch", "troposphere",
+                "ionosphere", "solid_earth_tide", "calibration")
 
 #: section -> key -> (accepted types, required)
 _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {

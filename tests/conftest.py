@@ -51,3 +51,15 @@ def assert_one_line_error(result, *words: str) -> str:
     for word in words:
         assert word in lines[0], f"{word!r} not in {lines[0]!r}"
     return lines[0]
+
+
+def doppler_toml(history) -> str:
+    """The product's Doppler history as a TOML [doppler] table (after every other key)."""
+    table = history.to_mapping()
+    lines = ["[doppler]"] + [f"{k} = {table[k]!r}" for k in
+                             ("steering_rate_rad_s", "chirp_rate_hz_s", "first_range_time_s")]
+    for burst in table["bursts"]:
+        lines += ["[[doppler.bursts]]", f'mid_time = "{burst["mid_time"]}"']
+        lines += [f"{k} = {burst[k]!r}" for k in ("dc_t0_s", "dc_coefficients", "fm_t0_s",
+                                                   "fm_coefficients")]
+    return "\n".join(lines) + "\n"

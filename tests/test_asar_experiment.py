@@ -19,7 +19,7 @@ import make_asar_experiment as mae
 from pcassoc.geodesy.ecef import ecef_to_geodetic
 from pcassoc.io.corner_reflectors import read_cr_peaks, read_reflectors
 from pcassoc.io.radar_ps import read_radar_ps
-from pcassoc.sar.calibration import estimate_calibration, surveyed_to_orbit_frame
+from pcassoc.sar.calibration import CORRECTION_CHAIN, estimate_calibration, surveyed_to_orbit_frame
 from pcassoc.sar.covariance import look_angles
 from pcassoc.sar.geocoding import geo2rdr
 from pcassoc.sar.positioning import Corrections, radar_to_ecef
@@ -274,7 +274,7 @@ def test_pcassoc_calibrate_writes_the_epoch_table(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "left out" in result.stdout and "bistatic" in result.stdout
     rows = list(csv.DictReader(table.open()))
-    assert len(rows) == 44 * 8
+    assert len(rows) == 44 * (1 + len(CORRECTION_CHAIN))
     bistatic = [r for r in rows if r["left_out"] == "bistatic"]
     assert all(18.0 < -float(r["azimuth_mean_m"]) < 19.6 for r in bistatic)
     assert {r["correction_mode"] for r in rows} == {"full", "deviation"}

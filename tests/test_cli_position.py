@@ -154,7 +154,8 @@ def test_burst_products_take_line_pixel_burst_by_burst(tmp_path):
     """Line 3000 of the IW1 SLC lies in its second burst (lines 1501–3001): its time is
     that burst's annotated start plus 1499 lines, not t0 + 3000 lines (0.33 s later).
     The lone IW1 annotation lacks the IW2 mid-swath time: the bistatic term is not
-    applied, and stderr and the table say so."""
+    applied, and stderr and the table say so.  (The FM-rate term, which moves the time by
+    microseconds at a burst edge, is off: this is about the line timing.)"""
     from pcassoc.sar.products import read_sentinel1
 
     annotation = shared_file("sar/s1_sarsen/s1a-iw1-slc-vv-20220104t170558-20220104t170623-"
@@ -164,7 +165,7 @@ def test_burst_products_take_line_pixel_burst_by_burst(tmp_path):
                      "A,3000,10000,20.0,0.1,0.5,1.0\n")
     result = _run("position", "--product", annotation, "--ps", table, "--out",
                   tmp_path / "o.csv", "--crs", "EPSG:32633", "--no-tide", "--no-troposphere",
-                  "--no-ionosphere")
+                  "--no-ionosphere", "--no-fm-rate-mismatch")
     assert result.returncode == 0, result.stderr
     assert "the bistatic correction is not applied" in result.stderr
     row = next(csv.DictReader(open(tmp_path / "o.csv")))

@@ -20,6 +20,9 @@ range (m), …):
   two-way near range time is ``2 · range0time`` and the two-way sampling rate ``RSR / 2``;
 - the Sentinel-1 bistatic inputs: ``rank``, ``PRI``, and (the stacks are IW2, the IPF's
   reference swath) the swath's own mid range time;
+- the Doppler: the Doppler-centroid and azimuth FM-rate polynomials nearest the burst's
+  middle (``dcPolyArray``, ``azFmRateArray``; their times in seconds since 2000-01-01),
+  ``steeringRate`` (rad/s) and ``chirpRate``;
 - the peak (azimuth, range) as the (line, pixel) of the epoch.
 
 The log does not name the unit of an epoch (Sentinel-1A or 1B): it is found from the
@@ -39,6 +42,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..sar.constellation import named_unit
+from ..sar.corrections.doppler import DopplerBurst, DopplerHistory
 from ..sar.orbit import Orbit
 from ..sar.product import SarProduct
 from .corner_reflectors import CornerReflectorStack
@@ -83,6 +87,25 @@ def _load(path: Path) -> dict:
                          f"{error}") from None
 
 
+#: gecoris's burst polynomial times: seconds since 2000-01-01 UTC (SNAP's MJD × 86400).
+_SNAP_EPOCH = np.datetime64("2000-01-01T00:00:00", "ns")
+
+
+def _doppler(meta: dict, mid: np.datetime64, near_two_way_s: float) -> DopplerHistory:
+    """The epoch's Doppler history: the Doppler-centroid and FM-rate estimates nearest the
+    middle of its (single) burst, the steering rate (rad/s) and the chirp rate."""
+    def nearest(estimates: list) -> dict:
+        times = np.array([_SNAP_EPOCH + np.timedelta64(int(round(float(e["t"]) * 1e9)), "ns")
+                          for e in estimates])
+        return estimates[int(np.argmin(np.abs((times - mid).astype(np.int64))))]
+
+    dc, fm = nearest(meta["dcPolyArray"]), nearest(meta["azFmRateArray"])
+    burst = DopplerBurst(mid, float(dc["t0"]), tuple(float(dc[k]) for k in ("c0", "c1", "c2")),
+                         float(fm["t0"]), tuple(float(fm[k]) for k in ("c0", "c1", "c2")))
+    return DopplerHistory((burst,), float(meta["steeringRate"]), float(meta["chirpRate"]),
+                          near_two_way_s)
+
+
 def _product(path: Path, date: str, meta: dict) -> SarProduct:
     """The epoch's acquisition as a SarProduct (see the module doc)."""
     where = f"{path}: stack metadata {date}"
@@ -104,7 +127,9 @@ def _product(path: Path, date: str, meta: dict) -> SarProduct:
         orbit = Orbit(reference, times - times[0], position, velocity, where)
         rsr = float(meta["RSR"])  # one-way range times: pixel = RSR (t - range0time)
         near_two_way_s = 2.0 * float(meta["range0time"])
-        metadata = {"bistaticDelayCorrectionApplied": True, "rank": int(meta["rank"]),
+        mid = day + np.timedelta64(int(round((start + stop) / 2 * 1e9)), "ns")
+        metadata = {"doppler": _doppler(meta, mid, near_two_way_s),
+                    "bistaticDelayCorrectionApplied": True, "rank": int(meta["rank"]),
                     "pri": float(meta["PRI"]),
                     # IW2 is the IPF's reference swath: its own middle
                     "mid_swath_range_time_s": near_two_way_s + float(meta["nRange"]) / rsr,

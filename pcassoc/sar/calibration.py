@@ -58,12 +58,12 @@ __all__ = [
 ]
 
 #: The corrections of the chain, in the order they are applied, as the epoch table names
-#: them; the first five are the switches of :class:`~pcassoc.sar.positioning.Corrections`.
-CORRECTION_CHAIN = ("lo_drift", "bistatic", "troposphere", "ionosphere", "solid_earth_tide",
-                    "plate_motion", "calibration")
+#: them; the first seven are the switches of :class:`~pcassoc.sar.positioning.Corrections`.
+CORRECTION_CHAIN = ("lo_drift", "bistatic", "doppler_range", "fm_rate_mismatch", "troposphere",
+                    "ionosphere", "solid_earth_tide", "plate_motion", "calibration")
 #: ``left_out`` value of the epoch-table rows with the whole chain applied.
 NOTHING_LEFT_OUT = "none"
-_SWITCHES = CORRECTION_CHAIN[:5]
+_SWITCHES = CORRECTION_CHAIN[:7]
 
 
 @dataclass(frozen=True)

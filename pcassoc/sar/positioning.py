@@ -7,11 +7,15 @@ The chain, for N scatterers of one product (one epoch)::
       bistatic (profile)     : t ← t − r / c                                      (ASAR)
                                t ← t + τ/2 + τ_mid/2 − rank·PRI, τ = 2r/c   (Sentinel-1,
                                    where the annotation gives τ_mid, rank and PRI)
+      Doppler range (profile): r ← r + (c/2) f / K_r        (f the target's Doppler)
       path delay             : r ← r − troposphere − ionosphere   ("full" mode)
                                r ← r − ΔZTD / cos θ                ("deviation" mode)
       solid-earth tide       : r ← r − d · r̂,   t ← t − (d · â) / v_ground
                                with d = tide(epoch)              ("full" mode)
                                     d = tide(epoch) − mean tide   ("deviation" mode)
+      FM-rate mismatch       : t ← t − f (1/k_geo − 1/k_a)    (Sentinel-1: k_a the
+                                   processor's at the measured τ, k_geo the target's at
+                                   its corrected range)
       calibration            : r ← r + r_cal,   t ← t + a_cal / v_ground
     t, r, cross range c  ──range-Doppler + turn about the orbit──►  X (ECEF)
 
@@ -52,7 +56,11 @@ from ..constants import SPEED_OF_LIGHT_M_S
 from ..errors import InputError
 from ..geodesy.ecef import ecef_to_geodetic
 from .corrections import (
+    DopplerHistory,
     bistatic_azimuth_shift_s,
+    doppler_range_correction_m,
+    fm_rate_mismatch_correction_s,
+    geometric_fm_rate_hz_s,
     ionospheric_slant_delay_m,
     lo_drift_scale,
     mean_solid_earth_tide_enu_m,
@@ -82,7 +90,7 @@ class Corrections:
 
     Attributes
     ----------
-    lo_drift, bistatic, troposphere, ionosphere, solid_earth_tide, calibration : bool
+    lo_drift, bistatic, doppler_range, fm_rate_mismatch, troposphere, ionosphere, solid_earth_tide, calibration : bool
         Switch each step of the chain (module doc) on or off.
     tec_tecu : float
         Vertical total electron content for the ionospheric delay ("full" mode), TECU.
@@ -102,6 +110,8 @@ class Corrections:
 
     lo_drift: bool = True
     bistatic: bool = True
+    doppler_range: bool = True
+    fm_rate_mismatch: bool = True
     troposphere: bool = True
     ionosphere: bool = True
     solid_earth_tide: bool = True
@@ -279,9 +289,31 @@ def radar_to_ecef(
         else:  # metres of azimuth bias: never silent
             skipped["bistatic"] = s1_bistatic_unavailable(product.metadata)
             _warn_skipped(product.source, "bistatic", skipped["bistatic"])
+    doppler = None
+    if profile.doppler and (corrections.doppler_range or corrections.fm_rate_mismatch):
+        history = product.metadata.get("doppler")
+        if isinstance(history, DopplerHistory):
+            _, velocity = orbit.interpolate(t)
+            doppler = history.doppler_hz(orbit.datetimes(t), 2.0 * r / SPEED_OF_LIGHT_M_S,
+                                         np.linalg.norm(velocity, axis=1),
+                                         product.wavelength_m)
+        else:  # decimetres in range at burst edges: never silent
+            reason = ("the product gives no Doppler centroid, FM rate and chirp rate "
+                      "(Sentinel-1 annotation dcEstimateList, azimuthFmRateList, "
+                      "txPulseRampRate; a TOML [doppler] table)")
+            for name, wanted in (("doppler_range", corrections.doppler_range),
+                                 ("fm_rate_mismatch", corrections.fm_rate_mismatch)):
+                if wanted:
+                    skipped[name] = reason
+                    _warn_skipped(product.source, name, reason)
+    if doppler is not None and corrections.doppler_range:
+        shift_m = doppler_range_correction_m(doppler[0], history.chirp_rate_hz_s)
+        range_shift["doppler_range"] = shift_m
+        r = r + shift_m
     # a first position for the angles the remaining corrections depend on
     xyz = geocode_with_cross_range(orbit, t, r, cross_range_m, reference_height_m,
                                    product.look_side)
+    first_range = r
     ground_speed = ground_speed_m_s(product, t, xyz)
     for name in ("lo_drift", "bistatic"):  # seconds so far: to along-track metres
         if name in azimuth_shift:
@@ -318,6 +350,18 @@ def radar_to_ecef(
         azimuth_shift["solid_earth_tide"] = -shifts[:, 1]
         r = r - shifts[:, 0]
         t = t - shifts[:, 1] / ground_speed
+    if doppler is not None and corrections.fm_rate_mismatch:
+        # the processor's FM rate k_a at the measured (t, τ) (taken above); the target's
+        # own at its geometry: the first position moved along the line of sight by what
+        # the path delays and the tide took off the range since
+        position, velocity, acceleration = orbit.interpolate(t, derivatives=2)
+        los = position - xyz
+        target = xyz + ((first_range - r) / np.linalg.norm(los, axis=1))[:, None] * los
+        k_geo = geometric_fm_rate_hz_s(position, velocity, acceleration, target,
+                                       product.wavelength_m)
+        shift_s = fm_rate_mismatch_correction_s(doppler[0], doppler[1], k_geo)
+        azimuth_shift["fm_rate_mismatch"] = shift_s * ground_speed
+        t = t + shift_s
     a_cal, r_cal = profile.calibration_m(product.sensor)
     if corrections.calibration and (a_cal or r_cal):
         range_shift["calibration"] = np.full(len(r), r_cal)

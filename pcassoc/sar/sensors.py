@@ -34,6 +34,11 @@ class SensorProfile:
         mid-swath range time, whose residual τ / 2 + τ_mid / 2 − rank · PRI is added
         where the product's annotation gives τ_mid, rank and PRI (Sentinel-1;
         :func:`pcassoc.sar.corrections.s1_bistatic_azimuth_shift_s`).
+    doppler : bool
+        Focused targets keep their Doppler (TOPS steering, a non-zero centroid), which
+        shifts the measured range (range–Doppler coupling) and, with the annotated FM
+        rate off the target's own, its azimuth
+        (:mod:`pcassoc.sar.corrections.doppler`; Sentinel-1).
     lo_drift : bool
         Timings drift with the local oscillator (ASAR, Marinkovic & Larsen 2015).
     atmosphere_mode : {"full", "deviation"}
@@ -56,6 +61,7 @@ class SensorProfile:
     name: str
     bistatic_azimuth: bool = False
     bistatic_mid_swath: bool = False
+    doppler: bool = False
     lo_drift: bool = False
     atmosphere_mode: str = "full"
     deviation_mode_since: np.datetime64 | None = None
@@ -107,7 +113,7 @@ PROFILES: dict[str, SensorProfile] = {
         SensorProfile("ERS", bistatic_azimuth=True, azimuth_pixel_m=4.0, range_pixel_m=7.9),
         # Sentinel-1 SLC (IW/EW TOPS, SM): annotation times are zero-Doppler up to the
         # residual of the IPF's mid-swath bistatic correction; calibration 0 until estimated
-        SensorProfile("SENTINEL-1", bistatic_mid_swath=True, azimuth_pixel_m=14.1,
+        SensorProfile("SENTINEL-1", bistatic_mid_swath=True, doppler=True, azimuth_pixel_m=14.1,
                       range_pixel_m=2.3),
         # a generic sensor described in a TOML product file
         SensorProfile("GENERIC"),

@@ -215,7 +215,8 @@ def test_alos_reflector_calibration_against_isce3(alos_rslc):
     complex_peak = subpixel_peak(chip)
     measured = [AMPLITUDE_PEAK, (complex_peak.line, complex_peak.pixel)]
     peaks = [(0, "CR1", line, column) for line, column in measured]
-    off = Corrections(lo_drift=False, bistatic=False, troposphere=False, ionosphere=False,
+    off = Corrections(lo_drift=False, bistatic=False, doppler_range=False,
+                      fm_rate_mismatch=False, troposphere=False, ionosphere=False,
                       solid_earth_tide=False, calibration=False)
     result = estimate_calibration([product], {"CR1": cr}, peaks, off, frame="ITRF2014")
     lines, columns = np.array(measured).T

@@ -33,7 +33,8 @@ from reference_geometry import (
 )
 
 # the tide checks project pysolid's displacement (the reference here): the chain uses it too
-NONE = Corrections(lo_drift=False, bistatic=False, troposphere=False, ionosphere=False,
+NONE = Corrections(lo_drift=False, bistatic=False, doppler_range=False, fm_rate_mismatch=False,
+                   troposphere=False, ionosphere=False,
                    solid_earth_tide=False, calibration=False, tide_model="pysolid")
 S1_ANNOTATION = "sar/s1_sarsen/s1a-iw1-slc-vv-20220104t170558-20220104t170623-041314-04e951-004.xml"
 ORBIT = CircularOrbit()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import shared_file
+from conftest import doppler_toml, shared_file
 from pcassoc import open_product
 from pcassoc.errors import ProductError
 from test_geocoding import ENVISAT
@@ -87,8 +87,9 @@ def test_good_description_reads(tmp_path):
 
 @pytest.mark.shared_data
 def test_sentinel1_as_toml_carries_the_bistatic_keys(tmp_path):
-    """A Sentinel-1 product written as TOML with its four bistatic keys positions like the
-    annotation; without them the term is not applied, and the result says so."""
+    """A Sentinel-1 product written as TOML with its four bistatic keys and its [doppler]
+    table positions like the annotation; without them the terms are not applied, and the
+    result says so."""
     import dataclasses
 
     from pcassoc.sar.positioning import Corrections, radar_to_ecef
@@ -106,7 +107,8 @@ def test_sentinel1_as_toml_carries_the_bistatic_keys(tmp_path):
     head, vectors = text.split("[[state_vectors]]", 1)
     keys = text[text.index("bistatic_delay_applied"):]
     path = tmp_path / "s1.toml"
-    path.write_text(head + keys + "[[state_vectors]]" + vectors.replace(keys, ""))
+    path.write_text(head + keys + "[[state_vectors]]" + vectors.replace(keys, "")
+                    + doppler_toml(product.metadata["doppler"]))
     toml = open_product(path)
     only = Corrections(lo_drift=False, troposphere=False, ionosphere=False,
                        solid_earth_tide=False, calibration=False)
@@ -114,9 +116,13 @@ def test_sentinel1_as_toml_carries_the_bistatic_keys(tmp_path):
     ours = radar_to_ecef(toml, line, pixel, np.zeros(2), 0.0, only)
     theirs = radar_to_ecef(product, line, pixel, np.zeros(2), 0.0, only)
     assert ours.skipped == {} and "bistatic" in ours.azimuth_shift_m
-    np.testing.assert_allclose(ours.azimuth_shift_m["bistatic"],
-                               theirs.azimuth_shift_m["bistatic"], rtol=1e-9)
+    for name in ("bistatic", "fm_rate_mismatch"):
+        np.testing.assert_allclose(ours.azimuth_shift_m[name], theirs.azimuth_shift_m[name],
+                                   rtol=1e-9)
+    np.testing.assert_allclose(ours.range_shift_m["doppler_range"],
+                               theirs.range_shift_m["doppler_range"], rtol=1e-9)
     np.testing.assert_allclose(ours.xyz_ecef, theirs.xyz_ecef, atol=1e-3)
     path.write_text(_as_toml(product))  # without the keys
     bare = radar_to_ecef(open_product(path), line, pixel, np.zeros(2), 0.0, only)
-    assert set(bare.skipped) == {"bistatic"} and "bistatic" not in bare.azimuth_shift_m
+    assert set(bare.skipped) == {"bistatic", "doppler_range", "fm_rate_mismatch"}
+    assert "bistatic" not in bare.azimuth_shift_m and "doppler_range" not in bare.range_shift_m

@@ -6,6 +6,13 @@ from .atmosphere import (
     standard_atmosphere,
     tropospheric_slant_delay_m,
 )
+from .doppler import (
+    DopplerBurst,
+    DopplerHistory,
+    doppler_range_correction_m,
+    fm_rate_mismatch_correction_s,
+    geometric_fm_rate_hz_s,
+)
 from .tide import (
     GRID_ROUTE_MIN_POINTS,
     mean_solid_earth_tide_enu_m,
@@ -23,8 +30,13 @@ from .timing import (
 )
 
 __all__ = [
+    "DopplerBurst",
+    "DopplerHistory",
     "GRID_ROUTE_MIN_POINTS",
     "bistatic_azimuth_shift_s",
+    "doppler_range_correction_m",
+    "fm_rate_mismatch_correction_s",
+    "geometric_fm_rate_hz_s",
     "ionospheric_slant_delay_m",
     "lo_drift_ppm",
     "lo_drift_scale",

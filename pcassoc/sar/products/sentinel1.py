@@ -14,7 +14,9 @@ What is read
   (``downlinkInformation``), ``bistaticDelayCorrectionApplied`` and the mid-swath range
   time of the IPF's reference swath (IW2 for IW, EW3 for EW, the swath itself for SM/WV),
   taken for IW1/IW3 (EW1/2/4/5) from the reference swath's annotation of the same datatake
-  in the same SAFE folder, zip or folder.
+  in the same SAFE folder, zip or folder; the Doppler of the targets
+  (:func:`_doppler_history`: ``dcEstimateList``, ``azimuthFmRateList``,
+  ``azimuthSteeringRate``, ``txPulseRampRate``) as ``metadata["doppler"]``.
 - **orbit file** (``S1?_OPER_AUX_POEORB/RESORB_….EOF``): ``Data_Block/List_of_OSVs/OSV``
   state vectors, times from the ``UTC=`` element; the header's ``Ref_Frame`` must be
   ``EARTH_FIXED``.
@@ -52,6 +54,7 @@ import numpy as np
 
 from ...constants import SPEED_OF_LIGHT_M_S
 from ...errors import ProductError
+from ..corrections.doppler import DopplerBurst, DopplerHistory
 from ..orbit import Orbit
 from ..product import GeolocationGrid, SarProduct
 
@@ -464,6 +467,58 @@ def _raw_timing(doc: _Node) -> dict:
     return timing
 
 
+def _polynomial(node: _Node, name: str) -> tuple[float, ...]:
+    """An annotated polynomial: ``<name count="3">c0 c1 c2</name>`` (IPF 2.4 on), or
+    ``c0``, ``c1``, ``c2`` elements (earlier IPF versions, FM rate only)."""
+    if node.has(name):
+        text = node.text(name)
+        try:
+            return tuple(float(v) for v in text.split())
+        except ValueError:
+            raise node.error(name, f"expected numbers, got {text!r}") from None
+    return tuple(node.float(k) for k in ("c0", "c1", "c2"))
+
+
+def _doppler_history(doc: _Node, bursts: dict | None, first_line_time: np.datetime64,
+                     line_interval_s: float) -> DopplerHistory | None:
+    """The Doppler of the product's targets (:mod:`pcassoc.sar.corrections.doppler`): per
+    burst, the Doppler-centroid estimate (``dataDcPolynomial`` when ``dcMethod`` is
+    "Data Analysis", else ``geometryDcPolynomial``) and the FM-rate estimate nearest its
+    middle; the steering rate (deg/s annotated) and ``txPulseRampRate``.  None (logged at
+    debug level) when the annotation lacks one of them."""
+    dc_list = doc.children("dopplerCentroid/dcEstimateList/dcEstimate")
+    fm_list = doc.children("generalAnnotation/azimuthFmRateList/azimuthFmRate")
+    ramp = "generalAnnotation/downlinkInformationList/downlinkInformation/downlinkValues/" \
+           "txPulseRampRate"
+    if not (dc_list and fm_list and doc.has(ramp)):
+        log.debug("%s: no Doppler-centroid, FM-rate or chirp-rate annotation", doc.source)
+        return None
+    method = "imageAnnotation/processingInformation/dcMethod"
+    data = doc.has(method) and doc.text(method).strip().lower() == "data analysis"
+    dc_key = "dataDcPolynomial" if data else "geometryDcPolynomial"
+    dc_times = np.array([e.time("azimuthTime") for e in dc_list], dtype="datetime64[ns]")
+    fm_times = np.array([e.time("azimuthTime") for e in fm_list], dtype="datetime64[ns]")
+    info = doc.child("generalAnnotation/productInformation")
+    steering = (np.radians(info.float("azimuthSteeringRate"))
+                if info.has("azimuthSteeringRate") else 0.0)
+    image = doc.child("imageAnnotation/imageInformation")
+    if bursts is not None:
+        half = np.timedelta64(int(round(bursts["lines_per_burst"] / 2 * line_interval_s * 1e9)),
+                              "ns")
+        mids = bursts["azimuth_time"] + half
+    else:  # StripMap: one burst, the image
+        mids = np.array([first_line_time + np.timedelta64(int(round(
+            image.int("numberOfLines") / 2 * line_interval_s * 1e9)), "ns")])
+    out = []
+    for mid in mids:
+        dc = dc_list[int(np.argmin(np.abs((dc_times - mid).astype(np.int64))))]
+        fm = fm_list[int(np.argmin(np.abs((fm_times - mid).astype(np.int64))))]
+        out.append(DopplerBurst(mid, dc.float("t0"), _polynomial(dc, dc_key), fm.float("t0"),
+                                _polynomial(fm, "azimuthFmRatePolynomial")))
+    return DopplerHistory(tuple(out), float(steering), doc.float(ramp),
+                          image.float("slantRangeTime"))
+
+
 def _mid_swath_range_time_s(doc: _Node) -> float:
     """Two-way slant range time (s) at the middle of an SLC annotation's swath."""
     image = doc.child("imageAnnotation/imageInformation")
@@ -635,6 +690,9 @@ def read_sentinel1(
         metadata["bursts"] = bursts
     metadata.update(_raw_timing(doc))
     metadata.update(_bistatic_reference(doc, path, header))
+    doppler = _doppler_history(doc, bursts, first_line_time, image.float("azimuthTimeInterval"))
+    if doppler is not None:
+        metadata["doppler"] = doppler
 
     return SarProduct(
         sensor=_sensor_name(mission),

@@ -23,6 +23,17 @@ Example::
     pri_s = 5.8237e-4
     mid_swath_range_time_s = 5.84e-3
 
+    [doppler]                                      # Sentinel-1: the targets' Doppler
+    steering_rate_rad_s = 0.01710                  # azimuthSteeringRate (0: StripMap)
+    chirp_rate_hz_s = 7.7928e11                    # txPulseRampRate
+    first_range_time_s = 5.6463e-3                 # two-way range time of pixel 0
+    [[doppler.bursts]]                             # one per burst, in time order
+    mid_time = "2020-02-24T16:34:57.456"           # zero-Doppler time of its middle line
+    dc_t0_s = 5.3520e-3                            # Doppler centroid: Σ c_k (τ − t0)^k, Hz
+    dc_coefficients = [19.8, 782.8, -1.125e7]
+    fm_t0_s = 5.6463e-3                            # azimuth FM rate, Hz/s
+    fm_coefficients = [-2190.2, 401910.7, -6.535e7]
+
     [[state_vectors]]                              # at least 2, ECEF (EPSG:4978)
     time = "2007-02-21T21:23:40"
     position_m = [4683933.9, 990943.3, 5001234.5]
@@ -42,6 +53,7 @@ import numpy as np
 
 from ...errors import ProductError
 from ..constellation import named_unit
+from ..corrections.doppler import DopplerHistory
 from ..orbit import Orbit
 from ..product import SarProduct
 
@@ -59,7 +71,7 @@ _REQUIRED = {
 }
 _OPTIONAL = {"look_side": (str,), "heading_deg": _NUMBER, "n_lines": (int,), "n_pixels": (int,),
              "orbit_velocities": (str,), "bistatic_delay_applied": (bool,), "rank": (int,),
-             "pri_s": _NUMBER, "mid_swath_range_time_s": _NUMBER}
+             "pri_s": _NUMBER, "mid_swath_range_time_s": _NUMBER, "doppler": (dict,)}
 #: TOML keys → the product metadata keys the Sentinel-1 chain reads (as the annotation
 #: reader names them)
 _METADATA = {"bistatic_delay_applied": "bistaticDelayCorrectionApplied", "rank": "rank",
@@ -133,8 +145,11 @@ def read_toml_product(path: str | os.PathLike[str]) -> SarProduct:
             n_lines=config.get("n_lines"),
             n_pixels=config.get("n_pixels"),
             source=str(path),
-            metadata={target: config[key] for key, target in _METADATA.items()
-                      if key in config},
+            metadata={**{target: config[key] for key, target in _METADATA.items()
+                         if key in config},
+                      **({"doppler": DopplerHistory.from_mapping(config["doppler"],
+                                                                 f"{path}: doppler")}
+                         if "doppler" in config else {})},
         )
     except ProductError:
         raise
