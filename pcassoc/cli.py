@@ -119,6 +119,17 @@ TideModelOption = Annotated[TideModel, typer.Option(
     "default) or pysolid (GPL-3.0: pip install pcassoc[tide]).")]
 
 
+# per-epoch atmosphere (pcassoc.io.atmosphere_inputs)
+ZenithDelaysOption = Annotated[Optional[Path], typer.Option(
+    "--zenith-delays", help="Measured zenith total delays per date (CSV date,value, "
+    "metres; GNSS or a weather model): replace the standard atmosphere on those dates.")]
+TecTableOption = Annotated[Optional[Path], typer.Option(
+    "--tec-table", help="Vertical TEC per date (CSV date,value, TECU) instead of 10 TECU.")]
+IonexOption = Annotated[Optional[list[Path]], typer.Option(
+    "--ionex", help="IONEX TEC maps covering the acquisitions (repeat for several days): "
+    "the TEC at each line of sight's pierce point.")]
+
+
 # building footprints: walls on their edges (pcassoc.facets.footprint_walls)
 FootprintsFile = Annotated[Optional[Path], typer.Option(
     "--footprints", help="Building footprints (BAG, BGT, OSM): GeoPackage, GeoJSON, "
@@ -243,6 +254,9 @@ def position(
         "--no-ionosphere", help="No ionospheric path delay.")] = False,
     no_tide: Annotated[bool, typer.Option("--no-tide", help="No solid-earth tide.")] = False,
     tide_model: TideModelOption = TideModel.pytmd,
+    zenith_delays: ZenithDelaysOption = None,
+    tec_table: TecTableOption = None,
+    ionex: IonexOption = None,
     no_calibration: Annotated[bool, typer.Option(
         "--no-calibration", help="Do not add the profile's calibration offsets.")] = False,
 ) -> None:
@@ -253,6 +267,7 @@ def position(
     """
     from .export.scatterers import write_scatterers_csv
     from .geodesy import crs_from_user_input
+    from .io.atmosphere_inputs import atmosphere_inputs
     from .io.radar_ps import read_radar_ps
     from .sar.position_table import position_scatterers
     from .sar.positioning import Corrections
@@ -265,6 +280,7 @@ def position(
         troposphere=not no_troposphere, ionosphere=not no_ionosphere,
         solid_earth_tide=not no_tide,
         calibration=not no_calibration, tide_model=tide_model.value,
+        **atmosphere_inputs(zenith_delays, tec_table, ionex or ()),
     )
     sar = open_product(product, orbit)
     table = read_radar_ps(ps)
@@ -293,6 +309,9 @@ def calibrate(
         "ETRF2000",
     no_tide: Annotated[bool, typer.Option("--no-tide", help="No solid-earth tide.")] = False,
     tide_model: TideModelOption = TideModel.pytmd,
+    zenith_delays: ZenithDelaysOption = None,
+    tec_table: TecTableOption = None,
+    ionex: IonexOption = None,
     epoch_table: Annotated[Optional[Path], typer.Option(
         "--epoch-table", help="Also write the per-epoch correction table (CSV: the shift "
         "of each correction and the CR residuals with each one left out) and print its "
@@ -300,6 +319,7 @@ def calibrate(
 ) -> None:
     """Estimate the calibration offsets a_cal, r_cal from corner reflectors (eqs. 3-6)."""
     from .export.calibration import write_calibration_differences, write_epoch_table
+    from .io.atmosphere_inputs import atmosphere_inputs
     from .io.corner_reflectors import load_cr_stack
     from .sar.calibration import correction_epoch_table, estimate_calibration
     from .sar.positioning import Corrections
@@ -317,7 +337,8 @@ def calibrate(
         raise InputError("--stack: names a stack of a station log (--station)")
     else:
         stack = load_cr_stack(reflectors, peaks)
-    corrections = Corrections(solid_earth_tide=not no_tide, tide_model=tide_model.value)
+    corrections = Corrections(solid_earth_tide=not no_tide, tide_model=tide_model.value,
+                              **atmosphere_inputs(zenith_delays, tec_table, ionex or ()))
     result = estimate_calibration(stack.products, stack.reflectors, stack.peaks, corrections,
                                   frame)
     write_calibration_differences(result, out)

@@ -16,9 +16,11 @@ Stages, in the order they run (sections in brackets; ``[output]`` and one of
     [walls]          any WallParams field
     [footprints]     any FootprintParams field (sigma_m, overhang_m, simplify_m)
     [citymodel]      path, crs, lod, spacing_m, sigma_m         a city model as targets
-    [calibration]    reflectors, peaks, frame, solid_earth_tide, tide_model
+    [calibration]    reflectors, peaks, frame, solid_earth_tide, tide_model, zenith_delays,
+                     tec_table, ionex (list)
                                                                 estimate a_cal, r_cal
-    [radar]          product, ps (list), reference_height_m, frame, corrections, tide_model
+    [radar]          product, ps (list), reference_height_m, frame, corrections, tide_model,
+                     zenith_delays, tec_table, ionex (list)
                      position radar-coordinate PS tables (with the calibration above)
     [ps]             path, crs, format, incidence_deg, heading_deg, look_side, sensor,
                      quality, height, keep_ds, columns (table), series, series_unit
@@ -97,6 +99,9 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
         "frame": ((str,), False),
         "solid_earth_tide": ((bool,), False),
         "tide_model": ((str,), False),
+        "zenith_delays": ((str,), False),
+        "tec_table": ((str,), False),
+        "ionex": ((list,), False),
     },
     "radar": {
         "product": ((str,), True),
@@ -105,6 +110,9 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
         "frame": ((str,), False),
         "corrections": ((dict,), False),
         "tide_model": ((str,), False),
+        "zenith_delays": ((str,), False),
+        "tec_table": ((str,), False),
+        "ionex": ((list,), False),
     },
     "ps": {"path": ((str,), True), "crs": ((str,), False), "format": ((str,), False),
            "incidence_deg": (_NUMBER, False), "heading_deg": (_NUMBER, False),
@@ -140,7 +148,9 @@ _REQUIRED_SECTIONS = ("output",)
 #: keys holding a path (or a list of paths) resolved relative to the pipeline file
 _PATH_KEYS = {("lidar", "paths"), ("lidar", "footprints"), ("calibration", "reflectors"), ("calibration", "peaks"),
               ("radar", "product"), ("radar", "ps"), ("ps", "path"), ("truth", "scene"),
-              ("citymodel", "path"), ("deformation", "temperature"), ("output", "dir")}
+              ("citymodel", "path"), ("deformation", "temperature"), ("output", "dir"),
+              *((section, key) for section in ("radar", "calibration")
+                for key in ("zenith_delays", "tec_table", "ionex"))}
 #: [ps] keys passed to pcassoc.io.read_ps_product as reader options
 _PS_OPTIONS = ("look_side", "sensor", "quality", "height", "keep_ds")
 
@@ -274,6 +284,14 @@ def load_pipeline(path: str | Path) -> dict[str, Any]:
     return config
 
 
+def _atmosphere(section: dict[str, Any]) -> dict:
+    """The per-epoch atmosphere inputs of a [radar] or [calibration] section."""
+    from .io.atmosphere_inputs import atmosphere_inputs
+
+    return atmosphere_inputs(section.get("zenith_delays"), section.get("tec_table"),
+                             section.get("ionex", ()))
+
+
 def _look_angles(ps: dict[str, Any]) -> tuple[float, float] | None:
     """[ps] incidence_deg and heading_deg (the track's, for tables without angles): both
     or neither."""
@@ -345,7 +363,8 @@ def _positioned_scatterers(config: dict[str, Any], crs, out_dir: Path, report: l
         result = estimate_calibration(
             stack.products, stack.reflectors, stack.peaks,
             Corrections(solid_earth_tide=calibration.get("solid_earth_tide", True),
-                        tide_model=calibration.get("tide_model", DEFAULT_TIDE_MODEL)),
+                        tide_model=calibration.get("tide_model", DEFAULT_TIDE_MODEL),
+                        **_atmosphere(calibration)),
             calibration.get("frame", "ETRF2000"))
         report.append("calibration: " + result.summary())
         outputs["calibration"] = write_calibration_differences(result,
@@ -353,7 +372,8 @@ def _positioned_scatterers(config: dict[str, Any], crs, out_dir: Path, report: l
         profile = result.profile(profile)
         stack_epochs = tuple(p.first_line_time for p in stack.products)
     corrections = Corrections(**switches, tide_mean_epochs=stack_epochs,
-                              tide_model=radar.get("tide_model", DEFAULT_TIDE_MODEL))
+                              tide_model=radar.get("tide_model", DEFAULT_TIDE_MODEL),
+                              **_atmosphere(radar))
     parts = []
     for ps_path in radar["ps"]:
         table = read_radar_ps(ps_path)

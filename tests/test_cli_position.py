@@ -175,3 +175,35 @@ def test_burst_products_take_line_pixel_burst_by_burst(tmp_path):
     got = np.datetime64(row["azimuth_time"], "ns")
     assert abs((got - expected) / np.timedelta64(1, "us")) < 1.0
     assert row["skipped_corrections"].startswith("bistatic: mid_swath_range_time_s")
+
+
+def test_per_epoch_atmosphere_tables_replace_the_models_and_are_named(tmp_path):
+    """The sample's 2003-11-19 epoch (before ASAR's SWST update: path delays in full):
+    a TEC table with 30 TECU triples the default 10 TECU's ionospheric shift (the delay
+    is linear in TEC), a zenith delay replaces the standard atmosphere, and the table
+    says which model each delay came from."""
+    from pathlib import Path
+
+    sample = Path(__file__).resolve().parents[1] / "samples" / "asar_delft"
+    product = sample / "products" / "asar_20031119.toml"
+    common = ["--product", product, "--ps", sample / "ps_master_radar.csv", "--crs",
+              "EPSG:32631", "--no-tide"]
+    assert _run("position", *common, "--out", tmp_path / "plain.csv").returncode == 0
+    tec = tmp_path / "tec.csv"
+    tec.write_text("date,value\n2003-11-19,30.0\n2003-12-24,12.0\n")
+    ztd = tmp_path / "ztd.csv"
+    ztd.write_text("date,value\n20031119,2.41\n")
+    result = _run("position", *common, "--out", tmp_path / "given.csv", "--tec-table", tec,
+                  "--zenith-delays", ztd)
+    assert result.returncode == 0, result.stderr
+    plain = next(csv.DictReader(open(tmp_path / "plain.csv")))
+    given = next(csv.DictReader(open(tmp_path / "given.csv")))
+    assert plain["ionosphere_model"] == "10 TECU (default)"
+    assert given["ionosphere_model"] == "30 TECU (epoch table)"
+    assert given["troposphere_model"].startswith("measured zenith delay 2.4100 m")
+    assert float(given["range_ionosphere_m"]) == pytest.approx(
+        3 * float(plain["range_ionosphere_m"]), abs=2e-4)
+    tec.write_text("date,value\n2003-11-19,lots\n")
+    bad = _run("position", *common, "--out", tmp_path / "bad.csv", "--tec-table", tec)
+    assert bad.returncode == 1 and f"{tec}: row 2" in bad.stderr
+    assert bad.stderr.count("\n") == 1 and not (tmp_path / "bad.csv").exists()

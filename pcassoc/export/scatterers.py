@@ -30,7 +30,8 @@ def write_scatterers_csv(result, path: str | os.PathLike[str]) -> Path:
     azimuth time and slant range, the range/azimuth shift of each applied correction in
     metres) and any extra input columns, carried along; last, when the chain could not
     apply a correction the sensor needs, ``skipped_corrections`` (``name: reason``, the
-    same on every row: the file says it, not only the log).
+    same on every row: the file says it, not only the log); and ``troposphere_model``,
+    ``ionosphere_model`` for the path delays applied: what each was computed from.
     """
     geometry = result.incidence_deg is not None
     shifts = [(f"range_{k}_m", v) for k, v in result.range_shift_m.items()] + [
@@ -40,6 +41,8 @@ def write_scatterers_csv(result, path: str | os.PathLike[str]) -> Path:
     header += [name for name, _ in shifts] + list(result.extra)
     skipped = "; ".join(f"{k}: {v}" for k, v in result.skipped.items())
     header += ["skipped_corrections"] if skipped else []
+    models = result.models
+    header += [f"{k}_model" for k in models]
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(header)
@@ -54,6 +57,7 @@ def write_scatterers_csv(result, path: str | os.PathLike[str]) -> Path:
         row += [f"{values[i]:.4f}" for _, values in shifts]
         row += [result.extra[name][i] for name in result.extra]
         row += [skipped] if skipped else []
+        row += list(models.values())
         writer.writerow(row)
     path = Path(path)
     atomic_write_text(path, buffer.getvalue())

@@ -54,6 +54,8 @@ class PositionedScatterers:
         Input columns carried along.
     skipped : dict of str to str
         Corrections the sensor needs that the product did not allow, with the reason.
+    models : dict of str to str
+        What each path delay was computed from (``troposphere``, ``ionosphere``).
     incidence_deg : (N,) float64 or None
         Incidence at the target (ellipsoid normal to the direction to the sensor), degrees.
     heading_deg : (N,) float64 or None
@@ -82,6 +84,7 @@ class PositionedScatterers:
     heading_deg: np.ndarray | None = None
     look_side: str | None = None
     skipped: dict = field(default_factory=dict)
+    models: dict = field(default_factory=dict)
 
 
 def position_scatterers(
@@ -137,5 +140,5 @@ def position_scatterers(
         azimuth_time=product.orbit.datetimes(positions.azimuth_time_s),
         slant_range_m=positions.slant_range_m, range_shift_m=positions.range_shift_m,
         azimuth_shift_m=positions.azimuth_shift_m, extra=scatterers.extra,
-        skipped=positions.skipped,
+        skipped=positions.skipped, models=positions.models,
     )

@@ -72,6 +72,7 @@ from .corrections import (
     tide_radar_shift_m,
     tropospheric_slant_delay_m,
 )
+from .corrections.tec_maps import TecMaps, pierce_point_deg
 from .corrections.tide import DEFAULT_TIDE_MODEL, TIDE_MODELS
 from .covariance import jacobian_from_geometry, look_angles
 from .cross_range_geocoding import geocode_with_cross_range
@@ -80,6 +81,9 @@ from .product import SarProduct
 from .sensors import SensorProfile, sensor_profile
 
 log = logging.getLogger(__name__)
+
+#: Vertical TEC when nothing better is given, TECU (a mid-latitude daytime value).
+DEFAULT_TEC_TECU = 10.0
 
 __all__ = ["Corrections", "Positions", "ground_speed_m_s", "radar_to_ecef"]
 
@@ -92,8 +96,17 @@ class Corrections:
     ----------
     lo_drift, bistatic, doppler_range, fm_rate_mismatch, troposphere, ionosphere, solid_earth_tide, calibration : bool
         Switch each step of the chain (module doc) on or off.
-    tec_tecu : float
-        Vertical total electron content for the ionospheric delay ("full" mode), TECU.
+    tec_tecu : float or mapping of date to float
+        Vertical total electron content for the ionospheric delay ("full" mode), TECU:
+        one value, or one per acquisition date (``"YYYY-MM-DD"`` keys); a date missing
+        from the mapping takes the default 10 TECU (and the outputs say so).
+    tec_maps : TecMaps, optional
+        Global TEC maps (IONEX, :func:`pcassoc.io.read_ionex`): the vertical TEC at the
+        line of sight's pierce point at the acquisition time, instead of ``tec_tecu``.
+    zenith_delay_m : mapping of date to float
+        Measured zenith total delays per acquisition date (GNSS, a weather model),
+        metres: in "full" mode they replace the standard-atmosphere model for those dates
+        (mapped by 1 / cos θ).
     zenith_delay_deviation_m : float or mapping of date to float
         The epoch's measured zenith path-delay deviation from the mean, metres (positive:
         more delay than the mean); mapped by 1 / cos(incidence) and removed from range
@@ -116,7 +129,9 @@ class Corrections:
     ionosphere: bool = True
     solid_earth_tide: bool = True
     calibration: bool = True
-    tec_tecu: float = 10.0
+    tec_tecu: float | Mapping[object, float] = DEFAULT_TEC_TECU
+    tec_maps: TecMaps | None = None
+    zenith_delay_m: Mapping[object, float] = field(default_factory=dict)
     zenith_delay_deviation_m: float | Mapping[object, float] = 0.0
     tide_mean_epochs: tuple[np.datetime64, ...] = ()
     tide_model: str = DEFAULT_TIDE_MODEL
@@ -125,6 +140,12 @@ class Corrections:
         if self.tide_model not in TIDE_MODELS:
             raise InputError(f"tide model: expected one of {', '.join(TIDE_MODELS)}, got "
                              f"{self.tide_model!r}")
+        object.__setattr__(self, "zenith_delay_m", _by_date(self.zenith_delay_m,
+                                                             "zenith_delay_m"))
+        if isinstance(self.tec_tecu, Mapping):
+            object.__setattr__(self, "tec_tecu", _by_date(self.tec_tecu, "tec_tecu", "TECU"))
+        else:
+            object.__setattr__(self, "tec_tecu", _finite_m(self.tec_tecu, "tec_tecu", "TECU"))
         deviation = self.zenith_delay_deviation_m
         if isinstance(deviation, Mapping):
             by_date = {}
@@ -152,6 +173,32 @@ class Corrections:
         return float(deviation)
 
 
+    def tec_at(self, epoch: np.datetime64) -> tuple[float, str]:
+        """The vertical TEC (TECU) of the acquisition at ``epoch`` and where it came from
+        (without ``tec_maps``)."""
+        if isinstance(self.tec_tecu, Mapping):
+            key = _date_key(epoch, "epoch")
+            if key in self.tec_tecu:
+                return float(self.tec_tecu[key]), "epoch table"
+            return DEFAULT_TEC_TECU, "default, the date is not in the TEC table"
+        return float(self.tec_tecu), ("default" if self.tec_tecu == DEFAULT_TEC_TECU
+                                      else "given")
+
+    def zenith_delay_at(self, epoch: np.datetime64) -> float | None:
+        """The measured zenith total delay (m) of the acquisition at ``epoch``, or None."""
+        value = self.zenith_delay_m.get(_date_key(epoch, "epoch"))
+        return None if value is None else float(value)
+
+
+def _by_date(values: Mapping[object, float], what: str, unit: str = "metres"
+             ) -> Mapping[str, float]:
+    """A read-only ``YYYY-MM-DD`` → finite value mapping."""
+    if not isinstance(values, Mapping):
+        raise InputError(f"{what}: expected a mapping of dates to values")
+    return MappingProxyType({_date_key(k, what): _finite_m(v, f"{what}[{k!r}]", unit)
+                             for k, v in values.items()})
+
+
 def _date_key(value: object, what: str) -> str:
     """``YYYY-MM-DD`` (UTC) of a date or time, for looking an epoch up in a mapping."""
     try:
@@ -165,13 +212,13 @@ def _date_key(value: object, what: str) -> str:
     return str(day)
 
 
-def _finite_m(value: object, what: str) -> float:
+def _finite_m(value: object, what: str, unit: str = "metres") -> float:
     try:
         number = float(value)
     except (TypeError, ValueError):
-        raise InputError(f"{what}: expected metres, got {value!r}") from None
+        raise InputError(f"{what}: expected {unit}, got {value!r}") from None
     if not np.isfinite(number):
-        raise InputError(f"{what}: expected a finite value in metres, got {value!r}")
+        raise InputError(f"{what}: expected a finite value in {unit}, got {value!r}")
     return number
 
 
@@ -192,6 +239,8 @@ class Positions:
     skipped : dict of str to str
         Corrections switched on that the sensor needs but the product does not allow,
         with the reason (each also logged as a warning).
+    models : dict of str to str
+        What each path delay was computed from (``troposphere``, ``ionosphere``).
     """
 
     xyz_ecef: np.ndarray
@@ -200,6 +249,7 @@ class Positions:
     range_shift_m: dict = field(default_factory=dict)
     azimuth_shift_m: dict = field(default_factory=dict)
     skipped: dict = field(default_factory=dict)
+    models: dict = field(default_factory=dict)
 
 
 def _warn_skipped(source: str, correction: str, reason: str) -> None:
@@ -321,10 +371,17 @@ def radar_to_ecef(
     lon, lat, height = ecef_to_geodetic(xyz)
     _, incidence = look_angles(orbit, t, xyz)
     mode = profile.correction_mode(epoch)
+    models: dict[str, str] = {}
     if corrections.troposphere:
         delay = np.zeros(len(r))
         if mode == "full":
-            delay = tropospheric_slant_delay_m(incidence, lat, height)
+            zenith_m = corrections.zenith_delay_at(epoch)
+            if zenith_m is None:
+                delay = tropospheric_slant_delay_m(incidence, lat, height)
+                models["troposphere"] = "Saastamoinen, standard atmosphere"
+            else:
+                delay = np.full(len(r), zenith_m) / np.cos(np.radians(incidence))
+                models["troposphere"] = f"measured zenith delay {zenith_m:.4f} m, 1/cos"
         deviation_m = corrections.zenith_delay_deviation_at(epoch)
         if deviation_m:
             delay = delay + deviation_m / np.cos(np.radians(incidence))
@@ -333,7 +390,18 @@ def radar_to_ecef(
             r = r - delay
     if mode == "full" and corrections.ionosphere:
         frequency = SPEED_OF_LIGHT_M_S / product.wavelength_m
-        delay = ionospheric_slant_delay_m(incidence, frequency, corrections.tec_tecu)
+        maps = corrections.tec_maps
+        if maps is not None:
+            satellite, _ = orbit.interpolate(t)
+            lon_p, lat_p = pierce_point_deg(xyz, satellite, maps.shell_height_m,
+                                            maps.base_radius_m)
+            tec = maps.vertical_tec_tecu(lon_p, lat_p, orbit.datetimes(t)[len(t) // 2])
+            models["ionosphere"] = (f"TEC maps {maps.source}: {np.median(tec):.1f} TECU at "
+                                    "the pierce points")
+        else:
+            tec, where = corrections.tec_at(epoch)
+            models["ionosphere"] = f"{tec:g} TECU ({where})"
+        delay = ionospheric_slant_delay_m(incidence, frequency, tec)
         range_shift["ionosphere"] = -delay
         r = r - delay
     if corrections.solid_earth_tide:
@@ -370,4 +438,4 @@ def radar_to_ecef(
         t = t + a_cal / ground_speed
     xyz = geocode_with_cross_range(orbit, t, r, cross_range_m, reference_height_m,
                                    product.look_side)
-    return Positions(xyz, t, r, range_shift, azimuth_shift, skipped)
+    return Positions(xyz, t, r, range_shift, azimuth_shift, skipped, models)

@@ -104,6 +104,47 @@ def test_full_mode_applies_the_path_delay():
     assert "bistatic" not in result.azimuth_shift_m
 
 
+def test_measured_atmosphere_replaces_the_models_and_is_named():
+    """A zenith delay and a TEC for the epoch's date replace the standard atmosphere and
+    the 10 TECU; TEC maps replace both TECs; the positions say which model was used.
+    Expected values: ZTD / cos θ, and the ionosphere's own thin-shell formula at the TEC
+    given (the model itself is tested in test_corrections.py)."""
+    from pcassoc.sar.corrections import ionospheric_slant_delay_m
+    from pcassoc.sar.corrections.tec_maps import TecMaps
+    from pcassoc.sar.covariance import look_angles
+
+    product = asar_like_product()
+    profile = sensor_profile("SENTINEL-1")  # "full" mode, no other timing term
+    day = str(product.first_line_time)[:10]
+    line, pixel = np.array([10.0]), np.array([10.0])
+    plain = radar_to_ecef(product, line, pixel, np.zeros(1), 0.0,
+                          Corrections(solid_earth_tide=False), profile)
+    assert plain.models == {"troposphere": "Saastamoinen, standard atmosphere",
+                            "ionosphere": "10 TECU (default)"}
+    given = radar_to_ecef(product, line, pixel, np.zeros(1), 0.0, Corrections(
+        solid_earth_tide=False, zenith_delay_m={day: 2.31}, tec_tecu={day: 23.0}), profile)
+    _, incidence = look_angles(product.orbit, plain.azimuth_time_s, plain.xyz_ecef)
+    cos = np.cos(np.radians(incidence[0]))
+    assert given.range_shift_m["troposphere"][0] == pytest.approx(-2.31 / cos, abs=2e-4)
+    frequency = 299792458.0 / product.wavelength_m
+    assert given.range_shift_m["ionosphere"][0] == pytest.approx(
+        -float(ionospheric_slant_delay_m(incidence[0], frequency, 23.0)), abs=2e-4)
+    assert given.models["troposphere"].startswith("measured zenith delay 2.3100 m")
+    assert given.models["ionosphere"] == "23 TECU (epoch table)"
+    other_day = radar_to_ecef(product, line, pixel, np.zeros(1), 0.0, Corrections(
+        solid_earth_tide=False, tec_tecu={"1999-01-01": 23.0}), profile)
+    assert "not in the TEC table" in other_day.models["ionosphere"]
+    epochs = product.first_line_time + np.array([-3600, 3600], dtype="timedelta64[s]")
+    flat = TecMaps(epochs.astype("datetime64[ns]"), np.array([-90.0, 90.0]),
+                   np.array([-180.0, 180.0]), np.full((2, 2, 2), 31.0), 450e3, 6371e3,
+                   "flat.inx")
+    mapped = radar_to_ecef(product, line, pixel, np.zeros(1), 0.0, Corrections(
+        solid_earth_tide=False, tec_tecu={day: 23.0}, tec_maps=flat), profile)
+    assert mapped.range_shift_m["ionosphere"][0] == pytest.approx(
+        -float(ionospheric_slant_delay_m(incidence[0], frequency, 31.0)), abs=2e-4)
+    assert mapped.models["ionosphere"].startswith("TEC maps flat.inx: 31.0 TECU")
+
+
 def test_bad_rows_are_named():
     product = asar_like_product()
     with pytest.raises(InputError, match="row 1"):
