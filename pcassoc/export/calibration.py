@@ -11,17 +11,25 @@ __all__ = ["write_calibration_differences", "write_epoch_table"]
 
 
 def write_calibration_differences(result, path: str | os.PathLike[str]) -> Path:
-    """CSV ``epoch,cr_id,azimuth_difference_m,range_difference_m,sensor`` (m) of a
-    :class:`~pcassoc.sar.calibration.CalibrationResult`, one row per peak, atomically
-    (``sensor``: the product's platform, e.g. SENTINEL-1A, for per-platform offsets)."""
-    lines = ["epoch,cr_id,azimuth_difference_m,range_difference_m,sensor"]
+    """CSV ``epoch,cr_id,azimuth_difference_m,range_difference_m,sensor,troposphere_model,
+    ionosphere_model`` (m) of a :class:`~pcassoc.sar.calibration.CalibrationResult`, one
+    row per peak, atomically (``sensor``: the product's platform, e.g. SENTINEL-1A, for
+    per-platform offsets; the models: what the epoch's path delays came from)."""
+    names = ("epoch", "cr_id", "azimuth_difference_m", "range_difference_m", "sensor",
+             "troposphere_model", "ionosphere_model")
+    lines = [",".join(names)]
     table = result.table
-    for epoch, cr, da, dr, sensor in zip(*(table[k] for k in (
-            "epoch", "cr_id", "azimuth_difference_m", "range_difference_m", "sensor"))):
-        lines.append(f"{epoch},{cr},{da:.4f},{dr:.4f},{sensor}")
+    for epoch, cr, da, dr, sensor, tropo, iono in zip(*(table[k] for k in names)):
+        lines.append(f"{epoch},{cr},{da:.4f},{dr:.4f},{sensor},{_cell(tropo)},{_cell(iono)}")
     path = Path(path)
     atomic_write_text(path, "\n".join(lines) + "\n")
     return path
+
+
+def _cell(text: str) -> str:
+    """A CSV cell: quoted when it holds a comma or a quote."""
+    text = str(text)
+    return '"' + text.replace('"', '""') + '"' if ("," in text or '"' in text) else text
 
 
 def write_epoch_table(table, path: str | os.PathLike[str]) -> Path:

@@ -71,7 +71,9 @@ class CalibrationResult:
     """Estimated offsets (m) with their standard deviations and the per-peak table.
 
     ``table`` columns: ``epoch`` (datetime64), ``cr_id``, ``azimuth_difference_m``
-    (a_T − a_E), ``range_difference_m`` (r_T − r_E), one row per measured peak.
+    (a_T − a_E), ``range_difference_m`` (r_T − r_E), ``troposphere_model``,
+    ``ionosphere_model`` (what the epoch's path delays came from; "none" where none was
+    applied), one row per measured peak.
     ``skipped``: correction → (epochs it could not be applied to, of how many, reason),
     for corrections the sensor needs that some products did not allow.  ``by_platform``:
     when the stack mixes platforms of one mission (Sentinel-1A and 1B), each one's
@@ -283,7 +285,8 @@ def estimate_calibration(
     groups = _group_peaks(products, reflectors, peaks)
     corrections = _stack_corrections(corrections, products)
     rows: dict[str, list] = {"epoch": [], "sensor": [], "cr_id": [],
-                             "azimuth_difference_m": [], "range_difference_m": []}
+                             "azimuth_difference_m": [], "range_difference_m": [],
+                             "troposphere_model": [], "ionosphere_model": []}
     skipped: dict[str, tuple[int, int, str]] = {}
     for group in groups:
         da, dr, measured = _differences(group, corrections, frame)
@@ -295,6 +298,8 @@ def estimate_calibration(
         rows["cr_id"] += group.ids
         rows["azimuth_difference_m"] += list(da)
         rows["range_difference_m"] += list(dr)
+        for name in ("troposphere", "ionosphere"):  # what each path delay came from
+            rows[f"{name}_model"] += [measured.models.get(name, "none")] * len(group.ids)
     table = {k: np.array(v) for k, v in rows.items()}
     da, dr = table["azimuth_difference_m"], table["range_difference_m"]
     platforms = sorted(set(rows["sensor"]))
