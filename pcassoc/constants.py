@@ -32,6 +32,9 @@ class Surface(IntEnum):
     #: the wall–ground junction: ground at a wall's foot and the wall's lowest strip,
     #: where the double bounce is (candidates only; it belongs to the wall's building)
     DIHEDRAL = 4
+    #: the foot of a step in the ground (a curb): the street's own double bounce
+    #: (candidates only; pcassoc.association.curbs)
+    CURB = 5
 
     @property
     def label(self) -> str:

@@ -15,6 +15,7 @@ import numpy as np
 from ..constants import LAS_CLASS_GROUND, Surface
 from ..errors import CrsError, InputError
 from ..types import COV6_TERMS, Candidates, Facets, Points
+from .curbs import mark_curbs
 from .wall_base import DEFAULT_DIHEDRAL_BAND_M, mark_wall_bases, walls_of
 
 __all__ = ["candidates_from"]
@@ -79,7 +80,9 @@ def candidates_from(points: Points | None = None, facets: Facets | None = None, 
         own ``sigma_m``.
     dihedral_band_m : float or None
         Width of the wall–ground junctions made ``dihedral``, metres
-        (:func:`~pcassoc.association.wall_base.mark_wall_bases`); None: none.
+        (:func:`~pcassoc.association.wall_base.mark_wall_bases`), and with them the
+        ground at the foot of steps made ``curb`` (:func:`~pcassoc.association.curbs.mark_curbs`);
+        None: neither.
 
     Returns
     -------
@@ -146,4 +149,5 @@ def candidates_from(points: Points | None = None, facets: Facets | None = None, 
                             walls=walls_of(facets) if facets is not None else None)
     if facets is not None and dihedral_band_m is not None:
         candidates = mark_wall_bases(candidates, facets, dihedral_band_m)
+        candidates = mark_curbs(candidates)
     return candidates

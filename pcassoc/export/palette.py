@@ -62,7 +62,7 @@ def link_colours(object_id: np.ndarray, surface: np.ndarray, linked: np.ndarray)
     """
     object_id = np.asarray(object_id, dtype=np.int64)
     rgb = np.where(
-        (np.asarray(surface) == Surface.GROUND)[:, None], GROUND_COLOUR, OTHER_COLOUR
+        np.isin(surface, (Surface.GROUND, Surface.CURB))[:, None], GROUND_COLOUR, OTHER_COLOUR
     ).astype(np.uint8)
     building = object_id >= 0
     rgb[building] = OBJECT_PALETTE[object_id[building] % len(OBJECT_PALETTE)]

@@ -42,9 +42,9 @@ _REPRODUCIBLE_RC = {"svg.hashsalt": "pcassoc", "svg.id": "pcassoc", "svg.fonttyp
 #: Metadata without dates (PNG has none by default; SVG writes one unless told not to).
 _METADATA = {"png": {}, "svg": {"Date": None}}
 #: Colour of each surface label (hex RGB): roofs red, facades blue, dihedrals purple,
-#: ground brown.
+#: curbs orange, ground brown.
 SURFACE_COLOURS = {
-    "roof": "#d62728", "facade": "#1f77b4", "dihedral": "#9467bd",
+    "roof": "#d62728", "facade": "#1f77b4", "dihedral": "#9467bd", "curb": "#ff7f0e",
     "ground": "#{:02x}{:02x}{:02x}".format(*GROUND_COLOUR.tolist()),
     "other": "#{:02x}{:02x}{:02x}".format(*OTHER_COLOUR.tolist()),
 }

@@ -48,7 +48,10 @@ def test_the_sample_junctions_are_ground_in_front_of_a_wall_foot(sample_points, 
     marked = candidates_from(sample_points, sample_facets)
     changed = marked.surface != plain.surface
     dihedral = marked.surface == Surface.DIHEDRAL
-    assert np.array_equal(changed, dihedral)
+    curb = marked.surface == Surface.CURB  # ground at steps (test_curbs.py), the street's
+    assert np.array_equal(changed, dihedral | curb)
+    assert (plain.surface[curb] == Surface.GROUND).all()
+    assert (marked.object_id[curb] == -1).all()
     # only ground and facade candidates become dihedrals, and only they change object
     assert set(plain.surface[dihedral].tolist()) <= {Surface.GROUND, Surface.FACADE}
     assert np.array_equal(marked.object_id != plain.object_id,
@@ -86,7 +89,8 @@ def test_the_sample_junctions_are_ground_in_front_of_a_wall_foot(sample_points, 
     for line, _, _, _ in feet:
         far &= shapely.distance(line, pts) > BAND + MAX_HIDDEN_M + 1e-6
     assert far.sum() > 1000
-    assert (marked.surface[untouched[far]] == Surface.GROUND).all()
+    # (ground, or curb: the street's steps)
+    assert np.isin(marked.surface[untouched[far]], (Surface.GROUND, Surface.CURB)).all()
     assert (marked.object_id[untouched[far]] == -1).all()
 
 

@@ -385,7 +385,7 @@ def test_links_ply_reads_back_in_numpy(tmp_path, case):
     vertices, edges = elements["vertex"], elements["edge"]
     assert f"element vertex {n + len(rows)}" in header
     assert f"element edge {len(rows)}" in header
-    assert "comment surface codes: 0=other 1=ground 2=roof 3=facade 4=dihedral" in header
+    assert "comment surface codes: 0=other 1=ground 2=roof 3=facade 4=dihedral 5=curb" in header
     assert any(line.startswith("comment crs ") for line in header)
     assert vertices["kind"].tolist() == [0] * n + [1] * len(rows)
     assert vertices["ps_index"].tolist() == list(range(n)) + rows.tolist()
