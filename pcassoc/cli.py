@@ -503,6 +503,9 @@ def link_command(
         "--decide", help="candidate: link the best-ranked candidate; object: first the "
         "most probable object of the gate (building or street, weighed over all its "
         "candidates), then its best-ranked candidate.")] = Decide.candidate,
+    curbs: Annotated[bool, typer.Option(
+        "--curbs", help="Label the ground at the foot of steps in the ground (curbs) "
+        "'curb', the street's.")] = False,
     no_facets: Annotated[bool, typer.Option("--no-facets", help="Link to the LiDAR points "
                                             "only (no facets, no reconstructed facades).")]
         = False,
@@ -559,7 +562,7 @@ def link_command(
     options = AssociationOptions(
         lidar_crs=lidar_crs, ps_crs=ps_crs, voxel_m=voxel, sigma_lidar_m=sigma_lidar,
         facets=None if no_facets else FacetParams(seed=seed), method=method.value,
-        decide=decide.value,
+        decide=decide.value, curbs=curbs,
         gate_probability=gate, ellipsoid_sigma=ellipsoid_sigma, ellipsoids=not no_ellipsoids,
         ps_format=ps_format.value,
         ps_options=_ps_options(None if look_side is None else look_side.value, sensor,

@@ -25,7 +25,8 @@ Stages, in the order they run (sections in brackets; ``[output]`` and one of
     [ps]             path, crs, format, incidence_deg, heading_deg, look_side, sensor,
                      quality, height, keep_ds, columns (table), series, series_unit
                                                                 or: a table or PS product
-    [link]           method, gate, compare (list), decide, ellipsoid_sigma, ellipsoids (bool),
+    [link]           method, gate, compare (list), decide, curbs (bool), ellipsoid_sigma,
+                     ellipsoids (bool),
                      vertical_check (bool), vertical_tolerance_m, visibility (bool)
     [deformation]    temperature, seasonal (bool)               with displacement series
     [plots]          formats (list of png, svg), ps (list)      pictures in <dir>/plots
@@ -127,6 +128,7 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
         "gate": (_NUMBER, False),
         "compare": ((list,), False),
         "decide": ((str,), False),
+        "curbs": ((bool,), False),
         "ellipsoid_sigma": (_NUMBER, False),
         "ellipsoids": ((bool,), False),
         "vertical_check": ((bool,), False),
@@ -427,7 +429,7 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
             facets=params, method=link.get("method", "bhattacharyya"),
             gate_probability=float(link.get("gate", 0.999)),
             compare=tuple(link.get("compare", ())),
-            decide=link.get("decide", "candidate"),
+            decide=link.get("decide", "candidate"), curbs=link.get("curbs", False),
             ellipsoid_sigma=float(link.get("ellipsoid_sigma", 2.0)),
             ellipsoids=link.get("ellipsoids", True),
             truth=Truth(truth["scene"], truth.get("object_column"), truth.get("facet_column"),

@@ -249,7 +249,7 @@ def _run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOpti
     facets = (extract_facets(points, options.facets, processes=processes,
                              footprints=footprints)
               if options.facets is not None else None)
-    candidates = candidates_from(points, facets)
+    candidates = candidates_from(points, facets, curbs=options.curbs)
     decided = None
     if options.visibility:
         # the occluders are the job's facets and points: the halo holds every

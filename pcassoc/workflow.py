@@ -169,6 +169,8 @@ class AssociationOptions:
     #: what a link decides first: 'object' (the gate's most probable object, then its
     #: best candidate) or 'candidate' (pcassoc.association.link)
     decide: str = "candidate"
+    #: label the ground at the foot of steps (curbs) ``curb`` (pcassoc.association.curbs)
+    curbs: bool = False
 
     def __post_init__(self) -> None:
         for method in (self.method, *self.compare):
@@ -489,7 +491,7 @@ def _candidates(points: Points | None, options: AssociationOptions, progress: bo
                       f"{len(model.facets.point_xyz):,} sampled candidate points")
         facets = model.facets if facets is None else Facets.concatenate([facets,
                                                                          model.facets])
-    candidates = candidates_from(points, facets)
+    candidates = candidates_from(points, facets, curbs=options.curbs)
     keep = bool(options.plots) or options.view or options.write_facets or options.visibility
     return candidates, facets if keep else None, model, check
 

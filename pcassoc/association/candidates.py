@@ -65,7 +65,8 @@ def _free_point_area_m2(all_xy: np.ndarray, free_xy: np.ndarray) -> np.ndarray:
 
 def candidates_from(points: Points | None = None, facets: Facets | None = None, *,
                     sigma_m: float | None = None,
-                    dihedral_band_m: float | None = DEFAULT_DIHEDRAL_BAND_M) -> Candidates:
+                    dihedral_band_m: float | None = DEFAULT_DIHEDRAL_BAND_M,
+                    curbs: bool = False) -> Candidates:
     """Candidates from LiDAR points, facets, or both (see the module doc).
 
     Parameters
@@ -80,9 +81,11 @@ def candidates_from(points: Points | None = None, facets: Facets | None = None, 
         own ``sigma_m``.
     dihedral_band_m : float or None
         Width of the wall–ground junctions made ``dihedral``, metres
-        (:func:`~pcassoc.association.wall_base.mark_wall_bases`), and with them the
-        ground at the foot of steps made ``curb`` (:func:`~pcassoc.association.curbs.mark_curbs`);
-        None: neither.
+        (:func:`~pcassoc.association.wall_base.mark_wall_bases`); None: none.
+    curbs : bool
+        Also make the ground at the foot of steps ``curb``
+        (:func:`~pcassoc.association.curbs.mark_curbs`; about as long again as the rest
+        of this function on AHN-like ground).
 
     Returns
     -------
@@ -149,5 +152,6 @@ def candidates_from(points: Points | None = None, facets: Facets | None = None, 
                             walls=walls_of(facets) if facets is not None else None)
     if facets is not None and dihedral_band_m is not None:
         candidates = mark_wall_bases(candidates, facets, dihedral_band_m)
+    if curbs:
         candidates = mark_curbs(candidates)
     return candidates

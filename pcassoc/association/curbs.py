@@ -80,9 +80,42 @@ class GroundSteps:
         return len(self.centre)
 
 
-def _local_slopes(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+#: Ground points' local planes are fitted per square of this side (metres), with a halo
+#: of :data:`STEP_RADIUS_M`: the neighbour pairs of one square at a time (tens of
+#: millions on a whole tile would need gigabytes).
+_CHUNK_M = 100.0
+
+
+def _local_slopes(xyz: np.ndarray) -> np.ndarray:
     """(N, 2) gradient of each point's least-squares plane over its neighbours within
-    :data:`STEP_RADIUS_M` (NaN with fewer than :data:`MIN_NEIGHBOURS`), and (N,) counts.
+    :data:`STEP_RADIUS_M` (NaN with fewer than :data:`MIN_NEIGHBOURS`), square by square
+    (:data:`_CHUNK_M`)."""
+    gradient = np.full((len(xyz), 2), np.nan)
+    key = np.floor((xyz[:, :2] - xyz[:, :2].min(axis=0)) / _CHUNK_M).astype(np.int64)
+    order = np.lexsort((key[:, 1], key[:, 0]))
+    sorted_key = key[order]
+    starts = np.flatnonzero(np.r_[True, (sorted_key[1:] != sorted_key[:-1]).any(axis=1)])
+    tree = cKDTree(xyz[:, :2], **KDTREE_OPTIONS)
+    for a, b in zip(starts, np.r_[starts[1:], len(order)]):
+        core = order[a:b]
+        low = xyz[core, :2].min(axis=0) - STEP_RADIUS_M
+        high = xyz[core, :2].max(axis=0) + STEP_RADIUS_M
+        centre, half = (low + high) / 2, (high - low) / 2
+        nearby = np.asarray(tree.query_ball_point(centre, float(np.hypot(*half))),
+                            dtype=np.int64)
+        inside = np.all(np.abs(xyz[nearby, :2] - centre) <= half, axis=1)
+        local = nearby[inside]
+        is_core = np.zeros(len(xyz), dtype=bool)
+        is_core[core] = True
+        gradient_local = _plane_gradients(xyz[local])
+        keep = is_core[local]
+        gradient[local[keep]] = gradient_local[keep]
+    return gradient
+
+
+def _plane_gradients(xyz: np.ndarray) -> np.ndarray:
+    """(N, 2) gradient of each point's least-squares plane over the points (N, 3) within
+    :data:`STEP_RADIUS_M` of it (NaN with fewer than :data:`MIN_NEIGHBOURS`).
 
     The normal equations are accumulated over all neighbour pairs at once (coordinates
     relative to each point's own, so they stay small)."""
@@ -113,7 +146,7 @@ def _local_slopes(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         gy = (cxx * cyz - cxy * cxz) / det
     gradient = np.column_stack([gx, gy])
     gradient[(count < MIN_NEIGHBOURS) | ~(np.abs(det) > 1e-12)] = np.nan
-    return gradient, count
+    return gradient
 
 
 def ground_steps(ground_xyz: np.ndarray) -> GroundSteps:
@@ -122,7 +155,7 @@ def ground_steps(ground_xyz: np.ndarray) -> GroundSteps:
                         np.zeros(0))
     if len(ground_xyz) < MIN_NEIGHBOURS:
         return empty
-    gradient, _ = _local_slopes(ground_xyz)
+    gradient = _local_slopes(ground_xyz)
     slope = np.hypot(gradient[:, 0], gradient[:, 1])
     steep = np.flatnonzero(slope > STEP_MIN_SLOPE)  # NaN compares False
     if len(steep) < MIN_NEIGHBOURS:

@@ -64,3 +64,13 @@ def test_the_road_at_the_curb_s_foot_becomes_curb_and_stays_the_street_s():
     assert np.all(marked.object_id[curb] == -1)
     # the candidates are the same rows, only relabelled
     np.testing.assert_array_equal(marked.xyz, xyz)
+
+
+def test_the_planes_do_not_depend_on_the_squares_they_are_fitted_in(monkeypatch):
+    """Squares of 7 m instead of 100 m (a halo of one plane radius): the same gradients."""
+    import pcassoc.association.curbs as curbs
+
+    xyz = street_ground()
+    whole = curbs._local_slopes(xyz)
+    monkeypatch.setattr(curbs, "_CHUNK_M", 7.0)
+    np.testing.assert_allclose(curbs._local_slopes(xyz), whole, rtol=1e-9, atol=1e-12)
