@@ -16,14 +16,14 @@ from .errors import (
 )
 from .export import write_facets, write_links
 from .facets import FacetParams, WallParams, extract_facets, voxel_downsample
-from .io import read_lidar
-from .io import read_ps_table
+from .io import read_gecoris_station, read_lidar, read_ps_product, read_ps_table
 from .sar.product import GeolocationGrid, SarProduct
 from .sar.products import open_product
 from .types import Candidates, Facets, Links, Points, Scatterers
 
 # The association imports numba (≈ 0.5 s): loaded on first use, not with every command.
-_LAZY = {"link": "pcassoc.association", "candidates_from": "pcassoc.association"}
+_LAZY = {"link": "pcassoc.association", "candidates_from": "pcassoc.association",
+         "associate": "pcassoc.workflow", "AssociationOptions": "pcassoc.workflow"}
 
 
 def __getattr__(name: str):
@@ -39,6 +39,7 @@ except _metadata.PackageNotFoundError:  # running from a source tree without ins
     __version__ = "0+unknown"
 
 __all__ = [
+    "AssociationOptions",
     "Candidates",
     "ConfigError",
     "ConvergenceError",
@@ -57,11 +58,14 @@ __all__ = [
     "Surface",
     "WallParams",
     "__version__",
+    "associate",
     "candidates_from",
     "extract_facets",
     "link",
     "open_product",
+    "read_gecoris_station",
     "read_lidar",
+    "read_ps_product",
     "read_ps_table",
     "voxel_downsample",
     "write_facets",

@@ -18,7 +18,7 @@ from typing import Annotated, Optional
 import typer
 
 from . import __version__
-from .constants import DEFAULT_LIDAR_SIGMA_M
+from .constants import DEFAULT_GATE_PROBABILITY, DEFAULT_LIDAR_SIGMA_M
 from .errors import InputError, PcassocError
 
 
@@ -496,7 +496,7 @@ def link_command(
     voxel: VoxelM = 0.0,
     sigma_lidar: SigmaLidarM = DEFAULT_LIDAR_SIGMA_M,
     gate: Annotated[float, typer.Option("--gate", help="Chi-squared (3 dof) probability of "
-                                        "the Mahalanobis gate.")] = 0.999,
+                                        "the Mahalanobis gate.")] = DEFAULT_GATE_PROBABILITY,
     method: Annotated[Method, typer.Option("--method", help="Ranking of the gated "
                                            "candidates.")] = Method.bhattacharyya,
     decide: Annotated[Decide, typer.Option(

@@ -20,6 +20,8 @@ SPEED_OF_LIGHT_M_S = 299_792_458.0
 
 #: Default 1-sigma LiDAR point precision (the paper's value), metres.
 DEFAULT_LIDAR_SIGMA_M = 0.1
+#: Probability of the χ²₃ Mahalanobis gate a scatterer's candidates must pass by default.
+DEFAULT_GATE_PROBABILITY = 0.999
 
 
 class Surface(IntEnum):

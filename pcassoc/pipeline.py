@@ -53,7 +53,7 @@ from pathlib import Path
 from typing import Any
 
 from .association import METHODS
-from .constants import DEFAULT_LIDAR_SIGMA_M
+from .constants import DEFAULT_GATE_PROBABILITY, DEFAULT_LIDAR_SIGMA_M
 from .sar.corrections.tide import DEFAULT_TIDE_MODEL, TIDE_MODELS
 from .errors import ConfigError, InputError
 from .export import write_facets
@@ -246,7 +246,7 @@ def _check_values(path: Path, config: dict[str, Any]) -> None:
             if method not in METHODS:
                 raise ConfigError(f"{path}: link.{key}: expected one of {', '.join(METHODS)}, "
                                   f"got {method!r}")
-    gate = link.get("gate", 0.999)
+    gate = link.get("gate", DEFAULT_GATE_PROBABILITY)
     if not 0 < gate < 1:
         raise ConfigError(f"{path}: link.gate must be a probability in (0, 1), got {gate}")
     for name in config.get("plots", {}).get("formats", []):
@@ -427,7 +427,7 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
             voxel_m=float(config.get("downsample", {}).get("voxel_m", 0.0)),
             sigma_lidar_m=float((lidar or {}).get("sigma_m", DEFAULT_LIDAR_SIGMA_M)),
             facets=params, method=link.get("method", "bhattacharyya"),
-            gate_probability=float(link.get("gate", 0.999)),
+            gate_probability=float(link.get("gate", DEFAULT_GATE_PROBABILITY)),
             compare=tuple(link.get("compare", ())),
             decide=link.get("decide", "candidate"), curbs=link.get("curbs", False),
             ellipsoid_sigma=float(link.get("ellipsoid_sigma", 2.0)),

@@ -24,7 +24,7 @@ import numpy as np
 from .association import METHODS, candidates_from, link
 from .association.link import AMBIGUOUS_MARGIN, DECISIONS
 from .association.vertical import check_vertical
-from .constants import DEFAULT_LIDAR_SIGMA_M
+from .constants import DEFAULT_GATE_PROBABILITY, DEFAULT_LIDAR_SIGMA_M
 from .errors import CrsError, InputError
 from .evaluation import (FOOTPRINT_BUFFERS_M, LinkScore, TruthScene, footprint_rule,
                          load_truth_scene, score_links)
@@ -140,7 +140,7 @@ class AssociationOptions:
     sigma_lidar_m: float = DEFAULT_LIDAR_SIGMA_M
     facets: FacetParams | None = field(default_factory=FacetParams)
     method: str = "bhattacharyya"
-    gate_probability: float = 0.999
+    gate_probability: float = DEFAULT_GATE_PROBABILITY
     compare: tuple[str, ...] = ()
     ellipsoid_sigma: float = 2.0
     truth: Truth | None = None

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import chdtri
 
+from ..constants import DEFAULT_GATE_PROBABILITY
 from .._numba import numba
 from ..errors import CrsError, InputError
 from ..extent import column_max, column_min
@@ -235,7 +236,7 @@ def _visit_order(xyz: np.ndarray, grid: CandidateGrid) -> np.ndarray:
 
 
 def link(scatterers: Scatterers, candidates: Candidates, *, method: str = "bhattacharyya",
-         gate_probability: float = 0.999, cell_m: float | None = None,
+         gate_probability: float = DEFAULT_GATE_PROBABILITY, cell_m: float | None = None,
          progress: bool = False, usable: np.ndarray | None = None,
          decide: str = "candidate") -> Links:
     """Link each scatterer to its most probable candidate (see the module doc).
@@ -301,7 +302,8 @@ class MaskedLinks:
 
 
 def link_masked(scatterers: Scatterers, candidates: Candidates, usable: np.ndarray, *,
-                method: str = "bhattacharyya", gate_probability: float = 0.999,
+                method: str = "bhattacharyya",
+                gate_probability: float = DEFAULT_GATE_PROBABILITY,
                 cell_m: float | None = None, progress: bool = False,
                 decide: str = "candidate") -> MaskedLinks:
     """:func:`link` with a mask, and which winners the mask changed, in one search.

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..constants import DEFAULT_GATE_PROBABILITY
 from ..types import Candidates, Facets, Links, ObjectEvidence, Points, Scatterers
 from .link import link_masked
 from .visibility import (
@@ -150,7 +151,7 @@ def track_visibility(scatterers: Scatterers, candidates: Candidates, facets: Fac
 def link_visible(scatterers: Scatterers, candidates: Candidates, facets: Facets | None,
                  points: Points | None = None, *, incidence_deg: float | None = None,
                  heading_deg: float | None = None, method: str = "bhattacharyya",
-                 gate_probability: float = 0.999, progress: bool = False,
+                 gate_probability: float = DEFAULT_GATE_PROBABILITY, progress: bool = False,
                  resolution_cell_m: tuple[float, float] | None = None,
                  tracks: TrackVisibility | None = None,
                  decide: str = "candidate") -> VisibleLinks:

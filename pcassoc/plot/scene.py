@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pyproj
 
-from ..constants import Surface
+from ..constants import DEFAULT_GATE_PROBABILITY, Surface
 from ..errors import InputError
 from ..types import COV6_TERMS, Facets, Links, Points
 
@@ -40,7 +40,6 @@ logger = logging.getLogger(__name__)
 MAX_POINTS = 200_000
 #: Gate probability assumed for the candidates' reach when the run does not say (the
 #: default of ``pcassoc link``).
-DEFAULT_GATE_PROBABILITY = 0.999
 #: Names of the ASPRS LAS 1.4 standard classes (R15 table 17); other codes are "class N".
 LAS_CLASS_NAMES = {
     0: "never classified", 1: "unclassified", 2: "ground", 3: "low vegetation",
