@@ -109,6 +109,11 @@ KeepGoing = Annotated[bool, typer.Option(
     "are unlinked, reason tile_failed).")]
 
 # the solid-earth tide's implementation (pcassoc.sar.corrections.tide)
+class SurfacePrior(str, Enum):
+    area = "area"
+    estimated = "estimated"
+
+
 class TideModel(str, Enum):
     pytmd = "pytmd"
     pysolid = "pysolid"
@@ -506,6 +511,10 @@ def link_command(
     curbs: Annotated[bool, typer.Option(
         "--curbs", help="Label the ground at the foot of steps in the ground (curbs) "
         "'curb', the street's.")] = False,
+    surface_prior: Annotated[SurfacePrior, typer.Option(
+        "--surface-prior", help="With --decide object: weigh the candidates by area "
+        "alone, or by each surface kind's scatterer density estimated from the "
+        "scatterers.")] = SurfacePrior.area,
     no_facets: Annotated[bool, typer.Option("--no-facets", help="Link to the LiDAR points "
                                             "only (no facets, no reconstructed facades).")]
         = False,
@@ -562,7 +571,7 @@ def link_command(
     options = AssociationOptions(
         lidar_crs=lidar_crs, ps_crs=ps_crs, voxel_m=voxel, sigma_lidar_m=sigma_lidar,
         facets=None if no_facets else FacetParams(seed=seed), method=method.value,
-        decide=decide.value, curbs=curbs,
+        decide=decide.value, curbs=curbs, surface_prior=surface_prior.value,
         gate_probability=gate, ellipsoid_sigma=ellipsoid_sigma, ellipsoids=not no_ellipsoids,
         ps_format=ps_format.value,
         ps_options=_ps_options(None if look_side is None else look_side.value, sensor,

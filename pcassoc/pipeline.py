@@ -25,7 +25,8 @@ Stages, in the order they run (sections in brackets; ``[output]`` and one of
     [ps]             path, crs, format, incidence_deg, heading_deg, look_side, sensor,
                      quality, height, keep_ds, columns (table), series, series_unit
                                                                 or: a table or PS product
-    [link]           method, gate, compare (list), decide, curbs (bool), ellipsoid_sigma,
+    [link]           method, gate, compare (list), decide, curbs (bool), surface_prior,
+                     ellipsoid_sigma,
                      ellipsoids (bool),
                      vertical_check (bool), vertical_tolerance_m, visibility (bool)
     [deformation]    temperature, seasonal (bool)               with displacement series
@@ -129,6 +130,7 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
         "compare": ((list,), False),
         "decide": ((str,), False),
         "curbs": ((bool,), False),
+        "surface_prior": ((str,), False),
         "ellipsoid_sigma": (_NUMBER, False),
         "ellipsoids": ((bool,), False),
         "vertical_check": ((bool,), False),
@@ -430,6 +432,7 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
             gate_probability=float(link.get("gate", DEFAULT_GATE_PROBABILITY)),
             compare=tuple(link.get("compare", ())),
             decide=link.get("decide", "candidate"), curbs=link.get("curbs", False),
+            surface_prior=link.get("surface_prior", "area"),
             ellipsoid_sigma=float(link.get("ellipsoid_sigma", 2.0)),
             ellipsoids=link.get("ellipsoids", True),
             truth=Truth(truth["scene"], truth.get("object_column"), truth.get("facet_column"),

@@ -52,6 +52,7 @@ import logging
 import os
 import pickle
 import sys
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -250,6 +251,8 @@ def _run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOpti
                              footprints=footprints)
               if options.facets is not None else None)
     candidates = candidates_from(points, facets, curbs=options.curbs)
+    if options.surface_prior == "estimated":  # estimated per tile (module doc)
+        candidates = dataclasses.replace(candidates, estimate_surface_density=True)
     decided = None
     if options.visibility:
         # the occluders are the job's facets and points: the halo holds every

@@ -532,6 +532,9 @@ class Candidates:
     crs: pyproj.CRS | None = None
     area_m2: np.ndarray | None = None
     walls: Walls | None = field(default=None, repr=False, compare=False)
+    #: weigh the object decision by each surface kind's scatterer density, estimated at
+    #: link time from the scatterers (pcassoc.association.surface_prior), not by area alone
+    estimate_surface_density: bool = field(default=False, compare=False)
     #: search structures built by pcassoc.link, cached per grid cell size (not data)
     index: dict = field(default_factory=dict, repr=False, compare=False)
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from .association import METHODS, candidates_from, link
 from .association.link import AMBIGUOUS_MARGIN, DECISIONS
+from .association.surface_prior import SURFACE_PRIORS
 from .association.vertical import check_vertical
 from .constants import DEFAULT_GATE_PROBABILITY, DEFAULT_LIDAR_SIGMA_M
 from .errors import CrsError, InputError
@@ -171,6 +172,10 @@ class AssociationOptions:
     decide: str = "candidate"
     #: label the ground at the foot of steps (curbs) ``curb`` (pcassoc.association.curbs)
     curbs: bool = False
+    #: the object decision's prior over surfaces: "area" (every square metre alike) or
+    #: "estimated" (each surface kind's scatterer density, from the scatterers:
+    #: pcassoc.association.surface_prior)
+    surface_prior: str = "area"
 
     def __post_init__(self) -> None:
         for method in (self.method, *self.compare):
@@ -178,6 +183,9 @@ class AssociationOptions:
                 raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
         if not 0.0 < self.gate_probability < 1.0:
             raise InputError(f"gate: expected a probability in (0, 1), got {self.gate_probability}")
+        if self.surface_prior not in SURFACE_PRIORS:
+            raise InputError(f"surface-prior: expected one of {', '.join(SURFACE_PRIORS)}, "
+                             f"got {self.surface_prior!r}")
         if self.decide not in DECISIONS:
             raise InputError(f"decide: expected one of {', '.join(DECISIONS)}, got "
                              f"{self.decide!r}")
@@ -492,6 +500,8 @@ def _candidates(points: Points | None, options: AssociationOptions, progress: bo
         facets = model.facets if facets is None else Facets.concatenate([facets,
                                                                          model.facets])
     candidates = candidates_from(points, facets, curbs=options.curbs)
+    if options.surface_prior == "estimated":
+        candidates = dataclasses.replace(candidates, estimate_surface_density=True)
     keep = bool(options.plots) or options.view or options.write_facets or options.visibility
     return candidates, facets if keep else None, model, check
 

@@ -47,13 +47,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import chdtri
 
-from ..constants import DEFAULT_GATE_PROBABILITY
+from ..constants import DEFAULT_GATE_PROBABILITY, Surface
 from .._numba import numba
 from ..errors import CrsError, InputError
 from ..extent import column_max, column_min
 from ..types import Candidates, Links, ObjectEvidence, Scatterers
 from .kernel import (MAX_GROUPS, METHOD_CODES, NO_OBJECT, CandidateGrid, build_grid,
                      search)
+from .surface_prior import estimate_surface_density
 from .wall_base import walls_in_gate
 
 __all__ = ["DECISIONS", "METHODS", "MaskedLinks", "gate_chi2", "grid_cell_m", "link",
@@ -390,6 +391,14 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
     if weigh:
         objects = _in_grid_order(candidates, grid, "object", lambda: candidates.object_id)
         area = _in_grid_order(candidates, grid, "area", lambda: candidates.area_m2)
+    if weigh and decide == "object" and candidates.estimate_surface_density:
+        # over every candidate, visible or not: one prior per scene, the same for the
+        # runs with and without visibility and for every gated method
+        density = estimate_surface_density(scatterers, candidates, chi2)
+        log.info("surface densities relative to ground (%s): %s", scatterers.source,
+                 ", ".join(f"{s.label} {density[s]:.3g}" for s in Surface))
+        surface = _in_grid_order(candidates, grid, "surface", lambda: candidates.surface)
+        area = area * density[surface]
     n = len(scatterers)
     radius = np.sqrt(chi2 * (largest + grid.max_eigenvalue_m2))
     look = scatterers.look if scatterers.look is not None else np.zeros((n, 3))
