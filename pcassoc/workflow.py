@@ -186,6 +186,9 @@ class AssociationOptions:
         if self.surface_prior not in SURFACE_PRIORS:
             raise InputError(f"surface-prior: expected one of {', '.join(SURFACE_PRIORS)}, "
                              f"got {self.surface_prior!r}")
+        if self.surface_prior == "estimated" and self.decide != "object":
+            raise InputError("surface-prior: 'estimated' weighs the object decision; give "
+                             "decide 'object' too (--decide object)")
         if self.decide not in DECISIONS:
             raise InputError(f"decide: expected one of {', '.join(DECISIONS)}, got "
                              f"{self.decide!r}")

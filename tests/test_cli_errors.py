@@ -51,6 +51,16 @@ def test_negative_voxel_is_one_line_exit_1(corner, tmp_path):
     assert not out.exists()
 
 
+def test_an_estimated_surface_prior_needs_the_object_decision(corner, tmp_path):
+    out = tmp_path / "out"
+    ps = tmp_path / "ps.csv"
+    ps.write_text("id,x,y,z,cxx,cxy,cxz,cyy,cyz,czz\nA,84430,447380,1.0,1,0,0,1,0,1\n")
+    result = _run("link", "--lidar", corner, "--ps", ps, "--out", out,
+                  "--surface-prior", "estimated")
+    assert_one_line_error(result, "surface-prior", "--decide object")
+    assert not out.exists()
+
+
 def test_unknown_covariance_model_is_a_usage_error(corner, tmp_path):
     out = tmp_path / "out"
     result = _run("facets", "--lidar", corner, "--out", out, "--covariance", "round")
