@@ -26,8 +26,7 @@ Stages, in the order they run (sections in brackets; ``[output]`` and one of
                      quality, height, keep_ds, columns (table), series, series_unit
                                                                 or: a table or PS product
     [link]           method, gate, compare (list), decide, curbs (bool), surface_prior,
-                     ellipsoid_sigma,
-                     ellipsoids (bool),
+                     ellipsoid_sigma, ellipsoids (bool),
                      vertical_check (bool), vertical_tolerance_m, visibility (bool)
     [deformation]    temperature, seasonal (bool)               with displacement series
     [plots]          formats (list of png, svg), ps (list)      pictures in <dir>/plots
@@ -38,7 +37,8 @@ Stages, in the order they run (sections in brackets; ``[output]`` and one of
 
 Without ``[radar]`` or ``[ps]`` the pipeline stops after the facets (and writes them).
 ``[radar].corrections`` is a table of booleans: ``lo_drift``, ``bistatic``,
-``doppler_range``, ``fm_rate_mismatch``, ``troposphere``, ``ionosphere``, ``solid_earth_tide``, ``calibration``.
+``doppler_range``, ``fm_rate_mismatch``, ``troposphere``, ``ionosphere``,
+``solid_earth_tide``, ``calibration``.
 
 The sample (``pipelines/delft_sample.toml``, what ``make demo`` runs) uses every stage.
 """

@@ -52,14 +52,13 @@ import logging
 import os
 import pickle
 import sys
-import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
-from .association import candidates_from, link
+from .association import link
 from .association.link import AMBIGUOUS_MARGIN, gate_chi2
 from .association.vertical import check_vertical
 from .errors import InputError, PcassocError
@@ -75,6 +74,7 @@ from .workflow import (
     AssociationOptions,
     AssociationResult,
     footprints_meeting,
+    link_candidates,
     read_scatterers,
     truth_report,
     with_visibility_decided,
@@ -250,9 +250,7 @@ def _run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOpti
     facets = (extract_facets(points, options.facets, processes=processes,
                              footprints=footprints)
               if options.facets is not None else None)
-    candidates = candidates_from(points, facets, curbs=options.curbs)
-    if options.surface_prior == "estimated":  # estimated per tile (module doc)
-        candidates = dataclasses.replace(candidates, estimate_surface_density=True)
+    candidates = link_candidates(points, facets, options)  # a surface prior: per tile
     decided = None
     if options.visibility:
         # the occluders are the job's facets and points: the halo holds every

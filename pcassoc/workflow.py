@@ -502,11 +502,20 @@ def _candidates(points: Points | None, options: AssociationOptions, progress: bo
                       f"{len(model.facets.point_xyz):,} sampled candidate points")
         facets = model.facets if facets is None else Facets.concatenate([facets,
                                                                          model.facets])
+    candidates = link_candidates(points, facets, options)
+    keep = bool(options.plots) or options.view or options.write_facets or options.visibility
+    return candidates, facets if keep else None, model, check
+
+
+def link_candidates(points: Points | None, facets: Facets | None,
+                    options: AssociationOptions) -> Candidates:
+    """The candidates of ``points`` and ``facets`` as ``options`` link them: curbs
+    labelled or not, the surface prior estimated at link time or not (a tiled run's job
+    calls this too, so a tile is linked like a whole run)."""
     candidates = candidates_from(points, facets, curbs=options.curbs)
     if options.surface_prior == "estimated":
         candidates = dataclasses.replace(candidates, estimate_surface_density=True)
-    keep = bool(options.plots) or options.view or options.write_facets or options.visibility
-    return candidates, facets if keep else None, model, check
+    return candidates
 
 
 def linked_visibly(scatterers: Scatterers, candidates: Candidates, facets: Facets | None,

@@ -393,10 +393,16 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
         area = _in_grid_order(candidates, grid, "area", lambda: candidates.area_m2)
     if weigh and decide == "object" and candidates.estimate_surface_density:
         # over every candidate, visible or not: one prior per scene, the same for the
-        # runs with and without visibility and for every gated method
-        density = estimate_surface_density(scatterers, candidates, chi2)
-        log.info("surface densities relative to ground (%s): %s", scatterers.source,
-                 ", ".join(f"{s.label} {density[s]:.3g}" for s in Surface))
+        # runs with and without visibility and for every gated method (kept with the
+        # candidates for the next method on the same scatterers)
+        cached = candidates.index.get("surface_density")
+        if cached is not None and cached[0] is scatterers and cached[1] == chi2:
+            density = cached[2]
+        else:
+            density = estimate_surface_density(scatterers, candidates, chi2)
+            candidates.index["surface_density"] = (scatterers, chi2, density)
+            log.info("surface densities relative to ground (%s): %s", scatterers.source,
+                     ", ".join(f"{s.label} {density[s]:.3g}" for s in Surface))
         surface = _in_grid_order(candidates, grid, "surface", lambda: candidates.surface)
         area = area * density[surface]
     n = len(scatterers)

@@ -30,7 +30,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..constants import KDTREE_OPTIONS, Surface
-from ..types import COV6_TERMS, Candidates, Scatterers
+from ..types import Candidates, Scatterers, matrix_from_cov6
 
 __all__ = ["SAMPLE", "SURFACE_PRIORS", "estimate_surface_density"]
 
@@ -44,61 +44,49 @@ ITERATIONS = 60
 _SEED = 20240601
 
 
-def _cov3(cov6: np.ndarray) -> np.ndarray:
-    out = np.empty((len(cov6), 3, 3))
-    for k, (i, j) in enumerate(COV6_TERMS):
-        out[:, i, j] = out[:, j, i] = cov6[:, k]
-    return out
-
-
-def _evidence(scatterers: Scatterers, candidates: Candidates, rows: np.ndarray,
-              usable: np.ndarray | None, chi2: float) -> np.ndarray:
+def _evidence(scatterers: Scatterers, candidates: Candidates, area: np.ndarray,
+              rows: np.ndarray, chi2: float) -> np.ndarray:
     """(n, K) PDA evidence W_is of the scatterers ``rows`` on each surface kind."""
     kinds = len(Surface)
-    keep = np.flatnonzero(usable) if usable is not None else np.arange(len(candidates))
     out = np.zeros((len(rows), kinds))
-    if not len(keep):
+    if not len(candidates):
         return out
-    xyz = candidates.xyz[keep]
-    cov = _cov3(candidates.cov6[keep])
-    largest_candidate = float(np.linalg.eigvalsh(cov).max()) if len(cov) else 0.0
-    tree = cKDTree(xyz, **KDTREE_OPTIONS)
+    # the trace bounds each candidate's largest eigenvalue: a reach that misses none
+    cov6 = candidates.cov6
+    largest_candidate = float((cov6[:, 0] + cov6[:, 3] + cov6[:, 5]).max())
+    tree = cKDTree(candidates.xyz, **KDTREE_OPTIONS)
     for k, i in enumerate(rows):
         q = scatterers.cov[i]
         reach = np.sqrt(chi2 * (np.linalg.eigvalsh(q).max() + largest_candidate))
         near = np.asarray(tree.query_ball_point(scatterers.xyz[i], reach), dtype=np.int64)
         if not len(near):
             continue
-        s = q[None] + cov[near]
-        d = xyz[near] - scatterers.xyz[i]
+        s = q[None] + matrix_from_cov6(cov6[near])
+        d = candidates.xyz[near] - scatterers.xyz[i]
         d2 = np.einsum("ni,ni->n", d, np.linalg.solve(s, d[:, :, None])[:, :, 0])
         gated = d2 <= chi2
         if not gated.any():
             continue
         j = near[gated]
-        weight = candidates.area_m2[keep[j]] * np.exp(-0.5 * d2[gated]) \
-            / np.sqrt(np.linalg.det(s[gated]))
-        out[k] = np.bincount(candidates.surface[keep[j]], weights=weight, minlength=kinds)
+        weight = area[j] * np.exp(-0.5 * d2[gated]) / np.sqrt(np.linalg.det(s[gated]))
+        out[k] = np.bincount(candidates.surface[j], weights=weight, minlength=kinds)
     return out
 
 
-def estimate_surface_density(scatterers: Scatterers, candidates: Candidates, chi2: float,
-                             usable: np.ndarray | None = None) -> np.ndarray:
+def estimate_surface_density(scatterers: Scatterers, candidates: Candidates, chi2: float
+                             ) -> np.ndarray:
     """(K,) relative density λ_s of scatterers per square metre of each
     :class:`~pcassoc.constants.Surface` kind (module doc), ground = 1; 1 for a kind the
-    candidates do not have.
-
-    ``usable`` (P,) bool: the candidates the link may use (visible ones); None: all.
+    candidates do not have.  Over every candidate (visible or not: one prior per scene).
     """
     kinds = len(Surface)
     area = candidates.area_m2 if candidates.area_m2 is not None else np.ones(len(candidates))
-    mask = usable if usable is not None else np.ones(len(candidates), dtype=bool)
-    total = np.bincount(candidates.surface[mask], weights=area[mask], minlength=kinds)
+    total = np.bincount(candidates.surface, weights=area, minlength=kinds)
     n = len(scatterers)
     rows = np.arange(n)
     if n > SAMPLE:
         rows = np.sort(np.random.default_rng(_SEED).choice(n, SAMPLE, replace=False))
-    evidence = _evidence(scatterers, candidates, rows, usable, chi2)
+    evidence = _evidence(scatterers, candidates, area, rows, chi2)
     seen = evidence.sum(axis=1) > 0
     evidence = evidence[seen]
     present = total > 0

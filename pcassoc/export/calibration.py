@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import os
 from pathlib import Path
 
@@ -17,19 +19,15 @@ def write_calibration_differences(result, path: str | os.PathLike[str]) -> Path:
     per-platform offsets; the models: what the epoch's path delays came from)."""
     names = ("epoch", "cr_id", "azimuth_difference_m", "range_difference_m", "sensor",
              "troposphere_model", "ionosphere_model")
-    lines = [",".join(names)]
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(names)
     table = result.table
     for epoch, cr, da, dr, sensor, tropo, iono in zip(*(table[k] for k in names)):
-        lines.append(f"{epoch},{cr},{da:.4f},{dr:.4f},{sensor},{_cell(tropo)},{_cell(iono)}")
+        writer.writerow([epoch, cr, f"{da:.4f}", f"{dr:.4f}", sensor, tropo, iono])
     path = Path(path)
-    atomic_write_text(path, "\n".join(lines) + "\n")
+    atomic_write_text(path, buffer.getvalue())
     return path
-
-
-def _cell(text: str) -> str:
-    """A CSV cell: quoted when it holds a comma or a quote."""
-    text = str(text)
-    return '"' + text.replace('"', '""') + '"' if ("," in text or '"' in text) else text
 
 
 def write_epoch_table(table, path: str | os.PathLike[str]) -> Path:

@@ -42,7 +42,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..sar.constellation import named_unit
-from ..sar.corrections.doppler import DopplerBurst, DopplerHistory
+from ..sar.corrections.doppler import DopplerBurst, DopplerHistory, nearest_in_time
 from ..sar.orbit import Orbit
 from ..sar.product import SarProduct
 from .corner_reflectors import CornerReflectorStack
@@ -97,7 +97,7 @@ def _doppler(meta: dict, mid: np.datetime64, near_two_way_s: float) -> DopplerHi
     def nearest(estimates: list) -> dict:
         times = np.array([_SNAP_EPOCH + np.timedelta64(int(round(float(e["t"]) * 1e9)), "ns")
                           for e in estimates])
-        return estimates[int(np.argmin(np.abs((times - mid).astype(np.int64))))]
+        return estimates[int(nearest_in_time(times, mid)[0])]
 
     dc, fm = nearest(meta["dcPolyArray"]), nearest(meta["azFmRateArray"])
     burst = DopplerBurst(mid, float(dc["t0"]), tuple(float(dc[k]) for k in ("c0", "c1", "c2")),

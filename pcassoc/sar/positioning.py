@@ -94,7 +94,8 @@ class Corrections:
 
     Attributes
     ----------
-    lo_drift, bistatic, doppler_range, fm_rate_mismatch, troposphere, ionosphere, solid_earth_tide, calibration : bool
+    lo_drift, bistatic, doppler_range, fm_rate_mismatch : bool
+    troposphere, ionosphere, solid_earth_tide, calibration : bool
         Switch each step of the chain (module doc) on or off.
     tec_tecu : float or mapping of date to float
         Vertical total electron content for the ionospheric delay ("full" mode), TECU:
@@ -171,7 +172,6 @@ class Corrections:
         if isinstance(deviation, Mapping):
             return float(deviation.get(_date_key(epoch, "epoch"), 0.0))
         return float(deviation)
-
 
     def tec_at(self, epoch: np.datetime64) -> tuple[float, str]:
         """The vertical TEC (TECU) of the acquisition at ``epoch`` and where it came from

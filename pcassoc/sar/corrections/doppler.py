@@ -46,7 +46,15 @@ from ...constants import SPEED_OF_LIGHT_M_S
 from ...errors import InputError
 
 __all__ = ["DopplerBurst", "DopplerHistory", "doppler_range_correction_m",
-           "fm_rate_mismatch_correction_s", "geometric_fm_rate_hz_s"]
+           "fm_rate_mismatch_correction_s", "geometric_fm_rate_hz_s", "nearest_in_time"]
+
+
+def nearest_in_time(times: np.ndarray, when: np.ndarray) -> np.ndarray:
+    """(N,) index into ``times`` (K,) of the one nearest each of ``when`` (N,), both
+    datetime64 (a burst's estimate, the burst of a target)."""
+    times = np.asarray(times, dtype="datetime64[ns]")
+    when = np.atleast_1d(np.asarray(when, dtype="datetime64[ns]"))
+    return np.argmin(np.abs((when[:, None] - times[None, :]).astype(np.int64)), axis=1)
 
 
 @dataclass(frozen=True)
@@ -112,10 +120,7 @@ class DopplerHistory:
 
     def _burst(self, time_utc: np.ndarray) -> np.ndarray:
         """(N,) index of the burst whose middle is nearest each time."""
-        mids = np.array([b.mid_time for b in self.bursts], dtype="datetime64[ns]")
-        gap = np.abs((np.asarray(time_utc, dtype="datetime64[ns]")[:, None] - mids[None, :])
-                     .astype(np.int64))
-        return np.argmin(gap, axis=1)
+        return nearest_in_time([b.mid_time for b in self.bursts], time_utc)
 
     def doppler_hz(self, time_utc: np.ndarray, tau_s: np.ndarray, speed_m_s: np.ndarray,
                    wavelength_m: float) -> tuple[np.ndarray, np.ndarray]:

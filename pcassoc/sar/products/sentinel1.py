@@ -54,7 +54,7 @@ import numpy as np
 
 from ...constants import SPEED_OF_LIGHT_M_S
 from ...errors import ProductError
-from ..corrections.doppler import DopplerBurst, DopplerHistory
+from ..corrections.doppler import DopplerBurst, DopplerHistory, nearest_in_time
 from ..orbit import Orbit
 from ..product import GeolocationGrid, SarProduct
 
@@ -510,9 +510,9 @@ def _doppler_history(doc: _Node, bursts: dict | None, first_line_time: np.dateti
         mids = np.array([first_line_time + np.timedelta64(int(round(
             image.int("numberOfLines") / 2 * line_interval_s * 1e9)), "ns")])
     out = []
-    for mid in mids:
-        dc = dc_list[int(np.argmin(np.abs((dc_times - mid).astype(np.int64))))]
-        fm = fm_list[int(np.argmin(np.abs((fm_times - mid).astype(np.int64))))]
+    for mid, k_dc, k_fm in zip(mids, nearest_in_time(dc_times, mids),
+                               nearest_in_time(fm_times, mids)):
+        dc, fm = dc_list[k_dc], fm_list[k_fm]
         out.append(DopplerBurst(mid, dc.float("t0"), _polynomial(dc, dc_key), fm.float("t0"),
                                 _polynomial(fm, "azimuthFmRatePolynomial")))
     return DopplerHistory(tuple(out), float(steering), doc.float(ramp),
