@@ -107,13 +107,15 @@ def test_a_truth_footprint_that_is_no_polygon_is_refused(tmp_path):
                                "least three finite (x, y) points")
 
 
-def _within_1m(links_csv) -> dict[str, float]:
-    """Share (%) of links within 1 m of their true phase centre, per kind and 'all'."""
+def _within(links_csv, distance_m: float = 1.0) -> dict[str, float]:
+    """Share (%) of links within ``distance_m`` of their true phase centre (the
+    generator's), per kind and 'all'."""
     import numpy as np
 
     rows = list(csv.DictReader(open(links_csv)))
     near = np.array([r["status"] == "linked" and sum(
-        (float(r[a]) - float(r[f"true_{a}"])) ** 2 for a in "xyz") <= 1.0 for r in rows])
+        (float(r[a]) - float(r[f"true_{a}"])) ** 2 for a in "xyz") <= distance_m ** 2
+        for r in rows])
     kinds = np.array([r["truth_kind"] for r in rows])
     out = {k: 100.0 * near[kinds == k].mean() for k in set(kinds.tolist())}
     out["all"] = 100.0 * near.mean()
@@ -126,7 +128,9 @@ def test_footprints_put_each_house_on_its_own_and_its_walls_at_their_feet(
     footprint (measured 2026-12-18: 95.0 % right object against 85.6 % for the best
     buffer, 94.7 % without footprints, building or street 95.9 %, dihedrals 95 %, curbs
     88 %; links within 1 m of the true phase centre 78.3 % against 76.3 %, facades 89 %
-    against 85 %)."""
+    against 85 %; within 0.5 m 50.0 % against 40.6 %, facades 59 % against 19 %, dihedrals
+    83 % against 63 %; over 21 generated streets, benchmarks/street_seeds.py, +1.7 ± 0.4
+    and +9.6 ± 0.5 points)."""
     result, out = street_footprints_run
     rows = list(csv.DictReader(open(out / "footprints.csv")))
     assert len(rows) == 17 and {r["status"] for r in rows} == {"walls"}
@@ -139,9 +143,15 @@ def test_footprints_put_each_house_on_its_own_and_its_walls_at_their_feet(
     assert with_fp["bhattacharyya"]["b/s"] >= max(with_fp[n]["b/s"] for n in rules) + 8.0
     assert with_fp["bhattacharyya"]["dihedral"] >= 90.0
     assert with_fp["bhattacharyya"]["curb"] >= 85.0
-    near_fp, near = _within_1m(out / "links.csv"), _within_1m(street_run[1] / "links.csv")
+    near_fp, near = _within(out / "links.csv"), _within(street_run[1] / "links.csv")
     assert near_fp["all"] > near["all"] + 1.5
     assert near_fp["facade"] > near["facade"] + 3.0 and near_fp["facade"] >= 88.0
+    # the walls' 0.4 m shows within 0.5 m: facades and dihedrals where they stand
+    near_fp, near = (_within(out / "links.csv", 0.5),
+                     _within(street_run[1] / "links.csv", 0.5))
+    assert near_fp["all"] > near["all"] + 6.0
+    assert near_fp["facade"] > near["facade"] + 25.0
+    assert near_fp["dihedral"] > near["dihedral"] + 10.0
     # links name one of the 17 houses (or the street)
     linked = [r for r in csv.DictReader(open(out / "links.csv")) if r["status"] == "linked"]
     assert {int(r["object_id"]) for r in linked} <= set(range(17)) | {-1}
