@@ -1,4 +1,8 @@
-"""pcassoc: which real-world object does each radar scatterer come from?"""
+"""pcassoc: which real-world object does each radar scatterer come from?
+
+The names below are imported on first use (PEP 562): ``import pcassoc`` loads neither
+numba, open3d nor pyproj's transformations, and changes no global state of them.
+"""
 
 from __future__ import annotations
 
@@ -14,60 +18,53 @@ from .errors import (
     PcassocError,
     ProductError,
 )
-from .export import write_facets, write_links
-from .facets import FacetParams, WallParams, extract_facets, voxel_downsample
-from .io import read_gecoris_station, read_lidar, read_ps_product, read_ps_table
-from .sar.product import GeolocationGrid, SarProduct
-from .sar.products import open_product
-from .types import Candidates, Facets, Links, Points, Scatterers
 
-# The association imports numba (≈ 0.5 s): loaded on first use, not with every command.
-_LAZY = {"link": "pcassoc.association", "candidates_from": "pcassoc.association",
-         "associate": "pcassoc.workflow", "AssociationOptions": "pcassoc.workflow"}
+#: public name → the module that defines it
+_LAZY = {
+    "AssociationOptions": "pcassoc.workflow",
+    "Candidates": "pcassoc.types",
+    "FacetParams": "pcassoc.facets",
+    "Facets": "pcassoc.types",
+    "GeolocationGrid": "pcassoc.sar.product",
+    "Links": "pcassoc.types",
+    "Points": "pcassoc.types",
+    "SarProduct": "pcassoc.sar.product",
+    "Scatterers": "pcassoc.types",
+    "WallParams": "pcassoc.facets",
+    "associate": "pcassoc.workflow",
+    "candidates_from": "pcassoc.association",
+    "extract_facets": "pcassoc.facets",
+    "link": "pcassoc.association",
+    "open_product": "pcassoc.sar.products",
+    "read_gecoris_station": "pcassoc.io",
+    "read_lidar": "pcassoc.io",
+    "read_ps_product": "pcassoc.io",
+    "read_ps_table": "pcassoc.io",
+    "voxel_downsample": "pcassoc.facets",
+    "write_facets": "pcassoc.export",
+    "write_links": "pcassoc.export",
+}
 
 
 def __getattr__(name: str):
     if name in _LAZY:
         import importlib
 
-        return getattr(importlib.import_module(_LAZY[name]), name)
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value  # once loaded, an ordinary attribute
+        return value
     raise AttributeError(f"module 'pcassoc' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 try:
     __version__ = _metadata.version("pcassoc")
 except _metadata.PackageNotFoundError:  # running from a source tree without installing
     __version__ = "0+unknown"
 
-__all__ = [
-    "AssociationOptions",
-    "Candidates",
-    "ConfigError",
-    "ConvergenceError",
-    "CrsError",
-    "FacetParams",
-    "Facets",
-    "GeolocationGrid",
-    "InputError",
-    "LidarFileError",
-    "Links",
-    "PcassocError",
-    "Points",
-    "ProductError",
-    "SarProduct",
-    "Scatterers",
-    "Surface",
-    "WallParams",
-    "__version__",
-    "associate",
-    "candidates_from",
-    "extract_facets",
-    "link",
-    "open_product",
-    "read_gecoris_station",
-    "read_lidar",
-    "read_ps_product",
-    "read_ps_table",
-    "voxel_downsample",
-    "write_facets",
-    "write_links",
-]
+__all__ = sorted(["ConfigError", "ConvergenceError", "CrsError", "InputError",
+                  "LidarFileError", "PcassocError", "ProductError", "Surface", "__version__",
+                  *_LAZY])

@@ -19,6 +19,9 @@ from types import ModuleType
 @functools.cache
 def open3d() -> ModuleType:
     """Return the open3d module, importing it (after libusb) on first use."""
+    from ._numba import prefer_openmp_over_tbb
+
+    prefer_openmp_over_tbb()  # open3d brings its own TBB: keep numba's kernels off it
     try:
         import libusb_package
 
