@@ -47,34 +47,32 @@ raises, in this process, on a Dask worker and to what a Dask future raises here)
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import logging
 import os
-import pickle
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
-from .association import link
 from .association.link import AMBIGUOUS_MARGIN, gate_chi2
-from .association.vertical import check_vertical
+from .chain import link_scene
 from .errors import InputError, PcassocError
 from .export.atomic import atomic_path, check_output_dir
 from .export.links import write_links
-from .facets import extract_facets, voxel_downsample
+from .facets import voxel_downsample
 from .io import read_lidar
 from .io.tile_index import TileIndex, expand_sources, index_tiles
 from .parallel import one_core
 from .report import links_summary
+from .tile_cache import CACHE_DIR, TileOutcome, cache_key
+from .tile_cache import load as load_cached
+from .tile_cache import store as store_cached
 from .types import Facets, Footprints, Links, ObjectEvidence, Scatterers
 from .workflow import (
     AssociationOptions,
     AssociationResult,
-    footprints_meeting,
-    link_candidates,
     read_scatterers,
     truth_report,
     with_visibility_decided,
@@ -88,8 +86,6 @@ log = logging.getLogger(__name__)
 #: metres added to the gate reach: the neighbourhood facet extraction needs to see whole
 #: buildings (and the ground under their walls) next to a tile's scatterers
 DEFAULT_HALO_M = 60.0
-_CACHE_DIR = ".pcassoc-tiles"
-_CACHE_VERSION = 5
 
 
 @dataclass(frozen=True)
@@ -102,26 +98,6 @@ class TileJob:
     read_paths: tuple[str, ...]
     bbox: tuple[float, float, float, float]
     rows: np.ndarray
-
-
-@dataclass(frozen=True)
-class TileOutcome:
-    """What a tile job returns.
-
-    ``rows`` (n,) the scatterer rows; ``columns`` per-scatterer link columns (see
-    :data:`_LINK_COLUMNS`) with ``facet_key`` (n, 4) and ``object_key`` (n, 2) canonical
-    keys (−1 rows for none); ``owned_facet_keys`` (F, 4) and ``owned_object_keys`` (K, 2):
-    the facets and objects whose canonical cell lies in this tile; ``error``: the one-line
-    message of a failed tile (then the columns are empty).
-    """
-
-    number: int
-    tile: str
-    rows: np.ndarray
-    columns: dict = field(default_factory=dict)
-    owned_facet_keys: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), np.int64))
-    owned_object_keys: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
-    error: str | None = None
 
 
 def halo_m(scatterers: Scatterers, options: AssociationOptions,
@@ -240,32 +216,14 @@ def _run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOpti
                   processes: int | None, footprints: Footprints | None) -> TileOutcome:
     points = read_lidar(list(job.read_paths), crs=options.lidar_crs, bbox=job.bbox,
                         sigma_m=options.sigma_lidar_m)
-    points = voxel_downsample(points, options.voxel_m)
-    if options.vertical_check and len(scatterers):
-        # the job's own scatterers against its LiDAR (with the halo): a datum mix-up
-        # fails the tile with the check's one-line reason
-        check_vertical(scatterers, points, tolerance_m=options.vertical_tolerance_m)
-    if footprints is not None:
-        footprints = footprints_meeting(footprints, points)
-    facets = (extract_facets(points, options.facets, processes=processes,
-                             footprints=footprints)
-              if options.facets is not None else None)
-    candidates = link_candidates(points, facets, options)  # a surface prior: per tile
-    decided = None
-    if options.visibility:
-        # the occluders are the job's facets and points: the halo holds every
-        # building a ray from the tile's candidates can pass (at 24° incidence a ray
-        # climbs 2.2 m per metre, over the roofs within 30 m)
-        from .association.visible_link import link_visible
-
-        found = link_visible(scatterers, candidates, facets, points,
-                             method=options.method,
-                             gate_probability=options.gate_probability,
-                             decide=options.decide)
-        links, decided = found.links, found.decided
-    else:
-        links = link(scatterers, candidates, method=options.method,
-                     gate_probability=options.gate_probability, decide=options.decide)
+    # the occluders of the visibility tests are the job's facets and points: the halo
+    # holds every building a ray from the tile's candidates can pass (at 24° incidence a
+    # ray climbs 2.2 m per metre, over the roofs within 30 m); a datum mix-up fails the
+    # tile with the height check's one-line reason
+    scene = link_scene(voxel_downsample(points, options.voxel_m), scatterers, options,
+                       footprints=footprints, facet_visibility=False, processes=processes)
+    links, facets = scene.links, scene.facets
+    decided = scene.visibility.decided if scene.visibility is not None else None
     linked = links.status == "linked"
     facet_key = np.zeros((len(links), 4), dtype=np.int64)
     object_key = np.zeros((len(links), 2), dtype=np.int64)
@@ -356,37 +314,13 @@ def _merged_evidence(outcomes: list, n: int, object_id: np.ndarray,
                           competing_probability, np.full(n, -1, dtype=np.int64))
 
 
-def _job_digest(job: TileJob, scatterers: Scatterers, options: AssociationOptions) -> str:
-    digest = hashlib.sha256()
-    digest.update(repr((_CACHE_VERSION, job.number, job.bbox, options)).encode())
+def _cache_key(job: TileJob, scatterers: Scatterers, options: AssociationOptions):
+    """The cache key of a job's outcome (:func:`pcassoc.tile_cache.cache_key`): its tile
+    and halo files, the footprints file, the options and the job's scatterers."""
     read = list(job.read_paths)
     if options.footprints is not None:
         read.append(options.footprints.path)
-    for path in read:
-        stat = os.stat(path)
-        digest.update(f"{os.path.abspath(path)}:{stat.st_size}:{stat.st_mtime_ns}".encode())
-    for array in (scatterers.xyz, scatterers.cov):
-        digest.update(np.ascontiguousarray(array).tobytes())
-    return digest.hexdigest()[:24]
-
-
-def _cached(cache: Path, digest: str) -> TileOutcome | None:
-    path = cache / f"{digest}.pickle"
-    if not path.exists():
-        return None
-    try:
-        with open(path, "rb") as handle:
-            return pickle.load(handle)
-    except (OSError, pickle.UnpicklingError, EOFError, AttributeError):
-        log.warning("%s: unreadable cached tile result; recomputing", path)
-        return None
-
-
-def _store(cache: Path, digest: str, outcome: TileOutcome) -> None:
-    cache.mkdir(parents=True, exist_ok=True)
-    with atomic_path(cache / f"{digest}.pickle", durable=False) as temp:
-        with open(temp, "wb") as handle:
-            pickle.dump(outcome, handle, protocol=pickle.HIGHEST_PROTOCOL)
+    return cache_key(job.number, job.bbox, read, options, (scatterers.xyz, scatterers.cov))
 
 
 def _rank(keys: np.ndarray, table: np.ndarray) -> np.ndarray:
@@ -524,18 +458,18 @@ def associate_tiles(sources: Sequence[str | os.PathLike[str]] | str,
     jobs = plan_tiles(index, scatterers, halo)
     cells = ((options.facets.cluster_cell_m, options.facets.ground_cell_m)
              if options.facets is not None else (1.0, 1.0))
-    cache = out_dir / _CACHE_DIR
+    cache = out_dir / CACHE_DIR
     outcomes: list[TileOutcome] = []
     pending = []
     for job in jobs:
         part = scatterers.subset(job.rows)
-        digest = _job_digest(job, part, options)
-        cached = _cached(cache, digest)
+        key = _cache_key(job, part, options)
+        cached = load_cached(cache, key)
         if cached is not None:
             log.info("%s: done in an earlier run, skipped", job.tile)
             outcomes.append(cached)
         else:
-            pending.append((job, part, digest))
+            pending.append((job, part, key))
     client, cluster = _client(workers, scheduler)
     try:
         outcomes += _run_jobs(pending, options, index, cells, cache, client, keep_going,
@@ -619,7 +553,7 @@ def _run_jobs(pending, options, index, cells, cache, client, keep_going, progres
     bar = tqdm(total=len(pending), desc="tiles", unit="tile", disable=not progress)
     outcomes = []
 
-    def finish(outcome: TileOutcome, digest: str) -> None:
+    def finish(outcome: TileOutcome, key) -> None:
         bar.update(1)
         if outcome.error is not None:
             if not keep_going:
@@ -627,15 +561,15 @@ def _run_jobs(pending, options, index, cells, cache, client, keep_going, progres
                                    "with the other tiles)")
             log.warning("%s failed: %s", outcome.tile, outcome.error)
         else:
-            _store(cache, digest, outcome)
+            store_cached(cache, key, outcome)
         outcomes.append(outcome)
 
     try:
         if client is None:
-            for job, part, digest in pending:
+            for job, part, key in pending:
                 # one tile at a time here, its facet step on every core
                 finish(run_tile_job(job, part, options, index, cells, processes=None,
-                                    footprints=_job_footprints(job, footprints)), digest)
+                                    footprints=_job_footprints(job, footprints)), key)
         else:
             from distributed import as_completed
 
@@ -646,10 +580,10 @@ def _run_jobs(pending, options, index, cells, cache, client, keep_going, progres
             futures = {client.submit(run_tile_job, job, part, options, index, cells,
                                      footprints=_job_footprints(job, footprints),
                                      pure=False, priority=size[job.number]):
-                       (job, digest)
-                       for job, part, digest in sorted(pending, key=lambda p: -size[p[0].number])}
+                       (job, key)
+                       for job, part, key in sorted(pending, key=lambda p: -size[p[0].number])}
             for future in as_completed(futures):
-                job, digest = futures[future]
+                job, key = futures[future]
                 try:
                     # a job's own error comes back with its type and the worker's traceback
                     outcome = future.result()
@@ -659,7 +593,7 @@ def _run_jobs(pending, options, index, cells, cache, client, keep_going, progres
                     outcome = _tile_failure(job, error)
                     if outcome is None:
                         raise
-                finish(outcome, digest)
+                finish(outcome, key)
     finally:
         bar.close()
     return outcomes

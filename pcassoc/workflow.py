@@ -15,200 +15,39 @@ from __future__ import annotations
 import dataclasses
 import logging
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
-from .association import METHODS, candidates_from, link
-from .association.link import AMBIGUOUS_MARGIN, DECISIONS
-from .association.surface_prior import SURFACE_PRIORS
-from .association.vertical import check_vertical
-from .constants import DEFAULT_GATE_PROBABILITY, DEFAULT_LIDAR_SIGMA_M
+from .association import link
+from .association.link import AMBIGUOUS_MARGIN
+from .chain import (footprints_meeting, link_candidates, link_scene, linked_visibly,
+                    resolution_cell_m, with_visibility_decided)
 from .errors import CrsError, InputError
 from .evaluation import (FOOTPRINT_BUFFERS_M, LinkScore, TruthScene, footprint_rule,
                          load_truth_scene, score_links)
 from .export.links import write_links
-from .facets import FacetParams, extract_facets, voxel_downsample
+from .facets import voxel_downsample
 from .facets.extract import start_processes
-from .facets.footprint_walls import FootprintCheck, footprint_check
 from .export.footprint_check import write_footprint_check
-from .facets.surfaces import DEFAULT_MODEL_SIGMA_M, DEFAULT_SPACING_M, ModelTargets
+from .facets.surfaces import ModelTargets
 from .export.atomic import check_output_dir
 from .io import lidar_crs, lidar_point_count, read_lidar, read_ps_product
-from .io.footprints import read_footprints
-from .report import (deformation_summary, facets_summary, footprints_summary, kind_summary,
-                     links_summary, truth_summary)
+from .report import deformation_summary, kind_summary, links_summary, truth_summary
+from .run_options import AssociationOptions, CityModel, FootprintSource, Truth
 from .types import Candidates, Facets, Footprints, Links, Points, Scatterers
 
 __all__ = ["AssociationOptions", "AssociationResult", "CityModel", "FootprintSource", "Truth",
            "associate", "associate_points", "check_extras_inputs", "footprints_meeting",
-           "linked_visibly",
-           "read_city_model", "read_scatterers", "truth_report", "with_visibility_decided"]
+           "link_candidates", "linked_visibly", "read_city_model", "read_scatterers",
+           "resolution_cell_m", "truth_report", "with_visibility_decided"]
 
 #: Suffixes read as meshes (trimesh); every other city model file is read as CityJSON
 MESH_SUFFIXES = (".obj", ".ply", ".glb", ".gltf", ".off", ".stl")
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class Truth:
-    """Planted truth for scoring: a truth scene JSON and the PS table column holding each
-    scatterer's true object id (``object_column``) or true facet id (``facet_column``);
-    optionally the column naming each one's kind of phase centre (``kind_column``, e.g.
-    dihedral, facade, curb), for shares per kind."""
-
-    scene: str | os.PathLike[str]
-    object_column: str | None = None
-    facet_column: str | None = None
-    kind_column: str | None = None
-
-    def __post_init__(self) -> None:
-        if (self.object_column is None) == (self.facet_column is None):
-            raise InputError("truth: name exactly one PS column: the true object's "
-                             "(object_column) or the true facet's (facet_column)")
-
-
-@dataclass(frozen=True)
-class CityModel:
-    """A city model as targets: a CityJSON file (1.0–2.0) or a mesh trimesh reads (OBJ,
-    PLY, glTF/GLB, OFF, STL; by suffix).  ``crs``: needed when the file states none
-    (meshes always), overrides it otherwise; ``lod``: e.g. ``"2.2"`` (CityJSON; default
-    each object's highest); ``spacing_m``: grid of the sampled candidate points;
-    ``sigma_m``: 1-sigma accuracy of the model's surfaces (see
-    :mod:`pcassoc.facets.surfaces`)."""
-
-    path: str | os.PathLike[str]
-    crs: object = None
-    lod: str | None = None
-    spacing_m: float = DEFAULT_SPACING_M
-    sigma_m: float = DEFAULT_MODEL_SIGMA_M
-
-    def __post_init__(self) -> None:
-        for name in ("spacing_m", "sigma_m"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
-                raise InputError(f"citymodel {name}: expected a length > 0 m, got {value!r}")
-
-
-@dataclass(frozen=True)
-class FootprintSource:
-    """Building footprints to put the walls on (:func:`pcassoc.io.read_footprints`): a
-    vector file (GeoPackage, GeoJSON, Shapefile, FlatGeobuf, … or CSV with a WKT column),
-    its ``layer``, its ``crs`` (needed when the file states none, overrides it otherwise)
-    and the column of the footprints' ids (``id_column``; default the first of the usual
-    names, e.g. the BAG ``identificatie``)."""
-
-    path: str | os.PathLike[str]
-    layer: str | None = None
-    crs: object = None
-    id_column: str | None = None
-
-    def read(self, target_crs: object) -> Footprints:
-        """The footprints, in the horizontal CRS of ``target_crs`` (the LiDAR's)."""
-        return read_footprints(self.path, layer=self.layer, crs=self.crs,
-                               id_column=self.id_column, target_crs=target_crs)
-
-
-def footprints_meeting(footprints: Footprints, points: Points) -> Footprints:
-    """The footprints that meet the points' extent (plan view): those beyond it are not
-    the cloud's to confirm or contradict."""
-    if not len(points.xyz):
-        return footprints.subset(np.zeros(len(footprints), dtype=bool))
-    low, high = points.xyz[:, :2].min(axis=0), points.xyz[:, :2].max(axis=0)
-    return footprints.meeting(*low, *high)
-
-
-@dataclass(frozen=True)
-class AssociationOptions:
-    """Options of :func:`associate` (see ``pcassoc link --help`` for their meaning).
-
-    ``ps_format`` and ``ps_options`` say how the scatterers are read
-    (:func:`pcassoc.io.read_ps_product`: ``incidence_deg``, ``heading_deg``, ``sensor``,
-    ``quality``, …); ``vertical_check`` refuses PS heights in another vertical datum
-    than the targets' (:func:`pcassoc.association.vertical.check_vertical`);
-    ``temperature`` a ``date,value`` CSV to correlate the displacement series with;
-    ``plots`` the picture formats (``("png",)``; empty: none) and ``plot_ps`` the
-    scatterers drawn in ellipsoid views (default the most ambiguous); ``view`` writes
-    ``view.html``.
-    """
-
-    lidar_crs: object = None
-    ps_crs: object = None
-    voxel_m: float = 0.0
-    sigma_lidar_m: float = DEFAULT_LIDAR_SIGMA_M
-    facets: FacetParams | None = field(default_factory=FacetParams)
-    method: str = "bhattacharyya"
-    gate_probability: float = DEFAULT_GATE_PROBABILITY
-    compare: tuple[str, ...] = ()
-    ellipsoid_sigma: float = 2.0
-    truth: Truth | None = None
-    #: False: no ellipsoids.ply (about 10 KB per scatterer)
-    ellipsoids: bool = True
-    ps_format: str = "auto"
-    ps_options: dict = field(default_factory=dict)
-    vertical_check: bool = True
-    vertical_tolerance_m: float = 10.0
-    citymodel: CityModel | None = None
-    #: building footprints: walls on their edges (pcassoc.facets.footprint_walls)
-    footprints: FootprintSource | None = None
-    temperature: str | os.PathLike[str] | None = None
-    seasonal: bool = True
-    plots: tuple[str, ...] = ()
-    plot_ps: tuple[str, ...] | None = None
-    view: bool = False
-    #: also write the facets (facets.csv, .geojson, .ply, facet_points.ply), so that
-    #: `pcassoc plot` / `pcassoc view` of the output folder can draw them
-    write_facets: bool = False
-    #: link only to candidates the radar can see (pcassoc.association.visible_link)
-    visibility: bool = False
-    #: (incidence_deg, heading_deg) of the track, for tables without a line of sight
-    #: (DePSI, pcassoc tables without angle columns); right-looking
-    look_angles_deg: tuple[float, float] | None = None
-    #: what a link decides first: 'object' (the gate's most probable object, then its
-    #: best candidate) or 'candidate' (pcassoc.association.link)
-    decide: str = "candidate"
-    #: label the ground at the foot of steps (curbs) ``curb`` (pcassoc.association.curbs)
-    curbs: bool = False
-    #: the object decision's prior over surfaces: "area" (every square metre alike) or
-    #: "estimated" (each surface kind's scatterer density, from the scatterers:
-    #: pcassoc.association.surface_prior)
-    surface_prior: str = "area"
-
-    def __post_init__(self) -> None:
-        for method in (self.method, *self.compare):
-            if method not in METHODS:
-                raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
-        if not 0.0 < self.gate_probability < 1.0:
-            raise InputError(f"gate: expected a probability in (0, 1), got {self.gate_probability}")
-        if self.surface_prior not in SURFACE_PRIORS:
-            raise InputError(f"surface-prior: expected one of {', '.join(SURFACE_PRIORS)}, "
-                             f"got {self.surface_prior!r}")
-        if self.surface_prior == "estimated" and self.decide != "object":
-            raise InputError("surface-prior: 'estimated' weighs the object decision; give "
-                             "decide 'object' too (--decide object)")
-        if self.decide not in DECISIONS:
-            raise InputError(f"decide: expected one of {', '.join(DECISIONS)}, got "
-                             f"{self.decide!r}")
-        if not (np.isfinite(self.voxel_m) and self.voxel_m >= 0):
-            raise InputError(f"voxel: expected a voxel size >= 0 m, got {self.voxel_m}")
-        if not (np.isfinite(self.sigma_lidar_m) and self.sigma_lidar_m > 0):
-            raise InputError(f"sigma-lidar: expected a precision > 0 m, got {self.sigma_lidar_m}")
-        if not (np.isfinite(self.ellipsoid_sigma) and self.ellipsoid_sigma > 0):
-            raise InputError(f"ellipsoid-sigma: expected a scale > 0, got {self.ellipsoid_sigma}")
-        if not (np.isfinite(self.vertical_tolerance_m) and self.vertical_tolerance_m > 0):
-            raise InputError("vertical-tolerance: expected a length > 0 m, got "
-                             f"{self.vertical_tolerance_m}")
-        if self.plots:  # matplotlib (0.5 s) only for runs that draw: not on every worker
-            from .plot.figures import check_format
-
-            for name in self.plots:
-                check_format(name)
-        if self.plot_ps and not self.plots:
-            raise InputError("plot-ps: ellipsoid views are pictures; give their format too "
-                             "(--plot png, [plots] formats)")
 
 
 @dataclass(frozen=True)
@@ -456,122 +295,15 @@ def associate_points(points: Points | None, scatterers: Scatterers,
                                   footprints)
 
 
-def _shifted_objects(model: ModelTargets, first: int) -> ModelTargets:
-    """The model's targets with object ids from ``first`` on (apart from the LiDAR's)."""
-    object_id = np.where(model.facets.object_id >= 0, model.facets.object_id + first, -1)
-    return dataclasses.replace(
-        model, facets=dataclasses.replace(model.facets, object_id=object_id),
-        object_names={k + first: v for k, v in model.object_names.items()})
-
-
-def _model_points(model: ModelTargets) -> Points:
-    """The model's sampled surface points as a point cloud (for the height check)."""
-    n = len(model.facets.point_xyz)
-    return Points(model.facets.point_xyz, np.zeros(n, np.uint8),
-                  np.full(n, DEFAULT_LIDAR_SIGMA_M), np.zeros(n, np.int32), (model.source,),
-                  model.facets.crs)
-
-
-def _candidates(points: Points | None, options: AssociationOptions, progress: bool,
-                report: list[str], model: ModelTargets | None,
-                footprints: Footprints | None = None
-                ) -> tuple[Candidates, Facets | None, ModelTargets | None,
-                           FootprintCheck | None]:
-    """Candidates from the facets (summarised into ``report``), ``points`` and the model,
-    the facets (LiDAR and model) when pictures need them, the model with its object
-    ids apart from the LiDAR's, and how the footprints matched (when given).
-
-    Otherwise the facets are dropped on return: the candidates hold copies of their
-    member points, and the link's search grid needs the memory (gigabytes on a 20
-    M-point tile).
-    """
-    facets = check = None
-    if points is not None and options.facets is not None:
-        footprints = footprints_meeting(footprints, points) if footprints is not None else None
-        facets = extract_facets(points, options.facets, progress=progress,
-                                footprints=footprints)
-        report.append(facets_summary(facets))
-        if footprints is not None:
-            check = footprint_check(facets, footprints)
-            report.append(footprints_summary(check))
-    if model is not None:
-        first = int(facets.object_id.max()) + 1 if facets is not None and len(facets) else 0
-        model = _shifted_objects(model, max(first, 0))
-        report.append(f"city model {model.source}: {len(model.facets)} surfaces of "
-                      f"{len(model.object_names)} objects, "
-                      f"{len(model.facets.point_xyz):,} sampled candidate points")
-        facets = model.facets if facets is None else Facets.concatenate([facets,
-                                                                         model.facets])
-    candidates = link_candidates(points, facets, options)
-    keep = bool(options.plots) or options.view or options.write_facets or options.visibility
-    return candidates, facets if keep else None, model, check
-
-
-def link_candidates(points: Points | None, facets: Facets | None,
-                    options: AssociationOptions) -> Candidates:
-    """The candidates of ``points`` and ``facets`` as ``options`` link them: curbs
-    labelled or not, the surface prior estimated at link time or not (a tiled run's job
-    calls this too, so a tile is linked like a whole run)."""
-    candidates = candidates_from(points, facets, curbs=options.curbs)
-    if options.surface_prior == "estimated":
-        candidates = dataclasses.replace(candidates, estimate_surface_density=True)
-    return candidates
-
-
-def linked_visibly(scatterers: Scatterers, candidates: Candidates, facets: Facets | None,
-                   points: Points | None, options: AssociationOptions,
-                   progress: bool = False):
-    """:func:`~pcassoc.association.visible_link.link_visible`, with the per-scatterer
-    ``visibility_decided`` column (``1`` where the tests removed the candidate that would
-    otherwise have won, else ``0``) added to the carried-along columns; and the
-    :class:`~pcassoc.association.visible_link.VisibleLinks` (counts, facets' shadow and
-    layover per track)."""
-    from .association.visible_link import link_visible
-
-    found = link_visible(scatterers, candidates, facets, points, method=options.method,
-                         gate_probability=options.gate_probability, progress=progress,
-                         resolution_cell_m=resolution_cell_m(options),
-                         decide=options.decide)
-    flagged = with_visibility_decided(found.links.scatterers, found.decided)
-    return dataclasses.replace(found.links, scatterers=flagged), found
-
-
-def with_visibility_decided(scatterers: Scatterers, decided: np.ndarray) -> Scatterers:
-    """``scatterers`` with the carried-along ``visibility_decided`` column: ``1`` where
-    (N,) ``decided`` (the visibility tests removed the would-be winner), else ``0``."""
-    return dataclasses.replace(scatterers, extra={
-        **scatterers.extra, "visibility_decided": np.where(decided, "1", "0").astype(object)})
-
-
-def resolution_cell_m(options: AssociationOptions) -> tuple[float, float]:
-    """(slant range, azimuth) resolution of the run's sensor, metres, for the facets'
-    layover (``--sensor``; ENVISAT ASAR's, the paper's, when none is named)."""
-    from .sar.precision import sensor_precision
-
-    sensor = sensor_precision(options.ps_options.get("sensor") or "envisat")
-    return sensor.range_resolution_m, sensor.azimuth_resolution_m
-
-
 def _associate_downsampled(points: Points | None, scatterers: Scatterers,
                            out_dir: str | os.PathLike[str], options: AssociationOptions,
                            progress: bool, model: ModelTargets | None = None,
                            footprints: Footprints | None = None) -> AssociationResult:
-    report = []
-    if options.vertical_check:
-        surface = points if points is not None else _model_points(model)
-        report.append(check_vertical(
-            scatterers, surface, tolerance_m=options.vertical_tolerance_m,
-            surface_name="LiDAR" if points is not None else "city-model").summary())
-    candidates, facets, model, check = _candidates(points, options, progress, report, model,
-                                                   footprints)
-    seen = None
-    if options.visibility:
-        links, seen = linked_visibly(scatterers, candidates, facets, points, options, progress)
-        report.append(seen.summary())
-    else:
-        links = link(scatterers, candidates, method=options.method,
-                     gate_probability=options.gate_probability, progress=progress,
-                     decide=options.decide)
+    keep = bool(options.plots) or options.view or options.write_facets
+    scene = link_scene(points, scatterers, options, model=model, footprints=footprints,
+                       keep_facets=keep, progress=progress)
+    links, candidates, facets, model = scene.links, scene.candidates, scene.facets, scene.model
+    check, seen, report = scene.footprint_check, scene.visibility, scene.report
     report.append(links_summary(links, AMBIGUOUS_MARGIN))
     outside = links.reason == "outside_candidate_extent"
     if len(links) and outside.all():

@@ -232,3 +232,56 @@ def test_split_street_equals_merged_with_dihedrals_and_object_evidence(tmp_path)
     assert {float(r["ps_y"]) >= split for r in dihedral} == {False, True}
     assert sum(r["competing_object_id"] != "" for r in rows) > 100
     assert _csv(tiled) == _csv(merged)
+
+
+def test_the_tile_cache_is_data_and_matches_its_run(tiles, ps_table, merged, tmp_path,
+                                                    monkeypatch, caplog):
+    """Cached tiles are npz files read without pickle; a re-run with other options or by
+    another pcassoc version computes the tiles again (and gives that run's links)."""
+    import logging
+    import zipfile
+
+    import pcassoc.tile_cache as tile_cache
+    import pcassoc.tiling as tiling
+
+    out = tmp_path / "cached"
+    tiling.associate_tiles(tiles, ps_table, out, AssociationOptions())
+    files = sorted((out / tile_cache.CACHE_DIR).iterdir())
+    assert files and all(f.suffix == ".npz" for f in files)
+    for f in files:  # numpy arrays only: no member needs pickle to load
+        with zipfile.ZipFile(f) as archive:
+            assert all(name.endswith(".npy") for name in archive.namelist())
+        with np.load(f, allow_pickle=False) as data:
+            assert all(data[name].dtype != object for name in data.files)
+    computed = []
+    real = tiling.run_tile_job
+
+    def counted(job, *args, **kwargs):
+        computed.append(job.number)
+        return real(job, *args, **kwargs)
+
+    monkeypatch.setattr(tiling, "run_tile_job", counted)
+    other = AssociationOptions(method="mahalanobis")
+    again = tiling.associate_tiles(tiles, ps_table, out, other)
+    assert len(computed) == len(files)  # another option: every tile again
+    assert _csv(again) == _csv(associate(tiles, ps_table, tmp_path / "m2", other))
+    assert len(list((out / tile_cache.CACHE_DIR).iterdir())) == len(files)  # replaced
+    computed.clear()
+    monkeypatch.setattr(tile_cache, "_pcassoc_version", lambda: "99.0")
+    with caplog.at_level(logging.INFO, logger="pcassoc.tile_cache"):
+        tiling.associate_tiles(tiles, ps_table, out, other)
+    assert len(computed) == len(files)  # another version: again
+    computed.clear()
+    tiling.associate_tiles(tiles, ps_table, out, other)
+    assert computed == []  # the same run: none
+    # a file that claims this run's key but was made from other options is not trusted
+    key_file = sorted((out / tile_cache.CACHE_DIR).iterdir())[0]
+    forged = tmp_path / "forged"
+    tiling.associate_tiles(tiles, ps_table, forged, AssociationOptions())
+    source = sorted((forged / tile_cache.CACHE_DIR).iterdir())[0]
+    key_file.write_bytes(source.read_bytes())
+    computed.clear()
+    with caplog.at_level(logging.INFO, logger="pcassoc.tile_cache"):
+        tiling.associate_tiles(tiles, ps_table, out, other)
+    assert computed == [int(key_file.name.split("-")[1])]
+    assert "its options differ from this run's" in caplog.text

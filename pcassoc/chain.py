@@ -1,0 +1,176 @@
+"""From points to links: the one chain a whole run and each tile of a tiled run go through.
+
+:func:`link_scene` takes LiDAR points (downsampled), a city model's targets and footprints
+(any of them), checks the scatterers' heights against the surface, makes the facets (walls
+on the footprints when given), the candidates (facet members, remaining points, the
+model's sampled surfaces), and links the scatterers, through the visibility tests when
+asked.  :func:`pcassoc.workflow.associate` runs it on the whole scene and
+:func:`pcassoc.tiling.run_tile_job` on each tile with its halo, so whatever a run does, a
+tile does the same way.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .association import candidates_from, link
+from .association.vertical import check_vertical
+from .constants import DEFAULT_LIDAR_SIGMA_M
+from .facets import extract_facets
+from .facets.footprint_walls import FootprintCheck, footprint_check
+from .facets.surfaces import ModelTargets
+from .report import facets_summary, footprints_summary
+from .run_options import AssociationOptions
+from .types import Candidates, Facets, Footprints, Links, Points, Scatterers
+
+__all__ = ["SceneLinks", "footprints_meeting", "link_candidates", "link_scene",
+           "linked_visibly", "resolution_cell_m", "with_visibility_decided"]
+
+
+@dataclass(frozen=True)
+class SceneLinks:
+    """What :func:`link_scene` made.
+
+    ``links`` of every scatterer; ``candidates``; ``facets`` (LiDAR facets and the model's
+    surfaces) when kept, else None; ``model`` the city model's targets with their object
+    ids after the LiDAR's (or None); ``footprint_check`` how the footprints matched the
+    LiDAR buildings (or None); ``visibility`` the
+    :class:`~pcassoc.association.visible_link.VisibleLinks` of a run with the visibility
+    tests (or None); ``report`` printable lines (height check, facets, footprints, model,
+    visibility).
+    """
+
+    links: Links
+    candidates: Candidates
+    facets: Facets | None
+    model: ModelTargets | None
+    footprint_check: FootprintCheck | None
+    visibility: object | None
+    report: list[str] = field(default_factory=list)
+
+
+def link_scene(points: Points | None, scatterers: Scatterers, options: AssociationOptions,
+               *, model: ModelTargets | None = None, footprints: Footprints | None = None,
+               keep_facets: bool = True, facet_visibility: bool = True,
+               processes: int | None = None, progress: bool = False) -> SceneLinks:
+    """Link ``scatterers`` to the candidates of ``points`` (downsampled already, in the
+    scatterers' CRS), the city ``model`` and the ``footprints`` (read in that CRS), as
+    ``options`` say.
+
+    ``keep_facets``: False drops the facets before linking (the candidates hold copies of
+    their members, and the link's search grid needs the memory: gigabytes on a 20 M-point
+    tile); runs with the visibility tests keep them (they are the occluders).
+    ``facet_visibility``: with the visibility tests, also each facet's shadow and layover
+    per track (for ``facet_visibility.csv``).  ``processes``: the facet step's (None: every
+    core).
+    """
+    report: list[str] = []
+    if options.vertical_check:
+        surface = points if points is not None else _model_points(model)
+        report.append(check_vertical(
+            scatterers, surface, tolerance_m=options.vertical_tolerance_m,
+            surface_name="LiDAR" if points is not None else "city-model").summary())
+    facets = check = None
+    if points is not None and options.facets is not None:
+        footprints = footprints_meeting(footprints, points) if footprints is not None else None
+        facets = extract_facets(points, options.facets, progress=progress,
+                                processes=processes, footprints=footprints)
+        report.append(facets_summary(facets))
+        if footprints is not None:
+            check = footprint_check(facets, footprints)
+            report.append(footprints_summary(check))
+    if model is not None:
+        first = int(facets.object_id.max()) + 1 if facets is not None and len(facets) else 0
+        model = _shifted_objects(model, max(first, 0))
+        report.append(f"city model {model.source}: {len(model.facets)} surfaces of "
+                      f"{len(model.object_names)} objects, "
+                      f"{len(model.facets.point_xyz):,} sampled candidate points")
+        facets = model.facets if facets is None else Facets.concatenate([facets,
+                                                                         model.facets])
+    candidates = link_candidates(points, facets, options)
+    if not (keep_facets or options.visibility):
+        facets = None
+    seen = None
+    if options.visibility:
+        links, seen = linked_visibly(scatterers, candidates, facets, points, options,
+                                     progress, facet_visibility)
+        report.append(seen.summary())
+    else:
+        links = link(scatterers, candidates, method=options.method,
+                     gate_probability=options.gate_probability, progress=progress,
+                     decide=options.decide)
+    return SceneLinks(links, candidates, facets, model, check, seen, report)
+
+
+def footprints_meeting(footprints: Footprints, points: Points) -> Footprints:
+    """The footprints that meet the points' extent (plan view): those beyond it are not
+    the cloud's to confirm or contradict."""
+    if not len(points.xyz):
+        return footprints.subset(np.zeros(len(footprints), dtype=bool))
+    low, high = points.xyz[:, :2].min(axis=0), points.xyz[:, :2].max(axis=0)
+    return footprints.meeting(*low, *high)
+
+
+def _shifted_objects(model: ModelTargets, first: int) -> ModelTargets:
+    """The model's targets with object ids from ``first`` on (apart from the LiDAR's)."""
+    object_id = np.where(model.facets.object_id >= 0, model.facets.object_id + first, -1)
+    return dataclasses.replace(
+        model, facets=dataclasses.replace(model.facets, object_id=object_id),
+        object_names={k + first: v for k, v in model.object_names.items()})
+
+
+def _model_points(model: ModelTargets) -> Points:
+    """The model's sampled surface points as a point cloud (for the height check)."""
+    n = len(model.facets.point_xyz)
+    return Points(model.facets.point_xyz, np.zeros(n, np.uint8),
+                  np.full(n, DEFAULT_LIDAR_SIGMA_M), np.zeros(n, np.int32), (model.source,),
+                  model.facets.crs)
+
+
+def link_candidates(points: Points | None, facets: Facets | None,
+                    options: AssociationOptions) -> Candidates:
+    """The candidates of ``points`` and ``facets`` as ``options`` link them: curbs
+    labelled or not, the surface prior estimated at link time or not (a tiled run's job
+    calls this too, so a tile is linked like a whole run)."""
+    candidates = candidates_from(points, facets, curbs=options.curbs)
+    if options.surface_prior == "estimated":
+        candidates = dataclasses.replace(candidates, estimate_surface_density=True)
+    return candidates
+
+
+def linked_visibly(scatterers: Scatterers, candidates: Candidates, facets: Facets | None,
+                   points: Points | None, options: AssociationOptions,
+                   progress: bool = False, facet_visibility: bool = True):
+    """:func:`~pcassoc.association.visible_link.link_visible`, with the per-scatterer
+    ``visibility_decided`` column (``1`` where the tests removed the candidate that would
+    otherwise have won, else ``0``) added to the carried-along columns; and the
+    :class:`~pcassoc.association.visible_link.VisibleLinks` (counts, facets' shadow and
+    layover per track)."""
+    from .association.visible_link import link_visible
+
+    found = link_visible(scatterers, candidates, facets, points, method=options.method,
+                         gate_probability=options.gate_probability, progress=progress,
+                         resolution_cell_m=(resolution_cell_m(options)
+                                            if facet_visibility else None),
+                         decide=options.decide)
+    flagged = with_visibility_decided(found.links.scatterers, found.decided)
+    return dataclasses.replace(found.links, scatterers=flagged), found
+
+
+def with_visibility_decided(scatterers: Scatterers, decided: np.ndarray) -> Scatterers:
+    """``scatterers`` with the carried-along ``visibility_decided`` column: ``1`` where
+    (N,) ``decided`` (the visibility tests removed the would-be winner), else ``0``."""
+    return dataclasses.replace(scatterers, extra={
+        **scatterers.extra, "visibility_decided": np.where(decided, "1", "0").astype(object)})
+
+
+def resolution_cell_m(options: AssociationOptions) -> tuple[float, float]:
+    """(slant range, azimuth) resolution of the run's sensor, metres, for the facets'
+    layover (``--sensor``; ENVISAT ASAR's, the paper's, when none is named)."""
+    from .sar.precision import sensor_precision
+
+    sensor = sensor_precision(options.ps_options.get("sensor") or "envisat")
+    return sensor.range_resolution_m, sensor.azimuth_resolution_m

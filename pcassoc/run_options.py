@@ -1,0 +1,172 @@
+"""The options of an association run (:func:`pcassoc.workflow.associate`, tiled runs,
+pipelines): what is read, how the facets are made, how the scatterers are linked, what
+is written.  Each checks its values when made: a bad option is refused in one line before
+any file is read."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .association import METHODS
+from .association.link import DECISIONS
+from .association.surface_prior import SURFACE_PRIORS
+from .constants import DEFAULT_GATE_PROBABILITY, DEFAULT_LIDAR_SIGMA_M
+from .errors import InputError
+from .facets import FacetParams
+from .facets.surfaces import DEFAULT_MODEL_SIGMA_M, DEFAULT_SPACING_M
+from .io.footprints import read_footprints
+from .types import Footprints
+
+__all__ = ["AssociationOptions", "CityModel", "FootprintSource", "Truth"]
+
+
+@dataclass(frozen=True)
+class Truth:
+    """Planted truth for scoring: a truth scene JSON and the PS table column holding each
+    scatterer's true object id (``object_column``) or true facet id (``facet_column``);
+    optionally the column naming each one's kind of phase centre (``kind_column``, e.g.
+    dihedral, facade, curb), for shares per kind."""
+
+    scene: str | os.PathLike[str]
+    object_column: str | None = None
+    facet_column: str | None = None
+    kind_column: str | None = None
+
+    def __post_init__(self) -> None:
+        if (self.object_column is None) == (self.facet_column is None):
+            raise InputError("truth: name exactly one PS column: the true object's "
+                             "(object_column) or the true facet's (facet_column)")
+
+
+@dataclass(frozen=True)
+class CityModel:
+    """A city model as targets: a CityJSON file (1.0–2.0) or a mesh trimesh reads (OBJ,
+    PLY, glTF/GLB, OFF, STL; by suffix).  ``crs``: needed when the file states none
+    (meshes always), overrides it otherwise; ``lod``: e.g. ``"2.2"`` (CityJSON; default
+    each object's highest); ``spacing_m``: grid of the sampled candidate points;
+    ``sigma_m``: 1-sigma accuracy of the model's surfaces (see
+    :mod:`pcassoc.facets.surfaces`)."""
+
+    path: str | os.PathLike[str]
+    crs: object = None
+    lod: str | None = None
+    spacing_m: float = DEFAULT_SPACING_M
+    sigma_m: float = DEFAULT_MODEL_SIGMA_M
+
+    def __post_init__(self) -> None:
+        for name in ("spacing_m", "sigma_m"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+                raise InputError(f"citymodel {name}: expected a length > 0 m, got {value!r}")
+
+
+@dataclass(frozen=True)
+class FootprintSource:
+    """Building footprints to put the walls on (:func:`pcassoc.io.read_footprints`): a
+    vector file (GeoPackage, GeoJSON, Shapefile, FlatGeobuf, … or CSV with a WKT column),
+    its ``layer``, its ``crs`` (needed when the file states none, overrides it otherwise)
+    and the column of the footprints' ids (``id_column``; default the first of the usual
+    names, e.g. the BAG ``identificatie``)."""
+
+    path: str | os.PathLike[str]
+    layer: str | None = None
+    crs: object = None
+    id_column: str | None = None
+
+    def read(self, target_crs: object) -> Footprints:
+        """The footprints, in the horizontal CRS of ``target_crs`` (the LiDAR's)."""
+        return read_footprints(self.path, layer=self.layer, crs=self.crs,
+                               id_column=self.id_column, target_crs=target_crs)
+
+
+@dataclass(frozen=True)
+class AssociationOptions:
+    """Options of :func:`associate` (see ``pcassoc link --help`` for their meaning).
+
+    ``ps_format`` and ``ps_options`` say how the scatterers are read
+    (:func:`pcassoc.io.read_ps_product`: ``incidence_deg``, ``heading_deg``, ``sensor``,
+    ``quality``, …); ``vertical_check`` refuses PS heights in another vertical datum
+    than the targets' (:func:`pcassoc.association.vertical.check_vertical`);
+    ``temperature`` a ``date,value`` CSV to correlate the displacement series with;
+    ``plots`` the picture formats (``("png",)``; empty: none) and ``plot_ps`` the
+    scatterers drawn in ellipsoid views (default the most ambiguous); ``view`` writes
+    ``view.html``.
+    """
+
+    lidar_crs: object = None
+    ps_crs: object = None
+    voxel_m: float = 0.0
+    sigma_lidar_m: float = DEFAULT_LIDAR_SIGMA_M
+    facets: FacetParams | None = field(default_factory=FacetParams)
+    method: str = "bhattacharyya"
+    gate_probability: float = DEFAULT_GATE_PROBABILITY
+    compare: tuple[str, ...] = ()
+    ellipsoid_sigma: float = 2.0
+    truth: Truth | None = None
+    #: False: no ellipsoids.ply (about 10 KB per scatterer)
+    ellipsoids: bool = True
+    ps_format: str = "auto"
+    ps_options: dict = field(default_factory=dict)
+    vertical_check: bool = True
+    vertical_tolerance_m: float = 10.0
+    citymodel: CityModel | None = None
+    #: building footprints: walls on their edges (pcassoc.facets.footprint_walls)
+    footprints: FootprintSource | None = None
+    temperature: str | os.PathLike[str] | None = None
+    seasonal: bool = True
+    plots: tuple[str, ...] = ()
+    plot_ps: tuple[str, ...] | None = None
+    view: bool = False
+    #: also write the facets (facets.csv, .geojson, .ply, facet_points.ply), so that
+    #: `pcassoc plot` / `pcassoc view` of the output folder can draw them
+    write_facets: bool = False
+    #: link only to candidates the radar can see (pcassoc.association.visible_link)
+    visibility: bool = False
+    #: (incidence_deg, heading_deg) of the track, for tables without a line of sight
+    #: (DePSI, pcassoc tables without angle columns); right-looking
+    look_angles_deg: tuple[float, float] | None = None
+    #: what a link decides first: 'object' (the gate's most probable object, then its
+    #: best candidate) or 'candidate' (pcassoc.association.link)
+    decide: str = "candidate"
+    #: label the ground at the foot of steps (curbs) ``curb`` (pcassoc.association.curbs)
+    curbs: bool = False
+    #: the object decision's prior over surfaces: "area" (every square metre alike) or
+    #: "estimated" (each surface kind's scatterer density, from the scatterers:
+    #: pcassoc.association.surface_prior)
+    surface_prior: str = "area"
+
+    def __post_init__(self) -> None:
+        for method in (self.method, *self.compare):
+            if method not in METHODS:
+                raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+        if not 0.0 < self.gate_probability < 1.0:
+            raise InputError(f"gate: expected a probability in (0, 1), got {self.gate_probability}")
+        if self.surface_prior not in SURFACE_PRIORS:
+            raise InputError(f"surface-prior: expected one of {', '.join(SURFACE_PRIORS)}, "
+                             f"got {self.surface_prior!r}")
+        if self.surface_prior == "estimated" and self.decide != "object":
+            raise InputError("surface-prior: 'estimated' weighs the object decision; give "
+                             "decide 'object' too (--decide object)")
+        if self.decide not in DECISIONS:
+            raise InputError(f"decide: expected one of {', '.join(DECISIONS)}, got "
+                             f"{self.decide!r}")
+        if not (np.isfinite(self.voxel_m) and self.voxel_m >= 0):
+            raise InputError(f"voxel: expected a voxel size >= 0 m, got {self.voxel_m}")
+        if not (np.isfinite(self.sigma_lidar_m) and self.sigma_lidar_m > 0):
+            raise InputError(f"sigma-lidar: expected a precision > 0 m, got {self.sigma_lidar_m}")
+        if not (np.isfinite(self.ellipsoid_sigma) and self.ellipsoid_sigma > 0):
+            raise InputError(f"ellipsoid-sigma: expected a scale > 0, got {self.ellipsoid_sigma}")
+        if not (np.isfinite(self.vertical_tolerance_m) and self.vertical_tolerance_m > 0):
+            raise InputError("vertical-tolerance: expected a length > 0 m, got "
+                             f"{self.vertical_tolerance_m}")
+        if self.plots:  # matplotlib (0.5 s) only for runs that draw: not on every worker
+            from .plot.figures import check_format
+
+            for name in self.plots:
+                check_format(name)
+        if self.plot_ps and not self.plots:
+            raise InputError("plot-ps: ellipsoid views are pictures; give their format too "
+                             "(--plot png, [plots] formats)")
