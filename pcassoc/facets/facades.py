@@ -19,7 +19,6 @@ band points rather than the few outermost ones (which noise pushes outwards).
 
 from __future__ import annotations
 
-import itertools
 import logging
 from dataclasses import dataclass
 
@@ -33,9 +32,17 @@ from .covariance import plane_covariance
 from .options import WallParams
 from .outline import alpha_outline
 from .planes import horizontal_azimuth
+from .roof_surroundings import Surroundings, flat_hits, ground_heights, medians
 
-__all__ = ["RoofFacet", "ScannedFacade", "WallFacet", "reconstruct_facades", "sampled_wall",
-           "surroundings"]
+# also importable from here under their private names: tests and
+# pcassoc.association.wall_base import them from this module
+from .roof_surroundings import Surroundings as _Surroundings  # noqa: F401
+from .roof_surroundings import flat_hits as _flat_hits  # noqa: F401
+from .roof_surroundings import ground_heights as _ground_heights  # noqa: F401
+from .roof_surroundings import medians as _medians  # noqa: F401
+
+__all__ = ["RoofFacet", "ScannedFacade", "WallFacet", "covers", "reconstruct_facades",
+           "sampled_wall", "surroundings"]
 
 log = logging.getLogger(__name__)
 
@@ -73,8 +80,8 @@ class ScannedFacade:
     outline: np.ndarray
 
 
-def _covers(facade: ScannedFacade, wall: "WallFacet", params: WallParams,
-            cos_match: float) -> bool:
+def covers(facade: ScannedFacade, wall: "WallFacet", params: WallParams,
+           cos_match: float) -> bool:
     """Whether a scanned facade lies on the wall's plane and covers most of its length."""
     if abs(facade.normal @ wall.normal) < cos_match:
         return False
@@ -85,6 +92,9 @@ def _covers(facade: ScannedFacade, wall: "WallFacet", params: WallParams,
     scan_u = facade.outline @ along
     overlap = min(wall_u.max(), scan_u.max()) - max(wall_u.min(), scan_u.min())
     return overlap >= _COVERED_SHARE * (wall_u.max() - wall_u.min())
+
+
+_covers = covers  # importable under its private name too
 
 
 @dataclass(frozen=True)
@@ -123,75 +133,15 @@ def _roof_height(roof: RoofFacet, xy: np.ndarray) -> np.ndarray:
     return -(n[0] * xy[..., 0] + n[1] * xy[..., 1] + roof.offset_m) / n[2]
 
 
-@dataclass(frozen=True)
-class _Surroundings:
-    """What may lie outside a roof edge: other roofs, other buildings, the ground."""
-
-    roof_tree: cKDTree
-    roof_of_point: np.ndarray  # (R,) roof number of each roof point
-    roof_object: np.ndarray  # (R,) object of each roof point
-    roof_z: np.ndarray
-    building_tree: cKDTree | None  # raw points of all buildings (None: roofs of any object)
-    building_object: np.ndarray
-    building_z: np.ndarray
-    ground_tree: cKDTree | None
-    ground_z: np.ndarray
-
-
-def _flat_hits(hits) -> tuple[np.ndarray, np.ndarray]:
-    """The lists of a vectorised ``query_ball_point`` as (found indices, probe of each)."""
-    counts = np.fromiter(map(len, hits), dtype=np.int64, count=len(hits))
-    found = np.fromiter(itertools.chain.from_iterable(hits), dtype=np.int64,
-                        count=int(counts.sum()))
-    return found, np.repeat(np.arange(len(hits)), counts)
-
-
-def _medians(owner: np.ndarray, values: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Median (n,) of the ``values`` of each owner 0 … n-1 (NaN: none), and their counts.
-
-    The same numbers as ``np.median`` of each owner's values: the middle value, or the
-    mean of the two middle ones.
-    """
-    counts = np.bincount(owner, minlength=n)
-    ordered = values[np.lexsort((values, owner))]
-    starts = np.cumsum(counts) - counts
-    median = np.full(n, np.nan)
-    some = counts > 0
-    low = starts[some] + (counts[some] - 1) // 2
-    high = starts[some] + counts[some] // 2
-    median[some] = (ordered[low] + ordered[high]) / 2
-    return median, counts
-
-
-def _ground_heights(around: _Surroundings, xy: np.ndarray, params: WallParams) -> np.ndarray:
-    """Median ground height (S,) near each of ``xy`` (S, 2); the radius doubles up to
-    its maximum where no ground point is found (NaN where there is none even then: the
-    foot of a wall is unknown)."""
-    height = np.full(len(xy), np.nan)
-    if around.ground_tree is None:
-        return height
-    radius = params.ground_radius_m
-    open_ = np.arange(len(xy))
-    while len(open_):
-        found, owner = _flat_hits(around.ground_tree.query_ball_point(xy[open_], radius))
-        median, counts = _medians(owner, around.ground_z[found], len(open_))
-        height[open_] = median
-        if radius >= params.ground_max_radius_m:
-            break
-        open_ = open_[counts == 0]
-        radius = min(2.0 * radius, params.ground_max_radius_m)
-    return height
-
-
 def _other_roof_of_object(roof: RoofFacet, roof_number: int, hits: np.ndarray,
-                          around: _Surroundings) -> np.ndarray:
+                          around: Surroundings) -> np.ndarray:
     """(H,) bool: the roof points ``hits`` belong to another roof of ``roof``'s object."""
     return ((around.roof_of_point[hits] != roof_number)
             & (around.roof_object[hits] == roof.object_id))
 
 
 def _lower_heights(roof: RoofFacet, roof_number: int, probe: np.ndarray,
-                   around: _Surroundings, params: WallParams
+                   around: Surroundings, params: WallParams
                    ) -> tuple[np.ndarray, np.ndarray]:
     """Height (S,) of the surface under each probe point outside a roof edge (NaN:
     unknown), and (S,) bool: it is another roof of the same object.
@@ -201,28 +151,28 @@ def _lower_heights(roof: RoofFacet, roof_number: int, probe: np.ndarray,
     buildings are seen through their raw points, not their segmented roofs, so that the
     answer depends on the input within ``params.context_radius_m`` only.
     """
-    hits, owner = _flat_hits(around.roof_tree.query_ball_point(probe, params.probe_radius_m))
+    hits, owner = flat_hits(around.roof_tree.query_ball_point(probe, params.probe_radius_m))
     # other roofs only: a simplified outline can cut into this roof's own points
     keep = around.roof_of_point[hits] != roof_number
     own_roof = np.bincount(owner[_other_roof_of_object(roof, roof_number, hits, around)],
                            minlength=len(probe)) >= 2
     if around.building_tree is not None:
         keep &= around.roof_object[hits] == roof.object_id
-        others, other_owner = _flat_hits(
+        others, other_owner = flat_hits(
             around.building_tree.query_ball_point(probe, params.probe_radius_m))
         other = around.building_object[others] != roof.object_id
         heights = np.concatenate([around.roof_z[hits[keep]], around.building_z[others[other]]])
         owner = np.concatenate([owner[keep], other_owner[other]])
     else:
         heights, owner = around.roof_z[hits[keep]], owner[keep]
-    lower, counts = _medians(owner, heights, len(probe))
+    lower, counts = medians(owner, heights, len(probe))
     on_ground = counts < 2
-    lower[on_ground] = _ground_heights(around, probe[on_ground], params)
+    lower[on_ground] = ground_heights(around, probe[on_ground], params)
     return lower, own_roof
 
 
 def _meets_another_roof(roof: RoofFacet, roof_number: int, xy: np.ndarray,
-                        around: _Surroundings, params: WallParams) -> np.ndarray:
+                        around: Surroundings, params: WallParams) -> np.ndarray:
     """(S,) bool: another roof of the same object reaches the points ``xy`` (S, 2) of this
     roof's edge at this roof's height (at least two of its points within ``probe_m``
     lie within half a storey of it): a hip, valley or ridge, where the two roofs meet.
@@ -231,7 +181,7 @@ def _meets_another_roof(roof: RoofFacet, roof_number: int, xy: np.ndarray,
     junction; on a steep roof (a spire, a steep gable) it falls more than a storey within
     ``probe_m``, yet there is no wall under the edge.
     """
-    hits, owner = _flat_hits(around.roof_tree.query_ball_point(xy, params.probe_m))
+    hits, owner = flat_hits(around.roof_tree.query_ball_point(xy, params.probe_m))
     other = _other_roof_of_object(roof, roof_number, hits, around)
     hits, owner = hits[other], owner[other]
     level = np.abs(around.roof_z[hits] - _roof_height(roof, xy[owner]))
@@ -248,7 +198,7 @@ class _Edge:
     s: np.ndarray
 
 
-def _pieces_of_roof(roof: RoofFacet, roof_number: int, around: _Surroundings,
+def _pieces_of_roof(roof: RoofFacet, roof_number: int, around: Surroundings,
                     params: WallParams) -> list[_Piece]:
     xy = roof.xyz[:, :2]
     origin = xy.mean(axis=0)
@@ -531,7 +481,7 @@ def sampled_wall(object_id: int, origin: np.ndarray, t: np.ndarray, uz: shapely.
 
 def surroundings(roofs: list[RoofFacet], ground_xyz: np.ndarray,
                  building_xyz: np.ndarray | None, building_object: np.ndarray | None
-                 ) -> _Surroundings:
+                 ) -> Surroundings:
     """The lookups of what lies outside roof edges: ``roofs``' points, the raw building
     points (B, 3) with their objects (B,) (or None), the ground points (G, 3), metres."""
     if (building_xyz is None) != (building_object is None) or (
@@ -540,7 +490,7 @@ def surroundings(roofs: list[RoofFacet], ground_xyz: np.ndarray,
                          "or neither")
     roof_xyz = np.concatenate([r.xyz for r in roofs]) if roofs else np.zeros((0, 3))
     sizes = [len(r.xyz) for r in roofs]
-    return _Surroundings(
+    return Surroundings(
         roof_tree=cKDTree(roof_xyz[:, :2], **KDTREE_OPTIONS),
         roof_of_point=np.repeat(np.arange(len(roofs)), sizes),
         roof_object=np.repeat(np.array([r.object_id for r in roofs], dtype=np.int64), sizes),
@@ -619,7 +569,7 @@ def reconstruct_facades(
             wall = _wall_from_group(group, params, () if axis is None else (axis,))
             if wall is None:
                 continue
-            duplicate = any(_covers(facade, wall, params, cos_match)
+            duplicate = any(covers(facade, wall, params, cos_match)
                             for facade in facades_of.get(object_id, ()))
             if not duplicate:
                 walls.append(wall)

@@ -35,8 +35,12 @@ from scipy.spatial import cKDTree
 
 from ..constants import KDTREE_OPTIONS
 from ..types import Facets, Footprints
-from .facades import (RoofFacet, ScannedFacade, WallFacet, _covers, _flat_hits,
-                      _ground_heights, _medians, _Surroundings, sampled_wall)
+from .facades import RoofFacet, ScannedFacade, WallFacet, sampled_wall
+from .facades import covers as _covers
+from .roof_surroundings import Surroundings as _Surroundings
+from .roof_surroundings import flat_hits as _flat_hits
+from .roof_surroundings import ground_heights as _ground_heights
+from .roof_surroundings import medians as _medians
 from .options import FootprintParams, WallParams
 
 __all__ = ["FootprintCheck", "TOP_RADIUS_M", "footprint_cell", "footprint_check",

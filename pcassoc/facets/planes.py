@@ -147,6 +147,32 @@ def _best_hypothesis(
     return plane_normals[best], float(offsets[best])
 
 
+def _refined_part(local: np.ndarray, members: np.ndarray, distance_m: float,
+                  min_points: int, min_width_m: float) -> tuple[np.ndarray, PlaneFit] | None:
+    """One connected part of a plane refitted: its members (sorted indices into
+    ``local`` (N, 3), centred metres) within ``distance_m`` of its own least-squares
+    plane, and that plane (centred frame); None when fewer than ``min_points`` remain or
+    the part is a strip narrower than ``min_width_m``."""
+    if len(members) < min_points:
+        return None
+    part_fit = fit_plane(local[members])
+    # members outside the final band (rare) go back to the pool
+    band = np.abs(local[members] @ part_fit.normal + part_fit.offset_m) <= distance_m
+    members = np.sort(members[band])
+    if len(members) < min_points:
+        return None
+    part_fit = fit_plane(local[members])
+    # the refit moves the plane a little: keep only members within the band of
+    # the final plane (the plane stays the fit of this superset)
+    band = np.abs(local[members] @ part_fit.normal + part_fit.offset_m) <= distance_m
+    members = members[band]
+    if len(members) < min_points:
+        return None
+    if _narrow_width(local[members], part_fit.normal) < min_width_m:
+        return None  # a strip along a ridge or an eave, not a facet
+    return members, part_fit
+
+
 def segment_planes(
     xyz: np.ndarray,
     *,
@@ -222,24 +248,11 @@ def segment_planes(
             uv = local[selected] @ plane_basis(fit.normal).T
             parts = connected_parts(uv, connect_cell_m)
             for part in range(int(parts.max()) + 1):
-                members = selected[parts == part]
-                if len(members) < min_points:
+                refined = _refined_part(local, selected[parts == part], distance_m,
+                                        min_points, min_width_m)
+                if refined is None:
                     continue
-                part_fit = fit_plane(local[members])
-                # members outside the final band (rare) go back to the pool
-                band = np.abs(local[members] @ part_fit.normal + part_fit.offset_m) <= distance_m
-                members = np.sort(members[band])
-                if len(members) < min_points:
-                    continue
-                part_fit = fit_plane(local[members])
-                # the refit moves the plane a little: keep only members within the band of
-                # the final plane (the plane stays the fit of this superset)
-                band = np.abs(local[members] @ part_fit.normal + part_fit.offset_m) <= distance_m
-                members = members[band]
-                if len(members) < min_points:
-                    continue
-                if _narrow_width(local[members], part_fit.normal) < min_width_m:
-                    continue  # a strip along a ridge or an eave, not a facet
+                members, part_fit = refined
                 global_fit = PlaneFit(
                     part_fit.normal,
                     part_fit.offset_m - float(part_fit.normal @ origin),

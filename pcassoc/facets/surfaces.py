@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import pyproj
@@ -326,64 +327,96 @@ def facets_from_surfaces(
             kept.append(surface)
     codes = _classify(planes, kept) if planes else np.zeros(0, np.uint8)
     in_plane_sigma = float(np.sqrt(spacing_m**2 / 12.0 + sigma_m**2))
-    normals, offsets, centroids, areas, rmses, outlines = [], [], [], [], [], []
-    counts, object_ids, codes_kept, names, semantics = [], [], [], [], []
-    xyz_parts, cov_parts = [], []
     normal_of = np.array([p.normal for p in planes]).reshape(-1, 3)
     # the convention of Facets: roofs and ground point up
     flip = np.isin(codes, (Surface.ROOF, Surface.GROUND)) & (normal_of[:, 2] < 0)
     normal_of[flip] *= -1.0
     bases = _plane_bases(normal_of)
+    made, made_of, codes_kept = [], [], []
     for plane, surface, code, normal, axes in zip(planes, kept, codes, normal_of, bases):
-        basis = axes[:2]
-        polygon = _polygon_uv(plane, basis)
-        if polygon is None:
-            continue
-        largest = polygon if isinstance(polygon, shapely.Polygon) else max(
-            polygon.geoms, key=lambda p: p.area)
-        samples = _grid_samples(polygon, spacing_m)
-        rmse = float(np.hypot(sigma_m, plane.warp_m))
-        cov = plane_covariance(axes, in_plane_sigma, in_plane_sigma, rmse)
-        ring = np.asarray(largest.exterior.coords)[:-1]
-        centre = polygon.centroid
-        normals.append(normal)
-        offsets.append(-float(normal @ plane.centre))
-        centroids.append(plane.centre + np.array([centre.x, centre.y]) @ basis)
-        areas.append(float(polygon.area))
-        rmses.append(rmse)
-        outlines.append(plane.centre + ring @ basis)
-        counts.append(len(samples))
-        object_ids.append(surface.object_id)
-        codes_kept.append(code)
-        names.append(surface.name)
-        semantics.append(surface.semantic)
-        xyz_parts.append(plane.centre + samples @ basis)
-        cov_parts.append(np.broadcast_to(cov, (len(samples), 3, 3)))
-    m = len(normals)
-    skipped = len(surfaces) - m
+        facet = _sampled_facet(plane, normal, axes, spacing_m, sigma_m, in_plane_sigma)
+        if facet is not None:
+            made.append(facet)
+            made_of.append(surface)
+            codes_kept.append(code)
+    skipped = len(surfaces) - len(made)
     if skipped:
         log.info("%s: %d degenerate polygon(s) (no area) dropped", source, skipped)
-    n_points = np.array(counts, dtype=np.int64)
     record = {"origin": "model", "source": source, "spacing_m": spacing_m, "sigma_m": sigma_m,
               **(params or {})}
-    facets = Facets(
+    facets = _model_facets(made, [s.object_id for s in made_of], codes_kept, crs, record)
+    return ModelTargets(facets, dict(object_names or {}), tuple(s.name for s in made_of),
+                        tuple(s.semantic for s in made_of), source,
+                        {"degenerate": skipped} if skipped else {})
+
+
+class _SampledFacet(NamedTuple):
+    """One model polygon as a facet, in the model's CRS, metres: plane ``normal`` (3,)
+    · x + ``offset_m`` = 0, area ``centroid`` (3,), ``area_m2``, ``rmse_m``, the exterior
+    ring ``outline`` (K, 3) on the plane, and the grid members ``member_xyz`` (S, 3) with
+    their covariances ``member_cov`` (S, 3, 3) m²."""
+
+    normal: np.ndarray
+    offset_m: float
+    centroid: np.ndarray
+    area_m2: float
+    rmse_m: float
+    outline: np.ndarray
+    member_xyz: np.ndarray
+    member_cov: np.ndarray
+
+
+def _sampled_facet(plane: _Plane, normal: np.ndarray, axes: np.ndarray, spacing_m: float,
+                   sigma_m: float, in_plane_sigma: float) -> _SampledFacet | None:
+    """The facet of one polygon: its plane with the final (upward for roofs and ground)
+    ``normal`` (3,), ``axes`` (3, 3) the rows u, v, n; members on a grid of ``spacing_m``,
+    with ``in_plane_sigma`` (m) in the plane and the facet's RMSE across it (from the
+    model's ``sigma_m`` and the polygon's warp).  None when the polygon has no area."""
+    basis = axes[:2]
+    polygon = _polygon_uv(plane, basis)
+    if polygon is None:
+        return None
+    largest = polygon if isinstance(polygon, shapely.Polygon) else max(
+        polygon.geoms, key=lambda p: p.area)
+    samples = _grid_samples(polygon, spacing_m)
+    rmse = float(np.hypot(sigma_m, plane.warp_m))
+    cov = plane_covariance(axes, in_plane_sigma, in_plane_sigma, rmse)
+    ring = np.asarray(largest.exterior.coords)[:-1]
+    centre = polygon.centroid
+    return _SampledFacet(
+        normal,
+        -float(normal @ plane.centre),
+        plane.centre + np.array([centre.x, centre.y]) @ basis,
+        float(polygon.area),
+        rmse,
+        plane.centre + ring @ basis,
+        plane.centre + samples @ basis,
+        np.broadcast_to(cov, (len(samples), 3, 3)),
+    )
+
+
+def _model_facets(made: list[_SampledFacet], object_ids: list[int], codes: list[int],
+                  crs: pyproj.CRS | None, record: dict) -> Facets:
+    """The :class:`~pcassoc.types.Facets` of the sampled model facets, in their order
+    (``object_ids`` and Surface ``codes`` one per facet; ``record`` their params)."""
+    m = len(made)
+    n_points = np.array([len(f.member_xyz) for f in made], dtype=np.int64)
+    return Facets(
         facet_id=np.arange(m, dtype=np.int64),
         object_id=np.array(object_ids, dtype=np.int64),
-        surface=np.array(codes_kept, dtype=np.uint8),
-        normal=np.array(normals, dtype=np.float64).reshape(m, 3),
-        offset_m=np.array(offsets, dtype=np.float64),
-        centroid=np.array(centroids, dtype=np.float64).reshape(m, 3),
-        area_m2=np.array(areas, dtype=np.float64),
+        surface=np.array(codes, dtype=np.uint8),
+        normal=np.array([f.normal for f in made], dtype=np.float64).reshape(m, 3),
+        offset_m=np.array([f.offset_m for f in made], dtype=np.float64),
+        centroid=np.array([f.centroid for f in made], dtype=np.float64).reshape(m, 3),
+        area_m2=np.array([f.area_m2 for f in made], dtype=np.float64),
         n_points=n_points,
-        rmse_m=np.array(rmses, dtype=np.float64),
+        rmse_m=np.array([f.rmse_m for f in made], dtype=np.float64),
         reconstructed=np.zeros(m, dtype=bool),
-        outline=tuple(outlines),
-        point_xyz=np.concatenate(xyz_parts) if m else np.zeros((0, 3)),
+        outline=tuple(f.outline for f in made),
+        point_xyz=np.concatenate([f.member_xyz for f in made]) if m else np.zeros((0, 3)),
         point_facet=np.repeat(np.arange(m, dtype=np.int64), n_points),
-        point_cov=np.concatenate(cov_parts) if m else np.zeros((0, 3, 3)),
+        point_cov=np.concatenate([f.member_cov for f in made]) if m else np.zeros((0, 3, 3)),
         point_source=np.full(int(n_points.sum()), -1, dtype=np.int64),
         crs=crs,
         params=record,
     )
-    return ModelTargets(facets, dict(object_names or {}), tuple(names), tuple(semantics),
-                        source, {"degenerate": skipped} if skipped else {})

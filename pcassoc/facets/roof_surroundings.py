@@ -1,0 +1,80 @@
+"""What lies around a roof edge: the lookups of roofs, buildings and ground, and the
+median heights found in them.
+
+Walls (under roof outlines and on footprints) are footed on what they find outside their
+building: another roof, another building's raw points, or the ground.  The lookups are
+plan-view trees of those points (metres, the points' projected CRS); a vectorised ball
+query gives, for many probes at once, the points near each, whose medians are the heights.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .options import WallParams
+
+__all__ = ["Surroundings", "flat_hits", "ground_heights", "medians"]
+
+
+@dataclass(frozen=True)
+class Surroundings:
+    """What may lie outside a roof edge: other roofs, other buildings, the ground."""
+
+    roof_tree: cKDTree
+    roof_of_point: np.ndarray  # (R,) roof number of each roof point
+    roof_object: np.ndarray  # (R,) object of each roof point
+    roof_z: np.ndarray
+    building_tree: cKDTree | None  # raw points of all buildings (None: roofs of any object)
+    building_object: np.ndarray
+    building_z: np.ndarray
+    ground_tree: cKDTree | None
+    ground_z: np.ndarray
+
+
+def flat_hits(hits) -> tuple[np.ndarray, np.ndarray]:
+    """The lists of a vectorised ``query_ball_point`` as (found indices, probe of each)."""
+    counts = np.fromiter(map(len, hits), dtype=np.int64, count=len(hits))
+    found = np.fromiter(itertools.chain.from_iterable(hits), dtype=np.int64,
+                        count=int(counts.sum()))
+    return found, np.repeat(np.arange(len(hits)), counts)
+
+
+def medians(owner: np.ndarray, values: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Median (n,) of the ``values`` of each owner 0 … n-1 (NaN: none), and their counts.
+
+    The same numbers as ``np.median`` of each owner's values: the middle value, or the
+    mean of the two middle ones.
+    """
+    counts = np.bincount(owner, minlength=n)
+    ordered = values[np.lexsort((values, owner))]
+    starts = np.cumsum(counts) - counts
+    median = np.full(n, np.nan)
+    some = counts > 0
+    low = starts[some] + (counts[some] - 1) // 2
+    high = starts[some] + counts[some] // 2
+    median[some] = (ordered[low] + ordered[high]) / 2
+    return median, counts
+
+
+def ground_heights(around: Surroundings, xy: np.ndarray, params: WallParams) -> np.ndarray:
+    """Median ground height (S,) near each of ``xy`` (S, 2); the radius doubles up to
+    its maximum where no ground point is found (NaN where there is none even then: the
+    foot of a wall is unknown)."""
+    height = np.full(len(xy), np.nan)
+    if around.ground_tree is None:
+        return height
+    radius = params.ground_radius_m
+    open_ = np.arange(len(xy))
+    while len(open_):
+        found, owner = flat_hits(around.ground_tree.query_ball_point(xy[open_], radius))
+        median, counts = medians(owner, around.ground_z[found], len(open_))
+        height[open_] = median
+        if radius >= params.ground_max_radius_m:
+            break
+        open_ = open_[counts == 0]
+        radius = min(2.0 * radius, params.ground_max_radius_m)
+    return height
