@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from conftest import one_line, shared_file
-from pcassoc import deformation as deformation_module
 from pcassoc.constants import Surface
+from pcassoc.deformation import chunks as chunks_module
 from pcassoc.deformation import (
     DAYS_PER_YEAR,
     MODEL_LINEAR,
@@ -148,7 +148,7 @@ def test_too_few_epochs_and_bad_shapes_are_one_line_errors():
 def test_chunked_fit_equals_one_chunk(monkeypatch):
     values = simulate(50, seed=5, missing=0.4)
     whole = fit_displacement(DATES, values)
-    monkeypatch.setattr(deformation_module, "_CELLS_PER_CHUNK", 7 * len(DATES))
+    monkeypatch.setattr(chunks_module, "CELLS_PER_CHUNK", 7 * len(DATES))
     chunked = fit_displacement(DATES, values)
     np.testing.assert_array_equal(whole.model, chunked.model)
     np.testing.assert_allclose(whole.params, chunked.params, rtol=1e-12)

@@ -1,0 +1,237 @@
+"""Deformation per linked object and per surface: group tables, member statistics and
+the model of each group's mean series (see :mod:`pcassoc.deformation`, Per object)."""
+
+from __future__ import annotations
+
+import logging
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..constants import Surface
+from ..errors import InputError
+from ..types import Links
+from .chunks import row_chunks
+from .correlation import detrended_correlation
+from .fit import fit_displacement, fit_series
+from .model import SeriesFit
+from .temperature import TemperatureSeries, read_temperature_csv, temperature_at_epochs
+
+__all__ = ["SURFACE_ALL", "ObjectDeformation", "group_sums", "groups", "object_deformation",
+           "velocity_statistics"]
+
+# the package's logger, not this module's: every log line of the step keeps one name
+logger = logging.getLogger(__package__)
+
+#: Surface label of the per-object rows (all surfaces of an object together).
+SURFACE_ALL = "all"
+
+
+@dataclass(frozen=True)
+class ObjectDeformation:
+    """Deformation of the linked objects, their surfaces and their scatterers.
+
+    G groups, in order of object_id, each object's ``'all'`` row first and then one row
+    per surface (by :class:`~pcassoc.constants.Surface` code); N scatterers in link order.
+
+    Attributes
+    ----------
+    links : Links
+        The links the result is of (their scatterers carry the series).
+    dates : (T,) datetime64[D]
+        Epochs.
+    scatterer_fit : SeriesFit
+        The model of each of the N scatterers' own series (linked or not).
+    scatterer_correlation, scatterer_correlation_n : (N,) float64, (N,) int64
+        Each scatterer's detrended series against the temperature, and the epochs used
+        (NaN and 0 without a temperature).
+    surface_group, object_group : (N,) int64
+        Row of each scatterer's (object, surface) and (object, 'all') group; -1 for
+        scatterers that are unlinked or have no finite epoch (not members).
+    object_id : (G,) int64
+        Object of each group (-1: ground and points on no building).
+    surface : (G,) str
+        'all', 'roof', 'facade', 'ground' or 'other'.
+    n_scatterers : (G,) int64
+        Members (linked scatterers with at least one finite epoch).
+    n_fitted : (G,) int64
+        Members whose own series has a model (they make the velocity statistics).
+    member_velocity_m_per_yr, member_velocity_std_m_per_yr : (G,) float64
+        Mean and standard deviation (ddof 1) of the members' fitted velocities, m/yr.
+    member_velocity_se_m_per_yr : (G,) float64
+        Standard error of that mean, std / sqrt(n_fitted), m/yr (NaN for n_fitted < 2).
+    mean_series_m : (G, T) float64
+        Per-epoch mean of the members' finite displacements, metres (NaN: no member).
+    mean_count : (G, T) int64
+        Members averaged at each epoch.
+    mean_fit : SeriesFit
+        The model of each group's mean series.
+    correlation, correlation_n : (G,) float64, (G,) int64
+        The detrended mean series against the temperature, and the epochs used.
+    temperature : TemperatureSeries or None
+    temperature_at_epochs : (T,) float64 or None
+        The temperature interpolated at ``dates``.
+    """
+
+    links: Links
+    dates: np.ndarray
+    scatterer_fit: SeriesFit
+    scatterer_correlation: np.ndarray
+    scatterer_correlation_n: np.ndarray
+    surface_group: np.ndarray
+    object_group: np.ndarray
+    object_id: np.ndarray
+    surface: np.ndarray
+    n_scatterers: np.ndarray
+    n_fitted: np.ndarray
+    member_velocity_m_per_yr: np.ndarray
+    member_velocity_std_m_per_yr: np.ndarray
+    member_velocity_se_m_per_yr: np.ndarray
+    mean_series_m: np.ndarray
+    mean_count: np.ndarray
+    mean_fit: SeriesFit
+    correlation: np.ndarray
+    correlation_n: np.ndarray
+    temperature: TemperatureSeries | None = None
+    temperature_at_epochs: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.object_id)
+
+
+def groups(object_id: np.ndarray, surface: np.ndarray, member: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Group table (object_id (G,), surface code (G,), -1 for 'all') and each
+    scatterer's surface and object group rows (-1 for non-members)."""
+    code = surface.astype(np.int64)
+    keys = np.unique(np.concatenate([
+        np.column_stack([object_id[member], code[member]]),
+        np.column_stack([object_id[member], np.full(int(member.sum()), -1)])]), axis=0)
+    # np.unique sorts rows lexicographically: by object, 'all' (-1) first, then codes
+    n_surface = len(Surface) + 1
+    flat = keys[:, 0] * n_surface + keys[:, 1] + 1
+
+    def rows(column: np.ndarray) -> np.ndarray:
+        out = np.full(len(object_id), -1, dtype=np.int64)
+        out[member] = np.searchsorted(flat, object_id[member] * n_surface + column[member] + 1)
+        return out
+
+    return keys[:, 0], keys[:, 1], rows(code), rows(np.full(len(code), -1))
+
+
+def group_sums(values: np.ndarray, group: np.ndarray, n_groups: int
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """(G, T) sums of the finite values of each group's rows and their counts."""
+    sums = np.zeros((n_groups, values.shape[1]))
+    counts = np.zeros((n_groups, values.shape[1]), dtype=np.int64)
+    for rows in row_chunks(len(values), values.shape[1]):
+        g = group[rows]
+        keep = np.flatnonzero(g >= 0)
+        if not len(keep):
+            continue
+        order = keep[np.argsort(g[keep], kind="stable")]
+        block = values[rows][order]
+        finite = np.isfinite(block)
+        sorted_groups = g[order]
+        starts = np.flatnonzero(np.r_[True, sorted_groups[1:] != sorted_groups[:-1]])
+        targets = sorted_groups[starts]
+        sums[targets] += np.add.reduceat(np.where(finite, block, 0.0), starts, axis=0)
+        counts[targets] += np.add.reduceat(finite.astype(np.int64), starts, axis=0)
+    return sums, counts
+
+
+def velocity_statistics(velocity: np.ndarray, group: np.ndarray, n_groups: int
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per group: n, mean, std (ddof 1) and standard error of the finite velocities."""
+    use = (group >= 0) & np.isfinite(velocity)
+    g, v = group[use], velocity[use]
+    n = np.bincount(g, minlength=n_groups)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.bincount(g, weights=v, minlength=n_groups) / n
+        # two passes: the deviations, not the raw squares, keep small spreads exact
+        std = np.sqrt(np.bincount(g, weights=(v - mean[g]) ** 2, minlength=n_groups)
+                      / (n - 1))
+        std = np.where(n >= 2, std, np.nan)
+        se = std / np.sqrt(n)
+    return n.astype(np.int64), np.where(n > 0, mean, np.nan), std, se
+
+
+def object_deformation(links: Links,
+                       temperature: TemperatureSeries | str | os.PathLike[str] | None = None,
+                       *, seasonal: bool = True) -> ObjectDeformation:
+    """Fit every scatterer's series and each linked object's (and surface's) mean series.
+
+    Parameters
+    ----------
+    links : Links
+        Links whose ``scatterers.series`` is set.
+    temperature : TemperatureSeries, path or None
+        A temperature series (or a ``date,value`` CSV, :func:`read_temperature_csv`) to
+        correlate the detrended series with.
+    seasonal : bool
+        False: linear models only.
+
+    Returns
+    -------
+    ObjectDeformation
+
+    Raises
+    ------
+    InputError
+        When the scatterers have no series, there are fewer than 3 epochs, a linked
+        surface code is unknown, or the temperature covers none of the epochs.
+    """
+    series = links.scatterers.series
+    if series is None:
+        raise InputError(f"{links.scatterers.source}: the scatterers have no displacement "
+                         "series; deformation per object needs a product with time series "
+                         "(DePSI, EGMS)")
+    if isinstance(temperature, (str, os.PathLike)):
+        temperature = read_temperature_csv(temperature)
+    dates, values = series.dates, series.displacement_m
+    scatterer_fit = fit_series(series, seasonal=seasonal)
+    temperature_at = None
+    r_ps = np.full(len(values), np.nan)
+    n_ps = np.zeros(len(values), dtype=np.int64)
+    if temperature is not None:
+        temperature_at = temperature_at_epochs(temperature, dates)
+        r_ps, n_ps = detrended_correlation(scatterer_fit, dates, values, temperature_at)
+    member = (np.asarray(links.status).astype(str) == "linked") & (scatterer_fit.n_epochs > 0)
+    unknown = member & ~np.isin(links.surface, [int(s) for s in Surface])
+    if unknown.any():
+        row = int(np.flatnonzero(unknown)[0])
+        raise InputError(f"Links.surface: unknown code {int(links.surface[row])} for "
+                         f"scatterer {links.scatterers.ids[row]!r}")
+    object_id, code, surface_group, object_group = groups(
+        np.asarray(links.object_id, dtype=np.int64), np.asarray(links.surface), member)
+    n_groups = len(object_id)
+    sums, counts = group_sums(values, surface_group, n_groups)
+    # the 'all' rows: the sums of their object's surface rows (each member is in one)
+    is_surface = code >= 0
+    owner = np.flatnonzero(~is_surface)[
+        np.searchsorted(object_id[~is_surface], object_id[is_surface])]
+    np.add.at(sums, owner, sums[is_surface])
+    np.add.at(counts, owner, counts[is_surface])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean_series = np.where(counts > 0, sums / counts, np.nan)
+    n_scatterers = np.bincount(surface_group[member], minlength=n_groups)
+    n_scatterers += np.bincount(object_group[member], minlength=n_groups)
+    velocity = scatterer_fit.velocity_m_per_yr
+    stats = [np.where(code >= 0, a, b) for a, b in zip(
+        velocity_statistics(velocity, surface_group, n_groups),
+        velocity_statistics(velocity, object_group, n_groups))]
+    mean_fit = fit_displacement(dates, mean_series, seasonal=seasonal,
+                                source=f"{series.source}: object mean series")
+    r = np.full(n_groups, np.nan)
+    r_n = np.zeros(n_groups, dtype=np.int64)
+    if temperature_at is not None:
+        r, r_n = detrended_correlation(mean_fit, dates, mean_series, temperature_at)
+    # code -1 ('all') indexes the last label
+    labels = np.array([s.label for s in Surface] + [SURFACE_ALL])
+    logger.info("deformation of %d scatterers (%d linked members) in %d objects",
+                len(values), int(member.sum()), int((code == -1).sum()))
+    return ObjectDeformation(
+        links, dates, scatterer_fit, r_ps, n_ps, surface_group, object_group, object_id,
+        labels[code], n_scatterers.astype(np.int64), stats[0], stats[1], stats[2], stats[3],
+        mean_series, counts, mean_fit, r, r_n, temperature, temperature_at)
