@@ -49,6 +49,7 @@ import logging
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
+from typing import NamedTuple
 
 import numpy as np
 
@@ -257,6 +258,13 @@ def _warn_skipped(source: str, correction: str, reason: str) -> None:
     log.warning("%s: the %s correction is not applied: %s", source, correction, reason)
 
 
+def _record_skipped(skipped: dict[str, str], source: str, reasons: Mapping[str, str]) -> None:
+    """Add the corrections in ``reasons`` (name -> why) to ``skipped``, warning of each."""
+    for name, reason in reasons.items():
+        skipped[name] = reason
+        _warn_skipped(source, name, reason)
+
+
 def ground_speed_m_s(product: SarProduct, t: np.ndarray, xyz: np.ndarray) -> np.ndarray:
     """(N,) speed of the beam footprint over targets ``xyz`` seen at times ``t``, m/s.
 
@@ -273,6 +281,192 @@ def ground_speed_m_s(product: SarProduct, t: np.ndarray, xyz: np.ndarray) -> np.
     ahead = rdr2geo(product.orbit, t_hi, slant_range, height, product.look_side)
     behind = rdr2geo(product.orbit, t_lo, slant_range, height, product.look_side)
     return np.linalg.norm(ahead - behind, axis=1) / (t_hi - t_lo)
+
+
+def _image_coordinates(line: np.ndarray, pixel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N,) float64 line and pixel of the scatterers, checked: equal shapes, no NaN."""
+    line = np.atleast_1d(np.asarray(line, dtype=np.float64))
+    pixel = np.atleast_1d(np.asarray(pixel, dtype=np.float64))
+    if line.shape != pixel.shape:
+        raise InputError(f"line and pixel: expected equal shapes, got {line.shape} and {pixel.shape}")
+    bad = ~(np.isfinite(line) & np.isfinite(pixel))
+    if bad.any():
+        raise InputError(f"row {int(np.flatnonzero(bad)[0])}: line or pixel is NaN")
+    return line, pixel
+
+
+class _AnnotatedTiming(NamedTuple):
+    """Radar coordinates of N scatterers from the annotated timing, LO drift applied."""
+
+    azimuth_time_s: np.ndarray  # (N,) s after orbit.reference_time
+    slant_range_m: np.ndarray  # (N,) one-way, m
+    lo_drift_range_m: np.ndarray | None  # (N,) m the drift added to range; None: no drift
+    lo_drift_azimuth_s: np.ndarray | None  # (N,) s it added to the time since the first line
+
+
+def _annotated_timing(product: SarProduct, line: np.ndarray, pixel: np.ndarray,
+                      lo_drift: bool) -> _AnnotatedTiming:
+    """Times and ranges of (N,) ``line`` and ``pixel``: ``t0 + line Δt (1 + δ)`` and
+    ``r (1 + δ)``, with δ the LO drift at the epoch when ``lo_drift``, else 0."""
+    t0 = float(product.orbit.seconds(product.first_line_time))
+    r = product.pixel_to_range(pixel)
+    scale = float(lo_drift_scale(product.first_line_time)) if lo_drift else 1.0
+    offset_s = product.line_offset_s(line)  # burst by burst for TOPS
+    t = t0 + offset_s * scale
+    if scale == 1.0:
+        return _AnnotatedTiming(t, r, None, None)
+    return _AnnotatedTiming(t, r * scale, r * (scale - 1.0), offset_s * (scale - 1.0))
+
+
+class _AzimuthStep(NamedTuple):
+    """Times after a timing correction, the shift it made and what it could not do."""
+
+    azimuth_time_s: np.ndarray  # (N,) corrected, s after orbit.reference_time
+    shift_s: np.ndarray | None  # (N,) s added to the times; None: not applied
+    skipped: dict[str, str]  # correction name -> why it is not applied
+
+
+def _bistatic_step(product: SarProduct, t: np.ndarray, r: np.ndarray, profile: SensorProfile,
+                   corrections: Corrections) -> _AzimuthStep:
+    """The bistatic azimuth term of the sensor at (N,) times ``t`` (s) and one-way ranges
+    ``r`` (m): ``t − r / c`` (ASAR) or the Sentinel-1 mid-swath rule, where the product's
+    metadata allows it."""
+    if profile.bistatic_azimuth and corrections.bistatic:
+        shift_s = bistatic_azimuth_shift_s(r)
+        return _AzimuthStep(t - shift_s, -shift_s, {})
+    if profile.bistatic_mid_swath and corrections.bistatic:
+        parameters = s1_bistatic_parameters(product.metadata, product.source)
+        if parameters is not None:
+            shift_s = s1_bistatic_azimuth_shift_s(2.0 * r / SPEED_OF_LIGHT_M_S, *parameters)
+            return _AzimuthStep(t + shift_s, shift_s, {})
+        # metres of azimuth bias: never silent
+        return _AzimuthStep(t, None, {"bistatic": s1_bistatic_unavailable(product.metadata)})
+    return _AzimuthStep(t, None, {})
+
+
+class _TargetDoppler(NamedTuple):
+    """The Doppler of N targets and the rates the Doppler corrections need."""
+
+    frequency_hz: np.ndarray  # (N,) each target's Doppler f, Hz
+    fm_rate_hz_s: np.ndarray  # (N,) the processor's FM rate k_a at the measured (t, τ), Hz/s
+    chirp_rate_hz_s: float  # the transmitted pulse's chirp rate K_r, Hz/s
+
+
+def _target_doppler(product: SarProduct, t: np.ndarray, r: np.ndarray, profile: SensorProfile,
+                    corrections: Corrections) -> tuple[_TargetDoppler | None, dict[str, str]]:
+    """The Doppler of targets at (N,) times ``t`` (s) and one-way ranges ``r`` (m) when a
+    Doppler correction is wanted and the product's metadata gives it, and the wanted
+    corrections it cannot serve (name -> why)."""
+    if not (profile.doppler and (corrections.doppler_range or corrections.fm_rate_mismatch)):
+        return None, {}
+    history = product.metadata.get("doppler")
+    if isinstance(history, DopplerHistory):
+        _, velocity = product.orbit.interpolate(t)
+        f, k_a = history.doppler_hz(product.orbit.datetimes(t), 2.0 * r / SPEED_OF_LIGHT_M_S,
+                                    np.linalg.norm(velocity, axis=1), product.wavelength_m)
+        return _TargetDoppler(f, k_a, history.chirp_rate_hz_s), {}
+    # decimetres in range at burst edges: never silent
+    reason = ("the product gives no Doppler centroid, FM rate and chirp rate "
+              "(Sentinel-1 annotation dcEstimateList, azimuthFmRateList, "
+              "txPulseRampRate; a TOML [doppler] table)")
+    return None, {name: reason for name, wanted in (
+        ("doppler_range", corrections.doppler_range),
+        ("fm_rate_mismatch", corrections.fm_rate_mismatch)) if wanted}
+
+
+class _FirstPosition(NamedTuple):
+    """A first position of N targets, for the angles the remaining corrections need."""
+
+    xyz_ecef: np.ndarray  # (N, 3) ECEF, m
+    slant_range_m: np.ndarray  # (N,) the one-way ranges it was geocoded at, m
+    ground_speed_m_s: np.ndarray  # (N,) footprint speed there, m/s
+    lon_deg: np.ndarray  # (N,) WGS84 longitude
+    lat_deg: np.ndarray  # (N,) WGS84 latitude
+    height_m: np.ndarray  # (N,) ellipsoidal height
+    incidence_deg: np.ndarray  # (N,) incidence angle
+
+
+def _first_position(product: SarProduct, t: np.ndarray, r: np.ndarray,
+                    cross_range_m: np.ndarray, reference_height_m: float) -> _FirstPosition:
+    """Geocode (N,) times ``t`` (s) and ranges ``r`` (m) with their cross range, and take
+    the footprint speed, geodetic coordinates and incidence there."""
+    xyz = geocode_with_cross_range(product.orbit, t, r, cross_range_m, reference_height_m,
+                                   product.look_side)
+    ground_speed = ground_speed_m_s(product, t, xyz)
+    lon, lat, height = ecef_to_geodetic(xyz)
+    _, incidence = look_angles(product.orbit, t, xyz)
+    return _FirstPosition(xyz, r, ground_speed, lon, lat, height, incidence)
+
+
+def _tropospheric_delay_m(corrections: Corrections, mode: str, epoch: np.datetime64,
+                          first: _FirstPosition) -> tuple[np.ndarray | None, str | None]:
+    """(N,) slant tropospheric delay to remove from range, m (None: none in "deviation"
+    mode without a measured deviation), and the model of "full" mode (else None)."""
+    incidence = first.incidence_deg
+    delay = np.zeros(len(first.slant_range_m))
+    model = None
+    if mode == "full":
+        zenith_m = corrections.zenith_delay_at(epoch)
+        if zenith_m is None:
+            delay = tropospheric_slant_delay_m(incidence, first.lat_deg, first.height_m)
+            model = "Saastamoinen, standard atmosphere"
+        else:
+            delay = np.full(len(first.slant_range_m), zenith_m) / np.cos(np.radians(incidence))
+            model = f"measured zenith delay {zenith_m:.4f} m, 1/cos"
+    deviation_m = corrections.zenith_delay_deviation_at(epoch)
+    if deviation_m:
+        delay = delay + deviation_m / np.cos(np.radians(incidence))
+    return (delay if mode == "full" or deviation_m else None), model
+
+
+def _ionospheric_delay_m(product: SarProduct, corrections: Corrections, t: np.ndarray,
+                         first: _FirstPosition) -> tuple[np.ndarray, str]:
+    """(N,) slant ionospheric delay at the radar frequency, m, from the TEC maps at the
+    pierce points (or the epoch's TEC), and what it was computed from."""
+    frequency = SPEED_OF_LIGHT_M_S / product.wavelength_m
+    maps = corrections.tec_maps
+    if maps is not None:
+        satellite, _ = product.orbit.interpolate(t)
+        lon_p, lat_p = pierce_point_deg(first.xyz_ecef, satellite, maps.shell_height_m,
+                                        maps.base_radius_m)
+        tec = maps.vertical_tec_tecu(lon_p, lat_p, product.orbit.datetimes(t)[len(t) // 2])
+        model = f"TEC maps {maps.source}: {np.median(tec):.1f} TECU at the pierce points"
+    else:
+        tec, where = corrections.tec_at(product.first_line_time)
+        model = f"{tec:g} TECU ({where})"
+    return ionospheric_slant_delay_m(first.incidence_deg, frequency, tec), model
+
+
+def _tide_radar_shift_m(product: SarProduct, corrections: Corrections, mode: str,
+                        t: np.ndarray, first: _FirstPosition) -> np.ndarray:
+    """(N, 2) range and along-track shift, m, of the solid-earth tide at the epoch (minus
+    the stack's mean tide in "deviation" mode) at targets seen at times ``t`` (s)."""
+    epoch = product.first_line_time
+    mean = 0.0
+    if mode == "deviation":  # first: the stack's epochs at once (pcassoc's tide keeps
+        # each epoch's field, so the epoch's own tide below is then at hand)
+        epochs = corrections.tide_mean_epochs or same_pass_epochs(epoch)
+        mean = mean_solid_earth_tide_enu_m(first.lon_deg, first.lat_deg, epochs,
+                                           model=corrections.tide_model)
+    displacement = solid_earth_tide_enu_m(first.lon_deg, first.lat_deg, epoch,
+                                          model=corrections.tide_model) - mean
+    jacobian = jacobian_from_geometry(product.orbit, t, first.xyz_ecef)
+    return tide_radar_shift_m(displacement, jacobian)
+
+
+def _fm_rate_mismatch_shift_s(product: SarProduct, t: np.ndarray, r: np.ndarray,
+                              first: _FirstPosition, doppler: _TargetDoppler) -> np.ndarray:
+    """(N,) azimuth time correction, s, for the FM rate the processor used (k_a, at the
+    measured timing) against the target's own at its corrected range ``r`` (m)."""
+    # the target's geometry: the first position moved along the line of sight by what the
+    # path delays and the tide took off the range since
+    position, velocity, acceleration = product.orbit.interpolate(t, derivatives=2)
+    xyz = first.xyz_ecef
+    los = position - xyz
+    target = xyz + ((first.slant_range_m - r) / np.linalg.norm(los, axis=1))[:, None] * los
+    k_geo = geometric_fm_rate_hz_s(position, velocity, acceleration, target,
+                                   product.wavelength_m)
+    return fm_rate_mismatch_correction_s(doppler.frequency_hz, doppler.fm_rate_hz_s, k_geo)
 
 
 def radar_to_ecef(
@@ -303,131 +497,55 @@ def radar_to_ecef(
     profile : SensorProfile, optional
         Defaults to the profile of ``product.sensor``.
     """
-    line = np.atleast_1d(np.asarray(line, dtype=np.float64))
-    pixel = np.atleast_1d(np.asarray(pixel, dtype=np.float64))
-    if line.shape != pixel.shape:
-        raise InputError(f"line and pixel: expected equal shapes, got {line.shape} and {pixel.shape}")
-    bad = ~(np.isfinite(line) & np.isfinite(pixel))
-    if bad.any():
-        raise InputError(f"row {int(np.flatnonzero(bad)[0])}: line or pixel is NaN")
+    line, pixel = _image_coordinates(line, pixel)
     profile = profile or sensor_profile(product.sensor)
-    orbit = product.orbit
     epoch = product.first_line_time
-    t0 = float(orbit.seconds(epoch))
     range_shift: dict[str, np.ndarray] = {}
     skipped: dict[str, str] = {}
     azimuth_shift: dict[str, np.ndarray] = {}
+    models: dict[str, str] = {}
 
-    r = product.pixel_to_range(pixel)
-    scale = float(lo_drift_scale(epoch)) if (profile.lo_drift and corrections.lo_drift) else 1.0
-    offset_s = product.line_offset_s(line)  # burst by burst for TOPS
-    t = t0 + offset_s * scale
-    if scale != 1.0:
-        range_shift["lo_drift"] = r * (scale - 1.0)
-        azimuth_shift["lo_drift"] = offset_s * (scale - 1.0)  # s
-        r = r * scale
-    if profile.bistatic_azimuth and corrections.bistatic:
-        shift_s = bistatic_azimuth_shift_s(r)
-        t = t - shift_s
-        azimuth_shift["bistatic"] = -shift_s  # s, converted to metres below
-    elif profile.bistatic_mid_swath and corrections.bistatic:
-        parameters = s1_bistatic_parameters(product.metadata, product.source)
-        if parameters is not None:
-            shift_s = s1_bistatic_azimuth_shift_s(2.0 * r / SPEED_OF_LIGHT_M_S, *parameters)
-            t = t + shift_s
-            azimuth_shift["bistatic"] = shift_s  # s, converted to metres below
-        else:  # metres of azimuth bias: never silent
-            skipped["bistatic"] = s1_bistatic_unavailable(product.metadata)
-            _warn_skipped(product.source, "bistatic", skipped["bistatic"])
-    doppler = None
-    if profile.doppler and (corrections.doppler_range or corrections.fm_rate_mismatch):
-        history = product.metadata.get("doppler")
-        if isinstance(history, DopplerHistory):
-            _, velocity = orbit.interpolate(t)
-            doppler = history.doppler_hz(orbit.datetimes(t), 2.0 * r / SPEED_OF_LIGHT_M_S,
-                                         np.linalg.norm(velocity, axis=1),
-                                         product.wavelength_m)
-        else:  # decimetres in range at burst edges: never silent
-            reason = ("the product gives no Doppler centroid, FM rate and chirp rate "
-                      "(Sentinel-1 annotation dcEstimateList, azimuthFmRateList, "
-                      "txPulseRampRate; a TOML [doppler] table)")
-            for name, wanted in (("doppler_range", corrections.doppler_range),
-                                 ("fm_rate_mismatch", corrections.fm_rate_mismatch)):
-                if wanted:
-                    skipped[name] = reason
-                    _warn_skipped(product.source, name, reason)
+    timing = _annotated_timing(product, line, pixel, profile.lo_drift and corrections.lo_drift)
+    t, r = timing.azimuth_time_s, timing.slant_range_m
+    if timing.lo_drift_range_m is not None:
+        range_shift["lo_drift"] = timing.lo_drift_range_m
+        azimuth_shift["lo_drift"] = timing.lo_drift_azimuth_s  # s
+    bistatic = _bistatic_step(product, t, r, profile, corrections)
+    t = bistatic.azimuth_time_s
+    if bistatic.shift_s is not None:
+        azimuth_shift["bistatic"] = bistatic.shift_s  # s, converted to metres below
+    _record_skipped(skipped, product.source, bistatic.skipped)
+    doppler, reasons = _target_doppler(product, t, r, profile, corrections)
+    _record_skipped(skipped, product.source, reasons)
     if doppler is not None and corrections.doppler_range:
-        shift_m = doppler_range_correction_m(doppler[0], history.chirp_rate_hz_s)
+        shift_m = doppler_range_correction_m(doppler.frequency_hz, doppler.chirp_rate_hz_s)
         range_shift["doppler_range"] = shift_m
         r = r + shift_m
-    # a first position for the angles the remaining corrections depend on
-    xyz = geocode_with_cross_range(orbit, t, r, cross_range_m, reference_height_m,
-                                   product.look_side)
-    first_range = r
-    ground_speed = ground_speed_m_s(product, t, xyz)
+    first = _first_position(product, t, r, cross_range_m, reference_height_m)
+    ground_speed = first.ground_speed_m_s
     for name in ("lo_drift", "bistatic"):  # seconds so far: to along-track metres
         if name in azimuth_shift:
             azimuth_shift[name] = azimuth_shift[name] * ground_speed
-    lon, lat, height = ecef_to_geodetic(xyz)
-    _, incidence = look_angles(orbit, t, xyz)
     mode = profile.correction_mode(epoch)
-    models: dict[str, str] = {}
     if corrections.troposphere:
-        delay = np.zeros(len(r))
-        if mode == "full":
-            zenith_m = corrections.zenith_delay_at(epoch)
-            if zenith_m is None:
-                delay = tropospheric_slant_delay_m(incidence, lat, height)
-                models["troposphere"] = "Saastamoinen, standard atmosphere"
-            else:
-                delay = np.full(len(r), zenith_m) / np.cos(np.radians(incidence))
-                models["troposphere"] = f"measured zenith delay {zenith_m:.4f} m, 1/cos"
-        deviation_m = corrections.zenith_delay_deviation_at(epoch)
-        if deviation_m:
-            delay = delay + deviation_m / np.cos(np.radians(incidence))
-        if mode == "full" or deviation_m:
+        delay, model = _tropospheric_delay_m(corrections, mode, epoch, first)
+        if model is not None:
+            models["troposphere"] = model
+        if delay is not None:
             range_shift["troposphere"] = -delay
             r = r - delay
     if mode == "full" and corrections.ionosphere:
-        frequency = SPEED_OF_LIGHT_M_S / product.wavelength_m
-        maps = corrections.tec_maps
-        if maps is not None:
-            satellite, _ = orbit.interpolate(t)
-            lon_p, lat_p = pierce_point_deg(xyz, satellite, maps.shell_height_m,
-                                            maps.base_radius_m)
-            tec = maps.vertical_tec_tecu(lon_p, lat_p, orbit.datetimes(t)[len(t) // 2])
-            models["ionosphere"] = (f"TEC maps {maps.source}: {np.median(tec):.1f} TECU at "
-                                    "the pierce points")
-        else:
-            tec, where = corrections.tec_at(epoch)
-            models["ionosphere"] = f"{tec:g} TECU ({where})"
-        delay = ionospheric_slant_delay_m(incidence, frequency, tec)
+        delay, models["ionosphere"] = _ionospheric_delay_m(product, corrections, t, first)
         range_shift["ionosphere"] = -delay
         r = r - delay
     if corrections.solid_earth_tide:
-        mean = 0.0
-        if mode == "deviation":  # first: the stack's epochs at once (pcassoc's tide keeps
-            # each epoch's field, so the epoch's own tide below is then at hand)
-            mean = mean_solid_earth_tide_enu_m(
-                lon, lat, corrections.tide_mean_epochs or same_pass_epochs(epoch),
-                model=corrections.tide_model)
-        displacement = solid_earth_tide_enu_m(lon, lat, epoch,
-                                              model=corrections.tide_model) - mean
-        shifts = tide_radar_shift_m(displacement, jacobian_from_geometry(orbit, t, xyz))
+        shifts = _tide_radar_shift_m(product, corrections, mode, t, first)
         range_shift["solid_earth_tide"] = -shifts[:, 0]
         azimuth_shift["solid_earth_tide"] = -shifts[:, 1]
         r = r - shifts[:, 0]
         t = t - shifts[:, 1] / ground_speed
     if doppler is not None and corrections.fm_rate_mismatch:
-        # the processor's FM rate k_a at the measured (t, τ) (taken above); the target's
-        # own at its geometry: the first position moved along the line of sight by what
-        # the path delays and the tide took off the range since
-        position, velocity, acceleration = orbit.interpolate(t, derivatives=2)
-        los = position - xyz
-        target = xyz + ((first_range - r) / np.linalg.norm(los, axis=1))[:, None] * los
-        k_geo = geometric_fm_rate_hz_s(position, velocity, acceleration, target,
-                                       product.wavelength_m)
-        shift_s = fm_rate_mismatch_correction_s(doppler[0], doppler[1], k_geo)
+        shift_s = _fm_rate_mismatch_shift_s(product, t, r, first, doppler)
         azimuth_shift["fm_rate_mismatch"] = shift_s * ground_speed
         t = t + shift_s
     a_cal, r_cal = profile.calibration_m(product.sensor)
@@ -436,6 +554,6 @@ def radar_to_ecef(
         azimuth_shift["calibration"] = np.full(len(r), a_cal)
         r = r + r_cal
         t = t + a_cal / ground_speed
-    xyz = geocode_with_cross_range(orbit, t, r, cross_range_m, reference_height_m,
+    xyz = geocode_with_cross_range(product.orbit, t, r, cross_range_m, reference_height_m,
                                    product.look_side)
     return Positions(xyz, t, r, range_shift, azimuth_shift, skipped, models)

@@ -33,6 +33,7 @@ import logging
 import re
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -230,6 +231,48 @@ def _sensor(readfiles: _Section) -> str:
     return f"SENTINEL-1{match.group(1)}" if match else value
 
 
+def _line_interval_s(readfiles: _Section) -> float:
+    """Azimuth time between lines, s: ``Azimuth_time_interval (s)``, else
+    1 / ``Pulse_Repetition_Frequency (computed, Hz)``."""
+    if readfiles.find(["Azimuth_time_interval (s)"]) is not None:
+        return readfiles.float("Azimuth_time_interval (s)")
+    prf_hz = readfiles.float("Pulse_Repetition_Frequency (computed", prefix=True)
+    if not prf_hz > 0:
+        raise readfiles.error("Pulse_Repetition_Frequency (computed, Hz)",
+                              f"expected a PRF > 0, got {prf_hz}")
+    return 1.0 / prf_hz
+
+
+class _ImageOrbit(NamedTuple):
+    """The orbit of an image and the section it came from."""
+
+    orbit: Orbit  # ECEF (EPSG:4978), reference_time 00:00 UTC of the first pixel's day
+    section: str  # "precise_orbits" or "leader_datapoints"
+    annotated_velocity: bool  # True: the section's velocity columns; False: spline-derived
+
+
+def _orbit_of_first_line(sections: dict[str, _Section], first_line_time: np.datetime64,
+                         source: str) -> _ImageOrbit:
+    """The orbit of the ``precise_orbits`` (preferred) or ``leader_datapoints`` section,
+    its times in seconds of the UTC day of ``first_line_time`` (datetime64[ns]); it must
+    cover that first line."""
+    orbit_name = next((n for n in ("precise_orbits", "leader_datapoints") if n in sections), None)
+    if orbit_name is None:
+        raise ProductError(
+            f"{source}: no orbit section ('*_Start_precise_orbits:' or "
+            "'*_Start_leader_datapoints')"
+        )
+    day = first_line_time.astype("datetime64[D]").astype("datetime64[ns]")
+    first_s = float((first_line_time - day).astype(np.int64) * 1e-9)
+    orbit, annotated_velocity = _orbit(sections[orbit_name], day, first_s)
+    if not orbit.start_s <= first_s <= orbit.stop_s:
+        raise ProductError(
+            f"{source}: {orbit_name}: state vectors {orbit.datetimes(orbit.start_s)} … "
+            f"{orbit.datetimes(orbit.stop_s)} do not cover the first line {first_line_time}"
+        )
+    return _ImageOrbit(orbit, orbit_name, annotated_velocity)
+
+
 def read_doris(path: str | Path) -> SarProduct:
     """Read the geometry of one image from a DORIS result file (``.res``).
 
@@ -281,34 +324,13 @@ def read_doris(path: str | Path) -> SarProduct:
         )
 
     first_line_time = readfiles.time("First_pixel_azimuth_time (UTC)")
-    if readfiles.find(["Azimuth_time_interval (s)"]) is not None:
-        line_interval_s = readfiles.float("Azimuth_time_interval (s)")
-    else:
-        prf_hz = readfiles.float("Pulse_Repetition_Frequency (computed", prefix=True)
-        if not prf_hz > 0:
-            raise readfiles.error("Pulse_Repetition_Frequency (computed, Hz)",
-                                  f"expected a PRF > 0, got {prf_hz}")
-        line_interval_s = 1.0 / prf_hz
-
-    orbit_name = next((n for n in ("precise_orbits", "leader_datapoints") if n in sections), None)
-    if orbit_name is None:
-        raise ProductError(
-            f"{source}: no orbit section ('*_Start_precise_orbits:' or "
-            "'*_Start_leader_datapoints')"
-        )
-    day = first_line_time.astype("datetime64[D]").astype("datetime64[ns]")
-    first_s = float((first_line_time - day).astype(np.int64) * 1e-9)
-    orbit, annotated_velocity = _orbit(sections[orbit_name], day, first_s)
-    if not orbit.start_s <= first_s <= orbit.stop_s:
-        raise ProductError(
-            f"{source}: {orbit_name}: state vectors {orbit.datetimes(orbit.start_s)} … "
-            f"{orbit.datetimes(orbit.stop_s)} do not cover the first line {first_line_time}"
-        )
+    line_interval_s = _line_interval_s(readfiles)
+    orbit = _orbit_of_first_line(sections, first_line_time, source)
 
     metadata: dict = {
         "readfiles": {key: value for key, (_, value) in readfiles.values.items()},
-        "orbit_section": orbit_name,
-        "velocity": "annotated" if annotated_velocity else "cubic spline derivative",
+        "orbit_section": orbit.section,
+        "velocity": "annotated" if orbit.annotated_velocity else "cubic spline derivative",
     }
     for key in ("SWATH", "PASS", "polarisation", "IMAGE_MODE"):
         if readfiles.find([key]) is not None:
@@ -320,7 +342,7 @@ def read_doris(path: str | Path) -> SarProduct:
 
     return SarProduct(
         sensor=_sensor(readfiles),
-        orbit=orbit,
+        orbit=orbit.orbit,
         first_line_time=first_line_time,
         line_interval_s=line_interval_s,
         near_range_time_s=readfiles.float("Range_time_to_first_pixel (2way) (ms)") * 1e-3,
