@@ -44,6 +44,7 @@ import json
 import logging
 import os
 from collections.abc import Iterator
+from typing import NamedTuple
 
 import numpy as np
 import pyproj
@@ -231,6 +232,74 @@ def _pick_geometry(geometries: list, lod: str | None) -> dict | None:
     return next(g for g in usable if _lod_rank(_lod_text(g.get("lod"))) == best)
 
 
+class _FoundSurfaces(NamedTuple):
+    """What :func:`_collect_surfaces` found in a model's CityObjects."""
+
+    #: the surfaces of every object's chosen geometry, in file order, vertices in metres
+    surfaces: list[ModelSurface]
+    #: root CityObject id → its integer object id, in the order of their first surface
+    roots: dict[str, int]
+    #: surfaces and geometries left out: ``closure_or_interior``, ``other_geometry``
+    skipped: dict[str, int]
+    #: every LOD of the file's geometries, as :func:`_lod_text` writes them
+    lods_seen: set[str]
+
+
+def _collect_surfaces(objects: dict, vertices: np.ndarray, wanted: str | None,
+                      first_object_id: int, path: str) -> _FoundSurfaces:
+    """The surfaces of each CityObject's geometry at LOD ``wanted`` (None: its highest).
+
+    ``vertices`` (V, 3) float64 are the model's real coordinates (CRS metres); object ids
+    are numbered from ``first_object_id`` by root object.
+    """
+    surfaces: list[ModelSurface] = []
+    roots: dict[str, int] = {}
+    skipped = {"closure_or_interior": 0, "other_geometry": 0}
+    lods_seen: set[str] = set()
+    for name, city_object in objects.items():
+        if not isinstance(city_object, dict):
+            raise InputError(f"{path}: CityObject {name!r}: expected an object")
+        geometries = city_object.get("geometry") or []
+        for g in geometries:
+            if isinstance(g, dict) and "lod" in g:
+                lods_seen.add(_lod_text(g["lod"]))
+        skipped["other_geometry"] += sum(
+            1 for g in geometries if not isinstance(g, dict) or g.get("type") not in
+            _SURFACE_TYPES + _SOLID_TYPES + _MULTI_SOLID_TYPES)
+        geometry = _pick_geometry(geometries, wanted)
+        if geometry is None:
+            continue
+        kind_of_object = city_object.get("type", "")
+        semantic_surfaces = (geometry.get("semantics") or {}).get("surfaces") or []
+        root = _root(name, objects)
+        object_id = roots.setdefault(root, first_object_id + len(roots))
+        try:
+            for rings, value in _surfaces_of(geometry):
+                semantic = ""
+                if value is not None:
+                    semantic = str(semantic_surfaces[value].get("type", ""))
+                code = SEMANTIC_SURFACE.get(semantic)
+                if code == "skip":
+                    skipped["closure_or_interior"] += 1
+                    continue
+                if kind_of_object in GROUND_OBJECTS:
+                    code = int(Surface.GROUND)
+                elif kind_of_object in OTHER_OBJECTS:
+                    code = int(Surface.OTHER)
+                if not rings or min(min(r) for r in rings if r) < 0:
+                    raise IndexError
+                exterior = vertices[np.asarray(rings[0], dtype=np.int64)]
+                holes = tuple(vertices[np.asarray(r, dtype=np.int64)] for r in rings[1:])
+                surfaces.append(ModelSurface(exterior, holes, object_id, code, name, semantic))
+        except (IndexError, KeyError, TypeError, ValueError, AttributeError):
+            raise InputError(
+                f"{path}: CityObject {name!r}: its {geometry.get('type')} geometry (LOD "
+                f"{_lod_text(geometry.get('lod'))}) has boundaries or semantics that are not "
+                f"nested as CityJSON requires, or a vertex index outside 0 … "
+                f"{len(vertices) - 1}") from None
+    return _FoundSurfaces(surfaces, roots, skipped, lods_seen)
+
+
 def read_citymodel(
     path: str | os.PathLike,
     crs: object | None = None,
@@ -298,60 +367,17 @@ def read_citymodel(
     if isinstance(first_object_id, bool) or not isinstance(first_object_id, (int, np.integer)):
         raise InputError(f"first_object_id: expected a whole number, got {first_object_id!r}")
     wanted = None if lod is None else _lod_text(lod)
-    objects = document["CityObjects"]
-    surfaces: list[ModelSurface] = []
-    roots: dict[str, int] = {}
-    skipped = {"closure_or_interior": 0, "other_geometry": 0}
-    lods_seen: set[str] = set()
-    for name, city_object in objects.items():
-        if not isinstance(city_object, dict):
-            raise InputError(f"{path}: CityObject {name!r}: expected an object")
-        geometries = city_object.get("geometry") or []
-        for g in geometries:
-            if isinstance(g, dict) and "lod" in g:
-                lods_seen.add(_lod_text(g["lod"]))
-        skipped["other_geometry"] += sum(
-            1 for g in geometries if not isinstance(g, dict) or g.get("type") not in
-            _SURFACE_TYPES + _SOLID_TYPES + _MULTI_SOLID_TYPES)
-        geometry = _pick_geometry(geometries, wanted)
-        if geometry is None:
-            continue
-        kind_of_object = city_object.get("type", "")
-        semantic_surfaces = (geometry.get("semantics") or {}).get("surfaces") or []
-        root = _root(name, objects)
-        object_id = roots.setdefault(root, int(first_object_id) + len(roots))
-        try:
-            for rings, value in _surfaces_of(geometry):
-                semantic = ""
-                if value is not None:
-                    semantic = str(semantic_surfaces[value].get("type", ""))
-                code = SEMANTIC_SURFACE.get(semantic)
-                if code == "skip":
-                    skipped["closure_or_interior"] += 1
-                    continue
-                if kind_of_object in GROUND_OBJECTS:
-                    code = int(Surface.GROUND)
-                elif kind_of_object in OTHER_OBJECTS:
-                    code = int(Surface.OTHER)
-                if not rings or min(min(r) for r in rings if r) < 0:
-                    raise IndexError
-                exterior = vertices[np.asarray(rings[0], dtype=np.int64)]
-                holes = tuple(vertices[np.asarray(r, dtype=np.int64)] for r in rings[1:])
-                surfaces.append(ModelSurface(exterior, holes, object_id, code, name, semantic))
-        except (IndexError, KeyError, TypeError, ValueError, AttributeError):
-            raise InputError(
-                f"{path}: CityObject {name!r}: its {geometry.get('type')} geometry (LOD "
-                f"{_lod_text(geometry.get('lod'))}) has boundaries or semantics that are not "
-                f"nested as CityJSON requires, or a vertex index outside 0 … "
-                f"{len(vertices) - 1}") from None
+    found = _collect_surfaces(document["CityObjects"], vertices, wanted, int(first_object_id),
+                              path)
+    surfaces, roots = found.surfaces, found.roots
     if wanted is not None and not surfaces:
-        available = ", ".join(sorted(lods_seen, key=_lod_rank)) or "none"
+        available = ", ".join(sorted(found.lods_seen, key=_lod_rank)) or "none"
         raise InputError(f"{path}: no surface geometry at LOD {wanted} (the file has LOD "
                          f"{available})")
     if not surfaces:
         raise InputError(f"{path}: no surfaces to use (no MultiSurface, CompositeSurface or "
                          "solid geometry in any CityObject)")
-    skipped = {k: v for k, v in skipped.items() if v}
+    skipped = {k: v for k, v in found.skipped.items() if v}
     if skipped:
         log.info("%s: skipped %s", path, ", ".join(f"{v} {k.replace('_', ' ')}"
                                                      for k, v in skipped.items()))

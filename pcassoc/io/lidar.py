@@ -38,6 +38,7 @@ import operator
 import os
 import sys
 from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import laspy
@@ -49,7 +50,7 @@ from .._numba import numba
 from ..constants import DEFAULT_LIDAR_SIGMA_M
 from ..errors import InputError, LidarFileError
 from ..types import Points
-from .tile_index import _READ_ERRORS, _check_bbox, _inspect_all, _laz_backend, _Tile
+from .tile_index import READ_ERRORS, Tile, check_bbox, inspect_all, laz_backend
 
 __all__ = ["SORT_BLOCK", "lidar_crs", "lidar_point_count", "read_lidar"]
 
@@ -75,20 +76,20 @@ _BLOCK_BIAS = 2**31
 
 
 def _chunks(
-    tile: _Tile, backend: tuple[laspy.LazBackend, ...]
+    tile: Tile, backend: tuple[laspy.LazBackend, ...]
 ) -> Iterator[laspy.ScaleAwarePointRecord]:
     """Decoded point records of a tile, at most ``_CHUNK_POINTS`` at a time."""
     try:
         with laspy.open(os.fspath(tile.path), laz_backend=backend,
                         decompression_selection=_FIELDS) as reader:
             yield from reader.chunk_iterator(_CHUNK_POINTS)
-    except _READ_ERRORS as error:
+    except READ_ERRORS as error:
         raise LidarFileError(
             f"{tile.path}: corrupt or truncated point data ({type(error).__name__}: {error})"
         ) from None
 
 
-def _check_header_bounds(tile: _Tile, low: np.ndarray, high: np.ndarray) -> None:
+def _check_header_bounds(tile: Tile, low: np.ndarray, high: np.ndarray) -> None:
     """Refuse a tile whose integer records reach beyond its header's bounds.
 
     ``low``/``high`` are the (3,) extreme X, Y, Z integers of all its records.  The
@@ -117,7 +118,7 @@ def _check_header_bounds(tile: _Tile, low: np.ndarray, high: np.ndarray) -> None
 
 
 def _read_points(
-    tile: _Tile,
+    tile: Tile,
     backend: tuple[laspy.LazBackend, ...],
     classes: np.ndarray | None,
     bbox: tuple[float, float, float, float] | None,
@@ -366,6 +367,87 @@ def _names(files: Sequence[Path], most: int = 3) -> str:
     return f"{len(files)} tiles ({', '.join(map(str, files[:most]))}, …)"
 
 
+@dataclass(frozen=True)
+class _PointFilters:
+    """The checked class, box and precision arguments of :func:`read_lidar`."""
+
+    #: (K,) uint8 class codes kept, ascending, or None for all
+    classes: np.ndarray | None
+    #: (256,) bool table of the kept codes (``classes``), or None for all
+    class_table: np.ndarray | None
+    #: ``(xmin, ymin, xmax, ymax)`` in the tiles' CRS units, or None for no box
+    box: tuple[float, float, float, float] | None
+    #: 1-sigma precision of a point of any class not in ``sigma_by_class``, metres
+    sigma_m: float
+    #: class code → 1-sigma precision, metres, in the order given
+    sigma_by_class: dict[int, float]
+
+    def point_sigmas(self, classification: np.ndarray) -> np.ndarray:
+        """(N,) float64 precision in metres of points of ``classification`` (N,) uint8."""
+        sigma = np.full(len(classification), self.sigma_m)
+        for code, value in self.sigma_by_class.items():
+            sigma[classification == code] = value
+        return sigma
+
+
+def _point_filters(classes: Iterable[int] | None, bbox: Sequence[float] | None,
+                   sigma_m: object, sigma_by_class: Mapping[int, float] | None
+                   ) -> _PointFilters:
+    """:func:`read_lidar`'s filter and precision arguments, checked (before any file)."""
+    default_sigma = _precision(sigma_m, "sigma_m")
+    overrides = {
+        int(_class_codes(code, "sigma_by_class")[0]):
+            _precision(value, f"sigma_by_class: sigma for class {code}")
+        for code, value in (sigma_by_class or {}).items()
+    }
+    wanted = None if classes is None else _class_codes(classes, "classes")
+    table = None
+    if wanted is not None:
+        table = np.zeros(256, dtype=bool)
+        table[wanted] = True
+    box = None if bbox is None else check_bbox(bbox)
+    return _PointFilters(wanted, table, box, default_sigma, overrides)
+
+
+def _read_tiles(tiles: Sequence[Tile], backend: tuple[laspy.LazBackend, ...],
+                filters: _PointFilters, check_header_bounds: bool, progress: bool
+                ) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """The kept points of all tiles, tile after tile in file order: (N, 3) float64
+    coordinates in the tiles' CRS units, (N,) uint8 classes, and the count kept of each
+    tile; an :class:`InputError` when the filters leave none."""
+    counts = [tile.point_count for tile in tiles]
+    # without filters every point is kept: decode straight into the merged arrays, if
+    # the headers' counts are plausible for the files' sizes (else chunk by chunk)
+    merged = None
+    if filters.class_table is None and filters.box is None and all(
+            tile.point_count <= _MAX_POINTS_PER_BYTE * tile.path.stat().st_size
+            for tile in tiles):
+        merged = np.empty((sum(counts), 3)), np.empty(sum(counts), dtype=np.uint8)
+    ends = np.cumsum(counts)
+    xyz_parts, class_parts, kept = [], [], []
+    bar = tqdm(tiles, desc="reading LiDAR", unit="tile", file=sys.stderr,
+               disable=not progress)
+    for number, tile in enumerate(bar):
+        out = None
+        if merged is not None:
+            out = tuple(part[ends[number] - counts[number]:ends[number]] for part in merged)
+        xyz, classification = _read_points(tile, backend, filters.class_table, filters.box,
+                                           check_header_bounds, out)
+        xyz_parts.append(xyz)
+        class_parts.append(classification)
+        kept.append(len(xyz))
+    xyz = merged[0] if merged is not None else _joined(xyz_parts)
+    if len(xyz) == 0:
+        raise InputError(
+            f"no points left in {_names([tile.path for tile in tiles])} after the filters "
+            f"(classes={None if filters.classes is None else filters.classes.tolist()}, "
+            f"bbox={filters.box}); check the class codes and that the box is in the tiles' "
+            "CRS"
+        )
+    classification = merged[1] if merged is not None else _joined(class_parts)
+    return xyz, classification, kept
+
+
 def lidar_crs(paths: str | os.PathLike | Sequence[str | os.PathLike],
               crs: object | None = None) -> pyproj.CRS:
     """The CRS :func:`read_lidar` would give these tiles, from their headers alone.
@@ -373,7 +455,7 @@ def lidar_crs(paths: str | os.PathLike | Sequence[str | os.PathLike],
     Runs the same header checks (files, CRS records, one CRS for all), so a bad tile is
     reported before anything else is read.
     """
-    _, tiles = _inspect_all(paths, crs, _laz_backend())
+    _, tiles = inspect_all(paths, crs, laz_backend())
     return tiles[0].crs
 
 
@@ -381,21 +463,15 @@ def lidar_point_count(paths: str | os.PathLike | Sequence[str | os.PathLike],
                       crs: object | None = None) -> int:
     """Points the tiles' headers announce, in all (the same header checks as
     :func:`lidar_crs`)."""
-    _, tiles = _inspect_all(paths, crs, _laz_backend())
+    _, tiles = inspect_all(paths, crs, laz_backend())
     return int(sum(tile.point_count for tile in tiles))
 
 
-def read_lidar(
-    paths: str | os.PathLike | Sequence[str | os.PathLike],
-    crs: object | None = None,
-    classes: Iterable[int] | None = None,
-    bbox: Sequence[float] | None = None,
-    sigma_m: float = DEFAULT_LIDAR_SIGMA_M,
-    sigma_by_class: Mapping[int, float] | None = None,
-    progress: bool = False,
-    spatial_sort: bool = True,
-    check_header_bounds: bool = True,
-) -> Points:
+def read_lidar(paths: str | os.PathLike | Sequence[str | os.PathLike],
+               crs: object | None = None, classes: Iterable[int] | None = None,
+               bbox: Sequence[float] | None = None, sigma_m: float = DEFAULT_LIDAR_SIGMA_M,
+               sigma_by_class: Mapping[int, float] | None = None, progress: bool = False,
+               spatial_sort: bool = True, check_header_bounds: bool = True) -> Points:
     """Read one or more LAS/LAZ tiles into one :class:`~pcassoc.types.Points`.
 
     Every header is checked (file, CRS, point count) before any point is decoded, so a
@@ -427,12 +503,11 @@ def read_lidar(
     progress : bool
         Show a progress bar over the tiles on stderr.
     spatial_sort : bool
-        Order the points by block of :data:`SORT_BLOCK` × :data:`SORT_BLOCK` CRS units
-        (16 m), blocks in Morton (Z) order, points of one block in file order (tile
-        after tile).  Blocks are anchored at multiples of the block size in CRS
-        coordinates, so the order does not depend on what else is read: a tile read
-        with a halo orders the points of each of its blocks as a read of all tiles
-        does.  False keeps the file order.
+        Order the points by square block of :data:`SORT_BLOCK` CRS units (16 m), blocks
+        in Morton (Z) order, points of one block in file order (tile after tile).
+        Blocks are anchored at multiples of the block size, so the order does not depend
+        on what else is read (a tile read with a halo orders each of its blocks as a
+        read of all tiles does).  False keeps the file order.
     check_header_bounds : bool
         Refuse a tile whose points lie outside its header's bounds by more than half a
         scale step (headers are trusted to select tiles).  False reads such a tile.
@@ -443,9 +518,7 @@ def read_lidar(
         ``xyz`` (N, 3) float64 in the tiles' CRS and its units (metres for a metric CRS,
         feet for a feet CRS); ``classification`` (N,) uint8; ``sigma_m`` (N,) float64 in
         metres; ``tile`` (N,) int32 index into ``tiles`` (the paths as given); ``crs``
-        the tiles' CRS.  Points are in spatial-block order (see ``spatial_sort``), not
-        in file order, unless ``spatial_sort=False``: then they keep their file order,
-        tile after tile.
+        the tiles' CRS.  Points in spatial-block order, unless ``spatial_sort=False``.
 
     Raises
     ------
@@ -483,57 +556,14 @@ def read_lidar(
     >>> read_lidar(path).xyz[:, 0].tolist(), read_lidar(path, spatial_sort=False).xyz[:, 0].tolist()
     ([85001.5, 85040.0], [85040.0, 85001.5])
     """
-    default_sigma = _precision(sigma_m, "sigma_m")
-    overrides = {
-        int(_class_codes(code, "sigma_by_class")[0]):
-            _precision(value, f"sigma_by_class: sigma for class {code}")
-        for code, value in (sigma_by_class or {}).items()
-    }
-    wanted = None if classes is None else _class_codes(classes, "classes")
-    table = None
-    if wanted is not None:
-        table = np.zeros(256, dtype=bool)
-        table[wanted] = True
-    box = None if bbox is None else _check_bbox(bbox)
-    backend = _laz_backend()
-    files, tiles = _inspect_all(paths, crs, backend)
-    first = tiles[0]
-
-    counts = [tile.point_count for tile in tiles]
-    # without filters every point is kept: decode straight into the merged arrays, if
-    # the headers' counts are plausible for the files' sizes (else chunk by chunk)
-    merged = None
-    if table is None and box is None and all(
-            tile.point_count <= _MAX_POINTS_PER_BYTE * tile.path.stat().st_size
-            for tile in tiles):
-        merged = np.empty((sum(counts), 3)), np.empty(sum(counts), dtype=np.uint8)
-    ends = np.cumsum(counts)
-    xyz_parts, class_parts, kept = [], [], []
-    bar = tqdm(tiles, desc="reading LiDAR", unit="tile", file=sys.stderr,
-               disable=not progress)
-    for number, tile in enumerate(bar):
-        out = None
-        if merged is not None:
-            out = tuple(part[ends[number] - counts[number]:ends[number]] for part in merged)
-        xyz, classification = _read_points(tile, backend, table, box, check_header_bounds,
-                                           out)
-        xyz_parts.append(xyz)
-        class_parts.append(classification)
-        kept.append(len(xyz))
-    xyz = merged[0] if merged is not None else _joined(xyz_parts)
-    if len(xyz) == 0:
-        raise InputError(
-            f"no points left in {_names(files)} after the filters "
-            f"(classes={None if wanted is None else wanted.tolist()}, bbox={box}); "
-            "check the class codes and that the box is in the tiles' CRS"
-        )
-    classification = merged[1] if merged is not None else _joined(class_parts)
+    filters = _point_filters(classes, bbox, sigma_m, sigma_by_class)
+    backend = laz_backend()
+    files, tiles = inspect_all(paths, crs, backend)
+    xyz, classification, kept = _read_tiles(tiles, backend, filters, check_header_bounds,
+                                            progress)
     tile_number = np.repeat(np.arange(len(tiles), dtype=np.int32), kept)
     if spatial_sort:
         xyz, classification, tile_number = _gathered(_block_order(xyz), xyz, classification,
                                                      tile_number)
-    sigma = np.full(len(xyz), default_sigma)
-    for code, value in overrides.items():
-        sigma[classification == code] = value
-    return Points(xyz, classification, sigma, tile_number, tuple(str(p) for p in files),
-                  first.crs)
+    return Points(xyz, classification, filters.point_sigmas(classification), tile_number,
+                  tuple(str(p) for p in files), tiles[0].crs)

@@ -19,7 +19,8 @@ from (they are carried into ``links.csv``):
 
 The covariance is ``Q = J diag(σ_r², σ_a², σ_c²) Jᵀ`` in local east, north, up with J
 from :func:`~pcassoc.sar.covariance.jacobian_from_angles`, then moved to the target CRS
-as :func:`~pcassoc.io.ps_table.read_ps_table` does (accurate transformations only).
+as :func:`~pcassoc.io.ps_table.read_ps_table` does (accurate transformations only); the
+steps every reader shares are in :mod:`pcassoc.io.ps_ellipsoids`.
 
 DePSI (TU Delft) CSV export, as read by stmtools
     ``pnt_id`` (``L{line:08d}P{pixel:08d}``, checked against ``pnt_line``,
@@ -68,9 +69,9 @@ import inspect
 import logging
 import os
 import re
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pyarrow as pa
@@ -79,25 +80,21 @@ import pyarrow.parquet as pa_parquet
 
 from ..constants import WGS84_3D_CRS
 from ..errors import InputError
-from ..sar.covariance import jacobian_from_angles, radar_covariance
-from ..sar.precision import (
-    modelled_sigmas,
-    scr_from_amplitude_dispersion,
-    scr_from_coherence,
-    sensor_precision,
+from ..sar.precision import scr_from_amplitude_dispersion
+from ..types import Scatterers
+from .ps_ellipsoids import (
+    SIGMA_COLUMNS,
+    Geometry,
+    assemble_scatterers,
+    column_geometry,
+    los_geometry,
+    measured_sigmas,
+    quality_sigmas,
+    scr_from_quality,
+    user_geometry,
 )
-from ..sar.cross_range import scr_from_db
-from ..types import DisplacementSeries, Scatterers
+from .ps_table import Table, read_ps_table, read_table, scatterer_ids
 from .series_columns import SeriesColumns, series_columns, series_from_columns
-from .ps_table import (
-    Table,
-    check_geographic,
-    delivery_frames,
-    read_ps_table,
-    read_table,
-    scatterer_ids,
-    to_target,
-)
 
 __all__ = [
     "FORMATS",
@@ -128,24 +125,6 @@ MAPPING_KEYS = {
     "height_sigma": "measured height precision (m)",
 }
 _QUALITIES = ("amplitude_dispersion", "coherence", "scr", "scr_db")
-#: the columns the readers add
-SIGMA_COLUMNS = ("sigma_r_m", "sigma_a_m", "sigma_c_m", "sigma_source")
-
-
-@dataclass(frozen=True)
-class _Geometry:
-    heading_deg: np.ndarray
-    incidence_deg: np.ndarray
-    look_side: str
-    used: frozenset
-
-
-@dataclass(frozen=True)
-class _Sigmas:
-    r_m: np.ndarray
-    a_m: np.ndarray
-    c_m: np.ndarray
-    source: np.ndarray  # (N,) str
 
 
 # ------------------------------------------------------------------ shared pieces
@@ -154,146 +133,6 @@ def _require(table: Table, names: Sequence[str], what: str) -> None:
     if missing:
         raise InputError(f"{table.path}: missing column(s) {', '.join(missing)} ({what}); "
                          f"header is {', '.join(table.names) or '(empty)'}")
-
-
-def _user_geometry(table: Table, incidence_deg: object, heading_deg: object,
-                   look_side: str, n: int) -> _Geometry:
-    if incidence_deg is None or heading_deg is None:
-        raise InputError(f"{table.path}: the product gives no line of sight; give the "
-                         "incidence and heading of its track (incidence_deg, heading_deg; "
-                         "CLI --look-incidence, --look-heading)")
-    incidence = np.broadcast_to(np.asarray(incidence_deg, dtype=np.float64), (n,))
-    heading = np.broadcast_to(np.asarray(heading_deg, dtype=np.float64), (n,))
-    if not (np.isfinite(incidence).all() and ((incidence > 0) & (incidence < 90)).all()):
-        raise InputError(f"incidence_deg: expected an incidence in (0, 90) degrees, got "
-                         f"{incidence_deg!r}")
-    if not np.isfinite(heading).all():
-        raise InputError(f"heading_deg: expected a finite heading in degrees, got "
-                         f"{heading_deg!r}")
-    return _Geometry(heading.copy(), incidence.copy(), look_side, frozenset())
-
-
-def _column_geometry(table: Table, incidence: str, heading: str, look_side: str) -> _Geometry:
-    incidence_deg = table.numbers(incidence)
-    bad = ~((incidence_deg > 0) & (incidence_deg < 90))
-    if bad.any():
-        row = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{table.where(row, incidence)}: expected an incidence in (0, 90) "
-                         f"degrees, got {incidence_deg[row]:g}")
-    return _Geometry(table.numbers(heading), incidence_deg, look_side,
-                     frozenset({incidence, heading}))
-
-
-#: a LOS unit vector from 3-decimal direction cosines is within this of norm 1
-_LOS_NORM_TOLERANCE = 0.01
-#: largest accepted difference between the LOS's incidence and the product's, degrees
-_LOS_INCIDENCE_TOLERANCE_DEG = 1.0
-
-
-def _los_geometry(table: Table, los: Sequence[str], incidence: str | None,
-                  look_side: str) -> _Geometry:
-    """Heading and incidence from a unit LOS vector pointing to the sensor."""
-    east, north, up = (table.numbers(name) for name in los)
-    norm = np.sqrt(east**2 + north**2 + up**2)
-    bad = np.abs(norm - 1.0) > _LOS_NORM_TOLERANCE
-    if bad.any():
-        row = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{table.where(row, ', '.join(los))}: expected a unit vector, got "
-                         f"norm {norm[row]:.4f}")
-    bad = up <= 0
-    if bad.any():
-        row = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{table.where(row, los[2])}: expected the line of sight pointing "
-                         f"up to the sensor ({los[2]} > 0), got {up[row]:g}")
-    los_incidence_deg = np.degrees(np.arccos(np.clip(up / norm, -1.0, 1.0)))
-    used = set(los)
-    if incidence is not None:
-        incidence_deg = table.numbers(incidence)
-        off = np.abs(incidence_deg - los_incidence_deg) > _LOS_INCIDENCE_TOLERANCE_DEG
-        if off.any():
-            row = int(np.flatnonzero(off)[0])
-            raise InputError(
-                f"{table.where(row, incidence)}: incidence {incidence_deg[row]:g}° disagrees "
-                f"with the LOS vector's {los_incidence_deg[row]:.2f}° (arccos {los[2]}); is "
-                "the LOS pointing to the sensor?")
-        used.add(incidence)
-    else:
-        incidence_deg = los_incidence_deg
-    # the range column of jacobian_from_angles, (cos α sin θ, −sin α sin θ, −cos θ) for a
-    # right-looking sensor, is minus the LOS to the sensor; a left one mirrors east, north
-    side = 1.0 if look_side == "right" else -1.0
-    heading_deg = np.degrees(np.arctan2(side * north, -side * east)) % 360.0
-    return _Geometry(heading_deg, incidence_deg, look_side, frozenset(used))
-
-
-def _measured_sigmas(table: Table, names: Sequence[str]) -> _Sigmas:
-    values = []
-    for name in names:
-        sigma = table.numbers(name)
-        if (sigma <= 0).any():
-            row = int(np.flatnonzero(sigma <= 0)[0])
-            raise InputError(f"{table.where(row, name)}: expected a precision > 0 m, got "
-                             f"{sigma[row]:g}")
-        values.append(sigma)
-    return _Sigmas(*values, np.full(len(table), "measured", dtype=object))
-
-
-def _modelled_sigmas(table: Table, quality: str, scr: np.ndarray, geometry: _Geometry,
-                     sensor: str | None, n_interferograms: int | None,
-                     height_sigma_m: np.ndarray | None, options: Mapping) -> _Sigmas:
-    if sensor is None:
-        raise InputError(f"{table.path}: the ellipsoids are modelled from the {quality}, "
-                         "which needs the sensor (sensor='sentinel-1', 'envisat' or 'ers'; "
-                         "CLI --sensor)")
-    try:
-        sigmas = modelled_sigmas(scr, sensor_precision(sensor), geometry.incidence_deg,
-                                 n_interferograms, height_sigma_m=height_sigma_m, **options)
-    except InputError as error:
-        raise InputError(f"{table.path}: {error}") from None
-    label = f"modelled:{quality}"
-    if sigmas.cross_range_source == "height_sigma":
-        label += ";sigma_c:height_sigma"
-    source = np.full(len(scr), label, dtype=object)
-    source[sigmas.floored] = label + ";scr_floor"
-    if sigmas.floored.any():
-        log.info("%s: %d of %d scatterers have an SCR below the model's floor; their "
-                 "ellipsoids are the widest the model gives", table.path,
-                 int(sigmas.floored.sum()), len(scr))
-    return _Sigmas(sigmas.sigma_r_m, sigmas.sigma_a_m, sigmas.sigma_c_m, source)
-
-
-def _assemble(table: Table, rows: np.ndarray, ids: tuple[str, ...], position: Sequence[str],
-              geographic: bool, crs: object, target_crs: object, geometry: _Geometry,
-              sigmas: _Sigmas, series: DisplacementSeries | None, used: set[str],
-              carried: Callable[[str], bool]) -> Scatterers:
-    """Scatterers of table ``rows`` in the target CRS (the product readers' common end)."""
-    source, target = delivery_frames(crs, target_crs, geographic, table.path)
-    xyz_in = np.column_stack([table.numbers(name) for name in position])[rows]
-    if source is not None and source.is_geographic:
-        check_geographic(table, xyz_in[:, 0], xyz_in[:, 1], position, source)
-    jacobian = jacobian_from_angles(geometry.heading_deg[rows], geometry.incidence_deg[rows],
-                                    geometry.look_side)
-    cov_enu = radar_covariance(sigmas.r_m[rows], sigmas.a_m[rows], sigmas.c_m[rows], jacobian)
-    look_enu = jacobian[:, :, 0].copy()
-    if target is None:
-        xyz, cov, look = xyz_in, cov_enu, look_enu
-    else:
-        xyz, cov, look = to_target(table, position, xyz_in, cov_enu, True, look_enu, source,
-                                   target)
-    used = used | set(position) | geometry.used
-    extra = {name: table.texts(name)[rows] for name in table.names
-             if name not in used and carried(name)}
-    clash = sorted(set(extra) & set(SIGMA_COLUMNS))
-    if clash:
-        raise InputError(f"{table.path}: column(s) {', '.join(clash)} would be overwritten by "
-                         "the ellipsoids' sigmas; rename them or map them as sigma_*")
-    for name, values in zip(SIGMA_COLUMNS[:3], (sigmas.r_m, sigmas.a_m, sigmas.c_m)):
-        extra[name] = np.char.mod("%.6g", values[rows]).astype(object)
-    extra["sigma_source"] = np.asarray(sigmas.source[rows], dtype=object)
-    log.info("%s: %d scatterers%s", table.path, len(ids),
-             f" in {target.name}" if target is not None else "")
-    return Scatterers(ids=tuple(ids[r] for r in rows), xyz=xyz, cov=cov, look=look,
-                      extra=extra, crs=target, source=str(table.path), series=series)
 
 
 # ------------------------------------------------------------------ mapped tables
@@ -346,6 +185,55 @@ def read_mapped_table(path: str | os.PathLike[str], columns: Mapping[str, str], 
     ('modelled:amplitude_dispersion', '0.171055', array([ 0.    , -0.0025]))
     """
     path = Path(path)
+    form = _mapping_form(columns)
+    table = read_table(path)
+    _require(table, [columns[key] for key in columns], "named by the column mapping")
+    if len(table) == 0:
+        raise InputError(f"{path}: the table has no rows")
+    ids = scatterer_ids(table, columns["id"])
+    geometry = _mapped_geometry(table, columns, incidence_deg, heading_deg, look_side)
+    epochs = series_columns(table, series) if series is not None else []
+    if series is not None and not epochs:
+        raise InputError(f"{path}: no column matches the series pattern {series.pattern!r}")
+    used = {columns[key] for key in columns}
+    if form.measured:
+        sigmas = measured_sigmas(table, [columns[k] for k in ("sigma_r", "sigma_a",
+                                                              "sigma_c")])
+    else:
+        quality = form.qualities[0]
+        values = table.numbers(columns[quality])
+        scr = scr_from_quality(table, quality, values, columns[quality])
+        height_sigma = (table.numbers(columns["height_sigma"]) if "height_sigma" in columns
+                        else None)
+        if n_interferograms is None and epochs:
+            n_interferograms = len(epochs) - 1
+        sigmas = quality_sigmas(table, quality, scr, geometry, sensor, n_interferograms,
+                                height_sigma, {"baseline_spread_m": baseline_spread_m,
+                                               "reference_height_sigma_m":
+                                                   reference_height_sigma_m})
+    rows = np.arange(len(table))
+    return assemble_scatterers(
+        table, rows, ids, [columns[k] for k in form.position_keys], form.geographic, crs,
+        target_crs, geometry, sigmas,
+        series_from_columns(table, epochs, series.unit, rows) if epochs else None,
+        used | {name for name, _ in epochs}, lambda name: True)
+
+
+class _MappingForm(NamedTuple):
+    """What a column mapping names, checked before its table is read."""
+
+    #: the position is ``lon, lat, h`` (degrees, degrees, m), else ``x, y, z`` in the crs
+    geographic: bool
+    position_keys: tuple[str, str, str]
+    #: the keys of the measured sigmas (all three), or none for a modelled precision
+    measured: list[str]
+    #: the quality keys mapped, in :data:`_QUALITIES` order (exactly one if not measured)
+    qualities: list[str]
+
+
+def _mapping_form(columns: Mapping[str, str]) -> _MappingForm:
+    """The position and precision a column mapping's keys name; an :class:`InputError`
+    for unknown keys, no id or position, both positions, or no single precision."""
     unknown = sorted(set(columns) - set(MAPPING_KEYS))
     if unknown:
         raise InputError(f"column mapping: unknown key(s) {', '.join(unknown)}; expected "
@@ -368,71 +256,21 @@ def read_mapped_table(path: str | os.PathLike[str], columns: Mapping[str, str], 
         raise InputError("column mapping: give the measured sigmas (sigma_r, sigma_a, "
                          f"sigma_c) or exactly one quality ({', '.join(_QUALITIES)}), got "
                          f"{', '.join(qualities) or 'none'}")
-    table = read_table(path)
-    _require(table, [columns[key] for key in columns], "named by the column mapping")
-    if len(table) == 0:
-        raise InputError(f"{path}: the table has no rows")
-    ids = scatterer_ids(table, columns["id"])
-    n = len(table)
+    return _MappingForm(geographic, position_keys, measured, qualities)
+
+
+def _mapped_geometry(table: Table, columns: Mapping[str, str], incidence_deg: object,
+                     heading_deg: object, look_side: str) -> Geometry:
+    """The line of sight from the mapped LOS columns, else the mapped angle columns, else
+    the track's ``incidence_deg``, ``heading_deg`` (degrees) for every row."""
+    keys = set(columns)
     if {"los_east", "los_north", "los_up"} <= keys:
-        geometry = _los_geometry(table, [columns[k] for k in ("los_east", "los_north",
-                                                               "los_up")],
-                                 columns.get("incidence_deg"), look_side)
-    elif {"incidence_deg", "heading_deg"} <= keys:
-        geometry = _column_geometry(table, columns["incidence_deg"], columns["heading_deg"],
-                                    look_side)
-    else:
-        geometry = _user_geometry(table, incidence_deg, heading_deg, look_side, n)
-    epochs = series_columns(table, series) if series is not None else []
-    if series is not None and not epochs:
-        raise InputError(f"{path}: no column matches the series pattern {series.pattern!r}")
-    used = {columns[key] for key in columns}
-    if measured:
-        sigmas = _measured_sigmas(table, [columns[k] for k in ("sigma_r", "sigma_a",
-                                                               "sigma_c")])
-    else:
-        quality = qualities[0]
-        values = table.numbers(columns[quality])
-        scr = _scr(table, quality, values, columns[quality])
-        height_sigma = (table.numbers(columns["height_sigma"]) if "height_sigma" in keys
-                        else None)
-        if n_interferograms is None and epochs:
-            n_interferograms = len(epochs) - 1
-        sigmas = _modelled_sigmas(table, quality, scr, geometry, sensor, n_interferograms,
-                                  height_sigma, {"baseline_spread_m": baseline_spread_m,
-                                                 "reference_height_sigma_m":
-                                                     reference_height_sigma_m})
-    rows = np.arange(n)
-    return _assemble(table, rows, ids, [columns[k] for k in position_keys], geographic,
-                     crs, target_crs, geometry, sigmas,
-                     series_from_columns(table, epochs, series.unit, rows) if epochs else None,
-                     used | {name for name, _ in epochs}, lambda name: True)
-
-
-#: largest coherence used: a rounded 1.00 (see :func:`_scr`)
-_COHERENCE_CAP = 0.995
-
-
-def _scr(table: Table, quality: str, values: np.ndarray, column: str) -> np.ndarray:
-    """Linear SCR from a quality column (errors name the row of ``column``)."""
-    if quality == "coherence":
-        # products round coherence (EGMS: 2 decimals), so 1.00 means >= 0.995: taken as
-        # 0.995 rather than an infinite SCR
-        values = np.where((values > _COHERENCE_CAP) & (values <= 1.0), _COHERENCE_CAP, values)
-    convert = {"amplitude_dispersion": scr_from_amplitude_dispersion,
-               "coherence": scr_from_coherence, "scr_db": scr_from_db,
-               "scr": lambda v: np.asarray(v, dtype=np.float64)}[quality]
-    try:
-        scr = convert(values)
-    except InputError as error:
-        row = re.search(r"row (\d+)", str(error))
-        where = table.where(int(row.group(1)), column) if row else f"{table.path}: {column}"
-        raise InputError(f"{where}: {str(error).split(': ', 2)[-1]}") from None
-    if quality == "scr" and (scr <= 0).any():
-        row = int(np.flatnonzero(scr <= 0)[0])
-        raise InputError(f"{table.where(row, column)}: expected a linear SCR > 0, got "
-                         f"{scr[row]:g}")
-    return scr
+        return los_geometry(table, [columns[k] for k in ("los_east", "los_north", "los_up")],
+                            columns.get("incidence_deg"), look_side)
+    if {"incidence_deg", "heading_deg"} <= keys:
+        return column_geometry(table, columns["incidence_deg"], columns["heading_deg"],
+                               look_side)
+    return user_geometry(table, incidence_deg, heading_deg, look_side, len(table))
 
 
 # ------------------------------------------------------------------ DePSI
@@ -503,9 +341,9 @@ def read_depsi(path: str | os.PathLike[str], *, incidence_deg: float | None = No
                          "d_YYYYMMDD")
     ids = scatterer_ids(table, "pnt_id")
     _check_depsi_ids(table)
-    geometry = _user_geometry(table, incidence_deg, heading_deg, look_side, len(table))
+    geometry = user_geometry(table, incidence_deg, heading_deg, look_side, len(table))
     if quality == "coherence":
-        scr = _scr(table, "coherence", table.numbers("pnt_enscoh"), "pnt_enscoh")
+        scr = scr_from_quality(table, "coherence", table.numbers("pnt_enscoh"), "pnt_enscoh")
     else:
         amplitudes = [name for name in table.names if _DEPSI_AMPLITUDE.fullmatch(name)]
         if len(amplitudes) < 3:
@@ -519,17 +357,17 @@ def read_depsi(path: str | os.PathLike[str], *, incidence_deg: float | None = No
             raise InputError(f"{table.where(row, 'a_*')}: amplitudes must have a positive "
                              "mean")
         scr = scr_from_amplitude_dispersion(a.std(axis=1, ddof=1) / mean)
-    sigmas = _modelled_sigmas(table, quality, scr, geometry, sensor,
-                              len(epochs) - 1 if n_interferograms is None and epochs
-                              else n_interferograms, None,
-                              {"baseline_spread_m": baseline_spread_m,
-                               "reference_height_sigma_m": reference_height_sigma_m})
+    sigmas = quality_sigmas(table, quality, scr, geometry, sensor,
+                            len(epochs) - 1 if n_interferograms is None and epochs
+                            else n_interferograms, None,
+                            {"baseline_spread_m": baseline_spread_m,
+                             "reference_height_sigma_m": reference_height_sigma_m})
     rows = np.arange(len(table))
-    return _assemble(table, rows, ids, ("pnt_lon", "pnt_lat", "pnt_height"), True, crs,
-                     target_crs, geometry, sigmas,
-                     series_from_columns(table, epochs, _DEPSI_SERIES.unit, rows),
-                     {"pnt_id"} | {name for name, _ in epochs},
-                     lambda name: _DEPSI_DROPPED.fullmatch(name) is None)
+    return assemble_scatterers(table, rows, ids, ("pnt_lon", "pnt_lat", "pnt_height"), True,
+                               crs, target_crs, geometry, sigmas,
+                               series_from_columns(table, epochs, _DEPSI_SERIES.unit, rows),
+                               {"pnt_id"} | {name for name, _ in epochs},
+                               lambda name: _DEPSI_DROPPED.fullmatch(name) is None)
 
 
 # ------------------------------------------------------------------ EGMS
@@ -597,21 +435,22 @@ def read_egms(path: str | os.PathLike[str], *, height: str = "height_wgs84",
     if not len(rows):
         raise InputError(f"{path}: every row is a distributed scatterer (mp_type > 0); "
                          "read them with keep_ds=True")
-    geometry = _los_geometry(table, ("los_east", "los_north", "los_up"), "incidence_angle",
-                             "right")
+    geometry = los_geometry(table, ("los_east", "los_north", "los_up"), "incidence_angle",
+                            "right")
     column = "amplitude_dispersion" if quality == "amplitude_dispersion" \
         else "temporal_coherence"
-    scr = _scr(table, quality, table.numbers(column), column)
-    sigmas = _modelled_sigmas(table, quality, scr, geometry, sensor,
-                              len(epochs) - 1 if n_interferograms is None and epochs
-                              else n_interferograms, None,
-                              {"baseline_spread_m": baseline_spread_m,
-                               "reference_height_sigma_m": reference_height_sigma_m})
+    scr = scr_from_quality(table, quality, table.numbers(column), column)
+    sigmas = quality_sigmas(table, quality, scr, geometry, sensor,
+                            len(epochs) - 1 if n_interferograms is None and epochs
+                            else n_interferograms, None,
+                            {"baseline_spread_m": baseline_spread_m,
+                             "reference_height_sigma_m": reference_height_sigma_m})
     used = {"pid"} | {name for name, _ in epochs}  # the other height column is carried
-    return _assemble(table, rows, ids, ("longitude", "latitude", height), True,
-                     _EGMS_HEIGHT_CRS[height] if crs is None else crs, target_crs, geometry,
-                     sigmas, series_from_columns(table, epochs, _EGMS_SERIES.unit, rows),
-                     used, lambda name: True)
+    return assemble_scatterers(table, rows, ids, ("longitude", "latitude", height), True,
+                               _EGMS_HEIGHT_CRS[height] if crs is None else crs, target_crs,
+                               geometry, sigmas,
+                               series_from_columns(table, epochs, _EGMS_SERIES.unit, rows),
+                               used, lambda name: True)
 
 
 # ------------------------------------------------------------------ any product

@@ -57,7 +57,8 @@ than right/left, or a coordinate its CRS cannot hold is one
 :class:`~pcassoc.errors.InputError` (:class:`~pcassoc.errors.CrsError` for CRS problems)
 naming the file, row and column.
 
-The table reading (:func:`read_table`, :class:`Table`), the delivery frames
+The table reading (:func:`read_table`, :class:`Table`, from
+:mod:`pcassoc.io.table_files`), the delivery frames
 (:func:`delivery_frames`), the ids (:func:`scatterer_ids`) and the move to the target CRS
 (:func:`to_target`) are shared with the readers of PSI products
 (:mod:`pcassoc.io.ps_products`).
@@ -65,17 +66,13 @@ The table reading (:func:`read_table`, :class:`Table`), the delivery frames
 
 from __future__ import annotations
 
-import csv
 import logging
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
 import pyarrow.compute as pc
-import pyarrow.csv as pa_csv
-import pyarrow.parquet as pa_parquet
 import pyproj
 
 from ..constants import WGS84_3D_CRS
@@ -91,14 +88,13 @@ from ..geodesy.reproject import reproject_points
 from ..sar.covariance import jacobian_from_angles, radar_covariance
 from ..types import COV6_COLUMNS, Points, Scatterers, matrix_from_cov6
 from .series_columns import SeriesColumns, series_columns, series_from_columns
+from .table_files import EXPECTED_COLUMNS, Table, first_failing, read_table
 
 __all__ = ["Table", "check_geographic", "delivery_frames", "read_ps_table", "read_table",
            "scatterer_ids", "to_target"]
 
 log = logging.getLogger(__name__)
 
-_CSV_SUFFIXES = (".csv", ".txt")
-_PARQUET_SUFFIXES = (".parquet", ".pq")
 _XYZ = ("x", "y", "z")
 _LON_LAT_H = ("lon", "lat", "h")
 _SIGMAS = ("sigma_r", "sigma_a", "sigma_c")
@@ -111,159 +107,6 @@ _STEP_M = 1.0
 #: Jacobians are evaluated once per cell of this size (at its first scatterer), metres:
 #: the maps' derivatives change by ≈ 1e-5 over it (Earth radius 6.4e6 m)
 _CELL_M = 100.0
-_EXPECTED = ("id, x, y, z (or lon, lat, h), and cxx, cxy, cxz, cyy, cyz, czz or "
-             "sigma_r, sigma_a, sigma_c with incidence_deg, heading_deg")
-
-
-def first_failing(n: int, fails: Callable[[int, int], bool]) -> int:
-    """Smallest row in 0 … n-1 that fails, for a per-row test ``fails(start, stop)`` of a
-    block known to fail as a whole (bisection: about 2n rows tested in all)."""
-    lo, hi = 0, n
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if fails(lo, mid):
-            hi = mid
-        else:
-            lo = mid
-    return lo
-
-
-class Table:
-    """Columns of one Arrow table, converted with errors that name file, row and column."""
-
-    def __init__(self, table: pa.Table, path: Path, first_row: int) -> None:
-        self.table = table
-        self.path = path
-        self.first_row = first_row  # number of the table's row 0 in messages
-        self.names = list(table.column_names)
-
-    def __len__(self) -> int:
-        return self.table.num_rows
-
-    def where(self, row: int, column: str) -> str:
-        return f"{self.path}: row {row + self.first_row}, column {column}"
-
-    def numbers(self, name: str, *, missing_ok: bool = False) -> np.ndarray:
-        """(N,) float64 of a numeric column; every value finite (``missing_ok``: empty
-        cells and NaN give NaN, infinities are still refused)."""
-        column = self.table.column(name)
-        if missing_ok and (pa.types.is_string(column.type)
-                           or pa.types.is_large_string(column.type)):
-            blank = pc.equal(pc.utf8_trim_whitespace(column), "")
-            column = pc.if_else(blank, pa.scalar(None, column.type), column)
-        if pa.types.is_string(column.type) or pa.types.is_large_string(column.type):
-            try:
-                values = pc.cast(column, pa.float64())
-            except pa.ArrowInvalid:
-                column = pc.utf8_trim_whitespace(column)
-            try:
-                values = pc.cast(column, pa.float64())
-            except pa.ArrowInvalid:
-                def fails(start: int, stop: int) -> bool:
-                    try:
-                        pc.cast(column.slice(start, stop - start), pa.float64())
-                    except pa.ArrowInvalid:
-                        return True
-                    return False
-
-                row = first_failing(len(column), fails)
-                raise InputError(f"{self.where(row, name)}: expected a number, got "
-                                 f"{column[row].as_py()!r}") from None
-        elif pa.types.is_integer(column.type) or pa.types.is_floating(column.type) \
-                or pa.types.is_decimal(column.type):
-            values = pc.cast(column, pa.float64())
-        else:
-            raise InputError(f"{self.path}: column {name}: expected numbers, got values of "
-                             f"type {column.type}")
-        if values.null_count and missing_ok:
-            values = pc.fill_null(values, np.nan)
-        if values.null_count:
-            row = int(np.flatnonzero(values.is_null().to_numpy(zero_copy_only=False))[0])
-            raise InputError(f"{self.where(row, name)}: missing value, expected a number")
-        array = np.asarray(values.to_numpy(), dtype=np.float64)
-        bad = np.isinf(array) if missing_ok else ~np.isfinite(array)
-        if bad.any():
-            row = int(np.flatnonzero(bad)[0])
-            raise InputError(f"{self.where(row, name)}: expected a finite number, got "
-                             f"{array[row]}")
-        return array
-
-    def text_column(self, name: str) -> pa.ChunkedArray:
-        """A column as Arrow strings (missing values as '')."""
-        column = self.table.column(name)
-        if not (pa.types.is_string(column.type) or pa.types.is_large_string(column.type)):
-            try:
-                column = pc.cast(column, pa.string())
-            except (pa.ArrowInvalid, pa.ArrowNotImplementedError):
-                column = pa.chunked_array(
-                    [pa.array(["" if v is None else str(v) for v in column.to_pylist()])])
-        return pc.fill_null(column, "")
-
-    def texts(self, name: str) -> np.ndarray:
-        """(N,) str of any column (missing values as '')."""
-        return np.asarray(self.text_column(name).to_numpy(zero_copy_only=False)).astype(str)
-
-
-def _read_csv(path: Path) -> Table:
-    try:
-        with open(path, newline="", encoding="utf-8-sig") as handle:
-            header = next(csv.reader(handle), None)
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
-    except (IsADirectoryError, UnicodeDecodeError, csv.Error) as error:
-        raise InputError(f"{path}: not a readable CSV table ({error})") from None
-    names = [name.strip() for name in header or []]
-    if not any(names):
-        raise InputError(f"{path}: the file is empty; expected a header row with {_EXPECTED}")
-    doubled = sorted({name for name in names if names.count(name) > 1})
-    if doubled:
-        raise InputError(f"{path}: row 1: column(s) {', '.join(doubled)} appear more than once")
-    try:
-        table = pa_csv.read_csv(
-            path,
-            read_options=pa_csv.ReadOptions(column_names=names, skip_rows=1),
-            convert_options=pa_csv.ConvertOptions(
-                column_types={name: pa.string() for name in names},
-                strings_can_be_null=False, quoted_strings_can_be_null=False),
-        )
-    except pa.ArrowInvalid as error:
-        raise InputError(_csv_problem(path, len(names), error)) from None
-    return Table(table, path, first_row=2)
-
-
-def _csv_problem(path: Path, n_columns: int, error: Exception) -> str:
-    """One-line message for a CSV that pyarrow cannot parse, naming the first bad row."""
-    try:
-        with open(path, newline="", encoding="utf-8-sig") as handle:
-            for number, fields in enumerate(csv.reader(handle), start=1):
-                if fields and len(fields) != n_columns:
-                    return (f"{path}: row {number}: expected {n_columns} fields (as in the "
-                            f"header), got {len(fields)}")
-    except (UnicodeDecodeError, csv.Error) as problem:
-        return f"{path}: not a readable CSV table ({problem})"
-    return f"{path}: not a readable CSV table ({str(error).splitlines()[0]})"
-
-
-def _read_parquet(path: Path) -> Table:
-    if not path.exists():
-        raise InputError(f"{path}: no such file")
-    try:
-        table = pa_parquet.read_table(path)
-    except (pa.ArrowException, OSError) as error:
-        raise InputError(f"{path}: not a readable Parquet table "
-                         f"({str(error).splitlines()[0]})") from None
-    return Table(table, path, first_row=1)
-
-
-def read_table(path: Path) -> Table:
-    suffix = path.suffix.lower()
-    if suffix in _CSV_SUFFIXES:
-        return _read_csv(path)
-    if suffix in _PARQUET_SUFFIXES:
-        return _read_parquet(path)
-    raise InputError(f"{path}: unknown table format {suffix or '(no extension)'!r}; expected "
-                     f"CSV ({', '.join(_CSV_SUFFIXES)}) or Parquet "
-                     f"({', '.join(_PARQUET_SUFFIXES)})")
 
 
 def delivery_frames(crs: object, target_crs: object, geographic_columns: bool, path: Path
@@ -448,7 +291,8 @@ def _sigma_columns(table: Table) -> list[str] | None:
     missing = [plain for plain, name in zip(_SIGMAS, found) if name is None]
     if missing:
         raise InputError(f"{table.path}: missing column(s) {', '.join(missing)} (or "
-                         f"{', '.join(m + '_m' for m in missing)}); expected {_EXPECTED}")
+                         f"{', '.join(m + '_m' for m in missing)}); expected "
+                         f"{EXPECTED_COLUMNS}")
     return found
 
 
@@ -588,7 +432,8 @@ def read_ps_table(path: str | os.PathLike[str], *, crs: object = None,
     missing = [name for name in needed if name not in names]
     if missing:
         raise InputError(f"{path}: missing column(s) {', '.join(missing)}; expected "
-                         f"{_EXPECTED}; header is {', '.join(table.names) or '(empty)'}")
+                         f"{EXPECTED_COLUMNS}; header is "
+                         f"{', '.join(table.names) or '(empty)'}")
     if len(table) == 0:
         raise InputError(f"{path}: the table has no rows")
 

@@ -1,11 +1,11 @@
 """The headers of LAS/LAZ tiles: checked before any point is decoded, and indexed.
 
 Every tile :func:`~pcassoc.io.lidar.read_lidar` reads first passes the checks here: the
-fixed header fields against the file size (so that a corrupt count cannot make laspy or
-lazrs allocate without bound), the point count, and one CRS for all tiles.  The same
-checks build a :class:`TileIndex`: one entry per file with the bounds, point count and
-CRS its header declares, to pick the tiles a region needs and the tile that owns each
-point, without decoding any point.
+fixed header fields against the file size (:mod:`pcassoc.io.las_raw_header`, so that a
+corrupt count cannot make laspy or lazrs allocate without bound), the point count, and
+one CRS for all tiles.  The same checks build a :class:`TileIndex`: one entry per file
+with the bounds, point count and CRS its header declares, to pick the tiles a region
+needs and the tile that owns each point, without decoding any point.
 
 Headers are trusted for that selection, so :func:`~pcassoc.io.lidar.read_lidar` checks
 every tile it decodes against its header's bounds and refuses a tile whose points lie
@@ -39,25 +39,20 @@ from ..constants import RD_NAP_CRS
 from ..errors import CrsError, InputError, LidarFileError
 from ..geodesy import crs_from_user_input, require_projected
 from ..parallel import on_one_core
+from .las_raw_header import check_raw_header
 
-__all__ = ["TileIndex", "expand_sources", "index_tiles"]
+__all__ = ["READ_ERRORS", "Tile", "TileIndex", "check_bbox", "expand_sources", "index_tiles",
+           "inspect_all", "laz_backend"]
 
 log = logging.getLogger(__name__)
 
-#: Sizes fixed by the LAS specification (1.0-1.4), bytes.
-_MIN_HEADER_SIZE = 227
-_LAS14_HEADER_SIZE = 375
-_VLR_HEADER_SIZE = 54
-_EVLR_HEADER_SIZE = 60
-#: Largest fixed LAZ chunk accepted beyond the file's point count (laszip writes 50 000).
-_MAX_CHUNK_POINTS = 10_000_000
 #: What laspy and lazrs raise on a corrupt or truncated file (lazrs.LazrsError is a
 #: RuntimeError; numpy raises ValueError on a partial record buffer).
-_READ_ERRORS = (
+READ_ERRORS = (
     laspy.errors.LaspyException, OSError, ValueError, RuntimeError, EOFError, struct.error,
     IndexError, KeyError,
 )
-_CRS_PARSE_ERRORS = (pyproj.exceptions.CRSError, *_READ_ERRORS)
+_CRS_PARSE_ERRORS = (pyproj.exceptions.CRSError, *READ_ERRORS)
 _CRS_HINT = (
     "pass the CRS the tile is in with --lidar-crs (Python: read_lidar(..., crs=...)), "
     f"e.g. --lidar-crs {RD_NAP_CRS} for AHN tiles (RD New + NAP)"
@@ -65,7 +60,7 @@ _CRS_HINT = (
 
 
 @dataclass(frozen=True)
-class _Tile:
+class Tile:
     """What the header of one tile says, checked before any point is decoded."""
 
     path: Path
@@ -79,7 +74,7 @@ class _Tile:
     offsets: np.ndarray
 
 
-def _laz_backend() -> tuple[laspy.LazBackend, ...]:
+def laz_backend() -> tuple[laspy.LazBackend, ...]:
     """The LAZ backends to try, fastest first (lazrs in parallel, then single-threaded);
     single-threaded only inside :func:`pcassoc.parallel.one_core` (a Dask worker's job,
     whose sibling workers have the other cores)."""
@@ -90,136 +85,6 @@ def _laz_backend() -> tuple[laspy.LazBackend, ...]:
     return tuple(preferred) or tuple(available)
 
 
-def _check_raw_header(path: Path) -> bool:
-    """Validate the fixed LAS header fields laspy trusts; return True for LAZ.
-
-    laspy reads the variable-length records before any check, so a corrupt count there
-    could make it loop or allocate without bound (lazrs even aborts the process); these
-    few checks against the file size turn that into a :class:`LidarFileError`.
-    """
-    size = path.stat().st_size
-    with open(path, "rb") as handle:
-        head = handle.read(_LAS14_HEADER_SIZE)
-    if head[:4] != b"LASF":
-        raise LidarFileError(
-            f"{path}: not a LAS/LAZ file: expected the signature 'LASF' at the start, "
-            f"found {head[:4]!r}"
-        )
-    if len(head) < _MIN_HEADER_SIZE:
-        raise LidarFileError(
-            f"{path}: truncated: the file has {size} bytes, a LAS header alone needs "
-            f"{_MIN_HEADER_SIZE}"
-        )
-    major, minor = head[24], head[25]
-    if major != 1 or minor > 4:
-        raise LidarFileError(f"{path}: LAS version {major}.{minor}: expected 1.0 … 1.4")
-    header_size, offset, n_vlrs = struct.unpack_from("<HII", head, 94)
-    point_format = head[104] & 0x3F
-    if point_format > 10:
-        raise LidarFileError(f"{path}: point format {point_format}: expected 0 … 10")
-    if not _MIN_HEADER_SIZE <= header_size <= offset <= size:
-        raise LidarFileError(
-            f"{path}: corrupt or truncated header: header size {header_size} and point "
-            f"data offset {offset} do not fit a file of {size} bytes"
-        )
-    if n_vlrs * _VLR_HEADER_SIZE > offset - header_size:
-        raise LidarFileError(
-            f"{path}: corrupt header: {n_vlrs} variable-length records cannot fit in the "
-            f"{offset - header_size} bytes before the point data"
-        )
-    if minor >= 4 and header_size >= _LAS14_HEADER_SIZE and len(head) >= _LAS14_HEADER_SIZE:
-        evlr_start, n_evlrs = struct.unpack_from("<QI", head, 235)
-        if n_evlrs:
-            _check_evlrs(path, evlr_start, n_evlrs, size)
-    # LAZ sets bit 7 of the point format (old writers bit 6)
-    compressed = bool(head[104] & 0xC0)
-    if compressed:
-        point_count = struct.unpack_from("<I", head, 107)[0]
-        if minor >= 4 and len(head) >= _LAS14_HEADER_SIZE:
-            point_count = max(point_count, struct.unpack_from("<Q", head, 247)[0])
-        _check_laszip_record(path, header_size, n_vlrs, offset, point_count)
-        _check_chunk_table(path, offset, size)
-    return compressed
-
-
-def _check_evlrs(path: Path, start: int, count: int, size: int) -> None:
-    """Check that the extended records (LAS 1.4) lie inside the file."""
-    if start > size or count * _EVLR_HEADER_SIZE > size - start:
-        raise LidarFileError(
-            f"{path}: corrupt or truncated: {count} extended records announced at byte "
-            f"{start}, the file has {size} bytes"
-        )
-    position = start
-    with open(path, "rb") as handle:
-        for number in range(count):
-            handle.seek(position + 20)
-            (length,) = struct.unpack("<Q", handle.read(8))
-            position += _EVLR_HEADER_SIZE + length
-            if position > size:
-                raise LidarFileError(
-                    f"{path}: corrupt or truncated: extended record {number + 1} of {count} "
-                    f"ends at byte {position}, the file has {size} bytes"
-                )
-
-
-def _check_laszip_record(path: Path, header_size: int, n_vlrs: int, offset: int,
-                         point_count: int) -> None:
-    """Find the laszip VLR and check its chunk size (lazrs allocates from it)."""
-    with open(path, "rb") as handle:
-        handle.seek(header_size)
-        vlrs = handle.read(offset - header_size)
-    position = 0
-    for _ in range(n_vlrs):
-        if position + _VLR_HEADER_SIZE > len(vlrs):
-            break
-        user_id, record_id, length = struct.unpack_from("<16sHH", vlrs, position + 2)
-        data = position + _VLR_HEADER_SIZE
-        if user_id.rstrip(b"\0") == b"laszip encoded" and record_id == 22204:
-            if data + 16 > len(vlrs):
-                break
-            (chunk_size,) = struct.unpack_from("<I", vlrs, data + 12)
-            # 0xFFFFFFFF: variable-size chunks (COPC); a fixed chunk larger than the
-            # whole file and than any writer's choice is corrupt
-            if chunk_size != 0xFFFFFFFF and chunk_size > max(point_count, _MAX_CHUNK_POINTS):
-                raise LidarFileError(
-                    f"{path}: corrupt LAZ file: chunks of {chunk_size} points announced "
-                    f"for {point_count} points"
-                )
-            return
-        position = data + length
-    raise LidarFileError(
-        f"{path}: corrupt LAZ file: the point format is compressed but no complete "
-        "'laszip encoded' record precedes the point data"
-    )
-
-
-def _check_chunk_table(path: Path, offset: int, size: int) -> None:
-    """Check the LAZ chunk table's position and chunk count against the file size.
-
-    lazrs sizes its buffers from these numbers and aborts the whole process when an
-    allocation fails, so a corrupt table must be caught before lazrs sees it.
-    """
-    with open(path, "rb") as handle:
-        handle.seek(offset)
-        raw = handle.read(8)
-        if len(raw) < 8:
-            raise LidarFileError(f"{path}: truncated: the LAZ point data is missing")
-        (table,) = struct.unpack("<q", raw)
-        if table == -1:  # written by a non-seeking writer; the position is at the end
-            return
-        if not offset + 8 <= table <= size - 8:
-            raise LidarFileError(
-                f"{path}: corrupt or truncated LAZ file: its chunk table is announced at "
-                f"byte {table}, the point data spans bytes {offset} … {size}"
-            )
-        handle.seek(table)
-        _version, n_chunks = struct.unpack("<II", handle.read(8))
-    # every chunk holds at least one compressed byte
-    if n_chunks > size - offset:
-        raise LidarFileError(
-            f"{path}: corrupt LAZ file: its chunk table announces {n_chunks} chunks in "
-            f"{size - offset} bytes of point data"
-        )
 
 
 def _declared_crs(header: laspy.LasHeader, path: Path) -> tuple[pyproj.CRS | None, list[str]]:
@@ -252,14 +117,14 @@ def _declared_crs(header: laspy.LasHeader, path: Path) -> tuple[pyproj.CRS | Non
 
 
 def _inspect(path: Path, user_crs: pyproj.CRS | None,
-             backend: tuple[laspy.LazBackend, ...]) -> _Tile:
+             backend: tuple[laspy.LazBackend, ...]) -> Tile:
     """Check one tile's file, header and CRS without decoding its points."""
     if not path.exists():
         raise LidarFileError(f"{path}: no such file (expected a LAS/LAZ file)")
     if not path.is_file():
         raise LidarFileError(f"{path}: not a regular file (expected a LAS/LAZ file)")
     try:
-        compressed = _check_raw_header(path)
+        compressed = check_raw_header(path)
         if compressed and not backend:
             raise LidarFileError(
                 f"{path}: a LAZ file, but no LAZ backend is installed: install one with "
@@ -278,7 +143,7 @@ def _inspect(path: Path, user_crs: pyproj.CRS | None,
         raise
     except OSError as error:
         raise LidarFileError(f"{path}: cannot be read ({error})") from None
-    except _READ_ERRORS as error:
+    except READ_ERRORS as error:
         raise LidarFileError(f"{path}: not a readable LAS/LAZ file ({error})") from None
     if point_count == 0:
         raise LidarFileError(f"{path}: the tile contains no points (its header counts 0)")
@@ -308,10 +173,11 @@ def _inspect(path: Path, user_crs: pyproj.CRS | None,
         raise CrsError(f"{path}: the tile has no CRS record (WKT or GeoTIFF keys); "
                        f"{_CRS_HINT}")
     require_projected(crs, str(path))
-    return _Tile(path, point_count, crs, mins, maxs, scales, offsets)
+    return Tile(path, point_count, crs, mins, maxs, scales, offsets)
 
 
-def _check_bbox(bbox: Sequence[float]) -> tuple[float, float, float, float]:
+def check_bbox(bbox: Sequence[float]) -> tuple[float, float, float, float]:
+    """``(xmin, ymin, xmax, ymax)`` as floats, CRS units; finite, minima <= maxima."""
     try:
         xmin, ymin, xmax, ymax = (float(v) for v in bbox)
     except (TypeError, ValueError):
@@ -321,9 +187,9 @@ def _check_bbox(bbox: Sequence[float]) -> tuple[float, float, float, float]:
     return xmin, ymin, xmax, ymax
 
 
-def _inspect_all(paths: str | os.PathLike | Sequence[str | os.PathLike], crs: object | None,
-                 backend: tuple[laspy.LazBackend, ...], caller: str = "read_lidar",
-                 ) -> tuple[list[Path], list[_Tile]]:
+def inspect_all(paths: str | os.PathLike | Sequence[str | os.PathLike], crs: object | None,
+                backend: tuple[laspy.LazBackend, ...], caller: str = "read_lidar",
+                ) -> tuple[list[Path], list[Tile]]:
     """Check every tile's file, header and CRS (one CRS for all) without decoding points."""
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
@@ -347,6 +213,11 @@ def _inspect_all(paths: str | os.PathLike | Sequence[str | os.PathLike], crs: ob
                 "pass the CRS they are all really in with --lidar-crs (Python: crs=...)"
             )
     return files, tiles
+
+
+# also importable under their private names
+_READ_ERRORS, _Tile, _laz_backend = READ_ERRORS, Tile, laz_backend
+_check_bbox, _inspect_all = check_bbox, inspect_all
 
 
 # --- the index ------------------------------------------------------------------------
@@ -453,7 +324,7 @@ class TileIndex:
         :func:`~pcassoc.io.lidar.read_lidar`'s ``bbox`` is: a tile that only touches the
         box is included, since its points on that edge are inside the box.
         """
-        xmin, ymin, xmax, ymax = _check_bbox(bbox)
+        xmin, ymin, xmax, ymax = check_bbox(bbox)
         b = self.bounds
         return np.flatnonzero((b[:, 0] <= xmax) & (b[:, 2] >= xmin)
                               & (b[:, 1] <= ymax) & (b[:, 3] >= ymin)).astype(np.int64)
@@ -579,7 +450,7 @@ def index_tiles(sources: str | os.PathLike | Sequence[str | os.PathLike],
     >>> index.owner_of([[85049.992, 446010.0], [85060.0, 446010.0]]).tolist()  # in the gap: nearest
     [0, 1]
     """
-    files, tiles = _inspect_all(expand_sources(sources), crs, _laz_backend(),
+    files, tiles = inspect_all(expand_sources(sources), crs, laz_backend(),
                                 caller="index_tiles")
     bounds = np.array([np.concatenate([t.mins, t.maxs]) for t in tiles])
     for tile, row in zip(tiles, bounds):
