@@ -5,8 +5,9 @@ nearest-distribution search with per-pair covariances, and a KD-tree with a capp
 returns the *Euclidean*-nearest points — the very bias the method exists to avoid — while
 an uncapped ball over a cigar-shaped ellipsoid metres long returns thousands of points per
 scatterer.  So the candidates are bucketed once into vertical columns of a 2-D grid
-(sorted by height inside each column), and numba walks, per scatterer, only the columns and
-the height interval of the axis-aligned box that bounds its gate ellipsoid.
+(sorted by height inside each column; :mod:`.candidate_grid`), and numba walks, per
+scatterer, only the columns and the height interval of the axis-aligned box that bounds its
+gate ellipsoid.
 
 The gate for scatterer N(μ, Q) and candidate N(μ_i, Q_i) is d² = dᵀ (Q + Q_i)⁻¹ d ≤ χ²₃(p).
 Because Q_i ⪯ λ I for λ the largest candidate eigenvalue bound, (Q + Q_i)⁻¹ ⪰ (Q + λI)⁻¹,
@@ -51,14 +52,18 @@ Every scatterer is independent (``prange``), so results do not depend on the thr
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
 from .._numba import numba
 from ..errors import InputError
-from ..extent import column_max, column_min
+from .candidate_grid import MAX_COLUMNS as _MAX_COLUMNS  # noqa: F401
+from .candidate_grid import CandidateGrid, build_grid
+from .candidate_grid import candidate_stats as _candidate_stats  # noqa: F401
+from .candidate_grid import sort_columns_by_height as _sort_columns_by_height  # noqa: F401
+from .symmetric3 import det6 as _det6
+from .symmetric3 import quad_inverse as _quad_inverse
 
 __all__ = ["CandidateGrid", "Found", "MAX_GROUPS", "METHOD_CODES", "NO_OBJECT", "build_grid",
            "search"]
@@ -83,130 +88,6 @@ NO_OBJECT = -2
 _BOUND_SLACK = 1e-6
 
 
-@dataclass(frozen=True)
-class CandidateGrid:
-    """Candidates sorted into vertical grid columns (see the module doc).
-
-    Attributes: ``order`` (P,) the candidate row of each sorted slot; ``xyz`` (P, 3) and
-    ``cov6`` (P, 6) sorted (``xyz`` absolute: differences to a scatterer are then the same
-    whatever the extent, so a tile with a halo ranks exactly as the merged scene);
-    ``origin`` (3,) m the grid's corner; ``logdet`` (P,) ln|Q_i|;
-    ``column_start`` (nx·ny + 1,) slot ranges per column; ``cell_m``; ``nx``, ``ny``;
-    ``max_eigenvalue_m2`` an upper bound of every Q_i's largest eigenvalue; ``bounds_min``,
-    ``bounds_max`` (3,) the candidates' bounding box, m.
-    """
-
-    order: np.ndarray
-    xyz: np.ndarray
-    cov6: np.ndarray
-    logdet: np.ndarray
-    column_start: np.ndarray
-    origin: np.ndarray
-    cell_m: float
-    nx: int
-    ny: int
-    max_eigenvalue_m2: float
-    bounds_min: np.ndarray
-    bounds_max: np.ndarray
-
-
-#: at most this many grid columns (8 bytes each): bounds the index for regional extents
-_MAX_COLUMNS = 1 << 24
-
-
-def build_grid(xyz: np.ndarray, cov6: np.ndarray, cell_m: float = 1.0) -> CandidateGrid:
-    """Sort candidates ((P, 3) m, (P, 6) m²) into grid columns of ``cell_m`` (grown if the
-    extent would need more than 2²⁴ columns).
-
-    Raises InputError naming the first candidate with a NaN position or a covariance that
-    is not positive definite.
-    """
-    origin = column_min(xyz)
-    top = column_max(xyz)
-    extent = top[:2] - origin[:2]
-    cell = float(cell_m)
-    while (math.floor(extent[0] / cell) + 1) * (math.floor(extent[1] / cell) + 1) > _MAX_COLUMNS:
-        cell *= 2.0
-    nx = int(math.floor(extent[0] / cell)) + 1
-    ny = int(math.floor(extent[1] / cell)) + 1
-    local = xyz - origin
-    ix = np.minimum((local[:, 0] / cell).astype(np.int64), nx - 1)
-    iy = np.minimum((local[:, 1] / cell).astype(np.int64), ny - 1)
-    column = iy * nx + ix
-    # a stable integer sort by column, then each column by height (stable: ties keep the
-    # input order) — the same order as lexsort((z, column)), several times faster
-    order = np.argsort(column, kind="stable")
-    column_start = np.zeros(nx * ny + 1, dtype=np.int64)
-    np.cumsum(np.bincount(column, minlength=nx * ny), out=column_start[1:])
-    _sort_columns_by_height(order, np.ascontiguousarray(xyz[:, 2]), column_start)
-    sorted_cov = np.ascontiguousarray(cov6[order])
-    logdet = np.empty(len(order))
-    row_sum = np.empty(len(order))
-    bad = np.zeros(len(order), dtype=np.bool_)
-    sorted_xyz = np.ascontiguousarray(xyz[order])
-    if len(order):
-        _candidate_stats(sorted_xyz, sorted_cov, logdet, row_sum, bad)
-    if bad.any():
-        row = int(order[np.flatnonzero(bad)[0]])
-        raise InputError(f"candidates: candidate {row} has a NaN position or a covariance "
-                         "that is not positive definite")
-    # Gershgorin: every eigenvalue of Q_i is ≤ its largest absolute row sum
-    max_eigenvalue = float(row_sum.max()) if len(row_sum) else 0.0
-    return CandidateGrid(order, sorted_xyz, sorted_cov, logdet, column_start, origin, cell,
-                         nx, ny, max_eigenvalue, origin.copy(), top)
-
-
-@numba.njit(cache=True, parallel=True)
-def _sort_columns_by_height(order, z, column_start):
-    for col in numba.prange(len(column_start) - 1):
-        lo, hi = column_start[col], column_start[col + 1]
-        if hi - lo > 1:
-            segment = order[lo:hi].copy()
-            order[lo:hi] = segment[np.argsort(z[segment], kind="mergesort")]
-
-
-@numba.njit(cache=True, parallel=True)
-def _candidate_stats(xyz, cov6, logdet, row_sum, bad):
-    for k in numba.prange(cov6.shape[0]):
-        a, b, c, d, e, f = cov6[k, 0], cov6[k, 1], cov6[k, 2], cov6[k, 3], cov6[k, 4], cov6[k, 5]
-        det = _det6(a, b, c, d, e, f)
-        finite = True
-        for m in range(6):
-            if not math.isfinite(cov6[k, m]):
-                finite = False
-        for m in range(3):
-            if not math.isfinite(xyz[k, m]):
-                finite = False
-        # Sylvester's criterion on the leading minors
-        if not finite or a <= 0 or a * d - b * b <= 0 or det <= 0:
-            bad[k] = True
-            logdet[k] = 0.0
-            row_sum[k] = 0.0
-            continue
-        logdet[k] = math.log(det)
-        row_sum[k] = max(abs(a) + abs(b) + abs(c), abs(b) + abs(d) + abs(e),
-                         abs(c) + abs(e) + abs(f))
-
-
-@numba.njit(cache=True, inline="always")
-def _det6(a, b, c, d, e, f):
-    # | a b c ; b d e ; c e f |
-    return a * (d * f - e * e) - b * (b * f - c * e) + c * (b * e - c * d)
-
-
-@numba.njit(cache=True, inline="always")
-def _quad_inverse(a, b, c, d, e, f, det, x, y, z):
-    # xᵀ S⁻¹ x for S = | a b c ; b d e ; c e f | via the adjugate
-    i00 = d * f - e * e
-    i01 = c * e - b * f
-    i02 = b * e - c * d
-    i11 = a * f - c * c
-    i12 = b * c - a * e
-    i22 = a * d - b * b
-    return (x * (i00 * x + i01 * y + i02 * z) + y * (i01 * x + i11 * y + i12 * z)
-            + z * (i02 * x + i12 * y + i22 * z)) / det
-
-
 @numba.njit(cache=True, inline="always")
 def _bhattacharyya(d2, sdet, logdet_q, logdet_c):
     # B = d²/4 + ½ ln|S/2| − ¼ (ln|Q| + ln|Q_i|), S = Q + Q_i
@@ -225,6 +106,7 @@ def _earlier(cxyz, j, k):
     return j < k
 
 
+# one function: its candidate loop updates ~30 running values a split would pass each call
 @numba.njit(cache=True, parallel=True)
 def _search_kernel(mu, q6, logdet_q, radius, look, method, chi2, lam,
                    cxyz, ccov, clogdet, cgroup, column_start, ox, oy, cell, nx, ny,

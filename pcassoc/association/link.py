@@ -43,6 +43,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from scipy.special import chdtri
@@ -50,10 +51,14 @@ from scipy.special import chdtri
 from ..constants import DEFAULT_GATE_PROBABILITY, Surface
 from .._numba import numba
 from ..errors import CrsError, InputError
-from ..extent import column_max, column_min
 from ..types import Candidates, Links, ObjectEvidence, Scatterers
-from .kernel import (MAX_GROUPS, METHOD_CODES, NO_OBJECT, CandidateGrid, build_grid,
-                     search)
+from .candidate_grid import POINTS_PER_COLUMN as _POINTS_PER_COLUMN  # noqa: F401
+from .candidate_grid import VISIT_BLOCK_M  # noqa: F401
+from .candidate_grid import (CandidateGrid, build_grid, grid_cell_m, in_grid_order,
+                             visit_order)
+from .candidate_grid import in_grid_order as _in_grid_order  # noqa: F401
+from .candidate_grid import visit_order as _visit_order  # noqa: F401
+from .kernel import MAX_GROUPS, METHOD_CODES, NO_OBJECT, Found, search
 from .surface_prior import estimate_surface_density
 from .wall_base import walls_in_gate
 
@@ -75,34 +80,6 @@ AMBIGUOUS_MARGIN = float(np.log(2.0))
 
 #: scatterers per kernel call: bounds the temporaries and paces the progress bar
 _CHUNK = 1 << 16
-
-#: candidates per grid column the automatic cell aims at.  Measured on the 24 M-point
-#: tile of benchmarks/bench_link.py (24 points/m², Table I scatterers): 0.5 m columns
-#: (6 points each) searched 16 % faster than 1 m ones and 30 % faster than 0.25 m ones
-#: — wider columns hold more points outside the gate, narrower ones cost more columns
-_POINTS_PER_COLUMN = 6.0
-
-
-def grid_cell_m(candidates: Candidates) -> float:
-    """The automatic column size of the candidate grid, metres.
-
-    About :data:`_POINTS_PER_COLUMN` candidates per column over their horizontal
-    bounding box, on a 1/8 m step, in [0.25, 8] m.  Speed only: links do not depend on it.
-
-    >>> import numpy as np
-    >>> from pcassoc.types import Candidates
-    >>> xyz = np.random.default_rng(0).uniform(0, 10, (2400, 3))  # 24 points/m²
-    >>> grid_cell_m(Candidates(xyz, np.tile([1e-2, 0, 0, 1e-2, 0, 1e-2], (2400, 1)),
-    ...             np.zeros(2400, int), np.zeros(2400, int), np.zeros(2400, np.uint8),
-    ...             np.arange(2400)))
-    0.5
-    """
-    if len(candidates) == 0:
-        return 1.0
-    extent = column_max(candidates.xyz[:, :2]) - column_min(candidates.xyz[:, :2])
-    area_m2 = max(float(extent[0]) * float(extent[1]), 1e-6)
-    cell = math.sqrt(_POINTS_PER_COLUMN * area_m2 / len(candidates))
-    return min(max(round(cell * 8.0) / 8.0, 0.25), 8.0)
 
 
 @numba.njit(cache=True, parallel=True)
@@ -207,35 +184,6 @@ def _check_usable(usable, candidates: Candidates) -> np.ndarray | None:
     return mask
 
 
-#: Side of the square blocks the scatterers are visited by, metres: a few gates across, so
-#: that the scatterers one thread takes in turn share most of their candidates in cache.
-VISIT_BLOCK_M = 16.0
-
-
-def _visit_order(xyz: np.ndarray, grid: CandidateGrid) -> np.ndarray:
-    """Order (N,) in which to search scatterers (N, 3): block by block of
-    :data:`VISIT_BLOCK_M` (rows of blocks), by grid column inside a block.
-
-    Any order gives the same links (each scatterer is searched alone); this one keeps
-    the candidates of consecutive scatterers in cache.  Visiting whole rows of 0.5 m
-    columns instead (a 1 km sweep between neighbours) took 1.06x (100 k scatterers) and
-    1.02x (1 M) as long on the bench tile.
-    """
-    local = xyz[:, :2] - grid.origin[:2]
-    # blocks from -1 (all that lies before the grid) to one past its end, shifted by one
-    n_blocks = np.array([grid.nx, grid.ny]) * grid.cell_m // VISIT_BLOCK_M + 3
-    block = np.clip(np.floor(local / VISIT_BLOCK_M), -1, n_blocks - 2) + 1
-    n_blocks_x = int(n_blocks[0])
-    with np.errstate(over="ignore"):  # far outside, or a tiny cell: clipped below
-        inside = np.floor((local - (block - 1) * VISIT_BLOCK_M) / grid.cell_m)
-    # columns per block side (capped: a user's tiny cell_m only loses locality)
-    per_block = math.ceil(min(VISIT_BLOCK_M / grid.cell_m, 2.0**20)) + 1
-    inside = np.clip(inside, 0, per_block - 1)
-    key = ((block[:, 1] * n_blocks_x + block[:, 0]) * per_block + inside[:, 1]) * per_block \
-        + inside[:, 0]
-    return np.argsort(key, kind="stable")
-
-
 def link(scatterers: Scatterers, candidates: Candidates, *, method: str = "bhattacharyya",
          gate_probability: float = DEFAULT_GATE_PROBABILITY, cell_m: float | None = None,
          progress: bool = False, usable: np.ndarray | None = None,
@@ -333,30 +281,48 @@ def link_masked(scatterers: Scatterers, candidates: Candidates, usable: np.ndarr
     links, unmasked = _link(scatterers, candidates, method, gate_probability, cell_m,
                             progress, mask, unmasked=True, decide=decide)
     return MaskedLinks(links, unmasked)
+class _CandidateColumns(NamedTuple):
+    """The grid a link searches and the per-candidate columns it reads, in grid order.
+
+    ``grid``; ``group`` (P,) int64 the runner-up groups (object and surface kind);
+    ``objects`` (P,) int64 and ``area_m2`` (P,) float64 the object of each candidate and
+    the surface it stands for, m² (times its kind's density relative to ground when the
+    link decides by object), both None for a method that weighs no objects.
+    """
+
+    grid: CandidateGrid
+    group: np.ndarray
+    objects: np.ndarray | None
+    area_m2: np.ndarray | None
 
 
-def _in_grid_order(candidates: Candidates, grid: CandidateGrid, name: str, column
-                   ) -> np.ndarray:
-    """A per-candidate column (``column()``: (P,)) in the grid's slot order, contiguous;
-    made once per candidate set and grid and kept with the grid."""
-    key = (name, grid.cell_m)
-    found = candidates.index.get(key)
-    if found is None:
-        found = candidates.index[key] = np.ascontiguousarray(column()[grid.order])
-    return found
+class _Gates(NamedTuple):
+    """The scatterers' side of the search, per scatterer (N,).
+
+    ``q6`` (N, 6) m² the terms of Q; ``logdet_q`` (N,) ln|Q|; ``radius_m`` (N,) metres,
+    the ball of the Euclidean and look baselines and the reach of the extent test;
+    ``look`` (N, 3) the unit line of sight, local ENU (zeros without one); ``chi2`` the
+    gate on d² (dimensionless).
+    """
+
+    q6: np.ndarray
+    logdet_q: np.ndarray
+    radius_m: np.ndarray
+    look: np.ndarray
+    chi2: float
 
 
-def _link(scatterers: Scatterers, candidates: Candidates, method: str,
-          gate_probability: float, cell_m: float | None, progress: bool,
-          usable: np.ndarray | None, unmasked: bool, decide: str = "candidate"
-          ) -> tuple[Links, np.ndarray | None]:
-    """:func:`link` on a checked mask; also the unmasked winners when ``unmasked``."""
+def _check_arguments(scatterers: Scatterers, candidates: Candidates, method: str,
+                     gate_probability: float, cell_m: float | None, decide: str) -> str:
+    """Refuse, in this order, an unknown method or decision, a gate probability outside
+    (0, 1), a cell ≤ 0 m, scatterers and candidates in different CRSs, 'look' without the
+    line of sight and no candidates; returns the decision to make ('candidate' for the
+    Euclidean and look baselines, which weigh no objects)."""
     if method not in METHOD_CODES:
         raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     if decide not in DECISIONS:
         raise InputError(f"decide: expected one of {', '.join(DECISIONS)}, got {decide!r}")
-    weigh = method in GATED_METHODS
-    if not weigh:
+    if method not in GATED_METHODS:
         decide = "candidate"
     if not 0.0 < gate_probability < 1.0:
         raise InputError(f"gate_probability: expected a probability in (0, 1), got "
@@ -372,9 +338,14 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
                          "(incidence_deg and heading_deg columns)")
     if len(candidates) == 0:
         raise InputError("candidates: there are no candidate points to link to")
-    q6, logdet_q, largest = _check_scatterer_covariances(scatterers)
+    return decide
 
-    chi2 = gate_chi2(gate_probability)
+
+def _candidate_columns(scatterers: Scatterers, candidates: Candidates, chi2: float,
+                       cell_m: float | None, weigh: bool, decide: str) -> _CandidateColumns:
+    """The candidate grid of ``cell_m`` (None: :func:`grid_cell_m`) and the columns the
+    search reads (``weigh``: also the objects and areas), all kept with the candidates for
+    the next link on them."""
     if cell_m is None:
         cell_m = candidates.index.get("cell_m")
         if cell_m is None:
@@ -385,12 +356,12 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
     # runner-up groups: object and surface kind (not facet: the ground and large roofs
     # come in many adjoining facets, whose competition says nothing to a user); in grid
     # order, kept with the grid
-    group = _in_grid_order(candidates, grid, "group", lambda: (
+    group = in_grid_order(candidates, grid, "group", lambda: (
         (candidates.object_id + 1) * 8 + candidates.surface.astype(np.int64)))
     objects = area = None
     if weigh:
-        objects = _in_grid_order(candidates, grid, "object", lambda: candidates.object_id)
-        area = _in_grid_order(candidates, grid, "area", lambda: candidates.area_m2)
+        objects = in_grid_order(candidates, grid, "object", lambda: candidates.object_id)
+        area = in_grid_order(candidates, grid, "area", lambda: candidates.area_m2)
     if weigh and decide == "object" and candidates.estimate_surface_density:
         # over every candidate, visible or not: one prior per scene, the same for the
         # runs with and without visibility and for every gated method (kept with the
@@ -403,19 +374,30 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
             candidates.index["surface_density"] = (scatterers, chi2, density)
             log.info("surface densities relative to ground (%s): %s", scatterers.source,
                      ", ".join(f"{s.label} {density[s]:.3g}" for s in Surface))
-        surface = _in_grid_order(candidates, grid, "surface", lambda: candidates.surface)
+        surface = in_grid_order(candidates, grid, "surface", lambda: candidates.surface)
         area = area * density[surface]
-    n = len(scatterers)
-    radius = np.sqrt(chi2 * (largest + grid.max_eigenvalue_m2))
-    look = scatterers.look if scatterers.look is not None else np.zeros((n, 3))
+    return _CandidateColumns(grid, group, objects, area)
 
-    columns = [np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), np.empty(n),
+
+def _search_all(scatterers: Scatterers, columns: _CandidateColumns, gates: _Gates,
+                method: str, usable: np.ndarray | None, unmasked: bool, by_group: bool,
+                progress: bool) -> Found:
+    """:func:`~pcassoc.association.kernel.search` over every scatterer, chunk by chunk in
+    the grid's visit order; ``usable`` (P,) bool over the candidates' rows, or None.
+
+    Returns the :class:`~pcassoc.association.kernel.Found` of all N scatterers, in input
+    order: ``hidden`` with a mask only, ``unmasked_best`` when ``unmasked``, the evidence
+    when the columns hold objects."""
+    n = len(scatterers)
+    grid = columns.grid
+    weigh = columns.objects is not None
+    outputs = [np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), np.empty(n),
                np.empty(n), np.empty(n), np.empty(n, dtype=np.int64)]
     if usable is not None:
         usable = usable[grid.order]  # the kernel walks grid slots
-        columns.append(np.empty(n, dtype=np.bool_))
+        outputs.append(np.empty(n, dtype=np.bool_))
         if unmasked:
-            columns.append(np.empty(n, dtype=np.int64))
+            outputs.append(np.empty(n, dtype=np.int64))
     starts = range(0, n, _CHUNK)
     if progress and n > _CHUNK:
         from tqdm import tqdm
@@ -423,55 +405,97 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
         starts = tqdm(starts, desc="linking", unit="chunk", total=-(-n // _CHUNK))
     evidence_int = np.empty((n, 4), dtype=np.int64) if weigh else None
     evidence_float = np.empty((n, 6)) if weigh else None
-    visit = _visit_order(scatterers.xyz, grid)
+    visit = visit_order(scatterers.xyz, grid)
     for start in starts:
         part = visit[start:start + _CHUNK]
-        found = search(grid, group, scatterers.xyz[part], q6[part], logdet_q[part], radius[part],
-                       look[part], method, chi2, usable=usable, unmasked=unmasked,
-                       objects=objects, area_m2=area, by_group=decide == "object")
-        for column, values in zip(columns, found[:8]):  # the None outputs come last
+        found = search(grid, columns.group, scatterers.xyz[part], gates.q6[part],
+                       gates.logdet_q[part], gates.radius_m[part], gates.look[part], method,
+                       gates.chi2, usable=usable, unmasked=unmasked, objects=columns.objects,
+                       area_m2=columns.area_m2, by_group=by_group)
+        for column, values in zip(outputs, found[:8]):  # the None outputs come last
             column[part] = values
         if weigh:
             evidence_int[part] = found.evidence_int
             evidence_float[part] = found.evidence_float
-    best, second, best_d2, best_b, second_b, count = columns[:6]
-    evidence = None
-    if weigh:
-        best_object = np.where(best >= 0, candidates.object_id[np.maximum(best, 0)], NO_OBJECT)
-        evidence = _evidence(evidence_int, evidence_float, best, best_object, decide)
-        crowded = int(((best >= 0) & (evidence_int[:, 0] == NO_OBJECT)).sum())
-        if crowded:
-            log.warning("%d scatterers' gates hold more than %d objects and surface kinds: "
-                        "no object evidence for them, linked by candidate", crowded,
-                        MAX_GROUPS)
-        if decide == "object":
-            # the most probable object's best-ranked candidate, and the best of another
-            # group than that one's (NO_OBJECT evidence: the candidate decision stands)
-            moved = (evidence_int[:, 2] >= 0) & (evidence_int[:, 2] != best)
-            best = np.where(moved, evidence_int[:, 2], best)
-            second = np.where(moved, evidence_int[:, 3], second)
-            best_d2 = np.where(moved, evidence_float[:, 2], best_d2)
-            best_b = np.where(moved, evidence_float[:, 3], best_b)
-            second_b = np.where(moved, evidence_float[:, 4], second_b)
+    outputs += [None] * (8 - len(outputs))
+    return Found(*outputs, evidence_int, evidence_float)
 
-    linked = best >= 0
-    reach = radius[:, None]
+
+def _object_decision(candidates: Candidates, found: Found, decide: str
+                     ) -> tuple[Found, ObjectEvidence]:
+    """The object evidence of each scatterer (N,) from a search that weighed the objects,
+    and with ``decide='object'`` the links moved to the most probable object's best-ranked
+    candidate (and the runner-up to the best of another group than that one's)."""
+    best, evidence_int, evidence_float = found.best, found.evidence_int, found.evidence_float
+    best_object = np.where(best >= 0, candidates.object_id[np.maximum(best, 0)], NO_OBJECT)
+    evidence = _evidence(evidence_int, evidence_float, best, best_object, decide)
+    crowded = int(((best >= 0) & (evidence_int[:, 0] == NO_OBJECT)).sum())
+    if crowded:
+        log.warning("%d scatterers' gates hold more than %d objects and surface kinds: "
+                    "no object evidence for them, linked by candidate", crowded,
+                    MAX_GROUPS)
+    if decide == "object":
+        # the most probable object's best-ranked candidate, and the best of another
+        # group than that one's (NO_OBJECT evidence: the candidate decision stands)
+        moved = (evidence_int[:, 2] >= 0) & (evidence_int[:, 2] != best)
+        found = found._replace(
+            best=np.where(moved, evidence_int[:, 2], best),
+            second=np.where(moved, evidence_int[:, 3], found.second),
+            best_d2=np.where(moved, evidence_float[:, 2], found.best_d2),
+            best_b=np.where(moved, evidence_float[:, 3], found.best_b),
+            second_b=np.where(moved, evidence_float[:, 4], found.second_b))
+    return found, evidence
+
+
+def _unlinked_reason(scatterers: Scatterers, candidates: Candidates, found: Found,
+                     grid: CandidateGrid, gates: _Gates) -> np.ndarray:
+    """(N,) object array: '' for a linked scatterer, else the reason of the module doc."""
+    n = len(scatterers)
+    linked = found.best >= 0
+    reach = gates.radius_m[:, None]
     outside = ((scatterers.xyz + reach < grid.bounds_min) |
                (scatterers.xyz - reach > grid.bounds_max)).any(axis=1) if n else np.zeros(0, bool)
     # object arrays filled in place: np.where over strings, then astype(object), costs
     # ~0.2 s per million scatterers
     reason = np.full(n, "no_candidate_in_gate", dtype=object)
     reason[outside] = "outside_candidate_extent"
-    if usable is not None:
-        reason[columns[6]] = "no_visible_candidate_in_gate"
+    if found.hidden is not None:
+        reason[found.hidden] = "no_visible_candidate_in_gate"
     reason[linked] = ""
     if candidates.walls is not None:
         # a gate that reaches a wall but none of its candidates: say so
         empty = np.flatnonzero(reason == "no_candidate_in_gate")
         if len(empty):
             wall = walls_in_gate(scatterers.xyz[empty], scatterers.cov[empty],
-                                 candidates.walls, chi2)
+                                 candidates.walls, gates.chi2)
             reason[empty[wall >= 0]] = "wall_in_gate_without_candidates"
+    return reason
+
+
+def _link(scatterers: Scatterers, candidates: Candidates, method: str,
+          gate_probability: float, cell_m: float | None, progress: bool,
+          usable: np.ndarray | None, unmasked: bool, decide: str = "candidate"
+          ) -> tuple[Links, np.ndarray | None]:
+    """:func:`link` on a checked mask; also the unmasked winners when ``unmasked``."""
+    decide = _check_arguments(scatterers, candidates, method, gate_probability, cell_m, decide)
+    weigh = method in GATED_METHODS
+    q6, logdet_q, largest = _check_scatterer_covariances(scatterers)
+
+    chi2 = gate_chi2(gate_probability)
+    columns = _candidate_columns(scatterers, candidates, chi2, cell_m, weigh, decide)
+    n = len(scatterers)
+    radius = np.sqrt(chi2 * (largest + columns.grid.max_eigenvalue_m2))
+    look = scatterers.look if scatterers.look is not None else np.zeros((n, 3))
+    gates = _Gates(q6, logdet_q, radius, look, chi2)
+    found = _search_all(scatterers, columns, gates, method, usable, unmasked,
+                        decide == "object", progress)
+    evidence = None
+    if weigh:
+        found, evidence = _object_decision(candidates, found, decide)
+
+    reason = _unlinked_reason(scatterers, candidates, found, columns.grid, gates)
+    best, second = found.best, found.second
+    linked = best >= 0
     status = np.full(n, "unlinked", dtype=object)
     status[linked] = "linked"
     rows = np.where(linked, best, 0)
@@ -483,12 +507,12 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
         facet_id=np.where(linked, candidates.facet_id[rows], -1),
         object_id=np.where(linked, candidates.object_id[rows], -1),
         surface=np.where(linked, candidates.surface[rows], 0).astype(np.uint8),
-        bhattacharyya=np.where(linked, best_b, np.nan),
-        mahalanobis2=np.where(linked, best_d2, np.nan),
-        runner_up_bhattacharyya=np.where(second >= 0, second_b, np.nan),
-        n_candidates=count, crs=candidates.crs, objects=evidence, decide=decide,
+        bhattacharyya=np.where(linked, found.best_b, np.nan),
+        mahalanobis2=np.where(linked, found.best_d2, np.nan),
+        runner_up_bhattacharyya=np.where(second >= 0, found.second_b, np.nan),
+        n_candidates=found.count, crs=candidates.crs, objects=evidence, decide=decide,
     )
-    return links, (columns[7] if unmasked else None)
+    return links, found.unmasked_best
 
 
 def _evidence(evidence_int: np.ndarray, evidence_float: np.ndarray, best: np.ndarray,
