@@ -88,7 +88,8 @@ def plant_table(path: Path, tiles: list[Path], count: int, seed: int) -> None:
 def _largest_tile(tiles: list[Path], table: Path) -> tuple[int, str]:
     """Index of the tile whose job reads the most points (its own and its halo's, from
     the headers): the job that needs the most memory; and a line on its halo."""
-    from pcassoc.io import index_tiles, read_ps_table
+    from pcassoc.io import index_tiles
+    from pcassoc.sar.ps_table import read_ps_table
     from pcassoc.tiling import _estimated_points, halo_m, plan_tiles
 
     index = index_tiles(tiles)
@@ -123,7 +124,8 @@ def _scaling_ceiling(tiles: list[Path], table: Path, tile: int) -> tuple[float, 
     """
     from distributed import Client, LocalCluster, wait
 
-    from pcassoc.io import index_tiles, read_ps_table
+    from pcassoc.io import index_tiles
+    from pcassoc.sar.ps_table import read_ps_table
     from pcassoc.tiling import halo_m, plan_tiles, run_tile_job
 
     options = AssociationOptions()

@@ -18,8 +18,15 @@ from typing import Annotated, Optional
 import typer
 
 from . import __version__
-from .constants import DEFAULT_GATE_PROBABILITY, DEFAULT_LIDAR_SIGMA_M
+from .cli_link_options import (CitymodelCrsOption, CitymodelOption, EgmsHeightOption,
+    KeepDsOption, LidarOption, LodOption, LookHeadingOption, LookIncidenceOption,
+    LookSideOption, ModelSigmaOption, ModelSpacingOption, NoFacetsOption, PlotFormat,
+    PlotOption, PlotPsOption, PsColumnOption, PsCrsOption, PsFormat, PsFormatOption,
+    PsOption, PsQualityOption, PsSeriesOption, PsSeriesUnitOption, SensorOption,
+    TemperatureOption, ViewOption)
+from .cli_run_options import with_run_options
 from .errors import InputError, PcassocError
+from .option_specs import spec
 
 
 class PlateFrame(str, Enum):
@@ -93,10 +100,6 @@ OutDir = Annotated[Path, typer.Option("--out", help="Output folder.")]
 LidarCrs = Annotated[Optional[str], typer.Option(
     "--lidar-crs", help="CRS of the tiles, overriding theirs (e.g. EPSG:7415 for AHN, whose "
     "tiles carry none).")]
-VoxelM = Annotated[float, typer.Option("--voxel", help="Voxel downsampling edge, metres "
-                                       "(0: off).")]
-SigmaLidarM = Annotated[float, typer.Option("--sigma-lidar", help="1-sigma LiDAR point "
-                                            "precision, metres.")]
 Seed = Annotated[int, typer.Option("--seed", help="RANSAC seed of the facet step.")]
 # options of the tiled runs (pcassoc.tiling)
 Workers = Annotated[Optional[int], typer.Option(
@@ -109,11 +112,6 @@ KeepGoing = Annotated[bool, typer.Option(
     "are unlinked, reason tile_failed).")]
 
 # the solid-earth tide's implementation (pcassoc.sar.corrections.tide)
-class SurfacePrior(str, Enum):
-    area = "area"
-    estimated = "estimated"
-
-
 class TideModel(str, Enum):
     pytmd = "pytmd"
     pysolid = "pysolid"
@@ -124,7 +122,7 @@ TideModelOption = Annotated[TideModel, typer.Option(
     "default) or pysolid (GPL-3.0: pip install pcassoc[tide]).")]
 
 
-# per-epoch atmosphere (pcassoc.io.atmosphere_inputs)
+# per-epoch atmosphere (pcassoc.sar.corrections.atmosphere_inputs)
 ZenithDelaysOption = Annotated[Optional[Path], typer.Option(
     "--zenith-delays", help="Measured zenith total delays per date (CSV date,value, "
     "metres; GNSS or a weather model): replace the standard atmosphere on those dates.")]
@@ -168,12 +166,11 @@ def _tiled(lidar: list[Path], workers: int | None, scheduler: str | None) -> boo
 
 
 @app.command()
+@with_run_options("voxel_m", "sigma_lidar_m")
 def facets(
     lidar: LidarTiles,
     out: OutDir,
     lidar_crs: LidarCrs = None,
-    voxel: VoxelM = 0.0,
-    sigma_lidar: SigmaLidarM = DEFAULT_LIDAR_SIGMA_M,
     covariance: Annotated[Covariance, typer.Option("--covariance", help="Member covariance "
                                                    "model.")] = Covariance.anisotropic,
     no_reconstruct: Annotated[bool, typer.Option("--no-reconstruct", help="Do not build "
@@ -183,6 +180,7 @@ def facets(
     footprints_layer: FootprintsLayer = None,
     footprints_crs: FootprintsCrs = None,
     footprints_id: FootprintsId = None,
+    run_options: Optional[dict] = None,
 ) -> None:
     """Extract building and ground facets from LiDAR tiles.
 
@@ -199,8 +197,9 @@ def facets(
     params = FacetParams(covariance=covariance.value, reconstruct_facades=not no_reconstruct,
                          seed=seed)
     source = _footprints(footprints, footprints_layer, footprints_crs, footprints_id)
-    if not voxel >= 0:
-        raise InputError(f"--voxel: expected a voxel size >= 0 m, got {voxel}")
+    for field, value in run_options.items():
+        spec(field).check(value)
+    voxel, sigma_lidar = run_options["voxel_m"], run_options["sigma_lidar_m"]
     shapes = source.read(_lidar_crs(lidar, lidar_crs)) if source is not None else None
     start_processes(lidar_point_count(lidar, lidar_crs))  # they start while reading
     points = voxel_downsample(read_lidar(lidar, crs=lidar_crs, sigma_m=sigma_lidar,
@@ -272,8 +271,8 @@ def position(
     """
     from .export.scatterers import write_scatterers_csv
     from .geodesy import crs_from_user_input
-    from .io.atmosphere_inputs import atmosphere_inputs
     from .io.radar_ps import read_radar_ps
+    from .sar.corrections.atmosphere_inputs import atmosphere_inputs
     from .sar.position_table import position_scatterers
     from .sar.positioning import Corrections
     from .sar.products import open_product
@@ -324,8 +323,8 @@ def calibrate(
 ) -> None:
     """Estimate the calibration offsets a_cal, r_cal from corner reflectors (eqs. 3-6)."""
     from .export.calibration import write_calibration_differences, write_epoch_table
-    from .io.atmosphere_inputs import atmosphere_inputs
-    from .io.corner_reflectors import load_cr_stack
+    from .sar.corner_reflector_stack import load_cr_stack
+    from .sar.corrections.atmosphere_inputs import atmosphere_inputs
     from .sar.calibration import correction_epoch_table, estimate_calibration
     from .sar.positioning import Corrections
 
@@ -333,7 +332,7 @@ def calibrate(
         if reflectors is not None or peaks is not None:
             raise InputError("--station: give a station log or --reflectors with --peaks, "
                              "not both")
-        from .io.gecoris import read_gecoris_station
+        from .sar.gecoris import read_gecoris_station
 
         stack = read_gecoris_station(station, stack_id)
     elif reflectors is None or peaks is None:
@@ -357,44 +356,10 @@ def calibrate(
         _say(f"wrote {epoch_table}")
 
 
-class Decide(str, Enum):
-    """What a link decides first (see pcassoc.association.link)."""
-
-    object = "object"
-    candidate = "candidate"
 
 
-class Method(str, Enum):
-    """Ranking of gated candidates (see pcassoc.association.link)."""
-
-    bhattacharyya = "bhattacharyya"
-    mahalanobis = "mahalanobis"
-    euclidean = "euclidean"
-    look = "look"
 
 
-class PsFormat(str, Enum):
-    """Formats of scatterer tables and PS products (see pcassoc.io.ps_products)."""
-
-    auto = "auto"
-    pcassoc = "pcassoc"
-    depsi = "depsi"
-    egms = "egms"
-    mapped = "mapped"
-
-
-class LookSide(str, Enum):
-    """Side the sensor looks to (see pcassoc.io.ps_products.read_depsi)."""
-
-    right = "right"
-    left = "left"
-
-
-class PlotFormat(str, Enum):
-    """Picture formats of `pcassoc plot` and `pcassoc link --plot`."""
-
-    png = "png"
-    svg = "svg"
 
 
 def _column_mapping(pairs: list[str] | None) -> dict[str, str] | None:
@@ -435,125 +400,43 @@ def _ps_options(look_side: str | None, sensor: str | None, quality: str | None,
 
 
 @app.command("link")
+@with_run_options()
 def link_command(
-    ps: Annotated[Path, typer.Option("--ps", help="Scatterers: a pcassoc table (CSV or "
-                                     "Parquet: id, x,y,z or lon,lat,h, and cxx..czz or "
-                                     "sigma_r,sigma_a,sigma_c with incidence_deg,heading_deg; "
-                                     "what `pcassoc position` writes), a DePSI export or an "
-                                     "EGMS L2a/L2b CSV.")],
+    ps: PsOption,
     out: OutDir,
-    lidar: Annotated[Optional[list[Path]], typer.Option(
-        "--lidar", help="LAS/LAZ tile(s); repeat for several tiles. Optional with "
-        "--citymodel.", show_default=False)] = None,
-    citymodel: Annotated[Optional[Path], typer.Option(
-        "--citymodel", help="City model as targets, beside or instead of the LiDAR: "
-        "CityJSON 1.0-2.0, or a mesh (OBJ, PLY, glTF/GLB, OFF, STL).")] = None,
-    citymodel_crs: Annotated[Optional[str], typer.Option(
-        "--citymodel-crs", help="CRS of the city model (needed when the file states none; "
-        "meshes always).")] = None,
-    lod: Annotated[Optional[str], typer.Option(
-        "--lod", help="CityJSON LOD to use, e.g. 2.2 (default: each object's highest).")]
-        = None,
+    lidar: LidarOption = None,
+    citymodel: CitymodelOption = None,
+    citymodel_crs: CitymodelCrsOption = None,
+    lod: LodOption = None,
     footprints: FootprintsFile = None,
     footprints_layer: FootprintsLayer = None,
     footprints_crs: FootprintsCrs = None,
     footprints_id: FootprintsId = None,
-    model_spacing: Annotated[float, typer.Option(
-        "--model-spacing", help="Spacing of the candidate points sampled on the model's "
-        "surfaces, metres.")] = 0.5,
-    model_sigma: Annotated[float, typer.Option(
-        "--model-sigma", help="1-sigma accuracy of the model's surfaces, metres.")] = 0.3,
+    model_spacing: ModelSpacingOption = 0.5,
+    model_sigma: ModelSigmaOption = 0.3,
     lidar_crs: LidarCrs = None,
-    ps_crs: Annotated[Optional[str], typer.Option(
-        "--ps-crs", help="CRS of the PS coordinates (default: the LiDAR CRS; EPSG:4979 for "
-        "lon,lat,h and DePSI; the EGMS columns' own).")] = None,
-    ps_format: Annotated[PsFormat, typer.Option(
-        "--ps-format", help="Format of --ps (auto: from its header).")] = PsFormat.auto,
-    look_incidence: Annotated[Optional[float], typer.Option(
-        "--look-incidence", help="Incidence angle of the track, degrees, for tables "
-        "without angles (DePSI; pcassoc tables with cxx..czz, for --visibility).")] = None,
-    look_heading: Annotated[Optional[float], typer.Option(
-        "--look-heading", help="Heading of the track, degrees clockwise from north, for "
-        "tables without angles (right-looking).")] = None,
-    look_side: Annotated[Optional[LookSide], typer.Option(
-        "--look-side", help="right (default) or left-looking sensor (DePSI).")] = None,
-    sensor: Annotated[Optional[str], typer.Option(
-        "--sensor", help="Sensor of the precision model of products without covariances: "
-        "sentinel-1, envisat, ers.")] = None,
-    ps_quality: Annotated[Optional[str], typer.Option(
-        "--ps-quality", help="Which quality column models the sigmas: coherence or "
-        "amplitude_dispersion.")] = None,
-    egms_height: Annotated[Optional[str], typer.Option(
-        "--egms-height", help="EGMS height column: height_wgs84 (default, ellipsoidal) or "
-        "height (EGM2008; needs the EGM2008 grid).")] = None,
-    keep_ds: Annotated[bool, typer.Option(
-        "--keep-ds", help="EGMS: keep distributed scatterers (mp_type > 0).")] = False,
-    ps_column: Annotated[Optional[list[str]], typer.Option(
-        "--ps-column", help="Mapped tables (--ps-format mapped): KEY=COLUMN, e.g. id=PS_ID, "
-        "lat=LAT, lon=LON, h=HEIGHT, coherence=COH, incidence_deg=INC, heading_deg=HDG; "
-        "repeat.")] = None,
-    ps_series: Annotated[Optional[str], typer.Option(
-        "--ps-series", help=r"Mapped tables: regular expression of the displacement columns "
-        r"whose first group is the YYYYMMDD date, e.g. 'D(\d{8})'.")] = None,
-    ps_series_unit: Annotated[str, typer.Option(
-        "--ps-series-unit", help="Mapped tables: unit of the displacement columns, mm or "
-        "m.")] = "mm",
-    voxel: VoxelM = 0.0,
-    sigma_lidar: SigmaLidarM = DEFAULT_LIDAR_SIGMA_M,
-    gate: Annotated[float, typer.Option("--gate", help="Chi-squared (3 dof) probability of "
-                                        "the Mahalanobis gate.")] = DEFAULT_GATE_PROBABILITY,
-    method: Annotated[Method, typer.Option("--method", help="Ranking of the gated "
-                                           "candidates.")] = Method.bhattacharyya,
-    decide: Annotated[Decide, typer.Option(
-        "--decide", help="candidate: link the best-ranked candidate; object: first the "
-        "most probable object of the gate (building or street, weighed over all its "
-        "candidates), then its best-ranked candidate.")] = Decide.candidate,
-    curbs: Annotated[bool, typer.Option(
-        "--curbs", help="Label the ground at the foot of steps in the ground (curbs) "
-        "'curb', the street's.")] = False,
-    surface_prior: Annotated[SurfacePrior, typer.Option(
-        "--surface-prior", help="With --decide object: weigh the candidates by area "
-        "alone, or by each surface kind's scatterer density estimated from the "
-        "scatterers.")] = SurfacePrior.area,
-    no_facets: Annotated[bool, typer.Option("--no-facets", help="Link to the LiDAR points "
-                                            "only (no facets, no reconstructed facades).")]
-        = False,
-    no_vertical_check: Annotated[bool, typer.Option(
-        "--no-vertical-check", help="Do not refuse PS heights far above or below the "
-        "targets' surface (a vertical datum mix-up).")] = False,
-    vertical_tolerance: Annotated[float, typer.Option(
-        "--vertical-tolerance", help="Accepted offset of the median PS height outside the "
-        "targets' local height range, metres.")] = 10.0,
-    temperature: Annotated[Optional[Path], typer.Option(
-        "--temperature", help="Temperature series (CSV date,value) to correlate the "
-        "displacement series with.")] = None,
-    no_seasonal: Annotated[bool, typer.Option(
-        "--no-seasonal", help="Fit linear models only (no annual term).")] = False,
-    ellipsoid_sigma: Annotated[float, typer.Option("--ellipsoid-sigma", help="Scale k of the "
-                                                   "k-sigma ellipsoids in ellipsoids.ply.")]
-        = 2.0,
-    no_ellipsoids: Annotated[bool, typer.Option(
-        "--no-ellipsoids", help="Do not write ellipsoids.ply (about 10 KB per scatterer: "
-        "for tables of millions of PS).")] = False,
-    plot: Annotated[Optional[list[PlotFormat]], typer.Option(
-        "--plot", help="Also write the pictures (OUT/plots/) in this format; repeat for "
-        "both.")] = None,
-    plot_ps: Annotated[Optional[list[str]], typer.Option(
-        "--plot-ps", help="Scatterer id to draw an ellipsoid view of; repeat (default: the "
-        "most ambiguous links).")] = None,
-    view: Annotated[bool, typer.Option("--view", help="Also write OUT/view.html, the "
-                                       "interactive 3-D page.")] = False,
-    visibility: Annotated[bool, typer.Option(
-        "--visibility", help="Link only to candidates the radar can see: on surfaces "
-        "facing the sensor and not hidden from it (needs the line of sight: angle columns "
-        "or --look-incidence/--look-heading).")] = False,
-    write_facets: Annotated[bool, typer.Option(
-        "--write-facets", help="Also write the facets (facets.csv, .geojson, .ply, "
-        "facet_points.ply), for `pcassoc plot` / `view` of OUT later.")] = False,
+    ps_crs: PsCrsOption = None,
+    ps_format: PsFormatOption = PsFormat.auto,
+    look_incidence: LookIncidenceOption = None,
+    look_heading: LookHeadingOption = None,
+    look_side: LookSideOption = None,
+    sensor: SensorOption = None,
+    ps_quality: PsQualityOption = None,
+    egms_height: EgmsHeightOption = None,
+    keep_ds: KeepDsOption = False,
+    ps_column: PsColumnOption = None,
+    ps_series: PsSeriesOption = None,
+    ps_series_unit: PsSeriesUnitOption = "mm",
+    no_facets: NoFacetsOption = False,
+    temperature: TemperatureOption = None,
+    plot: PlotOption = None,
+    plot_ps: PlotPsOption = None,
+    view: ViewOption = False,
     seed: Seed = 0,
     workers: Workers = None,
     scheduler: Scheduler = None,
     keep_going: KeepGoing = False,
+    run_options: Optional[dict] = None,
 ) -> None:
     """Link each scatterer to the most probable LiDAR point or facet (docs/method.md section 4).
 
@@ -569,22 +452,20 @@ def link_command(
 
     lidar = lidar or []
     options = AssociationOptions(
-        lidar_crs=lidar_crs, ps_crs=ps_crs, voxel_m=voxel, sigma_lidar_m=sigma_lidar,
-        facets=None if no_facets else FacetParams(seed=seed), method=method.value,
-        decide=decide.value, curbs=curbs, surface_prior=surface_prior.value,
-        gate_probability=gate, ellipsoid_sigma=ellipsoid_sigma, ellipsoids=not no_ellipsoids,
+        lidar_crs=lidar_crs, ps_crs=ps_crs,
+        facets=None if no_facets else FacetParams(seed=seed),
         ps_format=ps_format.value,
         ps_options=_ps_options(None if look_side is None else look_side.value, sensor,
                                ps_quality, egms_height, keep_ds, ps_column, ps_series,
                                ps_series_unit),
-        look_angles_deg=_look_angles(look_incidence, look_heading), visibility=visibility,
-        vertical_check=not no_vertical_check, vertical_tolerance_m=vertical_tolerance,
+        look_angles_deg=_look_angles(look_incidence, look_heading),
         citymodel=None if citymodel is None else CityModel(
             citymodel, citymodel_crs, lod, model_spacing, model_sigma),
-        temperature=temperature, seasonal=not no_seasonal,
+        temperature=temperature,
         plots=tuple(f.value for f in plot or ()), plot_ps=tuple(plot_ps) if plot_ps else None,
-        view=view, write_facets=write_facets,
+        view=view,
         footprints=_footprints(footprints, footprints_layer, footprints_crs, footprints_id),
+        **run_options,
     )
     if citymodel is None and (citymodel_crs or lod):
         raise InputError("--citymodel-crs/--lod: give the city model (--citymodel FILE)")

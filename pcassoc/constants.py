@@ -23,6 +23,13 @@ DEFAULT_LIDAR_SIGMA_M = 0.1
 #: Probability of the χ²₃ Mahalanobis gate a scatterer's candidates must pass by default.
 DEFAULT_GATE_PROBABILITY = 0.999
 
+#: rankings of the gated candidates (pcassoc.association.link), in their kernel codes' order
+LINK_METHODS = ("bhattacharyya", "mahalanobis", "euclidean", "look")
+#: what a link decides first: the gate's most probable object, or the best candidate
+LINK_DECISIONS = ("object", "candidate")
+#: the object decision's priors over surfaces: every square metre alike, or estimated
+SURFACE_PRIORS = ("area", "estimated")
+
 
 class Surface(IntEnum):
     """Kind of surface a facet represents (stored as a small integer code)."""

@@ -47,14 +47,13 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .association import METHODS
-from .constants import DEFAULT_GATE_PROBABILITY, DEFAULT_LIDAR_SIGMA_M
+from .constants import LINK_METHODS
+from .option_specs import OPTION_SPECS
 from .sar.corrections.tide import DEFAULT_TIDE_MODEL, TIDE_MODELS
 from .errors import ConfigError, InputError
 from .export import write_facets
@@ -79,13 +78,12 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
         "paths": ((list,), True),
         "crs": ((str,), False),
         "classes": ((list,), False),
-        "sigma_m": (_NUMBER, False),
         "footprints": ((str,), False),
         "footprints_layer": ((str,), False),
         "footprints_crs": ((str,), False),
         "footprints_id": ((str,), False),
     },
-    "downsample": {"voxel_m": (_NUMBER, False)},
+    "downsample": {},
     "facets": {
         f.name: ((bool,) if f.type in ("bool", bool) else (str,) if f.type in ("str", str)
                  else (int,) if f.type in ("int", int) else _NUMBER, False)
@@ -125,19 +123,9 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
     "citymodel": {"path": ((str,), True), "crs": ((str,), False), "lod": ((str,), False),
                   "spacing_m": (_NUMBER, False), "sigma_m": (_NUMBER, False)},
     "link": {
-        "method": ((str,), False),
-        "gate": (_NUMBER, False),
         "compare": ((list,), False),
-        "decide": ((str,), False),
-        "curbs": ((bool,), False),
-        "surface_prior": ((str,), False),
-        "ellipsoid_sigma": (_NUMBER, False),
-        "ellipsoids": ((bool,), False),
-        "vertical_check": ((bool,), False),
-        "vertical_tolerance_m": (_NUMBER, False),
-        "visibility": ((bool,), False),
     },
-    "deformation": {"temperature": ((str,), False), "seasonal": ((bool,), False)},
+    "deformation": {"temperature": ((str,), False)},
     "plots": {"formats": ((list,), False), "ps": ((list,), False)},
     "view": {"enabled": ((bool,), False)},
     "truth": {
@@ -146,8 +134,12 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
         "facet_column": ((str,), False),
         "kind_column": ((str,), False),
     },
-    "output": {"dir": ((str,), True), "facets": ((bool,), False)},
+    "output": {"dir": ((str,), True)},
 }
+# the declared run options (pcassoc.option_specs), each under its key
+for _option in OPTION_SPECS:
+    _SCHEMA[_option.section][_option.key] = (
+        (bool,) if _option.kind is bool else (str,) if _option.kind is str else _NUMBER, False)
 _REQUIRED_SECTIONS = ("output",)
 #: keys holding a path (or a list of paths) resolved relative to the pipeline file
 _PATH_KEYS = {("lidar", "paths"), ("lidar", "footprints"), ("calibration", "reflectors"), ("calibration", "peaks"),
@@ -155,7 +147,7 @@ _PATH_KEYS = {("lidar", "paths"), ("lidar", "footprints"), ("calibration", "refl
               ("citymodel", "path"), ("deformation", "temperature"), ("output", "dir"),
               *((section, key) for section in ("radar", "calibration")
                 for key in ("zenith_delays", "tec_table", "ionex"))}
-#: [ps] keys passed to pcassoc.io.read_ps_product as reader options
+#: [ps] keys passed to pcassoc.read_ps_product as reader options
 _PS_OPTIONS = ("look_side", "sensor", "quality", "height", "keep_ds")
 
 
@@ -212,16 +204,17 @@ def _check_values(path: Path, config: dict[str, Any]) -> None:
                 raise ConfigError(f"{path}: [{section}] needs a [lidar] section")
     if "lidar" in config:
         paths_list("lidar", "paths")
-    sigma = config.get("lidar", {}).get("sigma_m", DEFAULT_LIDAR_SIGMA_M)
-    if not (math.isfinite(sigma) and sigma > 0):
-        raise ConfigError(f"{path}: lidar.sigma_m must be a precision > 0 m, got {sigma}")
+    for option in OPTION_SPECS:
+        if option.key in config.get(option.section, {}):
+            try:
+                option.check(config[option.section][option.key],
+                             f"{option.section}.{option.key}")
+            except InputError as error:
+                raise ConfigError(f"{path}: {error}") from None
     classes = config.get("lidar", {}).get("classes", [])
     if not all(isinstance(c, int) and not isinstance(c, bool) and 0 <= c <= 255
                for c in classes):
         raise ConfigError(f"{path}: lidar.classes must be ASPRS class codes 0-255, got {classes}")
-    voxel = config.get("downsample", {}).get("voxel_m", 0.0)
-    if not (math.isfinite(voxel) and voxel >= 0):
-        raise ConfigError(f"{path}: downsample.voxel_m must be >= 0 m, got {voxel}")
     if "radar" in config and "ps" in config:
         raise ConfigError(f"{path}: give either [radar] (positions PS tables) or [ps] (a "
                           "positioned table), not both")
@@ -241,16 +234,10 @@ def _check_values(path: Path, config: dict[str, Any]) -> None:
                               f"{', '.join(TIDE_MODELS)}, got {model!r}")
     if "calibration" in config and "radar" not in config:
         raise ConfigError(f"{path}: [calibration] needs a [radar] section to apply it to")
-    link = config.get("link", {})
-    for key, methods in (("method", [link.get("method", "bhattacharyya")]),
-                         ("compare", link.get("compare", []))):
-        for method in methods:
-            if method not in METHODS:
-                raise ConfigError(f"{path}: link.{key}: expected one of {', '.join(METHODS)}, "
-                                  f"got {method!r}")
-    gate = link.get("gate", DEFAULT_GATE_PROBABILITY)
-    if not 0 < gate < 1:
-        raise ConfigError(f"{path}: link.gate must be a probability in (0, 1), got {gate}")
+    for method in config.get("link", {}).get("compare", []):
+        if method not in LINK_METHODS:
+            raise ConfigError(f"{path}: link.compare: expected one of "
+                              f"{', '.join(LINK_METHODS)}, got {method!r}")
     for name in config.get("plots", {}).get("formats", []):
         if name not in ("png", "svg"):
             raise ConfigError(f"{path}: plots.formats: expected png or svg, got {name!r}")
@@ -290,7 +277,7 @@ def load_pipeline(path: str | Path) -> dict[str, Any]:
 
 def _atmosphere(section: dict[str, Any]) -> dict:
     """The per-epoch atmosphere inputs of a [radar] or [calibration] section."""
-    from .io.atmosphere_inputs import atmosphere_inputs
+    from .sar.corrections.atmosphere_inputs import atmosphere_inputs
 
     return atmosphere_inputs(section.get("zenith_delays"), section.get("tec_table"),
                              section.get("ionex", ()))
@@ -308,7 +295,7 @@ def _look_angles(ps: dict[str, Any]) -> tuple[float, float] | None:
 
 
 def _ps_reader_options(ps: dict[str, Any]) -> dict[str, Any]:
-    """The [ps] keys that go to pcassoc.io.read_ps_product (a mapped table's ``columns``
+    """The [ps] keys that go to pcassoc.read_ps_product (a mapped table's ``columns``
     and ``series`` / ``series_unit`` included)."""
     from .io.series_columns import SeriesColumns
 
@@ -346,9 +333,9 @@ def _positioned_scatterers(config: dict[str, Any], crs, out_dir: Path, report: l
     ``pcassoc position`` writes, and read it back as ``pcassoc link`` would."""
     from .export.calibration import write_calibration_differences
     from .export.scatterers import write_scatterers_csv
-    from .io.corner_reflectors import load_cr_stack
-    from .io.ps_table import read_ps_table
     from .io.radar_ps import read_radar_ps
+    from .sar.corner_reflector_stack import load_cr_stack
+    from .sar.ps_table import read_ps_table
     from .sar.calibration import estimate_calibration
     from .sar.position_table import position_scatterers
     from .sar.positioning import Corrections
@@ -393,6 +380,50 @@ def _positioned_scatterers(config: dict[str, Any], crs, out_dir: Path, report: l
     return scatterers
 
 
+def run_option_values(config: dict[str, Any]) -> dict[str, object]:
+    """The declared run options (:mod:`pcassoc.option_specs`) a pipeline file gives, by
+    field (numbers as floats); the others are left to their defaults."""
+    values = {}
+    for option in OPTION_SPECS:
+        if option.key in config.get(option.section, {}):
+            value = config[option.section][option.key]
+            values[option.field] = float(value) if option.kind is float else value
+    return values
+
+
+def _association_options(path: Path, config: dict[str, Any], params: FacetParams | None,
+                         footprints=None):
+    """The run's :class:`~pcassoc.workflow.AssociationOptions` from a checked pipeline
+    file (``footprints`` replaces its ``[lidar] footprints``); a bad value is refused in
+    one line naming the file, before any file is read."""
+    from .workflow import AssociationOptions, CityModel, Truth
+
+    link, truth, ps = config.get("link", {}), config.get("truth"), config.get("ps", {})
+    model_section, plots = config.get("citymodel"), config.get("plots", {})
+    try:
+        return AssociationOptions(
+            facets=params, compare=tuple(link.get("compare", ())),
+            truth=Truth(truth["scene"], truth.get("object_column"), truth.get("facet_column"),
+                        truth.get("kind_column"))
+            if truth else None,
+            ps_crs=ps.get("crs"), ps_format=ps.get("format", "auto"),
+            ps_options=_ps_reader_options(ps),
+            citymodel=None if model_section is None else CityModel(
+                model_section["path"], model_section.get("crs"), model_section.get("lod"),
+                float(model_section.get("spacing_m", 0.5)),
+                float(model_section.get("sigma_m", 0.3))),
+            temperature=config.get("deformation", {}).get("temperature"),
+            plots=tuple(plots.get("formats", ["png"])) if "plots" in config else (),
+            plot_ps=tuple(plots["ps"]) if plots.get("ps") else None,
+            view=config.get("view", {}).get("enabled", "view" in config),
+            look_angles_deg=_look_angles(ps),
+            footprints=footprints if footprints is not None else _footprint_source(config),
+            **run_option_values(config),
+        )
+    except InputError as error:
+        raise ConfigError(f"{path}: {error}") from None
+
+
 def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | None = None,
                  scheduler: str | None = None, keep_going: bool = False,
                  footprints=None) -> PipelineResult:
@@ -404,60 +435,13 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
     With several tiles, ``workers`` or ``scheduler``, the association runs tile by tile
     (:func:`pcassoc.tiling.associate_tiles`, on Dask when asked).
     """
-    from .workflow import (
-        AssociationOptions,
-        CityModel,
-        Truth,
-        associate_points,
-        footprints_meeting,
-        read_city_model,
-        read_scatterers,
-    )
+    from .workflow import associate_points, footprints_meeting, read_city_model, read_scatterers
 
     path = Path(path)
     config = load_pipeline(path)
     params = _facet_params(path, config)
-    link = config.get("link", {})
-    truth = config.get("truth")
-    ps = config.get("ps", {})
-    model_section = config.get("citymodel")
-    deformation = config.get("deformation", {})
-    plots = config.get("plots", {})
+    options = _association_options(path, config, params, footprints)
     lidar = config.get("lidar")
-    try:  # every option checked before any file is read
-        options = AssociationOptions(
-            voxel_m=float(config.get("downsample", {}).get("voxel_m", 0.0)),
-            sigma_lidar_m=float((lidar or {}).get("sigma_m", DEFAULT_LIDAR_SIGMA_M)),
-            facets=params, method=link.get("method", "bhattacharyya"),
-            gate_probability=float(link.get("gate", DEFAULT_GATE_PROBABILITY)),
-            compare=tuple(link.get("compare", ())),
-            decide=link.get("decide", "candidate"), curbs=link.get("curbs", False),
-            surface_prior=link.get("surface_prior", "area"),
-            ellipsoid_sigma=float(link.get("ellipsoid_sigma", 2.0)),
-            ellipsoids=link.get("ellipsoids", True),
-            truth=Truth(truth["scene"], truth.get("object_column"), truth.get("facet_column"),
-                        truth.get("kind_column"))
-            if truth else None,
-            ps_crs=ps.get("crs"), ps_format=ps.get("format", "auto"),
-            ps_options=_ps_reader_options(ps),
-            vertical_check=link.get("vertical_check", True),
-            vertical_tolerance_m=float(link.get("vertical_tolerance_m", 10.0)),
-            citymodel=None if model_section is None else CityModel(
-                model_section["path"], model_section.get("crs"), model_section.get("lod"),
-                float(model_section.get("spacing_m", 0.5)),
-                float(model_section.get("sigma_m", 0.3))),
-            temperature=deformation.get("temperature"),
-            seasonal=deformation.get("seasonal", True),
-            plots=tuple(plots.get("formats", ["png"])) if "plots" in config else (),
-            plot_ps=tuple(plots["ps"]) if plots.get("ps") else None,
-            view=config.get("view", {}).get("enabled", "view" in config),
-            write_facets=config["output"].get("facets", False),
-            visibility=link.get("visibility", False),
-            look_angles_deg=_look_angles(ps),
-            footprints=footprints if footprints is not None else _footprint_source(config),
-        )
-    except InputError as error:
-        raise ConfigError(f"{path}: {error}") from None
     out_dir = Path(config["output"]["dir"])
     tiled = lidar is not None and (len(lidar["paths"]) > 1 or workers is not None
                                    or scheduler is not None)
@@ -506,7 +490,7 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
         scatterers = read_scatterers(
             _positioned_scatterers(config, crs, out_dir, report, outputs), options, crs)
     else:
-        scatterers = read_scatterers(ps["path"], options, crs)
+        scatterers = read_scatterers(config["ps"]["path"], options, crs)
     if tiled:
         from .tiling import associate_tiles
 

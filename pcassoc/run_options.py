@@ -11,13 +11,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .association import METHODS
-from .association.link import DECISIONS
-from .association.surface_prior import SURFACE_PRIORS
-from .constants import DEFAULT_GATE_PROBABILITY, DEFAULT_LIDAR_SIGMA_M
 from .errors import InputError
 from .facets import FacetParams
 from .facets.surfaces import DEFAULT_MODEL_SIGMA_M, DEFAULT_SPACING_M
 from .io.footprints import read_footprints
+from .option_specs import DEFAULTS, OPTION_SPECS
 from .types import Footprints
 
 __all__ = ["AssociationOptions", "CityModel", "FootprintSource", "Truth"]
@@ -87,7 +85,7 @@ class AssociationOptions:
     """Options of :func:`associate` (see ``pcassoc link --help`` for their meaning).
 
     ``ps_format`` and ``ps_options`` say how the scatterers are read
-    (:func:`pcassoc.io.read_ps_product`: ``incidence_deg``, ``heading_deg``, ``sensor``,
+    (:func:`pcassoc.read_ps_product`: ``incidence_deg``, ``heading_deg``, ``sensor``,
     ``quality``, …); ``vertical_check`` refuses PS heights in another vertical datum
     than the targets' (:func:`pcassoc.association.vertical.check_vertical`);
     ``temperature`` a ``date,value`` CSV to correlate the displacement series with;
@@ -98,70 +96,56 @@ class AssociationOptions:
 
     lidar_crs: object = None
     ps_crs: object = None
-    voxel_m: float = 0.0
-    sigma_lidar_m: float = DEFAULT_LIDAR_SIGMA_M
+    voxel_m: float = DEFAULTS["voxel_m"]
+    sigma_lidar_m: float = DEFAULTS["sigma_lidar_m"]
     facets: FacetParams | None = field(default_factory=FacetParams)
-    method: str = "bhattacharyya"
-    gate_probability: float = DEFAULT_GATE_PROBABILITY
+    method: str = DEFAULTS["method"]
+    gate_probability: float = DEFAULTS["gate_probability"]
     compare: tuple[str, ...] = ()
-    ellipsoid_sigma: float = 2.0
+    ellipsoid_sigma: float = DEFAULTS["ellipsoid_sigma"]
     truth: Truth | None = None
     #: False: no ellipsoids.ply (about 10 KB per scatterer)
-    ellipsoids: bool = True
+    ellipsoids: bool = DEFAULTS["ellipsoids"]
     ps_format: str = "auto"
     ps_options: dict = field(default_factory=dict)
-    vertical_check: bool = True
-    vertical_tolerance_m: float = 10.0
+    vertical_check: bool = DEFAULTS["vertical_check"]
+    vertical_tolerance_m: float = DEFAULTS["vertical_tolerance_m"]
     citymodel: CityModel | None = None
     #: building footprints: walls on their edges (pcassoc.facets.footprint_walls)
     footprints: FootprintSource | None = None
     temperature: str | os.PathLike[str] | None = None
-    seasonal: bool = True
+    seasonal: bool = DEFAULTS["seasonal"]
     plots: tuple[str, ...] = ()
     plot_ps: tuple[str, ...] | None = None
     view: bool = False
     #: also write the facets (facets.csv, .geojson, .ply, facet_points.ply), so that
     #: `pcassoc plot` / `pcassoc view` of the output folder can draw them
-    write_facets: bool = False
+    write_facets: bool = DEFAULTS["write_facets"]
     #: link only to candidates the radar can see (pcassoc.association.visible_link)
-    visibility: bool = False
+    visibility: bool = DEFAULTS["visibility"]
     #: (incidence_deg, heading_deg) of the track, for tables without a line of sight
     #: (DePSI, pcassoc tables without angle columns); right-looking
     look_angles_deg: tuple[float, float] | None = None
     #: what a link decides first: 'object' (the gate's most probable object, then its
     #: best candidate) or 'candidate' (pcassoc.association.link)
-    decide: str = "candidate"
+    decide: str = DEFAULTS["decide"]
     #: label the ground at the foot of steps (curbs) ``curb`` (pcassoc.association.curbs)
-    curbs: bool = False
+    curbs: bool = DEFAULTS["curbs"]
     #: the object decision's prior over surfaces: "area" (every square metre alike) or
     #: "estimated" (each surface kind's scatterer density, from the scatterers:
     #: pcassoc.association.surface_prior)
-    surface_prior: str = "area"
+    surface_prior: str = DEFAULTS["surface_prior"]
 
     def __post_init__(self) -> None:
-        for method in (self.method, *self.compare):
+        for option in OPTION_SPECS:  # each value against its declaration
+            option.check(getattr(self, option.field))
+        for method in self.compare:
             if method not in METHODS:
-                raise InputError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
-        if not 0.0 < self.gate_probability < 1.0:
-            raise InputError(f"gate: expected a probability in (0, 1), got {self.gate_probability}")
-        if self.surface_prior not in SURFACE_PRIORS:
-            raise InputError(f"surface-prior: expected one of {', '.join(SURFACE_PRIORS)}, "
-                             f"got {self.surface_prior!r}")
+                raise InputError(f"compare: expected one of {', '.join(METHODS)}, got "
+                                 f"{method!r}")
         if self.surface_prior == "estimated" and self.decide != "object":
             raise InputError("surface-prior: 'estimated' weighs the object decision; give "
                              "decide 'object' too (--decide object)")
-        if self.decide not in DECISIONS:
-            raise InputError(f"decide: expected one of {', '.join(DECISIONS)}, got "
-                             f"{self.decide!r}")
-        if not (np.isfinite(self.voxel_m) and self.voxel_m >= 0):
-            raise InputError(f"voxel: expected a voxel size >= 0 m, got {self.voxel_m}")
-        if not (np.isfinite(self.sigma_lidar_m) and self.sigma_lidar_m > 0):
-            raise InputError(f"sigma-lidar: expected a precision > 0 m, got {self.sigma_lidar_m}")
-        if not (np.isfinite(self.ellipsoid_sigma) and self.ellipsoid_sigma > 0):
-            raise InputError(f"ellipsoid-sigma: expected a scale > 0, got {self.ellipsoid_sigma}")
-        if not (np.isfinite(self.vertical_tolerance_m) and self.vertical_tolerance_m > 0):
-            raise InputError("vertical-tolerance: expected a length > 0 m, got "
-                             f"{self.vertical_tolerance_m}")
         if self.plots:  # matplotlib (0.5 s) only for runs that draw: not on every worker
             from .plot.figures import check_format
 

@@ -434,7 +434,7 @@ def associate_tiles(sources: Sequence[str | os.PathLike[str]] | str,
     """:func:`pcassoc.workflow.associate` over many tiles (see the module doc).
 
     ``sources``: files, folders or glob patterns of LAS/LAZ tiles.  ``ps``: a table for
-    :func:`pcassoc.io.read_ps_table`, or scatterers already in the tiles' CRS.
+    :func:`pcassoc.read_ps_table`, or scatterers already in the tiles' CRS.
     ``keep_going``: a
     failed tile is reported and its scatterers are ``unlinked`` (reason ``tile_failed``);
     otherwise the first failure stops the run with its error and no outputs.

@@ -34,9 +34,10 @@ from .facets.extract import start_processes
 from .export.footprint_check import write_footprint_check
 from .facets.surfaces import ModelTargets
 from .export.atomic import check_output_dir
-from .io import lidar_crs, lidar_point_count, read_lidar, read_ps_product
+from .io import lidar_crs, lidar_point_count, read_lidar
 from .report import deformation_summary, kind_summary, links_summary, truth_summary
 from .run_options import AssociationOptions, CityModel, FootprintSource, Truth
+from .sar.ps_products import read_ps_product
 from .types import Candidates, Facets, Footprints, Links, Points, Scatterers
 
 __all__ = ["AssociationOptions", "AssociationResult", "CityModel", "FootprintSource", "Truth",
@@ -154,14 +155,14 @@ def _scored_methods(scatterers: Scatterers, candidates: Candidates, facets: Face
 def read_city_model(model: CityModel) -> ModelTargets:
     """The targets of a city model file (CityJSON, or a mesh by its suffix)."""
     if Path(model.path).suffix.lower() in MESH_SUFFIXES:
-        from .io.mesh import read_mesh
+        from .facets.mesh import read_mesh
 
         if model.crs is None:
             raise CrsError(f"{model.path}: a mesh carries no CRS; give the CRS of its "
                            "coordinates (--citymodel-crs, [citymodel] crs)")
         return read_mesh(model.path, model.crs, spacing_m=model.spacing_m,
                          sigma_m=model.sigma_m)
-    from .io.citymodel import read_citymodel
+    from .facets.citymodel import read_citymodel
 
     return read_citymodel(model.path, model.crs, model.lod, spacing_m=model.spacing_m,
                           sigma_m=model.sigma_m)
@@ -197,7 +198,7 @@ def _read_product(ps: str | os.PathLike[str], options: AssociationOptions,
                   crs: object) -> Scatterers:
     """read_ps_product, given the track's angles when the format takes them (DePSI,
     mapped tables); a table with its own line of sight refuses them."""
-    from .io.ps_products import detect_format
+    from .sar.ps_products import detect_format
 
     reader = dict(options.ps_options)
     angles = options.look_angles_deg
@@ -244,7 +245,7 @@ def associate(lidar: Sequence[str | os.PathLike[str]] | None, ps: str | os.PathL
     """Link the scatterers of ``ps`` to the LiDAR tiles ``lidar`` and/or the city model
     of ``options.citymodel``; write to ``out_dir``.
 
-    The table or product is read with :func:`pcassoc.io.read_ps_product` in
+    The table or product is read with :func:`pcassoc.read_ps_product` in
     ``options.ps_crs`` (default: the targets' CRS) and moved to the targets' CRS (the
     LiDAR's; the city model's without LiDAR); candidates are the facet members plus the
     remaining points (``options.facets`` None: the points only), plus the points sampled

@@ -10,7 +10,7 @@ poles and benches) is object -1, "street".  Run as a script to write the sample:
     python samples/make_street.py samples/street
 
 which writes ``street_lidar.laz`` and ``truth.json`` (as ``make_delft.write_scene``
-writes them), ``ps_street.csv`` (the PS table format of :mod:`pcassoc.io.ps_table`) and
+writes them), ``ps_street.csv`` (the PS table format of :mod:`pcassoc.sar.ps_table`) and
 ``footprints.geojson`` (the wall outlines).  Import it (``samples/`` is on ``sys.path`` in
 the tests) for :func:`build_street`, :func:`plant_scatterers` and :func:`write_street`.
 

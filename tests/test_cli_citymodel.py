@@ -15,9 +15,9 @@ import pytest
 
 from cli_run import csv_rows, run_pcassoc
 from conftest import REPO, assert_one_line_error, shared_file
-from pcassoc.io.citymodel import read_citymodel
+from pcassoc.facets.citymodel import read_citymodel
 from pcassoc.sar.covariance import jacobian_from_angles, radar_covariance
-from tests.io.test_citymodel import HOUSE, city_json, house_geometry
+from tests.facets.test_citymodel import HOUSE, city_json, house_geometry
 
 SAMPLE = REPO / "samples" / "delft" / "delft_lidar.laz"
 ZURICH = "citymodels/cjio/zurich_subset_lod2.json"

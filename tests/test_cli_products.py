@@ -15,8 +15,8 @@ import pytest
 
 from cli_run import csv_rows, run_many, run_pcassoc
 from conftest import assert_one_line_error, shared_file
-from pcassoc.io.ps_products import read_ps_product
-from tests.io.test_ps_products import EPOCHS, _egms_rows, _write_egms
+from pcassoc.sar.ps_products import read_ps_product
+from tests.sar.test_ps_products import EPOCHS, _egms_rows, _write_egms
 
 DEPSI = "insar/depsi_stmtools/example.csv"
 #: the Amsterdam track's geometry, given by the user (the export has none)

@@ -34,7 +34,7 @@ GOOD = '[lidar]\npaths = ["a.laz"]\n[output]\ndir = "out"\n'
     (GOOD + '[calibration]\nreflectors = "r.csv"\npeaks = "p.csv"\n', "needs a \\[radar\\]"),
     (GOOD + '[ps]\npath = "a.csv"\n[link]\nmethod = "closest"\n', "link.method: expected"),
     (GOOD + '[ps]\npath = "a.csv"\n[link]\ncompare = ["euclid"]\n', "link.compare: expected"),
-    (GOOD + '[ps]\npath = "a.csv"\n[link]\ngate = 1.5\n', "link.gate must be a probability"),
+    (GOOD + '[ps]\npath = "a.csv"\n[link]\ngate = 1.5\n', r"link.gate: expected a probability in \(0, 1\)"),
     (GOOD + '[ps]\npath = "a.csv"\n[truth]\nscene = "t.json"\n', "exactly one of"),
     (GOOD + '[link]\ngate = 0.99\n', "need scatterers"),
     # a facets-only pipeline would leave these out without a word

@@ -97,7 +97,7 @@ def test_each_kind_of_ps_is_planted(ps):
 
 
 def test_pcassoc_reads_the_ps_table(written):
-    from pcassoc.io.ps_table import read_ps_table
+    from pcassoc.sar.ps_table import read_ps_table
 
     table = read_ps_table(written[0] / "ps_street.csv", target_crs="EPSG:7415")
     assert len(table) >= 300

@@ -57,6 +57,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .._numba import numba
+from ..constants import LINK_METHODS
 from ..errors import InputError
 from .candidate_grid import MAX_COLUMNS as _MAX_COLUMNS  # noqa: F401
 from .candidate_grid import CandidateGrid, build_grid
@@ -68,7 +69,7 @@ from .symmetric3 import quad_inverse as _quad_inverse
 __all__ = ["CandidateGrid", "Found", "MAX_GROUPS", "METHOD_CODES", "NO_OBJECT", "build_grid",
            "search"]
 
-METHOD_CODES = {"bhattacharyya": 0, "mahalanobis": 1, "euclidean": 2, "look": 3}
+METHOD_CODES = {name: code for code, name in enumerate(LINK_METHODS)}
 
 _LN2 = math.log(2.0)
 

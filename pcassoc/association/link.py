@@ -48,7 +48,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.special import chdtri
 
-from ..constants import DEFAULT_GATE_PROBABILITY, Surface
+from ..constants import DEFAULT_GATE_PROBABILITY, LINK_DECISIONS, Surface
 from .._numba import numba
 from ..errors import CrsError, InputError
 from ..types import Candidates, Links, ObjectEvidence, Scatterers
@@ -69,7 +69,7 @@ log = logging.getLogger(__name__)
 
 METHODS = tuple(METHOD_CODES)
 #: what a link decides first: the object (then its best candidate), or the candidate
-DECISIONS = ("object", "candidate")
+DECISIONS = LINK_DECISIONS
 #: methods with a Mahalanobis gate, which weigh the objects in it
 GATED_METHODS = ("bhattacharyya", "mahalanobis")
 
@@ -194,7 +194,7 @@ def link(scatterers: Scatterers, candidates: Candidates, *, method: str = "bhatt
     ----------
     scatterers : Scatterers
         N scatterers, in the candidates' CRS (transform them on reading:
-        :func:`pcassoc.io.read_ps_table` with ``target_crs``).
+        :func:`pcassoc.sar.ps_table.read_ps_table` with ``target_crs``).
     candidates : Candidates
         From :func:`pcassoc.association.candidates_from`.
     method : str

@@ -29,13 +29,11 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..constants import KDTREE_OPTIONS, Surface
+from ..constants import KDTREE_OPTIONS, SURFACE_PRIORS, Surface
 from ..types import Candidates, Scatterers, matrix_from_cov6
 
 __all__ = ["SAMPLE", "SURFACE_PRIORS", "estimate_surface_density"]
 
-#: The object decision's priors over surfaces: every square metre alike, or estimated.
-SURFACE_PRIORS = ("area", "estimated")
 
 #: Most scatterers the densities are estimated from.
 SAMPLE = 4000

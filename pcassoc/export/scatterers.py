@@ -1,5 +1,5 @@
 """Write positioned scatterers as the CSV table ``pcassoc link`` reads
-(:func:`pcassoc.io.ps_table.read_ps_table`)."""
+(:func:`pcassoc.sar.ps_table.read_ps_table`)."""
 
 from __future__ import annotations
 

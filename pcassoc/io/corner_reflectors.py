@@ -1,16 +1,18 @@
-"""Read corner-reflector tables: surveyed positions and measured peaks (CSV)."""
+"""Read corner-reflector tables: surveyed positions and measured peaks (CSV).
+
+Parsing only: :func:`pcassoc.sar.corner_reflector_stack.load_cr_stack` makes of them the
+stack calibration takes, with every product the peaks name opened."""
 
 from __future__ import annotations
 
 import csv
 import math
 import os
-from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["CornerReflectorStack", "load_cr_stack", "read_cr_peaks", "read_reflectors"]
+__all__ = ["read_cr_peaks", "read_reflectors"]
 
 
 def _rows(path: Path, needed: tuple[str, ...]) -> list[dict[str, str]]:
@@ -61,27 +63,3 @@ def read_cr_peaks(path: str | os.PathLike[str]) -> list[tuple[Path, str, float, 
         out.append((product, row["cr_id"], _number(path, number, row, "line"),
                     _number(path, number, row, "pixel")))
     return out
-
-
-@dataclass(frozen=True)
-class CornerReflectorStack:
-    """What calibration needs: the products of the peak table (sorted by path), the
-    surveyed reflectors, and the peaks as (product index, cr_id, line, pixel)."""
-
-    products: list
-    reflectors: dict[str, tuple[float, float, float]]
-    peaks: list[tuple[int, str, float, float]]
-
-
-def load_cr_stack(reflectors: str | os.PathLike[str],
-                  peaks: str | os.PathLike[str]) -> CornerReflectorStack:
-    """Read the reflector and peak tables and open every product the peaks name."""
-    from ..sar.products import open_product
-
-    surveyed = read_reflectors(reflectors)
-    measured = read_cr_peaks(peaks)
-    paths = sorted({p for p, _, _, _ in measured})
-    index = {p: i for i, p in enumerate(paths)}
-    return CornerReflectorStack(
-        products=[open_product(p) for p in paths], reflectors=surveyed,
-        peaks=[(index[p], cr, line, pixel) for p, cr, line, pixel in measured])

@@ -1,8 +1,8 @@
 """Displacement epochs held in columns of a table: one column per epoch, its date in
 the column's name (``d_20160327``, ``20160327``), one unit for all.
 
-Used by the PS table reader (:mod:`pcassoc.io.ps_table`: ``d_YYYYMMDD`` in metres) and
-the product readers (:mod:`pcassoc.io.ps_products`: DePSI ``d_*`` in metres, EGMS
+Used by the PS table reader (:mod:`pcassoc.sar.ps_table`: ``d_YYYYMMDD`` in metres) and
+the product readers (:mod:`pcassoc.sar.ps_products`: DePSI ``d_*`` in metres, EGMS
 ``YYYYMMDD`` in millimetres, mapped tables by pattern).
 """
 
@@ -18,8 +18,8 @@ import numpy as np
 from ..errors import InputError
 from ..types import DisplacementSeries
 
-if TYPE_CHECKING:  # ps_table imports this module
-    from .ps_table import Table
+if TYPE_CHECKING:
+    from .table_files import Table
 
 __all__ = ["SeriesColumns", "series_columns", "series_from_columns"]
 

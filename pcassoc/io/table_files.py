@@ -5,8 +5,9 @@ CSV (``.csv``, ``.txt``; comma-separated, a header row) is read as text and conv
 column by column when asked (:meth:`Table.numbers`, :meth:`Table.texts`); Parquet keeps
 its column types.  Rows are numbered as in a text editor for CSV (the header is row 1,
 the first data row 2; blank lines are skipped) and from 1 for Parquet.  The readers of
-scatterer tables (:mod:`pcassoc.io.ps_table`) and of PS products
-(:mod:`pcassoc.io.ps_products`) share them.
+scatterer tables (:mod:`pcassoc.sar.ps_table`) and of PS products
+(:mod:`pcassoc.sar.ps_products`) share them, and the check of their id columns
+(:func:`scatterer_ids`).
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ import pyarrow.parquet as pa_parquet
 
 from ..errors import InputError
 
-__all__ = ["EXPECTED_COLUMNS", "Table", "first_failing", "read_table"]
+__all__ = ["EXPECTED_COLUMNS", "Table", "first_failing", "read_table",
+           "scatterer_ids"]
 
 _CSV_SUFFIXES = (".csv", ".txt")
 _PARQUET_SUFFIXES = (".parquet", ".pq")
@@ -184,3 +186,20 @@ def read_table(path: Path) -> Table:
     raise InputError(f"{path}: unknown table format {suffix or '(no extension)'!r}; expected "
                      f"CSV ({', '.join(_CSV_SUFFIXES)}) or Parquet "
                      f"({', '.join(_PARQUET_SUFFIXES)})")
+
+
+def scatterer_ids(table: Table, name: str = "id") -> tuple[str, ...]:
+    """The ids of column ``name``: not empty, unique (else an error naming the row)."""
+    column = table.text_column(name)
+    empty = pc.equal(pc.utf8_length(column), 0).to_numpy(zero_copy_only=False)
+    if empty.any():
+        raise InputError(f"{table.where(int(np.flatnonzero(empty)[0]), name)}: empty id")
+    if pc.count_distinct(column).as_py() < len(column):
+        ids = table.texts(name)
+        order = np.argsort(ids, kind="stable")
+        ordered = ids[order]
+        row = int(order[1:][ordered[1:] == ordered[:-1]].min())
+        first = int(np.flatnonzero(ids == ids[row])[0])
+        raise InputError(f"{table.where(row, name)}: duplicate id {str(ids[row])!r} (first "
+                         f"at row {first + table.first_row})")
+    return tuple(column.to_pylist())

@@ -103,8 +103,9 @@ class Corrections:
         one value, or one per acquisition date (``"YYYY-MM-DD"`` keys); a date missing
         from the mapping takes the default 10 TECU (and the outputs say so).
     tec_maps : TecMaps, optional
-        Global TEC maps (IONEX, :func:`pcassoc.io.read_ionex`): the vertical TEC at the
-        line of sight's pierce point at the acquisition time, instead of ``tec_tecu``.
+        Global TEC maps (IONEX, :func:`pcassoc.sar.corrections.ionex.read_ionex`): the
+        vertical TEC at the line of sight's pierce point at the acquisition time, instead
+        of ``tec_tecu``.
     zenith_delay_m : mapping of date to float
         Measured zenith total delays per acquisition date (GNSS, a weather model),
         metres: in "full" mode they replace the standard-atmosphere model for those dates

@@ -429,7 +429,7 @@ def test_real_lod2_models_hide_footprints_and_keep_roofs(name, crs):
     float32 alone resolves 0.25 m): footprints lie inside closed solids, so the sensor
     sees none of them; roofs face it and are rarely hidden; about half the walls face away."""
     from conftest import shared_file
-    from pcassoc.io.citymodel import read_citymodel
+    from pcassoc.facets.citymodel import read_citymodel
 
     model = read_citymodel(shared_file(f"citymodels/cjio/{name}"), crs)
     facets = model.facets

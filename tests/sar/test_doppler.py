@@ -124,7 +124,7 @@ def test_the_reflector_s_terms_agree_with_gecoris_s_published_formulas():
     terms as pcassoc at every good epoch of LHE-KU-1: the Doppler range within 2 mm
     (gecoris leaves η_ref out of it), the FM-rate term within 5 % (it takes η_ref from mid
     range with the opposite sign: a few hertz)."""
-    from pcassoc.io import read_gecoris_station
+    from pcassoc.sar.gecoris import read_gecoris_station
     from pcassoc.sar.positioning import Corrections, ground_speed_m_s, radar_to_ecef
 
     log = shared_file("corner_reflectors/gecoris/LHE-KU-1_s1_asc175.json.gz")

@@ -1,11 +1,11 @@
 """Global maps of vertical total electron content, interpolated in space and time.
 
-The maps come from IONEX files (:func:`pcassoc.io.ionex.read_ionex`).  Interpolation follows
-the IONEX format's own recommendation (Schaer, Gurtner & Feltens 1998): bilinear in latitude
-and longitude, and between two maps in time with each map rotated with the Sun (longitude
-shifted by 360° per day times the time from the map's epoch), since the ionosphere is fixed
-to the Sun rather than the Earth.  The value is taken at the line of sight's pierce point
-through the maps' thin shell (:func:`pierce_point_deg`).
+The maps come from IONEX files (:func:`pcassoc.sar.corrections.ionex.read_ionex`).
+Interpolation follows the IONEX format's own recommendation (Schaer, Gurtner & Feltens
+1998): bilinear in latitude and longitude, and between two maps in time with each map
+rotated with the Sun (longitude shifted by 360° per day times the time from the map's
+epoch), since the ionosphere is fixed to the Sun rather than the Earth.  The value is taken
+at the line of sight's pierce point through the maps' thin shell (:func:`pierce_point_deg`).
 """
 
 from __future__ import annotations

@@ -1,13 +1,17 @@
 """Per-epoch atmosphere inputs from files, as :class:`~pcassoc.sar.positioning.Corrections`
 arguments: measured zenith delays and TEC per date (``date,value`` CSV tables) and IONEX
-TEC maps."""
+TEC maps.
+
+On the radar side (not in :mod:`pcassoc.io`) because it hands on the corrections' own
+types: IONEX files become :class:`~pcassoc.sar.corrections.tec_maps.TecMaps`.
+"""
 
 from __future__ import annotations
 
 import os
 from collections.abc import Sequence
 
-from .date_values import read_date_values
+from ...io.date_values import read_date_values
 from .ionex import read_ionex
 
 __all__ = ["atmosphere_inputs"]

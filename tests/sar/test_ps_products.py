@@ -16,7 +16,7 @@ from pcassoc.association import candidates_from, link
 from pcassoc.association.vertical import check_vertical
 from pcassoc.errors import InputError
 from pcassoc.geodesy.crs import transformer
-from pcassoc.io.ps_products import (
+from pcassoc.sar.ps_products import (
     EGMS_COLUMNS,
     SeriesColumns,
     detect_format,

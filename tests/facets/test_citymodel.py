@@ -16,7 +16,7 @@ from pcassoc.association import candidates_from
 from pcassoc.constants import Surface
 from pcassoc.errors import CrsError, InputError
 from pcassoc.facets.planes import plane_basis
-from pcassoc.io.citymodel import read_citymodel
+from pcassoc.facets.citymodel import read_citymodel
 from pcassoc.sar.covariance import jacobian_from_angles, radar_covariance
 from pcassoc.types import Scatterers
 

@@ -28,6 +28,10 @@ range (m), …):
 The log does not name the unit of an epoch (Sentinel-1A or 1B): it is found from the
 orbit's phase (:func:`pcassoc.sar.constellation.sentinel1_unit`), so that a stack of both
 units is calibrated per unit as well.
+
+On the radar side (not in :mod:`pcassoc.io`): the log is read into the radar's own types,
+:class:`~pcassoc.sar.product.SarProduct`, :class:`~pcassoc.sar.orbit.Orbit` and Doppler
+histories, with the unit found from the orbit.
 """
 
 from __future__ import annotations
@@ -41,11 +45,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..sar.constellation import named_unit
-from ..sar.corrections.doppler import DopplerBurst, DopplerHistory, nearest_in_time
-from ..sar.orbit import Orbit
-from ..sar.product import SarProduct
-from .corner_reflectors import CornerReflectorStack
+from .constellation import named_unit
+from .corner_reflector_stack import CornerReflectorStack
+from .corrections.doppler import DopplerBurst, DopplerHistory, nearest_in_time
+from .orbit import Orbit
+from .product import SarProduct
 
 __all__ = ["read_gecoris_station"]
 

@@ -21,6 +21,10 @@ A mesh file states no CRS: the user gives it.  What is read:
   whose triangles wind inwards (negative volume) is inverted first; open meshes keep their
   winding, so their facade normals point wherever the file's winding says.  A terrain mesh
   would be read as roofs: give terrain as a city model, or use LiDAR ground.
+
+Among the facets (not in :mod:`pcassoc.io`): the reader does not stop at the file's
+triangles, it builds the facet targets themselves (planes, outlines, sampled members;
+:mod:`pcassoc.facets.surfaces`).
 """
 
 from __future__ import annotations
@@ -32,19 +36,20 @@ import numpy as np
 import shapely
 
 from ..errors import InputError
-from ..facets.planes import plane_basis
-from ..facets.surfaces import (
+from ..geodesy import crs_from_user_input, require_projected
+from .planes import plane_basis
+from .surfaces import (
     DEFAULT_MODEL_SIGMA_M,
     DEFAULT_SPACING_M,
     ModelSurface,
     ModelTargets,
     facets_from_surfaces,
 )
-from ..geodesy import crs_from_user_input, require_projected
 
 __all__ = ["OBJECT_MODES", "read_mesh"]
 
-log = logging.getLogger(__name__)
+# named in the input readers' family (pcassoc.io.*): the name users see and filter on
+log = logging.getLogger("pcassoc.io.mesh")
 
 #: How objects are told apart: "auto" (mesh nodes, or the components of a single mesh),
 #: "geometry" (mesh nodes only), "components" (connected components of every mesh).

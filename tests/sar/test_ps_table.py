@@ -1,4 +1,4 @@
-"""pcassoc.io.ps_table: positioned-scatterer tables (CSV / Parquet) to Scatterers."""
+"""pcassoc.sar.ps_table: positioned-scatterer tables (CSV / Parquet) to Scatterers."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from pcassoc.export.scatterers import write_scatterers_csv
 from pcassoc.geodesy.crs import transformer
 from pcassoc.geodesy.ecef import ecef_to_geodetic, geodetic_to_ecef
 from pcassoc.geodesy.enu import enu_rotation
-from pcassoc.io.ps_table import read_ps_table
+from pcassoc.sar.ps_table import read_ps_table
 from pcassoc.sar.covariance import jacobian_from_angles, radar_covariance
 from pcassoc.sar.position_table import PositionedScatterers
 from pcassoc.types import COV6_COLUMNS, COV6_TERMS

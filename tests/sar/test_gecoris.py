@@ -10,7 +10,7 @@ import pytest
 
 from conftest import doppler_toml, one_line, shared_file
 from pcassoc.errors import InputError
-from pcassoc.io import read_gecoris_station
+from pcassoc.sar.gecoris import read_gecoris_station
 from pcassoc.sar.calibration import estimate_calibration
 from pcassoc.sar.positioning import Corrections
 

@@ -1,11 +1,11 @@
 """The error ellipsoids of PS product rows, and the Scatterers they make.
 
-The steps the product readers (:mod:`pcassoc.io.ps_products`) share: the line of sight
+The steps the product readers (:mod:`pcassoc.sar.ps_products`) share: the line of sight
 of each row (the track's angles, angle columns, or a LOS vector pointing to the
 sensor), its 1-σ slant range, azimuth and cross range (measured columns, or
 :mod:`pcassoc.sar.precision` from a quality: amplitude dispersion, coherence or SCR), and
 the Scatterers in the target CRS, with ``Q = J diag(σ_r², σ_a², σ_c²) Jᵀ`` in local
-east, north, up moved as :func:`~pcassoc.io.ps_table.to_target` does and the sigmas
+east, north, up moved as :func:`~pcassoc.io.ps_frames.to_target` does and the sigmas
 carried as :data:`SIGMA_COLUMNS`.
 """
 
@@ -19,13 +19,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..sar.covariance import jacobian_from_angles, radar_covariance
-from ..sar.cross_range import scr_from_db
-from ..sar.precision import (modelled_sigmas, scr_from_amplitude_dispersion,
-                             scr_from_coherence, sensor_precision)
+from ..io.ps_frames import check_geographic, delivery_frames, to_target
+from ..io.table_files import Table
 from ..types import DisplacementSeries, Scatterers
-from .ps_table import check_geographic, delivery_frames, to_target
-from .table_files import Table
+from .covariance import jacobian_from_angles, radar_covariance
+from .cross_range import scr_from_db
+from .precision import (modelled_sigmas, scr_from_amplitude_dispersion, scr_from_coherence,
+                        sensor_precision)
 
 __all__ = ["SIGMA_COLUMNS", "Geometry", "Sigmas", "assemble_scatterers", "column_geometry",
            "los_geometry", "measured_sigmas", "quality_sigmas", "scr_from_quality",

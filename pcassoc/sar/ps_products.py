@@ -19,8 +19,12 @@ from (they are carried into ``links.csv``):
 
 The covariance is ``Q = J diag(σ_r², σ_a², σ_c²) Jᵀ`` in local east, north, up with J
 from :func:`~pcassoc.sar.covariance.jacobian_from_angles`, then moved to the target CRS
-as :func:`~pcassoc.io.ps_table.read_ps_table` does (accurate transformations only); the
-steps every reader shares are in :mod:`pcassoc.io.ps_ellipsoids`.
+as :func:`~pcassoc.sar.ps_table.read_ps_table` does (accurate transformations only); the
+steps every reader shares are in :mod:`pcassoc.sar.ps_ellipsoids`.  The readers are on
+the radar side, not in :mod:`pcassoc.io`: each models its rows' precision and covariance
+between the format's own checks, whose order decides which error a file with several
+faults gets; the parsing they share is in :mod:`pcassoc.io` (:mod:`~pcassoc.io.table_files`,
+:mod:`~pcassoc.io.series_columns`, :mod:`~pcassoc.io.ps_frames`).
 
 DePSI (TU Delft) CSV export, as read by stmtools
     ``pnt_id`` (``L{line:08d}P{pixel:08d}``, checked against ``pnt_line``,
@@ -80,8 +84,10 @@ import pyarrow.parquet as pa_parquet
 
 from ..constants import WGS84_3D_CRS
 from ..errors import InputError
-from ..sar.precision import scr_from_amplitude_dispersion
+from ..io.series_columns import SeriesColumns, series_columns, series_from_columns
+from ..io.table_files import Table, read_table, scatterer_ids
 from ..types import Scatterers
+from .precision import scr_from_amplitude_dispersion
 from .ps_ellipsoids import (
     SIGMA_COLUMNS,
     Geometry,
@@ -93,8 +99,7 @@ from .ps_ellipsoids import (
     scr_from_quality,
     user_geometry,
 )
-from .ps_table import Table, read_ps_table, read_table, scatterer_ids
-from .series_columns import SeriesColumns, series_columns, series_from_columns
+from .ps_table import read_ps_table
 
 __all__ = [
     "FORMATS",
@@ -107,7 +112,8 @@ __all__ = [
     "read_ps_product",
 ]
 
-log = logging.getLogger(__name__)
+# the input readers' name (pcassoc.io.*): the name users see and filter on
+log = logging.getLogger("pcassoc.io.ps_products")
 
 FORMATS = ("auto", "pcassoc", "depsi", "egms", "mapped")
 
@@ -159,7 +165,7 @@ def read_mapped_table(path: str | os.PathLike[str], columns: Mapping[str, str], 
     series : SeriesColumns, optional
         The displacement columns and their unit.
     crs, target_crs : CRS-like, optional
-        As for :func:`~pcassoc.io.ps_table.read_ps_table`.
+        As for :func:`~pcassoc.sar.ps_table.read_ps_table`.
     incidence_deg, heading_deg : float, optional
         The track's angles when the table has none.
     look_side : {"right", "left"}
@@ -505,7 +511,7 @@ def read_ps_product(path: str | os.PathLike[str], format: str = "auto", *,
     """Read a PS table of any supported format into Scatterers in ``target_crs``.
 
     ``format``: ``auto`` (from the header, :func:`detect_format`), ``pcassoc``
-    (:func:`~pcassoc.io.ps_table.read_ps_table`), ``depsi`` (:func:`read_depsi`), ``egms``
+    (:func:`~pcassoc.sar.ps_table.read_ps_table`), ``depsi`` (:func:`read_depsi`), ``egms``
     (:func:`read_egms`) or ``mapped`` (:func:`read_mapped_table` with ``columns`` and
     ``series``).  ``options`` go to the chosen reader (e.g. ``quality``, ``look_side``,
     ``height``, ``keep_ds``, ``n_interferograms``, ``baseline_spread_m``).  An option a

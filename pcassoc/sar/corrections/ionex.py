@@ -11,7 +11,8 @@ and ``BASE RADIUS``, and every ``START OF TEC MAP`` … ``END OF TEC MAP`` block
 10^EXPONENT TECU; 9999 is no value).  RMS and height maps are skipped.
 
 The maps are returned as :class:`pcassoc.sar.corrections.tec_maps.TecMaps`, which
-interpolates them.
+interpolates them; the reader sits beside that model, on the radar side, because it
+returns it.
 """
 
 from __future__ import annotations
@@ -22,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
-from ..sar.corrections.tec_maps import TecMaps
+from ...errors import InputError
+from .tec_maps import TecMaps
 
 __all__ = ["read_ionex"]
 

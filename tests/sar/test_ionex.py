@@ -1,5 +1,6 @@
-"""pcassoc.io.read_ionex and TecMaps: a small IONEX file written here by the format's
-rules, with a TEC field fixed to the Sun (the independent truth of the interpolation)."""
+"""pcassoc.sar.corrections.ionex.read_ionex and TecMaps: a small IONEX file written here
+by the format's rules, with a TEC field fixed to the Sun (the independent truth of the
+interpolation)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import pytest
 
 from conftest import one_line
 from pcassoc.errors import InputError
-from pcassoc.io.ionex import read_ionex
+from pcassoc.sar.corrections.ionex import read_ionex
 from pcassoc.sar.corrections.tec_maps import pierce_point_deg
 
 LATS = np.arange(60.0, 39.9, -2.5)     # IONEX runs north to south

@@ -36,6 +36,9 @@ surfaces of one LOD with their semantics, flattened per geometry type) is a few 
 lines of numpy.  cjio (the maintained CityJSON tool, on PyPI) is a CLI whose Python API
 hands back the same nested lists, so it would add a dependency (and its pins) without
 removing any of this code.
+
+Among the facets (not in :mod:`pcassoc.io`): the reader does not stop at the file's
+polygons, it builds the facet targets themselves (:mod:`pcassoc.facets.surfaces`).
 """
 
 from __future__ import annotations
@@ -51,18 +54,19 @@ import pyproj
 
 from ..constants import Surface
 from ..errors import CrsError, InputError
-from ..facets.surfaces import (
+from ..geodesy import crs_from_user_input, require_projected
+from .surfaces import (
     DEFAULT_MODEL_SIGMA_M,
     DEFAULT_SPACING_M,
     ModelSurface,
     ModelTargets,
     facets_from_surfaces,
 )
-from ..geodesy import crs_from_user_input, require_projected
 
 __all__ = ["GROUND_OBJECTS", "SEMANTIC_SURFACE", "SUPPORTED_VERSIONS", "read_citymodel"]
 
-log = logging.getLogger(__name__)
+# named in the input readers' family (pcassoc.io.*): the name users see and filter on
+log = logging.getLogger("pcassoc.io.citymodel")
 
 #: CityJSON versions read (major.minor).
 SUPPORTED_VERSIONS = ("1.0", "1.1", "2.0")

@@ -9,8 +9,8 @@ import trimesh
 from conftest import one_line
 from pcassoc.association import candidates_from
 from pcassoc.errors import CrsError, InputError
-from pcassoc.io.citymodel import read_citymodel
-from pcassoc.io.mesh import read_mesh
+from pcassoc.facets.citymodel import read_citymodel
+from pcassoc.facets.mesh import read_mesh
 from test_citymodel import (
     HOUSE,
     HOUSE_FACES,
