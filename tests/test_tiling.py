@@ -285,3 +285,37 @@ def test_the_tile_cache_is_data_and_matches_its_run(tiles, ps_table, merged, tmp
         tiling.associate_tiles(tiles, ps_table, out, other)
     assert computed == [int(key_file.name.split("-")[1])]
     assert "its options differ from this run's" in caplog.text
+
+
+_COMBINATIONS = [
+    pytest.param(visibility, voxel, decision, footprints,
+                 id=f"vis{int(visibility)}-voxel{voxel}-{decision}-fp{int(footprints)}")
+    for visibility in (False, True) for voxel in (0.0, 0.2)
+    for decision in ("candidate", "object") for footprints in (False, True)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("visibility, voxel, decision, footprints", _COMBINATIONS)
+def test_every_tiled_option_combination_gives_the_merged_bytes(visibility, voxel, decision,
+                                                               footprints, tmp_path):
+    """The dense street cut in two, linked tiled and merged with each combination of the
+    options a tiled run takes (visibility, voxels, the object decision with curbs,
+    footprints): every output file the same bytes.  The estimated surface densities are
+    the exception: a tile estimates its own (pcassoc.association.surface_prior)."""
+    from pcassoc.tiling import associate_tiles
+    from pcassoc.workflow import FootprintSource
+
+    street = REPO / "samples" / "street"
+    paths, _ = _split_street(tmp_path)
+    extra = dict(decide="object", curbs=True) if decision == "object" else {}
+    options = AssociationOptions(
+        visibility=visibility, voxel_m=voxel,
+        footprints=FootprintSource(street / "footprints.geojson") if footprints else None,
+        **extra)
+    table = street / "ps_street.csv"
+    merged = associate(paths, table, tmp_path / "merged", options)
+    tiled = associate_tiles(paths, table, tmp_path / "tiled", options)
+    names = {"csv", "geojson", "ply", "ellipsoids"}
+    assert names <= set(merged.outputs) and names <= set(tiled.outputs)
+    for name in sorted(names):
+        assert tiled.outputs[name].read_bytes() == merged.outputs[name].read_bytes(), name
