@@ -1,7 +1,9 @@
 """pcassoc: which real-world object does each radar scatterer come from?
 
-The names below are imported on first use (PEP 562): ``import pcassoc`` loads neither
-numba, open3d nor pyproj's transformations, and changes no global state of them.
+The public API is the names in ``__all__`` (docs/cli.md, "Python API"); the deeper
+modules (``pcassoc.sar``, ``pcassoc.association``, …) are advanced and may change.  The
+names are imported on first use (PEP 562): ``import pcassoc`` loads neither numba,
+open3d, dask nor pyproj's transformations, and changes no global state of them.
 """
 
 from __future__ import annotations
@@ -19,30 +21,52 @@ from .errors import (
     ProductError,
 )
 
-#: public name → the module that defines it
+#: public name → the module it is imported from, in the order of the chain
 _LAZY = {
-    "AssociationOptions": "pcassoc.workflow",
-    "Candidates": "pcassoc.types",
-    "FacetParams": "pcassoc.facets",
-    "Facets": "pcassoc.types",
-    "GeolocationGrid": "pcassoc.sar.product",
-    "Links": "pcassoc.types",
+    # data: frozen dataclasses of numpy columns (x, y, z on the last axis, metres)
     "Points": "pcassoc.types",
-    "SarProduct": "pcassoc.sar.product",
+    "Facets": "pcassoc.types",
     "Scatterers": "pcassoc.types",
+    "Candidates": "pcassoc.types",
+    "Links": "pcassoc.types",
+    # options, checked when made
+    "FacetParams": "pcassoc.facets",
     "WallParams": "pcassoc.facets",
-    "associate": "pcassoc.workflow",
-    "candidates_from": "pcassoc.association",
-    "extract_facets": "pcassoc.facets",
-    "link": "pcassoc.association",
-    "open_product": "pcassoc.sar.products",
-    "read_gecoris_station": "pcassoc.sar.gecoris",
+    "AssociationOptions": "pcassoc.workflow",
+    # inputs: LiDAR, footprints, city models, scatterer tables and products
     "read_lidar": "pcassoc.io",
-    "read_ps_product": "pcassoc.sar.ps_products",
+    "read_footprints": "pcassoc.io",
+    "read_citymodel": "pcassoc.facets.citymodel",
     "read_ps_table": "pcassoc.sar.ps_table",
+    "read_ps_product": "pcassoc.sar.ps_products",
+    "read_gecoris_station": "pcassoc.sar.gecoris",
+    # the radar side: products and the positioning of radar-coordinate tables
+    "SarProduct": "pcassoc.sar.product",
+    "GeolocationGrid": "pcassoc.sar.product",
+    "open_product": "pcassoc.sar.products",
+    "read_radar_ps": "pcassoc.io.radar_ps",
+    "Corrections": "pcassoc.sar.positioning",
+    "position_scatterers": "pcassoc.sar.position_table",
+    # the LiDAR side
     "voxel_downsample": "pcassoc.facets",
+    "extract_facets": "pcassoc.facets",
+    # association, step by step and end to end
+    "candidates_from": "pcassoc.association",
+    "check_vertical": "pcassoc.association",
+    "link": "pcassoc.association",
+    "associate": "pcassoc.workflow",
+    "associate_tiles": "pcassoc.tiling",
+    # deformation per object
+    "object_deformation": "pcassoc.deformation",
+    # outputs
+    "write_scatterers_csv": "pcassoc.export.scatterers",
     "write_facets": "pcassoc.export",
     "write_links": "pcassoc.export",
+    "write_deformation": "pcassoc.export.deformation",
+    # pictures and the 3-D page
+    "Scene": "pcassoc.plot.scene",
+    "write_plots": "pcassoc.plot.maps",
+    "write_view": "pcassoc.plot.html",
 }
 
 

@@ -82,16 +82,26 @@ class FootprintSource:
 
 @dataclass(frozen=True)
 class AssociationOptions:
-    """Options of :func:`associate` (see ``pcassoc link --help`` for their meaning).
+    """Options of :func:`pcassoc.associate` (see ``pcassoc link --help`` for their meaning).
 
     ``ps_format`` and ``ps_options`` say how the scatterers are read
     (:func:`pcassoc.read_ps_product`: ``incidence_deg``, ``heading_deg``, ``sensor``,
     ``quality``, …); ``vertical_check`` refuses PS heights in another vertical datum
-    than the targets' (:func:`pcassoc.association.vertical.check_vertical`);
+    than the targets' (:func:`pcassoc.check_vertical`);
     ``temperature`` a ``date,value`` CSV to correlate the displacement series with;
     ``plots`` the picture formats (``("png",)``; empty: none) and ``plot_ps`` the
     scatterers drawn in ellipsoid views (default the most ambiguous); ``view`` writes
     ``view.html``.
+
+    Examples
+    --------
+    >>> options = AssociationOptions(gate_probability=0.99, facets=None)  # points only
+    >>> options.method, options.gate_probability, options.decide
+    ('bhattacharyya', 0.99, 'candidate')
+    >>> AssociationOptions(gate_probability=1.5)
+    Traceback (most recent call last):
+        ...
+    pcassoc.errors.InputError: gate: expected a probability in (0, 1), got 1.5
     """
 
     lidar_crs: object = None

@@ -250,6 +250,18 @@ def associate(lidar: Sequence[str | os.PathLike[str]] | None, ps: str | os.PathL
     LiDAR's; the city model's without LiDAR); candidates are the facet members plus the
     remaining points (``options.facets`` None: the points only), plus the points sampled
     on the city model's surfaces.
+
+    Examples
+    --------
+    The street sample, linked to its LiDAR points (no facets here, for speed):
+
+    >>> import tempfile
+    >>> result = associate(["samples/street/street_lidar.laz"], "samples/street/ps_street.csv",
+    ...                    tempfile.mkdtemp(), AssociationOptions(facets=None, ellipsoids=False))
+    >>> len(result.links), sorted(result.outputs)
+    (438, ['csv', 'geojson', 'ply'])
+    >>> print(result.report.splitlines()[1])
+    400 of 438 scatterers linked (bhattacharyya, gate 0.999, 48254 gated candidates)
     """
     lidar = list(lidar or [])
     if not lidar and options.citymodel is None:

@@ -23,6 +23,10 @@ PACKAGE_DIR = Path(__file__).resolve().parents[1] / "pcassoc"
 IO_FORBIDDEN = ("pcassoc.sar", "pcassoc.facets", "pcassoc.association", "pcassoc.export",
                 "pcassoc.plot")
 
+#: what ``pcassoc.formats`` may import: it reads and writes file formats (PLY, CSV, GeoJSON)
+#: for io, export and plot alike, so it sits below them all, beside the errors and constants
+FORMATS_ALLOWED = ("pcassoc.errors", "pcassoc.constants")
+
 #: cycles between nodes left in the graph, each the set of nodes of one strongly connected
 #: component, with a comment saying why it is there; none is left
 KNOWN_CYCLES: tuple[frozenset[str], ...] = ()
@@ -145,7 +149,7 @@ def _where(found: list[Import]) -> str:
 def test_the_graph_sees_the_layers():
     nodes = {node for pair in edges() for node in pair}
     assert {"pcassoc.io", "pcassoc.sar", "pcassoc.facets", "pcassoc.association",
-            "pcassoc.types", "pcassoc.geodesy", "pcassoc.errors"} <= nodes
+            "pcassoc.types", "pcassoc.geodesy", "pcassoc.errors", "pcassoc.formats"} <= nodes
     assert resolve("pcassoc.sar.products.envisat", False, 2, "orbit") == "pcassoc.sar.orbit"
     assert resolve("pcassoc.io", True, 1, "lidar") == "pcassoc.io.lidar"
     assert node_of("pcassoc.sar.corrections.tide") == "pcassoc.sar"
@@ -157,6 +161,15 @@ def test_io_imports_no_modelling_layer():
            if pair[0] == "pcassoc.io" and pair[1] in IO_FORBIDDEN}
     assert not bad, "pcassoc.io imports a layer above it:\n" + "\n".join(
         f"  {a} → {b}: {_where(found)}" for (a, b), found in sorted(bad.items()))
+
+
+def test_formats_is_a_low_layer():
+    bad = {pair: found for pair, found in edges().items()
+           if pair[0] == "pcassoc.formats" and pair[1] not in FORMATS_ALLOWED}
+    assert not bad, "pcassoc.formats imports more than the errors and constants:\n" + \
+        "\n".join(f"  {a} → {b}: {_where(found)}" for (a, b), found in sorted(bad.items()))
+    users = {a for a, b in edges() if b == "pcassoc.formats"}
+    assert {"pcassoc.io", "pcassoc.export", "pcassoc.plot"} <= users
 
 
 def test_no_cycles_between_subpackages():

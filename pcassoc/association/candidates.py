@@ -92,6 +92,13 @@ def candidates_from(points: Points | None = None, facets: Facets | None = None, 
     Candidates
         Facet members first (in facet-member order), then the remaining points (in
         input order).
+
+    Examples
+    --------
+    >>> points = Points(np.array([[0.0, 0, 0.1], [1, 0, 0.1], [0, 1, 0.1], [5, 5, 6.0]]),
+    ...                 np.array([2, 2, 2, 6], np.uint8), np.full(4, 0.1), np.zeros(4, np.int32))
+    >>> [Surface(s).label for s in candidates_from(points).surface]  # no facets: by class
+    ['ground', 'ground', 'ground', 'other']
     """
     if points is None and facets is None:
         raise InputError("candidates_from: give LiDAR points, facets or both")

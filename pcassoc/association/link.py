@@ -194,9 +194,9 @@ def link(scatterers: Scatterers, candidates: Candidates, *, method: str = "bhatt
     ----------
     scatterers : Scatterers
         N scatterers, in the candidates' CRS (transform them on reading:
-        :func:`pcassoc.sar.ps_table.read_ps_table` with ``target_crs``).
+        :func:`pcassoc.read_ps_table` with ``target_crs``).
     candidates : Candidates
-        From :func:`pcassoc.association.candidates_from`.
+        From :func:`pcassoc.candidates_from`.
     method : str
         'bhattacharyya' (default), 'mahalanobis', 'euclidean' or 'look'.
     gate_probability : float
@@ -217,6 +217,20 @@ def link(scatterers: Scatterers, candidates: Candidates, *, method: str = "bhatt
     -------
     Links
         One entry per scatterer, in input order.
+
+    Examples
+    --------
+    >>> from pcassoc import Points, candidates_from
+    >>> xyz = np.array([[0.0, 0, 0.1], [1, 0, 0.1], [0, 1, 0.1], [5, 5, 6.0]])
+    >>> points = Points(xyz, np.array([2, 2, 2, 6], np.uint8), np.full(4, 0.1),
+    ...                 np.zeros(4, np.int32))
+    >>> ps = Scatterers(("PS1", "PS2"), np.array([[0.2, 0.1, 0.4], [5.3, 5.2, 6.5]]),
+    ...                 np.stack([np.diag([1.0, 0.25, 0.5])] * 2))
+    >>> links = link(ps, candidates_from(points))
+    >>> links.status.tolist(), links.candidate.tolist(), links.n_candidates.tolist()
+    (['linked', 'linked'], [0, 3], [3, 1])
+    >>> links.bhattacharyya.round(3).tolist()
+    [1.992, 2.112]
     """
     return _link(scatterers, candidates, method, gate_probability, cell_m, progress,
                  _check_usable(usable, candidates), unmasked=False, decide=decide)[0]

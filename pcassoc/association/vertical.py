@@ -175,6 +175,21 @@ def check_vertical(scatterers: Scatterers, points: Points, *, radius_m: float = 
     ------
     InputError
         One line naming the offset, the likely cause and the fix.
+
+    Examples
+    --------
+    >>> xyz = np.array([[0.0, 0, 0.1], [1, 0, 0.1], [0, 1, 0.1], [5, 5, 6.0]])
+    >>> points = Points(xyz, np.array([2, 2, 2, 6], np.uint8), np.full(4, 0.1),
+    ...                 np.zeros(4, np.int32))
+    >>> cov = np.stack([np.diag([1.0, 0.25, 0.5])] * 2)
+    >>> ps = Scatterers(("PS1", "PS2"), np.array([[0.2, 0.1, 0.4], [5.3, 5.2, 6.5]]), cov)
+    >>> check_vertical(ps, points).plausible
+    True
+    >>> high = Scatterers(ps.ids, ps.xyz + [0, 0, 45.0], cov, source="ps.csv")  # ellipsoidal
+    >>> check_vertical(high, points)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+        ...
+    pcassoc.errors.InputError: ps.csv: implausible scatterer heights: ... 42.5 m above ... LiDAR ...
     """
     if not (np.isfinite(tolerance_m) and tolerance_m > 0):
         raise InputError(f"vertical check tolerance: expected a length > 0 m, got "

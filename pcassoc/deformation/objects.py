@@ -181,6 +181,28 @@ def object_deformation(links: Links,
     InputError
         When the scatterers have no series, there are fewer than 3 epochs, a linked
         surface code is unknown, or the temperature covers none of the epochs.
+
+    Examples
+    --------
+    Two PS with displacement columns (metres, along the line of sight), on one roof:
+
+    >>> import tempfile, pathlib
+    >>> from pcassoc import Candidates, link, read_ps_table
+    >>> table = pathlib.Path(tempfile.mkdtemp()) / "ps.csv"
+    >>> _ = table.write_text("id,x,y,z,cxx,cxy,cxz,cyy,cyz,czz,d_20200101,d_20200401,"
+    ...                      "d_20200701,d_20201001,d_20210101\\n"
+    ...                      "PS1,0.2,0.1,6.4,1,0,0,0.25,0,0.5,0,-5e-4,-1e-3,-1.5e-3,-2e-3\\n"
+    ...                      "PS2,0.9,0.2,6.3,1,0,0,0.25,0,0.5,0,-4e-4,-1.1e-3,-1.4e-3,-2.1e-3\\n")
+    >>> roof = Candidates(np.array([[0.0, 0.0, 6.0], [1.0, 0.0, 6.0]]),
+    ...                   np.tile([0.01, 0.0, 0.0, 0.01, 0.0, 0.01], (2, 1)),
+    ...                   np.zeros(2, np.int64), np.zeros(2, np.int64),
+    ...                   np.full(2, Surface.ROOF, np.uint8), np.arange(2))
+    >>> links = link(read_ps_table(table), roof)  # both PS on the roof of building 0
+    >>> result = object_deformation(links)
+    >>> result.object_id.tolist(), result.surface.tolist(), result.n_scatterers.tolist()
+    ([0, 0], ['all', 'roof'], [2, 2])
+    >>> result.mean_fit.model.tolist(), (result.mean_fit.velocity_m_per_yr * 1e3).round(2)
+    (['linear+seasonal', 'linear+seasonal'], array([-2.05, -2.05]))
     """
     series = links.scatterers.series
     if series is None:

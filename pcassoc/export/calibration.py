@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import csv
-import io
 import os
 from pathlib import Path
 
+from ..formats.csv_table import csv_text
 from .atomic import atomic_write_text
 
 __all__ = ["write_calibration_differences", "write_epoch_table"]
@@ -19,14 +18,12 @@ def write_calibration_differences(result, path: str | os.PathLike[str]) -> Path:
     per-platform offsets; the models: what the epoch's path delays came from)."""
     names = ("epoch", "cr_id", "azimuth_difference_m", "range_difference_m", "sensor",
              "troposphere_model", "ionosphere_model")
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(names)
     table = result.table
-    for epoch, cr, da, dr, sensor, tropo, iono in zip(*(table[k] for k in names)):
-        writer.writerow([epoch, cr, f"{da:.4f}", f"{dr:.4f}", sensor, tropo, iono])
+    rows = ([epoch, cr, f"{da:.4f}", f"{dr:.4f}", sensor, tropo, iono]
+            for epoch, cr, da, dr, sensor, tropo, iono in zip(*(table[k] for k in names)))
+    text = csv_text(rows, header=names)
     path = Path(path)
-    atomic_write_text(path, buffer.getvalue())
+    atomic_write_text(path, text)
     return path
 
 

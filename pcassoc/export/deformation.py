@@ -65,8 +65,6 @@ the line of sight, positive towards the sensor; the model is the one of
 from __future__ import annotations
 
 import contextlib
-import csv
-import io
 import logging
 import os
 from collections.abc import Iterator
@@ -77,6 +75,7 @@ import numpy as np
 from ..constants import Surface
 from ..deformation import ObjectDeformation, SeriesFit
 from ..errors import InputError
+from ..formats.csv_table import csv_text
 from .atomic import atomic_path
 from .formats import write_text_chunks
 
@@ -143,12 +142,8 @@ def _text(name: str, values: np.ndarray) -> list[str]:
 
 
 def _rows(table: dict[str, np.ndarray], header: bool) -> str:
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    if header:
-        writer.writerow(list(table))
-    writer.writerows(zip(*(_text(name, values) for name, values in table.items())))
-    return buffer.getvalue()
+    return csv_text(zip(*(_text(name, values) for name, values in table.items())),
+                    header=list(table) if header else None)
 
 
 def _fit_table(fit: SeriesFit, rows: slice | np.ndarray, correlation: np.ndarray,
@@ -319,6 +314,24 @@ def write_deformation(result: ObjectDeformation, out_dir: str | os.PathLike[str]
     -------
     dict
         ``{"objects": path, "timeseries": path, "scatterers": path}``.
+
+    Examples
+    --------
+    One ground PS with three epochs of displacement (metres, along the line of sight):
+
+    >>> import tempfile
+    >>> from pcassoc import Points, candidates_from, link, object_deformation, read_ps_table
+    >>> ground = Points(np.array([[0.0, 0.0, 0.1], [1.0, 0.0, 0.1]]), np.array([2, 2], np.uint8),
+    ...                 np.full(2, 0.1), np.zeros(2, np.int32))
+    >>> table = Path(tempfile.mkdtemp()) / "ps.csv"
+    >>> _ = table.write_text("id,x,y,z,cxx,cxy,cxz,cyy,cyz,czz,d_20200101,d_20200601,"
+    ...                      "d_20210101\\nG1,0.3,0.1,0.2,1,0,0,1,0,1,0,-0.002,-0.004\\n")
+    >>> result = object_deformation(link(read_ps_table(table), candidates_from(ground)))
+    >>> paths = write_deformation(result, tempfile.mkdtemp())
+    >>> sorted(paths)
+    ['objects', 'scatterers', 'timeseries']
+    >>> paths["objects"].read_text().splitlines()[1].split(",")[:4]  # object -1: no building
+    ['-1', 'all', '1', '1']
     """
     folder = Path(out_dir)
     folder.mkdir(parents=True, exist_ok=True)

@@ -13,14 +13,15 @@ from __future__ import annotations
 
 import functools
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
+from ..formats.ply import PlyElement, write_ply
 from ..types import Links
 from .atomic import atomic_path
-from .formats import ply_header, ply_properties
 from .link_checks import check_links, links_crs
 from .palette import link_colours, palette_comment
 
@@ -177,39 +178,55 @@ def stream_ellipsoids_ply(links: Links, path: Path, sigma: float, subdivisions: 
         )
     check_ellipsoids(links, sigma)  # before anything is written
     colours = link_colours(np.where(linked, links.object_id, -1), links.surface, linked)
-    header = ply_header(
+    write_ply(
+        path,
         [f"pcassoc scatterer error ellipsoids: {sigma:g}-sigma surfaces "
          "(v - mu)^T Q^-1 (v - mu) = k^2",
          f"{n_vertex} vertices and {n_face} faces per scatterer; ps_index = row in links.csv",
          palette_comment()],
-        [("vertex", n * n_vertex, ply_properties(ELLIPSOID_VERTEX_DTYPE)),
-         ("face", n * n_face, ["property list uchar int vertex_indices",
-                               "property int ps_index"])],
+        # the faces follow all vertices; they do not depend on the covariances
+        [PlyElement("vertex", n * n_vertex, ELLIPSOID_VERTEX_DTYPE,
+                    _vertex_chunks(links, colours, sigma, int(subdivisions))),
+         PlyElement("face", n * n_face, ELLIPSOID_FACE_DTYPE,
+                    _face_chunks(n, int(subdivisions)))],
         links_crs(links),
     )
-    unit_vertices, unit_faces = _unit_sphere(int(subdivisions))
-    with open(path, "wb") as handle:
-        handle.write(header)
-        for start in range(0, n, _ELLIPSOID_CHUNK):
-            stop = min(start + _ELLIPSOID_CHUNK, n)
-            axes = _ellipsoid_axes(scatterers.cov[start:stop], sigma, scatterers.ids[start:stop])
-            vertices = _ellipsoid_vertices(scatterers.xyz[start:stop], axes, unit_vertices)
-            records = np.empty((stop - start, n_vertex), dtype=ELLIPSOID_VERTEX_DTYPE)
-            for axis, name in enumerate(("x", "y", "z")):
-                records[name] = vertices[..., axis]
-            for channel, name in enumerate(("red", "green", "blue")):
-                records[name] = colours[start:stop, None, channel]
-            records["ps_index"] = np.arange(start, stop)[:, None]
-            handle.write(records.tobytes())
-        # the faces follow all vertices; they do not depend on the covariances
-        for start in range(0, n, _ELLIPSOID_CHUNK):
-            stop = min(start + _ELLIPSOID_CHUNK, n)
-            records = np.empty((stop - start, n_face), dtype=ELLIPSOID_FACE_DTYPE)
-            records["n"] = 3
-            offsets = np.arange(start, stop, dtype=np.int32) * np.int32(n_vertex)
-            records["vertex_indices"] = unit_faces[None] + offsets[:, None, None]
-            records["ps_index"] = np.arange(start, stop)[:, None]
-            handle.write(records.tobytes())
+
+
+def _vertex_chunks(links: Links, colours: np.ndarray, sigma: float, subdivisions: int
+                   ) -> Iterator[np.ndarray]:
+    """``ellipsoids.ply`` vertex records, :data:`_ELLIPSOID_CHUNK` scatterers at a time:
+    (K, V) records of :data:`ELLIPSOID_VERTEX_DTYPE` for K scatterers ((N, 3) uint8
+    ``colours``, metres in the scatterers' CRS)."""
+    scatterers = links.scatterers
+    n = len(scatterers)
+    unit_vertices, _ = _unit_sphere(subdivisions)
+    for start in range(0, n, _ELLIPSOID_CHUNK):
+        stop = min(start + _ELLIPSOID_CHUNK, n)
+        axes = _ellipsoid_axes(scatterers.cov[start:stop], sigma, scatterers.ids[start:stop])
+        vertices = _ellipsoid_vertices(scatterers.xyz[start:stop], axes, unit_vertices)
+        records = np.empty((stop - start, len(unit_vertices)), dtype=ELLIPSOID_VERTEX_DTYPE)
+        for axis, name in enumerate(("x", "y", "z")):
+            records[name] = vertices[..., axis]
+        for channel, name in enumerate(("red", "green", "blue")):
+            records[name] = colours[start:stop, None, channel]
+        records["ps_index"] = np.arange(start, stop)[:, None]
+        yield records
+
+
+def _face_chunks(n: int, subdivisions: int) -> Iterator[np.ndarray]:
+    """``ellipsoids.ply`` face records of ``n`` ellipsoids, :data:`_ELLIPSOID_CHUNK` at a
+    time: (K, F) records of :data:`ELLIPSOID_FACE_DTYPE`."""
+    unit_vertices, unit_faces = _unit_sphere(subdivisions)
+    n_vertex = len(unit_vertices)
+    for start in range(0, n, _ELLIPSOID_CHUNK):
+        stop = min(start + _ELLIPSOID_CHUNK, n)
+        records = np.empty((stop - start, len(unit_faces)), dtype=ELLIPSOID_FACE_DTYPE)
+        records["n"] = 3
+        offsets = np.arange(start, stop, dtype=np.int32) * np.int32(n_vertex)
+        records["vertex_indices"] = unit_faces[None] + offsets[:, None, None]
+        records["ps_index"] = np.arange(start, stop)[:, None]
+        yield records
 
 
 def write_ellipsoids_ply(

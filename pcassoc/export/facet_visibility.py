@@ -14,13 +14,12 @@ facades a track can monitor.  Written atomically.
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
 import numpy as np
 
 from ..association.visibility import FacetVisibility
+from ..formats.csv_table import csv_text
 from ..types import Facets
 from .atomic import atomic_write_text
 
@@ -40,17 +39,14 @@ def write_facet_visibility(facets: Facets, tracks: list[tuple[np.ndarray, FacetV
                            out_dir: Path) -> Path:
     """Write ``out_dir/facet_visibility.csv`` for ``tracks`` ((3,) unit direction to the
     sensor, its FacetVisibility) of ``facets``; returns the path."""
-    text = io.StringIO()
-    writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(_COLUMNS)
     labels = facets.surface_labels()
-    for number, (u, seen) in enumerate(tracks, start=1):
-        for row in range(len(facets)):
-            writer.writerow([number, *(f"{v:.6f}" for v in u), int(facets.facet_id[row]),
-                             int(facets.object_id[row]), labels[row], int(seen.facing[row]),
-                             int(seen.n_points[row]), int(seen.n_visible[row]),
-                             _share(seen.observable_share[row]), int(seen.in_shadow[row]),
-                             int(seen.n_layover[row]), _share(seen.layover_share[row])])
+    rows = ([number, *(f"{v:.6f}" for v in u), int(facets.facet_id[row]),
+             int(facets.object_id[row]), labels[row], int(seen.facing[row]),
+             int(seen.n_points[row]), int(seen.n_visible[row]),
+             _share(seen.observable_share[row]), int(seen.in_shadow[row]),
+             int(seen.n_layover[row]), _share(seen.layover_share[row])]
+            for number, (u, seen) in enumerate(tracks, start=1) for row in range(len(facets)))
+    text = csv_text(rows, header=_COLUMNS)
     path = Path(out_dir) / FACET_VISIBILITY_CSV
-    atomic_write_text(path, text.getvalue())
+    atomic_write_text(path, text)
     return path

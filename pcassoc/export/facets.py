@@ -29,7 +29,6 @@ Four files, each written atomically (see :mod:`pcassoc.export.atomic`):
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
 import os
 from pathlib import Path
@@ -40,18 +39,11 @@ import pyproj
 from ..constants import Surface
 from ..errors import CrsError, InputError
 from ..facets.triangulation import outline_triangles
+from ..formats.geojson import feature, feature_collection_chunks, json_number, rounded_positions
+from ..formats.ply import PlyElement, write_ply
 from ..types import Facets
 from .atomic import atomic_path, atomic_write_text
-from .formats import (
-    height_members,
-    json_number,
-    ply_header,
-    ply_properties,
-    rounded_positions,
-    vertical_datum_name,
-    wgs84_positions,
-    write_text,
-)
+from .formats import height_members, vertical_datum_name, wgs84_positions, write_text
 
 __all__ = [
     "CSV_COLUMNS",
@@ -264,21 +256,17 @@ def _geojson_text(facets: Facets) -> str:
         properties["z_min_m"] = json_number(z_min, _DECIMALS["z_min_m"])
         properties["z_max_m"] = json_number(z_max, _DECIMALS["z_max_m"])
         properties["height_datum"] = datum
-        features.append({
-            "type": "Feature",
-            "id": int(columns["facet_id"][row]),
-            "geometry": _geometry(
-                outlines[row], lonlat[span], None if height is None else height[span]
-            ),
-            "properties": properties,
-        })
-    collection = {"type": "FeatureCollection", **height_info, "features": features}
+        features.append(feature(
+            int(columns["facet_id"][row]),
+            _geometry(outlines[row], lonlat[span], None if height is None else height[span]),
+            properties,
+        ))
     if height is None:
         logger.info(
             "GeoJSON without heights: no accurate offline route from %s to WGS84 ellipsoidal "
             "heights; z_min_m/z_max_m keep the source datum", datum,
         )
-    return json.dumps(collection, allow_nan=False, separators=(",", ":")) + "\n"
+    return "".join(feature_collection_chunks(height_info, [features]))
 
 
 def _check_int32_ids(facets: Facets) -> None:
@@ -309,16 +297,6 @@ def _ply_vertices(facets: Facets) -> np.ndarray:
     return vertices
 
 
-def _ply_header(facets: Facets, n_vertices: int) -> bytes:
-    return ply_header(
-        ["pcassoc facet member points",
-         "surface codes: " + " ".join(f"{int(s)}={s.label}" for s in Surface),
-         "reconstructed: 1 = facade built from roof outlines, 0 = scanned"],
-        [("vertex", n_vertices, ply_properties(PLY_VERTEX_DTYPE))],
-        facets.crs,
-    )
-
-
 def _outline_mesh(facets: Facets) -> tuple[np.ndarray, np.ndarray]:
     """``facets.ply`` vertex and face records (the triangulation of
     :func:`pcassoc.facets.triangulation.outline_triangles`)."""
@@ -342,30 +320,29 @@ def _outline_mesh(facets: Facets) -> tuple[np.ndarray, np.ndarray]:
 
 def _write_outline_ply(facets: Facets, mesh: tuple[np.ndarray, np.ndarray], path: Path) -> None:
     vertices, faces = mesh
-    header = ply_header(
+    write_ply(
+        path,
         ["pcassoc facet outlines: each facet's ring as consecutive vertices (facet_row = "
          "its row in facets.csv, ring order counter-clockwise seen from the normal side, "
          "first corner not repeated) and its polygon as triangles",
          "surface codes: " + " ".join(f"{int(s)}={s.label}" for s in Surface)],
-        [("vertex", len(vertices), ply_properties(FACETS_PLY_VERTEX_DTYPE)),
-         ("face", len(faces), ["property list uchar int vertex_indices",
-                               "property int facet_id", "property int object_id",
-                               "property uchar surface"])],
+        [PlyElement.of("vertex", vertices), PlyElement.of("face", faces)],
         facets.crs,
     )
-    with open(path, "wb") as handle:
-        handle.write(header)
-        handle.write(vertices.tobytes())
-        handle.write(faces.tobytes())
 
 
 def _write_ply(facets: Facets, path: Path) -> None:
     # Written with NumPy rather than open3d: open3d's PLY writer only knows x/y/z, normals
     # and colours and cannot store custom per-vertex properties (ids, covariances).
     vertices = _ply_vertices(facets)
-    with open(path, "wb") as handle:
-        handle.write(_ply_header(facets, len(vertices)))
-        handle.write(vertices.tobytes())
+    write_ply(
+        path,
+        ["pcassoc facet member points",
+         "surface codes: " + " ".join(f"{int(s)}={s.label}" for s in Surface),
+         "reconstructed: 1 = facade built from roof outlines, 0 = scanned"],
+        [PlyElement.of("vertex", vertices)],
+        facets.crs,
+    )
 
 
 # --------------------------------------------------------------------------- public

@@ -11,11 +11,10 @@ register), with the ``source`` file on every row.  Written atomically.
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
 from ..facets.footprint_walls import FootprintCheck
+from ..formats.csv_table import csv_text
 from .atomic import atomic_write_text
 
 __all__ = ["FOOTPRINTS_CSV", "write_footprint_check"]
@@ -25,13 +24,11 @@ FOOTPRINTS_CSV = "footprints.csv"
 
 def write_footprint_check(check: FootprintCheck, out_dir: str | Path) -> Path:
     """Write ``out_dir/footprints.csv`` (see the module doc); returns its path."""
-    text = io.StringIO()
-    writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(["footprint_id", "object_id", "status", "source"])
-    for name, object_id, status in zip(check.footprint_id.tolist(), check.object_id.tolist(),
-                                       check.status.tolist()):
-        writer.writerow([name, object_id, status, check.source])
+    rows = ([name, object_id, status, check.source]
+            for name, object_id, status in zip(check.footprint_id.tolist(),
+                                               check.object_id.tolist(), check.status.tolist()))
+    text = csv_text(rows, header=["footprint_id", "object_id", "status", "source"])
     path = Path(out_dir) / FOOTPRINTS_CSV
     path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(path, text.getvalue())
+    atomic_write_text(path, text)
     return path

@@ -1,9 +1,11 @@
 """Pieces of the output formats shared by every writer of :mod:`pcassoc.export`.
 
-GeoJSON numbers and positions (:func:`json_number`, :func:`wgs84_positions`,
-:func:`rounded_positions`, :func:`height_members`), the binary little-endian PLY header
-(:func:`ply_header`, :func:`ply_properties`, :func:`crs_comment`) and plain text files
-(:func:`write_text`).
+What GeoJSON positions need of the CRS (:func:`wgs84_positions`, :func:`height_members`,
+:func:`vertical_datum_name`) and plain text files (:func:`write_text`).  The encodings
+themselves are in :mod:`pcassoc.formats`: GeoJSON numbers and positions
+(:func:`json_number`, :func:`rounded_positions`) in :mod:`~pcassoc.formats.geojson`, the
+binary little-endian PLY header (:func:`ply_header`, :func:`ply_properties`,
+:func:`crs_comment`) in :mod:`~pcassoc.formats.ply`; their names are re-exported here.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ import numpy as np
 import pyproj
 
 from ..constants import WGS84_3D_CRS
+from ..formats.geojson import HEIGHT_DECIMALS, LONLAT_DECIMALS, json_number, rounded_positions
+from ..formats.ply import PLY_TYPE_NAMES, crs_comment, ply_header, ply_properties
 from ..geodesy.crs import to_wgs84
 
 __all__ = [
@@ -32,28 +36,8 @@ __all__ = [
     "write_text",
 ]
 
-#: GeoJSON positions: 1e-8 degree (about 1 mm) and 1e-4 m in height.
-LONLAT_DECIMALS = 8
-HEIGHT_DECIMALS = 4
-#: PLY property type of each NumPy dtype string (packed little-endian records).
-PLY_TYPE_NAMES = {"<f8": "double", "<i4": "int", "|u1": "uchar"}
-
 
 # --------------------------------------------------------------------------- text
-
-
-def json_number(value: float, decimals: int | None = None) -> float | None:
-    """A JSON-safe float (``None`` for NaN/inf, which JSON cannot hold).
-
-    Examples
-    --------
-    >>> json_number(1.23456789, 3), json_number(float("nan")), json_number(2)
-    (1.235, None, 2.0)
-    """
-    value = float(value)
-    if not np.isfinite(value):
-        return None
-    return round(value, decimals) if decimals is not None else value
 
 
 def write_text(text: str, path: Path) -> None:
@@ -128,20 +112,6 @@ def wgs84_positions(
     return lonlat, height, bad
 
 
-def rounded_positions(lonlat: np.ndarray, height: np.ndarray | None) -> np.ndarray:
-    """(N, 2) or (N, 3) GeoJSON positions: lon/lat to 1e-8 degree, heights to 1e-4 m.
-
-    Examples
-    --------
-    >>> rounded_positions(np.array([[4.123456789, 52.0]]), np.array([43.21234])).tolist()
-    [[4.12345679, 52.0, 43.2123]]
-    """
-    positions = np.round(lonlat, LONLAT_DECIMALS)
-    if height is not None:
-        positions = np.column_stack([positions, np.round(height, HEIGHT_DECIMALS)])
-    return positions
-
-
 def height_members(crs: pyproj.CRS, has_height: bool) -> dict[str, str | None]:
     """The foreign members (RFC 7946 §6.1) that say what the third coordinate is.
 
@@ -159,57 +129,3 @@ def height_members(crs: pyproj.CRS, has_height: bool) -> dict[str, str | None]:
         ),
         "height_datum": vertical_datum_name(crs),
     }
-
-
-# --------------------------------------------------------------------------- PLY
-
-
-def crs_comment(crs: pyproj.CRS) -> str:
-    """The ``crs`` comment of a PLY header: ``EPSG:code``, or the CRS name, on one line.
-
-    Examples
-    --------
-    >>> crs_comment(pyproj.CRS("EPSG:7415"))
-    'crs EPSG:7415'
-    """
-    crs_text = crs.to_string() if crs.to_epsg() else crs.name
-    return "crs " + " ".join(crs_text.split())
-
-
-def ply_properties(dtype: np.dtype) -> list[str]:
-    """``property <type> <name>`` header lines of a packed record dtype, in its order.
-
-    Examples
-    --------
-    >>> ply_properties(np.dtype([("x", "<f8"), ("id", "<i4")]))
-    ['property double x', 'property int id']
-    """
-    return [f"property {PLY_TYPE_NAMES[dtype[name].str]} {name}" for name in dtype.names]
-
-
-def ply_header(comments: list[str], elements: list[tuple[str, int, list[str]]],
-               crs: pyproj.CRS | None = None) -> bytes:
-    """A binary little-endian PLY header.
-
-    Parameters
-    ----------
-    comments : list of str
-        Comment lines, without the ``comment`` keyword.
-    elements : list of (name, count, property lines)
-        The elements in file order (see :func:`ply_properties`).
-    crs : pyproj.CRS, optional
-        When given, a last comment names it (:func:`crs_comment`).
-
-    Examples
-    --------
-    >>> header = ply_header(["hi"], [("vertex", 2, ["property double x"])])
-    >>> header.decode("ascii").splitlines()[2:]
-    ['comment hi', 'element vertex 2', 'property double x', 'end_header']
-    """
-    lines = ["ply", "format binary_little_endian 1.0", *("comment " + c for c in comments)]
-    if crs is not None:
-        lines.append("comment " + crs_comment(crs))
-    for name, count, properties in elements:
-        lines += [f"element {name} {count}", *properties]
-    lines.append("end_header")
-    return ("\n".join(lines) + "\n").encode("ascii")

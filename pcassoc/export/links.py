@@ -45,9 +45,6 @@ The ellipsoid writer and the palette live in :mod:`~pcassoc.export.ellipsoids` a
 from __future__ import annotations
 
 import contextlib
-import csv
-import io
-import json
 import logging
 import os
 from collections.abc import Iterable, Iterator
@@ -58,6 +55,15 @@ import numpy as np
 
 from ..constants import Surface
 from ..errors import CrsError, InputError
+from ..formats.csv_table import csv_text
+from ..formats.geojson import (
+    HEIGHT_DECIMALS,
+    feature,
+    feature_collection_chunks,
+    json_number,
+    rounded_positions,
+)
+from ..formats.ply import PlyElement, write_ply
 from ..types import COV6_COLUMNS, COV6_TERMS, Links
 from .atomic import atomic_path
 from .ellipsoids import (
@@ -68,16 +74,7 @@ from .ellipsoids import (
     stream_ellipsoids_ply,
     write_ellipsoids_ply,
 )
-from .formats import (
-    HEIGHT_DECIMALS,
-    height_members,
-    json_number,
-    ply_header,
-    ply_properties,
-    rounded_positions,
-    wgs84_positions,
-    write_text_chunks,
-)
+from .formats import height_members, wgs84_positions, write_text_chunks
 from .link_checks import check_int32_ids, check_links, links_crs, require_crs
 from .palette import (
     GROUND_COLOUR,
@@ -303,12 +300,7 @@ def _csv_chunks(links: Links, linked: np.ndarray) -> Iterator[str]:
              for v in values]
             for name, values in table.items()
         ]
-        buffer = io.StringIO()
-        writer = csv.writer(buffer, lineterminator="\n")
-        if number == 0:
-            writer.writerow(list(table))
-        writer.writerows(zip(*columns))
-        yield buffer.getvalue()
+        yield csv_text(zip(*columns), header=list(table) if number == 0 else None)
 
 
 @dataclass(frozen=True)
@@ -347,37 +339,34 @@ def _geojson_chunks(links: Links, linked: np.ndarray, geo: _GeoPositions) -> Ite
     ``_ROWS_PER_CHUNK`` at a time, then the closing brackets (the same bytes as one
     ``json.dumps`` of the whole collection)."""
     n = len(linked)
-    collection: dict[str, object] = {"type": "FeatureCollection"}
+    members: dict[str, object] = {}
     if n:
         low, high = geo.geometry.min(axis=0), geo.geometry.max(axis=0)
-        collection["bbox"] = [json_number(v) for v in np.concatenate([low, high])]
+        members["bbox"] = [json_number(v) for v in np.concatenate([low, high])]
     height_info = height_members(require_crs(links), geo.height)
-    collection.update({**height_info, "features": []})
+    members.update(height_info)
     if not geo.height:
         logger.info("GeoJSON without heights: no accurate offline route from %s to WGS84 "
                     "ellipsoidal heights; z and ps_z keep the source datum",
                     height_info["height_datum"])
-    head = json.dumps(collection, allow_nan=False, separators=(",", ":"))
-    yield head[:-2]  # without the empty list's "]" and the collection's "}"
-    for rows in _chunks(n):
-        table = _table(links, linked, rows)
-        features = []
-        for k, position in enumerate(geo.geometry[rows].tolist()):
-            row = rows.start + k
-            properties = {name: values[k] for name, values in table.items()}
-            properties["ps_lon"], properties["ps_lat"] = geo.ps_lonlat[row].tolist()
-            properties["ps_h"] = geo.ps_h[row]
-            features.append({
-                "type": "Feature",
-                "id": links.scatterers.ids[row],
-                "geometry": {"type": "Point", "coordinates": position},
-                "properties": properties,
-            })
-        # one encoder call per chunk, not per feature (~1 s per 100 k features); the
-        # list's brackets dropped, its "," separators are the collection's
-        yield ("," if rows.start else "") + json.dumps(
-            features, allow_nan=False, separators=(",", ":"))[1:-1]
-    yield "]}\n"
+    # one encoder call per chunk, not per feature (~1 s per 100 k features)
+    yield from feature_collection_chunks(
+        members, (_features(links, linked, geo, rows) for rows in _chunks(n)))
+
+
+def _features(links: Links, linked: np.ndarray, geo: _GeoPositions, rows: slice
+              ) -> list[dict]:
+    """The Point Features of links ``rows``, at their :class:`_GeoPositions`."""
+    table = _table(links, linked, rows)
+    features = []
+    for k, position in enumerate(geo.geometry[rows].tolist()):
+        row = rows.start + k
+        properties = {name: values[k] for name, values in table.items()}
+        properties["ps_lon"], properties["ps_lat"] = geo.ps_lonlat[row].tolist()
+        properties["ps_h"] = geo.ps_h[row]
+        features.append(feature(links.scatterers.ids[row],
+                                {"type": "Point", "coordinates": position}, properties))
+    return features
 
 
 # --------------------------------------------------------------------------- PLY
@@ -403,21 +392,17 @@ def _write_links_ply_file(links: Links, path: Path) -> None:
         records["red"], records["green"], records["blue"] = colours[take].T
     edges = np.empty(len(rows), dtype=LINKS_PLY_EDGE_DTYPE)
     edges["vertex1"], edges["vertex2"] = rows, n + np.arange(len(rows))
-    header = ply_header(
+    write_ply(
+        path,
         ["pcassoc links: scatterers and their linked LiDAR points",
          f"kind: {_KIND_SCATTERER}=scatterer {_KIND_LINKED_POINT}=linked point",
          "status: 1=linked 0=unlinked; ps_index = row in links.csv",
          "surface codes: " + " ".join(f"{int(s)}={s.label}" for s in Surface),
          "edge: scatterer vertex to its linked point",
          palette_comment()],
-        [("vertex", len(vertices), ply_properties(LINKS_PLY_VERTEX_DTYPE)),
-         ("edge", len(edges), ply_properties(LINKS_PLY_EDGE_DTYPE))],
+        [PlyElement.of("vertex", vertices), PlyElement.of("edge", edges)],
         links_crs(links),
     )
-    with open(path, "wb") as handle:
-        handle.write(header)
-        handle.write(vertices.tobytes())
-        handle.write(edges.tobytes())
 
 
 def _check_target(path: Path) -> None:

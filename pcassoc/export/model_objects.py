@@ -8,11 +8,10 @@ CityJSON root object such as a Building, or a mesh's geometry name / component),
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
 from ..facets.surfaces import ModelTargets
+from ..formats.csv_table import csv_text
 from .atomic import atomic_write_text
 
 __all__ = ["MODEL_OBJECTS_CSV", "write_model_objects"]
@@ -22,11 +21,9 @@ MODEL_OBJECTS_CSV = "model_objects.csv"
 
 def write_model_objects(model: ModelTargets, out_dir: Path) -> Path:
     """Write ``out_dir/model_objects.csv`` (see the module doc); returns its path."""
-    text = io.StringIO()
-    writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(["object_id", "model_object", "source"])
-    for object_id in sorted(model.object_names):
-        writer.writerow([object_id, model.object_names[object_id], model.source])
+    rows = ([object_id, model.object_names[object_id], model.source]
+            for object_id in sorted(model.object_names))
+    text = csv_text(rows, header=["object_id", "model_object", "source"])
     path = Path(out_dir) / MODEL_OBJECTS_CSV
-    atomic_write_text(path, text.getvalue())
+    atomic_write_text(path, text)
     return path

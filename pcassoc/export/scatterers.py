@@ -3,11 +3,10 @@
 
 from __future__ import annotations
 
-import csv
-import io
 import os
 from pathlib import Path
 
+from ..formats.csv_table import csv_text
 from ..types import COV6_COLUMNS, COV6_TERMS
 from .atomic import atomic_write_text
 
@@ -32,6 +31,22 @@ def write_scatterers_csv(result, path: str | os.PathLike[str]) -> Path:
     apply a correction the sensor needs, ``skipped_corrections`` (``name: reason``, the
     same on every row: the file says it, not only the log); and ``troposphere_model``,
     ``ionosphere_model`` for the path delays applied: what each was computed from.
+
+    Examples
+    --------
+    >>> import tempfile, pyproj
+    >>> from pcassoc import (Corrections, open_product, position_scatterers,
+    ...                      read_ps_table, read_radar_ps)
+    >>> product = open_product("samples/asar_delft/products/asar_20070221.toml")
+    >>> table = read_radar_ps("samples/asar_delft/ps_master_radar.csv")
+    >>> positioned = position_scatterers(product, table, pyproj.CRS("EPSG:7415"),
+    ...                                  corrections=Corrections(solid_earth_tide=False))
+    >>> path = write_scatterers_csv(positioned, Path(tempfile.mkdtemp()) / "church.csv")
+    >>> path.read_text().split(",")[:4]
+    ['id', 'x', 'y', 'z']
+    >>> ps = read_ps_table(path, crs="EPSG:7415")  # as ``pcassoc link`` reads it
+    >>> len(ps), ps.series.displacement_m.shape  # 6 PS, 44 epochs
+    (6, (6, 44))
     """
     geometry = result.incidence_deg is not None
     shifts = [(f"range_{k}_m", v) for k, v in result.range_shift_m.items()] + [
@@ -43,22 +58,23 @@ def write_scatterers_csv(result, path: str | os.PathLike[str]) -> Path:
     header += ["skipped_corrections"] if skipped else []
     models = result.models
     header += [f"{k}_model" for k in models]
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(header)
-    for i, ps_id in enumerate(result.ids):
-        row = [ps_id, *(f"{v:.4f}" for v in result.xyz[i])]
-        row += [f"{result.cov[i, a, b]:.8g}" for a, b in COV6_TERMS]
-        if geometry:
-            row += [f"{result.incidence_deg[i]:.6f}", f"{result.heading_deg[i]:.6f}",
-                    result.look_side]
-        row += [f"{result.line[i]:.4f}", f"{result.pixel[i]:.4f}", str(result.azimuth_time[i]),
-                f"{result.slant_range_m[i]:.4f}"]
-        row += [f"{values[i]:.4f}" for _, values in shifts]
-        row += [result.extra[name][i] for name in result.extra]
-        row += [skipped] if skipped else []
-        row += list(models.values())
-        writer.writerow(row)
+
+    def rows():
+        for i, ps_id in enumerate(result.ids):
+            row = [ps_id, *(f"{v:.4f}" for v in result.xyz[i])]
+            row += [f"{result.cov[i, a, b]:.8g}" for a, b in COV6_TERMS]
+            if geometry:
+                row += [f"{result.incidence_deg[i]:.6f}", f"{result.heading_deg[i]:.6f}",
+                        result.look_side]
+            row += [f"{result.line[i]:.4f}", f"{result.pixel[i]:.4f}",
+                    str(result.azimuth_time[i]), f"{result.slant_range_m[i]:.4f}"]
+            row += [f"{values[i]:.4f}" for _, values in shifts]
+            row += [result.extra[name][i] for name in result.extra]
+            row += [skipped] if skipped else []
+            row += list(models.values())
+            yield row
+
+    text = csv_text(rows(), header=header)
     path = Path(path)
-    atomic_write_text(path, buffer.getvalue())
+    atomic_write_text(path, text)
     return path

@@ -60,6 +60,16 @@ class WallParams:
     ``ground_max_radius_m`` (no ground there: no wall).  ``lidar_sigma_m`` is the LiDAR
     precision used when the roofs carry none; :func:`~pcassoc.facets.extract_facets` gives
     every roof its points' own precision.
+
+    Examples
+    --------
+    >>> walls = WallParams(min_wall_height_m=2.5)
+    >>> walls.min_wall_height_m, walls.context_radius_m  # probe_m + ground_max_radius_m
+    (2.5, 16.75)
+    >>> WallParams(probe_m=-1.0)
+    Traceback (most recent call last):
+        ...
+    pcassoc.errors.InputError: probe_m: expected a length > 0 m, got -1.0
     """
 
     min_wall_height_m: float = 1.5
@@ -165,6 +175,16 @@ class FacetParams:
     view); those of a ground cell only on the cell's points.  A scene cut into tiles, each
     read with a halo, thus gives the facets of the whole scene for every building that
     lies, with that margin, inside its tile and halo.
+
+    Examples
+    --------
+    >>> params = FacetParams(seed=1, walls=WallParams(min_wall_height_m=2.5))
+    >>> params.distance_m, params.covariance, params.walls.min_wall_height_m
+    (0.2, 'anisotropic', 2.5)
+    >>> FacetParams(covariance="full")
+    Traceback (most recent call last):
+        ...
+    pcassoc.errors.InputError: covariance: expected 'anisotropic' or 'isotropic', got 'full'
     """
 
     cluster_cell_m: float = 0.5

@@ -3,7 +3,6 @@ delays or TEC."""
 
 from __future__ import annotations
 
-import csv
 import os
 import re
 from pathlib import Path
@@ -11,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..formats.csv_table import read_csv_records
 
 __all__ = ["read_date_values"]
 
@@ -53,13 +53,10 @@ def read_date_values(path: str | os.PathLike[str], what: str = "dated values",
     ([datetime.date(2020, 1, 1), datetime.date(2020, 1, 2)], [2.0, 3.5])
     """
     path = Path(path)
-    try:
-        with open(path, newline="", encoding="utf-8-sig") as handle:
-            rows = list(csv.reader(handle))
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such {what} file") from None
-    except (IsADirectoryError, UnicodeDecodeError, csv.Error) as error:
-        raise InputError(f"{path}: not a readable CSV table ({error})") from None
+    # the csv module's records, not pyarrow's columns: blank lines are records, so row
+    # numbers are those of a text editor
+    rows = read_csv_records(path, not_found=f"no such {what} file",
+                            also_unreadable=(IsADirectoryError,))
     header = [name.strip().lower() for name in rows[0]] if rows else []
     if "date" not in header or "value" not in header:
         raise InputError(f"{path}: row 1: expected a header with the columns date,value, "

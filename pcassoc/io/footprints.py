@@ -28,8 +28,6 @@ of a wall BGT is the closer one.
 
 from __future__ import annotations
 
-import csv
-import itertools
 import json
 import logging
 import os
@@ -42,6 +40,7 @@ import pyproj
 import shapely
 
 from ..errors import CrsError, InputError
+from ..formats.csv_table import read_delimited_rows
 from ..geodesy import crs_from_user_input, horizontal_crs, transformer
 from ..types import Footprints
 
@@ -220,32 +219,8 @@ def _read_text(source: str, layer: str | None) -> _Table:
     if layer is not None:
         raise InputError(f"{source}: a delimited text file has one table; layer={layer!r} "
                          "applies to multi-layer files (GeoPackage, …)")
-    previous = csv.field_size_limit()
-    csv.field_size_limit(max(previous, _CSV_FIELD_LIMIT))
-    try:
-        with open(source, newline="", encoding="utf-8-sig") as handle:
-            first = handle.readline()
-            if not first.strip():
-                raise InputError(f"{source}: empty; expected a header line naming the columns")
-            delimiter = "\t" if source.lower().endswith(".tsv") else max(
-                _DELIMITERS, key=lambda d: (first.count(d), d == ","))
-            reader = csv.reader(itertools.chain([first], handle), delimiter=delimiter)
-            header = [name.strip() for name in next(reader)]
-            rows, lines = [], []
-            for row in reader:
-                if not any(value.strip() for value in row):
-                    continue
-                rows.append(row + [""] * (len(header) - len(row)))
-                lines.append(reader.line_num)
-    except UnicodeDecodeError as error:
-        raise InputError(f"{source}: not UTF-8 text ({error.reason} at byte {error.start}); "
-                         "expected a UTF-8 CSV of footprints") from None
-    except csv.Error as error:
-        raise InputError(f"{source}: line {reader.line_num}: not valid CSV ({error})") from None
-    except OSError as error:
-        raise InputError(f"{source}: cannot be read ({error.strerror or error})") from None
-    finally:
-        csv.field_size_limit(previous)
+    header, rows, lines = read_delimited_rows(source, delimiters=_DELIMITERS,
+                                              field_limit=_CSV_FIELD_LIMIT, what="footprints")
     lower = [name.lower() for name in header]
     column = next((header[lower.index(name)] for name in GEOMETRY_COLUMNS if name in lower),
                   None)

@@ -19,7 +19,6 @@ value is one :class:`~pcassoc.errors.InputError` naming the file, row and column
 
 from __future__ import annotations
 
-import csv
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..formats.csv_table import finite_cell, read_csv_dicts
 
 __all__ = ["RadarScatterers", "read_radar_ps"]
 
@@ -57,14 +57,7 @@ def _column(rows: list[dict], name: str, path: Path, numeric: bool = True) -> np
     for number, row in enumerate(rows, start=2):  # row 1 is the header
         text = (row.get(name) or "").strip()
         if numeric:
-            try:
-                value = float(text)
-            except ValueError:
-                raise InputError(f"{path}: row {number}, column {name}: expected a number, "
-                                 f"got {text!r}") from None
-            if not np.isfinite(value):
-                raise InputError(f"{path}: row {number}, column {name}: NaN or infinite")
-            values.append(value)
+            values.append(finite_cell(path, number, name, text))
         else:
             try:
                 values.append(np.datetime64(text.rstrip("Z"), "ns"))
@@ -75,17 +68,24 @@ def _column(rows: list[dict], name: str, path: Path, numeric: bool = True) -> np
 
 
 def read_radar_ps(path: str | os.PathLike[str]) -> RadarScatterers:
-    """Read a radar-coordinate PS table (see the module doc)."""
+    """Read a radar-coordinate PS table (see the module doc).
+
+    Examples
+    --------
+    The sample's PS of the Delft ASAR master scene, by line and pixel with their cross
+    range and radar-frame sigmas:
+
+    >>> from pcassoc import read_radar_ps
+    >>> ps = read_radar_ps("samples/asar_delft/ps_master_radar.csv")
+    >>> ps.ids[:2], [float(v[0]) for v in (ps.line, ps.pixel, ps.cross_range_m, ps.sigma_c_m)]
+    (['PS1', 'PS2'], [15002.540008, 2496.610455, 106.6075, 1.372])
+    >>> ps.slant_range_m is None  # given by pixel instead
+    True
+    """
     path = Path(path)
-    try:
-        with open(path, newline="") as handle:
-            reader = csv.DictReader(handle)
-            header = reader.fieldnames or []
-            rows = list(reader)
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
-    except (UnicodeDecodeError, csv.Error) as error:
-        raise InputError(f"{path}: not a readable CSV table ({error})") from None
+    # DictReader rows, not pyarrow's columns: a short row is read, its missing cells then
+    # reported by column, instead of the whole row refused
+    header, rows = read_csv_dicts(path)
     columns = set(header)
 
     def need(*names: str) -> None:

@@ -12,17 +12,16 @@ scatterer tables (:mod:`pcassoc.sar.ps_table`) and of PS products
 
 from __future__ import annotations
 
-import csv
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
-import pyarrow.csv as pa_csv
 import pyarrow.parquet as pa_parquet
 
 from ..errors import InputError
+from ..formats.csv_table import read_csv_columns
 
 __all__ = ["EXPECTED_COLUMNS", "Table", "first_failing", "read_table",
            "scatterer_ids"]
@@ -124,44 +123,7 @@ class Table:
 
 
 def _read_csv(path: Path) -> Table:
-    try:
-        with open(path, newline="", encoding="utf-8-sig") as handle:
-            header = next(csv.reader(handle), None)
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
-    except (IsADirectoryError, UnicodeDecodeError, csv.Error) as error:
-        raise InputError(f"{path}: not a readable CSV table ({error})") from None
-    names = [name.strip() for name in header or []]
-    if not any(names):
-        raise InputError(f"{path}: the file is empty; expected a header row with "
-                         f"{EXPECTED_COLUMNS}")
-    doubled = sorted({name for name in names if names.count(name) > 1})
-    if doubled:
-        raise InputError(f"{path}: row 1: column(s) {', '.join(doubled)} appear more than once")
-    try:
-        table = pa_csv.read_csv(
-            path,
-            read_options=pa_csv.ReadOptions(column_names=names, skip_rows=1),
-            convert_options=pa_csv.ConvertOptions(
-                column_types={name: pa.string() for name in names},
-                strings_can_be_null=False, quoted_strings_can_be_null=False),
-        )
-    except pa.ArrowInvalid as error:
-        raise InputError(_csv_problem(path, len(names), error)) from None
-    return Table(table, path, first_row=2)
-
-
-def _csv_problem(path: Path, n_columns: int, error: Exception) -> str:
-    """One-line message for a CSV that pyarrow cannot parse, naming the first bad row."""
-    try:
-        with open(path, newline="", encoding="utf-8-sig") as handle:
-            for number, fields in enumerate(csv.reader(handle), start=1):
-                if fields and len(fields) != n_columns:
-                    return (f"{path}: row {number}: expected {n_columns} fields (as in the "
-                            f"header), got {len(fields)}")
-    except (UnicodeDecodeError, csv.Error) as problem:
-        return f"{path}: not a readable CSV table ({problem})"
-    return f"{path}: not a readable CSV table ({str(error).splitlines()[0]})"
+    return Table(read_csv_columns(path, EXPECTED_COLUMNS), path, first_row=2)
 
 
 def _read_parquet(path: Path) -> Table:

@@ -2,7 +2,8 @@
 outlines of ``facets.ply`` (:func:`pcassoc.export.facets.write_facets_ply`) and the member
 points of ``facet_points.ply`` (:func:`pcassoc.export.facets.write_facet_points_ply`).
 
-Only the binary little-endian layout pcassoc writes is accepted; anything else is an
+Only the binary little-endian layout pcassoc writes is accepted (read with
+:func:`pcassoc.formats.ply.read_ply`); anything else is an
 :class:`~pcassoc.errors.InputError` naming the file and what was expected.  Coordinates
 are those of the file (the run's projected CRS, metres), its CRS the ``comment crs``
 line of the header.
@@ -17,78 +18,28 @@ import numpy as np
 import pyproj
 
 from ..errors import InputError
+from ..formats.ply import header_comment, read_ply
 from .point_labels import SURFACE_LABELS
 
 __all__ = ["read_facet_points_ply", "read_facets_ply"]
 
 
-def _ply_body(path: Path) -> tuple[list[str], bytes, int]:
-    """Header lines, the raw bytes and the offset of the body of a binary PLY file."""
-    try:
-        raw = path.read_bytes()
-    except OSError as error:
-        raise InputError(f"{path}: cannot read ({error.strerror})") from None
-    end = raw.find(b"end_header\n")
-    if not raw.startswith(b"ply\n") or end < 0:
-        raise InputError(f"{path}: not a PLY file (no 'ply' … 'end_header' header)")
-    try:
-        header = raw[:end].decode("ascii").splitlines()
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: the PLY header is not ASCII text") from None
-    if "format binary_little_endian 1.0" not in header:
-        raise InputError(f"{path}: expected a binary little-endian PLY file")
-    return header, raw, end + len(b"end_header\n")
-
-
-def _ply_elements(path: Path, header: list[str]) -> dict[str, tuple[int, list[str]]]:
-    """Element name → (record count, its ``property …`` lines), in header order."""
-    elements: dict[str, tuple[int, list[str]]] = {}
-    name = None
-    for line in header:
-        words = line.split()
-        if words[:1] == ["element"] and len(words) == 3 and words[2].isdigit():
-            name = words[1]
-            elements[name] = (int(words[2]), [])
-        elif words[:1] == ["property"] and name is not None:
-            elements[name][1].append(" ".join(words))
-    return elements
-
-
 def _ply_crs(header: list[str]) -> pyproj.CRS | None:
     """The CRS of the header's ``comment crs`` line; None when absent or not a CRS."""
-    for line in header:
-        if line.startswith("comment crs "):
-            try:
-                return pyproj.CRS.from_user_input(line[len("comment crs "):])
-            except pyproj.exceptions.CRSError:
-                return None
-    return None
+    text = header_comment(header, "crs")
+    if text is None:
+        return None
+    try:
+        return pyproj.CRS.from_user_input(text)
+    except pyproj.exceptions.CRSError:
+        return None
 
 
-def _read_records(path: Path, expected: list[tuple[str, list[str], np.dtype]]
+def _read_records(path: Path, expected: list[tuple[str, np.dtype]]
                   ) -> tuple[dict[str, np.ndarray], pyproj.CRS | None]:
-    """The elements of a pcassoc PLY, checked against their (name, properties, dtype)."""
-    header, raw, offset = _ply_body(path)
-    elements = _ply_elements(path, header)
-    names = [name for name, _, _ in expected]
-    if list(elements) != names:
-        raise InputError(f"{path}: PLY elements {list(elements)}; expected {names} "
-                         "(not written by pcassoc?)")
-    out = {}
-    for name, properties, dtype in expected:
-        count, found = elements[name]
-        if found != properties:
-            raise InputError(f"{path}: element {name} has properties "
-                             f"{', '.join(p.split()[-1] for p in found)}; expected "
-                             f"{', '.join(p.split()[-1] for p in properties)}")
-        if offset + count * dtype.itemsize > len(raw):
-            raise InputError(f"{path}: truncated: the header announces {count} {name} "
-                             f"records, the file ends before them")
-        out[name] = np.frombuffer(raw, dtype=dtype, count=count, offset=offset)
-        offset += count * dtype.itemsize
-    if offset != len(raw):
-        raise InputError(f"{path}: {len(raw) - offset} bytes after the last element")
-    return out, _ply_crs(header)
+    """The elements of a pcassoc PLY, checked against their (name, dtype), and its CRS."""
+    header, records = read_ply(path, expected)
+    return records, _ply_crs(header)
 
 
 def _surface_labels(codes: np.ndarray, path: Path) -> np.ndarray:
@@ -118,14 +69,10 @@ def read_facets_ply(path: str | os.PathLike[str]) -> dict:
         When the file is missing, not a PLY or not laid out as pcassoc writes it.
     """
     from ..export.facets import FACETS_PLY_FACE_DTYPE, FACETS_PLY_VERTEX_DTYPE
-    from ..export.formats import ply_properties
 
     path = Path(path)
-    face_properties = ["property list uchar int vertex_indices", "property int facet_id",
-                       "property int object_id", "property uchar surface"]
-    records, crs = _read_records(path, [
-        ("vertex", ply_properties(FACETS_PLY_VERTEX_DTYPE), FACETS_PLY_VERTEX_DTYPE),
-        ("face", face_properties, FACETS_PLY_FACE_DTYPE)])
+    records, crs = _read_records(path, [("vertex", FACETS_PLY_VERTEX_DTYPE),
+                                        ("face", FACETS_PLY_FACE_DTYPE)])
     vertices, faces = records["vertex"], records["face"]
     if len(faces) and not (faces["n"] == 3).all():
         row = int(np.flatnonzero(faces["n"] != 3)[0])
@@ -157,11 +104,9 @@ def read_facet_points_ply(path: str | os.PathLike[str]) -> dict:
         labels), ``reconstructed`` ((P,) bool), ``crs``.
     """
     from ..export.facets import PLY_VERTEX_DTYPE
-    from ..export.formats import ply_properties
 
     path = Path(path)
-    records, crs = _read_records(path, [("vertex", ply_properties(PLY_VERTEX_DTYPE),
-                                         PLY_VERTEX_DTYPE)])
+    records, crs = _read_records(path, [("vertex", PLY_VERTEX_DTYPE)])
     vertices = records["vertex"]
     return {"xyz": np.column_stack([vertices[c] for c in "xyz"]).astype(np.float64),
             "facet_id": vertices["facet_id"].astype(np.int64),

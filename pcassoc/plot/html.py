@@ -213,6 +213,20 @@ def write_view(scene: Scene, path: str | os.PathLike[str], title: str | None = N
     InputError
         When the scene has no scatterers, a limit is not a whole number, a covariance
         is not positive semi-definite, or the file cannot be written.
+
+    Examples
+    --------
+    The 3-D page of a run on the street sample:
+
+    >>> import tempfile
+    >>> from pcassoc import AssociationOptions, Scene, associate
+    >>> run = associate(["samples/street/street_lidar.laz"], "samples/street/ps_street.csv",
+    ...                 tempfile.mkdtemp(), AssociationOptions(facets=None, ellipsoids=False))
+    >>> from pathlib import Path
+    >>> from pcassoc import write_view
+    >>> page = write_view(Scene.from_results(run.links), Path(tempfile.mkdtemp()) / "view.html")
+    >>> page.name, page.read_text().startswith("<!DOCTYPE html>")
+    ('view.html', True)
     """
     text = view_html(scene, title, sigma=sigma, max_ellipsoids=max_ellipsoids,
                      max_scatterers=max_scatterers, max_series_values=max_series_values)

@@ -219,6 +219,20 @@ def write_plots(scene: Scene, out_dir: str | os.PathLike[str], ps_ids=None,
     ------
     InputError
         For an unknown format or scatterer id, before anything is written.
+
+    Examples
+    --------
+    The object map and one ellipsoid view of a run on the street sample:
+
+    >>> import tempfile
+    >>> from pcassoc import AssociationOptions, Scene, associate
+    >>> run = associate(["samples/street/street_lidar.laz"], "samples/street/ps_street.csv",
+    ...                 tempfile.mkdtemp(), AssociationOptions(facets=None, ellipsoids=False))
+    >>> from pcassoc import write_plots
+    >>> written = write_plots(Scene.from_results(run.links), tempfile.mkdtemp(),
+    ...                       ps_ids=["S001"])
+    >>> [path.name for path in written]
+    ['map_objects.png', 'ellipsoid_S001.png']
     """
     formats = [check_format(f) for f in formats]
     if not formats:

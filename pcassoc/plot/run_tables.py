@@ -10,12 +10,12 @@ file, row (counted from 1, the header being row 1) and column.
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
+from ..formats.csv_table import read_csv_records
 from ..types import COV6_TERMS
 from .point_labels import SURFACE_LABELS
 
@@ -56,13 +56,10 @@ def _numbers(path: Path, header: list[str], rows: list[list[str]], name: str,
 
 def _read_table(path: Path) -> tuple[list[str], list[list[str]]]:
     """The header and the rows (lists of cell texts) of the CSV table ``path``."""
-    try:
-        with open(path, newline="", encoding="utf-8") as handle:
-            rows = list(csv.reader(handle))
-    except FileNotFoundError:
-        raise InputError(f"{path}: not found (expected the table of a pcassoc run)") from None
-    except (OSError, UnicodeDecodeError, csv.Error) as error:
-        raise InputError(f"{path}: not a readable CSV table ({error})") from None
+    # every record kept, blank lines too: a table pcassoc wrote has none, so one is an error
+    rows = read_csv_records(path, encoding="utf-8",
+                            not_found="not found (expected the table of a pcassoc run)",
+                            also_unreadable=(OSError,))
     if not rows:
         raise InputError(f"{path}: empty file; expected a header line")
     header, body = rows[0], rows[1:]

@@ -93,6 +93,18 @@ class Scene:
     gate_probability : float
         Probability of the run's Mahalanobis gate (the default 0.999 when the output
         folder does not say).  Added to the contract.
+
+    Examples
+    --------
+    The scene of a run on the street sample (linked to its LiDAR points):
+
+    >>> import tempfile
+    >>> from pcassoc import AssociationOptions, Scene, associate
+    >>> run = associate(["samples/street/street_lidar.laz"], "samples/street/ps_street.csv",
+    ...                 tempfile.mkdtemp(), AssociationOptions(facets=None, ellipsoids=False))
+    >>> scene = Scene.from_results(run.links)
+    >>> len(scene), int(scene.linked.sum()), scene.crs.to_epsg()
+    (438, 400, 7415)
     """
 
     crs: pyproj.CRS | None

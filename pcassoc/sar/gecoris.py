@@ -174,6 +174,32 @@ def read_gecoris_station(path: str | os.PathLike[str], stack: str | None = None
     InputError
         For a missing or unreadable file, an unknown or ambiguous stack, missing keys
         (naming the epoch), or no good epoch.
+
+    Examples
+    --------
+    A log of one Sentinel-1 epoch (its orbit fit cut to two terms):
+
+    >>> import tempfile
+    >>> fit = {"t0": 59696.9, "cX": [4652972.2, -4883.58], "cY": [1027487.8, -3058.25],
+    ...        "cZ": [5221549.1, 4941.22], "cVX": [-4883.58], "cVY": [-3058.25],
+    ...        "cVZ": [4941.22]}
+    >>> poly = [{"t": 635877305.7, "t0": 0.0056, "c0": 0.0, "c1": 0.0, "c2": 0.0}]
+    >>> meta = {"orbitFit": fit, "azimuth0time": 59695.9, "nAzimuth": 1513, "PRF": 486.486,
+    ...         "range0time": 0.0028232, "RSR": 128690476.25, "nRange": 26722,
+    ...         "wavelength": 0.05546576, "rank": 8, "PRI": 0.000688882,
+    ...         "dcPolyArray": poly, "azFmRateArray": poly, "steeringRate": 0.0171,
+    ...         "chirpRate": 7.79e11}
+    >>> epoch = ["20200224", "T16:34:57", True, 33.1, 0, 797.88, 6458.95]
+    >>> log = {"id": "CR1", "ascending": {"longitude": 0.32588, "latitude": 0.85097,
+    ...        "elevation": 460.2}, "stacks": [{"id": "s1_asc175", "data": [epoch],
+    ...        "stack": {"orbit": "ASCENDING", "metadata": {"20200224": meta}}}]}
+    >>> path = Path(tempfile.mkdtemp()) / "CR1.json"
+    >>> _ = path.write_text(json.dumps(log))
+    >>> stack = read_gecoris_station(path)
+    >>> stack.products[0].sensor, stack.peaks  # (product, reflector, line, pixel)
+    ('SENTINEL-1A', [(0, 'CR1', 797.88, 6458.95)])
+    >>> [round(v, 4) for v in stack.reflectors["CR1"]]  # lon, lat (deg), height (m)
+    [18.6715, 48.757, 460.2]
     """
     path = Path(path)
     log = _load(path)

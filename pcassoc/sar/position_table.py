@@ -104,6 +104,23 @@ def position_scatterers(
     ``profile`` overrides the product's sensor profile (e.g. with calibration offsets
     estimated by :func:`~pcassoc.sar.calibration.estimate_calibration`).
     ``plate_frame`` is passed to :func:`pcassoc.geodesy.frames.ecef_to_crs`.
+
+    Examples
+    --------
+    The six church PS of the sample, from radar coordinates to RD New + NAP (without the
+    solid-earth tide here, whose model takes seconds to load):
+
+    >>> from pcassoc import Corrections, open_product, read_radar_ps
+    >>> product = open_product("samples/asar_delft/products/asar_20070221.toml")
+    >>> table = read_radar_ps("samples/asar_delft/ps_master_radar.csv")
+    >>> ps = position_scatterers(product, table, pyproj.CRS("EPSG:7415"),
+    ...                          corrections=Corrections(solid_earth_tide=False))
+    >>> ps.ids[0], ps.xyz[0].round().tolist()  # metres, RD New + NAP
+    ('PS1', [84443.0, 447448.0, 44.0])
+    >>> np.sqrt(ps.cov[0].diagonal()).round(1).tolist()  # 1σ east, north, up, m
+    [1.2, 0.4, 0.7]
+    >>> sorted(ps.azimuth_shift_m)  # the corrections applied along track
+    ['bistatic', 'calibration', 'lo_drift']
     """
     if scatterers.line is not None:
         line, pixel = scatterers.line, scatterers.pixel

@@ -122,6 +122,16 @@ class Corrections:
     tide_model : {"pytmd", "pysolid"}
         The implementation of the IERS solid-earth tide
         (:mod:`pcassoc.sar.corrections.tide`; pysolid is an optional extra).
+
+    Examples
+    --------
+    >>> corrections = Corrections(solid_earth_tide=False, tec_tecu={"2007-02-21": 12.5})
+    >>> corrections.troposphere, corrections.solid_earth_tide, dict(corrections.tec_tecu)
+    (True, False, {'2007-02-21': 12.5})
+    >>> Corrections(tide_model="iers")
+    Traceback (most recent call last):
+        ...
+    pcassoc.errors.InputError: tide model: expected one of pytmd, pysolid, got 'iers'
     """
 
     lo_drift: bool = True

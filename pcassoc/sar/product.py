@@ -35,6 +35,14 @@ class GeolocationGrid:
         Ellipsoidal height, metres.
     line, pixel : (G,) float64
         Image coordinates of the tie points.
+
+    Examples
+    --------
+    >>> grid = GeolocationGrid(np.array(["2007-02-21T10:00:40"], "datetime64[ns]"),
+    ...                        np.array([861783.7]), np.array([52.0107]), np.array([4.3600]),
+    ...                        np.array([44.0]), np.array([15000.0]), np.array([2500.0]))
+    >>> len(grid), grid["slant_range"].tolist()  # columns by name, as SarProduct.rdr2geo takes
+    (1, [861783.7])
     """
 
     azimuth_time: np.ndarray
@@ -83,6 +91,21 @@ class SarProduct:
         File the product was read from.
     metadata : dict
         Other annotated values, as read (names as in the product).
+
+    Examples
+    --------
+    A round trip, image position → ECEF at 44 m ellipsoidal height → image position:
+
+    >>> from pcassoc import open_product
+    >>> product = open_product("samples/asar_delft/products/asar_20070221.toml")
+    >>> t = product.line_to_time(np.array([15000.0]))  # zero-Doppler time, datetime64[ns]
+    >>> r = product.pixel_to_range(np.array([2500.0]))  # one-way slant range, m
+    >>> str(t[0]), r.round(3).tolist()
+    ('2007-02-21T10:00:40.000000000', [861783.729])
+    >>> xyz = product.rdr2geo(t, r, np.array([44.0]))  # (N, 3) ECEF, m
+    >>> t2, r2 = product.geo2rdr(xyz)
+    >>> product.time_to_line(t2).round(3).tolist(), product.range_to_pixel(r2).round(3).tolist()
+    ([15000.0], [2500.0])
     """
 
     sensor: str

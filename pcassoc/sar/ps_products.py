@@ -516,6 +516,25 @@ def read_ps_product(path: str | os.PathLike[str], format: str = "auto", *,
     ``series``).  ``options`` go to the chosen reader (e.g. ``quality``, ``look_side``,
     ``height``, ``keep_ds``, ``n_interferograms``, ``baseline_spread_m``).  An option a
     format does not take is an :class:`InputError`.
+
+    Examples
+    --------
+    A one-point DePSI export (ellipsoidal heights; no line of sight, so the track's
+    angles are given), read into RD New + NAP:
+
+    >>> import tempfile
+    >>> path = Path(tempfile.mkdtemp()) / "depsi.csv"
+    >>> _ = path.write_text("pnt_id,pnt_line,pnt_pixel,pnt_lat,pnt_lon,pnt_height,"
+    ...                     "pnt_enscoh,d_20200101,d_20200113,d_20200125\\n"
+    ...                     "L00000120P00000340,120,340,52.0107,4.36,88.0,0.85,0,-0.002,-0.003\\n")
+    >>> ps = read_ps_product(path, incidence_deg=39.0, heading_deg=192.0,
+    ...                      target_crs="EPSG:7415")
+    >>> ps.ids, ps.xyz.round(1).tolist()  # metres, NAP heights
+    (('L00000120P00000340',), [[84478.4, 447424.7, 44.5]])
+    >>> ps.series.dates.astype(str).tolist(), ps.series.displacement_m.tolist()
+    (['2020-01-01', '2020-01-13', '2020-01-25'], [[0.0, -0.002, -0.003]])
+    >>> ps.extra["sigma_source"].tolist()  # precision modelled from the coherence
+    ['modelled:coherence']
     """
     if format not in FORMATS:
         raise InputError(f"PS format: expected one of {', '.join(FORMATS)}, got {format!r}")

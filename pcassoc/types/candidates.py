@@ -41,6 +41,19 @@ class Candidates:
     walls : Walls or None
         The facade facets the candidates were made with (unlinked scatterers whose gate
         reaches one get the reason ``wall_in_gate_without_candidates``).
+
+    Examples
+    --------
+    A ground point on no facet and a roof point of building 3, 1σ = 0.1 m each:
+
+    >>> from pcassoc import Surface
+    >>> candidates = Candidates(np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 6.0]]),
+    ...                         np.tile([0.01, 0.0, 0.0, 0.01, 0.0, 0.01], (2, 1)),
+    ...                         np.array([-1, 7]), np.array([-1, 3]),
+    ...                         np.array([Surface.GROUND, Surface.ROOF], np.uint8),
+    ...                         np.array([0, 1]))
+    >>> len(candidates), candidates.area_m2.tolist()  # 1 m² each when not given
+    (2, [1.0, 1.0])
     """
 
     xyz: np.ndarray

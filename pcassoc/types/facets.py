@@ -66,6 +66,20 @@ class Facets:
         the facet's number within that building's or cell's facets of its kind.
         :func:`~pcassoc.facets.extract_facets` emits facets sorted by it; None when not
         known (e.g. facets read from a file).
+
+    Examples
+    --------
+    One flat 4 m × 3 m roof of building 0, 6 m up, with its four corners as members:
+
+    >>> ring = np.array([[0.0, 0.0, 6.0], [4.0, 0.0, 6.0], [4.0, 3.0, 6.0], [0.0, 3.0, 6.0]])
+    >>> facets = Facets(np.array([0]), np.array([0]), np.array([Surface.ROOF], np.uint8),
+    ...                 np.array([[0.0, 0.0, 1.0]]), np.array([-6.0]),
+    ...                 np.array([[2.0, 1.5, 6.0]]), np.array([12.0]), np.array([4]),
+    ...                 np.array([0.05]), np.array([False]), (ring,), ring,
+    ...                 np.zeros(4, np.int64), np.tile(np.eye(3) * 0.01, (4, 1, 1)),
+    ...                 np.arange(4))
+    >>> len(facets), facets.surface_labels().tolist(), facets.point_cov.shape
+    (1, ['roof'], (4, 3, 3))
     """
 
     facet_id: np.ndarray

@@ -101,6 +101,22 @@ class Links:
     decide : str
         'object' (the most probable object first, then its best-ranked candidate) or
         'candidate' (the best-ranked candidate of any object).
+
+    Examples
+    --------
+    Two candidates 0.5 m apart and a scatterer near the first (:func:`pcassoc.link`):
+
+    >>> from pcassoc import Candidates, Scatterers, link
+    >>> candidates = Candidates(np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0]]),
+    ...                         np.tile([0.01, 0.0, 0.0, 0.01, 0.0, 0.01], (2, 1)),
+    ...                         np.array([0, 1]), np.array([0, 1]),
+    ...                         np.zeros(2, np.uint8), np.arange(2))
+    >>> ps = Scatterers(("a",), np.array([[0.1, 0.0, 0.0]]), np.eye(3)[None] * 0.25)
+    >>> links = link(ps, candidates)
+    >>> links.status.tolist(), links.candidate.tolist(), links.runner_up.tolist()
+    (['linked'], [0], [1])
+    >>> links.margin.round(4).tolist()  # runner-up B minus the linked B
+    [0.1442]
     """
 
     scatterers: Scatterers

@@ -35,6 +35,14 @@ class Points:
 
     :func:`pcassoc.read_lidar` returns points in global 16 m block order (file order inside
     a block) unless asked for ``spatial_sort=False``.
+
+    Examples
+    --------
+    >>> points = Points(np.array([[85000.0, 446000.0, 1.2], [85001.0, 446000.5, 9.6]]),
+    ...                 np.array([2, 6], np.uint8), np.full(2, 0.1), np.zeros(2, np.int32),
+    ...                 crs=pyproj.CRS("EPSG:7415"))
+    >>> len(points), points.subset(points.classification == 6).xyz.tolist()
+    (2, [[85001.0, 446000.5, 9.6]])
     """
 
     xyz: np.ndarray

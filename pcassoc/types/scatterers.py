@@ -37,6 +37,14 @@ class Scatterers:
     series : DisplacementSeries or None
         The scatterers' displacement time series (row i is scatterer i), when the input
         product has one.
+
+    Examples
+    --------
+    >>> xyz = np.array([[85000.0, 446000.0, 9.0], [85010.0, 446004.0, 2.0]])
+    >>> ps = Scatterers(("PS1", "PS2"), xyz, np.stack([np.diag([2.0, 0.3, 0.8])] * 2),
+    ...                 crs=pyproj.CRS("EPSG:7415"))
+    >>> len(ps), ps.subset([1]).ids, np.sqrt(ps.cov[0].diagonal()).round(2).tolist()
+    (2, ('PS2',), [1.41, 0.55, 0.89])
     """
 
     ids: tuple[str, ...]

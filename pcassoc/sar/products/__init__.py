@@ -35,6 +35,16 @@ def open_product(path: str | os.PathLike[str], orbit_file: str | os.PathLike[str
     ------
     ProductError
         For a missing file or one that is none of these formats.
+
+    Examples
+    --------
+    >>> product = open_product("samples/asar_delft/products/asar_20070221.toml")
+    >>> product.sensor, str(product.first_line_time), product.look_side
+    ('ENVISAT-ASAR', '2007-02-21T10:00:30.922380535', 'right')
+    >>> open_product("no/such/file.N1")
+    Traceback (most recent call last):
+        ...
+    pcassoc.errors.ProductError: no/such/file.N1: no such file or folder
     """
     path = Path(path)
     if not path.exists():

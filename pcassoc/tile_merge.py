@@ -1,0 +1,127 @@
+"""One run's links from its tiles' outcomes (:func:`merge_outcomes`).
+
+Each tile job (:func:`pcassoc.tiling.run_tile_job`) returns its scatterers' link columns
+with the canonical keys of the facets and objects they reached and of those it owns; here
+the keys of all tiles are numbered once (sorted), so facet and object ids, the object
+evidence and the visibility flags come out as a merged run's.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from .chain import with_visibility_decided
+from .run_options import AssociationOptions
+from .tile_cache import TileOutcome
+from .types import Links, ObjectEvidence, Scatterers
+
+__all__ = ["merge_outcomes"]
+
+# the tiled run's logger: its lines read as the tiled run's on the command line
+log = logging.getLogger("pcassoc.tiling")
+
+
+def _merged_evidence(outcomes: list, n: int, object_id: np.ndarray,
+                     object_table: np.ndarray) -> ObjectEvidence | None:
+    """The object evidence of the merged run from the tiles' columns, or None when the
+    tiles carry none."""
+    good = [o for o in outcomes if o.error is None]
+    if not good or "object_probability" not in good[0].columns:
+        return None
+    probability, competing_probability = np.full(n, np.nan), np.full(n, np.nan)
+    competing = np.full(n, -2, dtype=np.int64)
+    has = np.zeros(n, dtype=bool)
+    for outcome in good:
+        c, rows = outcome.columns, outcome.rows
+        probability[rows] = c["object_probability"]
+        competing_probability[rows] = c["competing_probability"]
+        has[rows] = c["has_evidence"]
+        numbered = np.full(len(rows), -2, dtype=np.int64)
+        numbered[c["competing_street"]] = -1
+        building = c["competing_building"]
+        ranked = _rank(c["competing_key"][building], object_table)
+        numbered[building] = np.where(ranked >= 0, ranked, -2)  # not found: unknown
+        competing[rows] = numbered
+    return ObjectEvidence(np.where(has, object_id, -2), probability, competing,
+                          competing_probability, np.full(n, -1, dtype=np.int64))
+
+
+def _rank(keys: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """(N,) row of each key (N, k) in the sorted unique ``table`` (T, k), −1 if absent."""
+    lookup = {tuple(row): number for number, row in enumerate(table.tolist())}
+    return np.array([lookup.get(tuple(row), -1) for row in keys.tolist()], dtype=np.int64)
+
+
+def merge_outcomes(outcomes: list[TileOutcome], scatterers: Scatterers,
+                   options: AssociationOptions, crs) -> tuple[Links, list[TileOutcome]]:
+    """One :class:`Links` in input order from the tiles' outcomes; failed tiles' scatterers
+    are ``unlinked`` with reason ``tile_failed``.  Returns the failed outcomes too."""
+    n = len(scatterers)
+    xyz = np.full((n, 3), np.nan)
+    surface = np.zeros(n, np.uint8)
+    floats = {k: np.full(n, np.nan) for k in ("bhattacharyya", "mahalanobis2",
+                                              "runner_up_bhattacharyya")}
+    count = np.zeros(n, np.int64)
+    facet_key = np.zeros((n, 4), np.int64)
+    object_key = np.zeros((n, 2), np.int64)
+    has_facet = np.zeros(n, bool)
+    has_object = np.zeros(n, bool)
+    facet_owner = np.full(n, -1, np.int64)
+    reason = np.full(n, "no_candidate_in_gate", dtype=object)
+    linked = np.zeros(n, bool)
+    decided = np.zeros(n, bool) if options.visibility else None
+    failed = [o for o in outcomes if o.error is not None]
+    for outcome in outcomes:
+        rows = outcome.rows
+        if outcome.error is not None:
+            reason[rows] = "tile_failed"
+            continue
+        c = outcome.columns
+        linked[rows] = c["linked"]
+        reason[rows[c["outside"]]] = "outside_candidate_extent"
+        reason[rows[c["wall_in_gate"]]] = "wall_in_gate_without_candidates"
+        xyz[rows] = c["xyz"]
+        surface[rows] = c["surface"]
+        for key in floats:
+            floats[key][rows] = c[key]
+        count[rows] = c["n_candidates"]
+        facet_key[rows] = c["facet_key"]
+        object_key[rows] = c["object_key"]
+        has_facet[rows] = c["has_facet"]
+        has_object[rows] = c["has_object"]
+        facet_owner[rows] = c["facet_owner"]
+        if decided is not None:
+            decided[rows] = c["visibility_decided"]
+            reason[rows[c["hidden"]]] = "no_visible_candidate_in_gate"
+    reason[linked] = ""
+    good = [o for o in outcomes if o.error is None]
+    # a facet whose owner tile ran no job (no scatterers of its own, or failed) is numbered
+    # from the keys the links carry; one the owner ran without finding it is a building
+    # cut by the halo (below)
+    ran = np.array([o.number for o in good], dtype=np.int64)
+    orphan = has_facet & ~np.isin(facet_owner, ran)
+    facet_table = np.unique(np.concatenate([o.owned_facet_keys for o in good]
+                                           + [facet_key[orphan]]), axis=0)
+    object_table = np.unique(np.concatenate([o.owned_object_keys for o in good]
+                                            + [object_key[orphan & has_object]]), axis=0)
+    facet_id = np.where(has_facet, _rank(facet_key, facet_table), -1)
+    object_id = np.where(has_object, _rank(object_key, object_table), -1)
+    lost = (has_facet & (facet_id < 0)) | (has_object & (object_id < 0))
+    if lost.any():
+        log.warning("%d links reached a facet its owner tile did not find (a building "
+                    "larger than the halo?); their facet/object ids are -1", int(lost.sum()))
+    minus = np.full(n, -1, np.int64)
+    if decided is not None:  # as pcassoc.workflow.linked_visibly carries it
+        scatterers = with_visibility_decided(scatterers, decided)
+    return Links(
+        scatterers=scatterers, method=options.method,
+        gate_probability=options.gate_probability,
+        status=np.where(linked, "linked", "unlinked").astype(object), reason=reason,
+        candidate=minus.copy(), runner_up=minus.copy(), xyz=xyz, facet_id=facet_id,
+        object_id=object_id, surface=surface, bhattacharyya=floats["bhattacharyya"],
+        mahalanobis2=floats["mahalanobis2"],
+        runner_up_bhattacharyya=floats["runner_up_bhattacharyya"], n_candidates=count,
+        crs=crs, objects=_merged_evidence(outcomes, n, object_id, object_table),
+        decide=options.decide), failed
