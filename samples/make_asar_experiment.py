@@ -438,7 +438,7 @@ def _rd_to_etrs89(x: np.ndarray, y: np.ndarray, z: np.ndarray
     """RD New + NAP (EPSG:7415) → ETRS89 geographic 3D (EPSG:4937), RDNAPTRANS grids."""
     import pyproj
 
-    from pcassoc.geodesy.crs import transformer  # installs the NSGI grids on import
+    from pcassoc.geodesy.crs import transformer  # puts the NSGI grids on PROJ's path first
 
     t = transformer(pyproj.CRS.from_epsg(7415), pyproj.CRS.from_epsg(4937))
     lon, lat, h = t.transform(np.asarray(x, float), np.asarray(y, float), np.asarray(z, float))
