@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .association import METHODS
+from .constants import LINK_METHODS
 from .errors import InputError
 from .facets import FacetParams
 from .facets.surfaces import DEFAULT_MODEL_SIGMA_M, DEFAULT_SPACING_M
@@ -150,8 +150,8 @@ class AssociationOptions:
         for option in OPTION_SPECS:  # each value against its declaration
             option.check(getattr(self, option.field))
         for method in self.compare:
-            if method not in METHODS:
-                raise InputError(f"compare: expected one of {', '.join(METHODS)}, got "
+            if method not in LINK_METHODS:
+                raise InputError(f"compare: expected one of {', '.join(LINK_METHODS)}, got "
                                  f"{method!r}")
         if self.surface_prior == "estimated" and self.decide != "object":
             raise InputError("surface-prior: 'estimated' weighs the object decision; give "

@@ -51,7 +51,6 @@ import logging
 import os
 import sys
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -59,7 +58,7 @@ import numpy as np
 from .association.link import AMBIGUOUS_MARGIN, gate_chi2
 from .chain import link_scene
 from .errors import InputError, PcassocError
-from .export.atomic import atomic_path, check_output_dir
+from .export.atomic import check_output_dir
 from .export.links import write_links
 from .facets import voxel_downsample
 from .io import read_lidar

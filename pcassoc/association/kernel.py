@@ -59,10 +59,7 @@ import numpy as np
 from .._numba import numba
 from ..constants import LINK_METHODS
 from ..errors import InputError
-from .candidate_grid import MAX_COLUMNS as _MAX_COLUMNS  # noqa: F401
 from .candidate_grid import CandidateGrid, build_grid
-from .candidate_grid import candidate_stats as _candidate_stats  # noqa: F401
-from .candidate_grid import sort_columns_by_height as _sort_columns_by_height  # noqa: F401
 from .symmetric3 import det6 as _det6
 from .symmetric3 import quad_inverse as _quad_inverse
 

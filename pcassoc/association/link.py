@@ -52,12 +52,8 @@ from ..constants import DEFAULT_GATE_PROBABILITY, LINK_DECISIONS, Surface
 from .._numba import numba
 from ..errors import CrsError, InputError
 from ..types import Candidates, Links, ObjectEvidence, Scatterers
-from .candidate_grid import POINTS_PER_COLUMN as _POINTS_PER_COLUMN  # noqa: F401
-from .candidate_grid import VISIT_BLOCK_M  # noqa: F401
 from .candidate_grid import (CandidateGrid, build_grid, grid_cell_m, in_grid_order,
                              visit_order)
-from .candidate_grid import in_grid_order as _in_grid_order  # noqa: F401
-from .candidate_grid import visit_order as _visit_order  # noqa: F401
 from .kernel import MAX_GROUPS, METHOD_CODES, NO_OBJECT, Found, search
 from .surface_prior import estimate_surface_density
 from .wall_base import walls_in_gate

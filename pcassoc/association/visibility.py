@@ -56,20 +56,11 @@ import numpy as np
 
 from ..types import Candidates, Facets
 from .facet_observability import FacetVisibility, facet_visibility
-from .facet_observability import layover_members as _layover  # noqa: F401
-from .facet_observability import radar_axes as _radar_axes  # noqa: F401
 from .occluders import ORIGIN_GRID_M  # noqa: F401
 from .occluders import Occluders, facet_rows
-from .occluders import RAYS_PER_CALL as _CHUNK  # noqa: F401
-from .occluders import dsm_march as _dsm_march  # noqa: F401
-from .occluders import dsm_max as _dsm_max  # noqa: F401
-from .occluders import facet_rows as _facet_rows  # noqa: F401
 from .sensor_direction import line_of_sight, los_groups, to_sensor
-from .sensor_direction import to_sensor as _to_sensor  # noqa: F401
 from .visibility_rule import (BACKFACE_COS, DSM_MARGIN_M, DSM_MIN_DISTANCE_M, MIN_HIT_M,
                               ORIGIN_OFFSET_M, check_rule, ray_starts)
-from .visibility_rule import check_rule as _check_rule  # noqa: F401
-from .visibility_rule import ray_starts as _ray_starts  # noqa: F401
 
 __all__ = [
     "BACKFACE_COS",

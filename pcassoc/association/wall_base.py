@@ -30,7 +30,7 @@ from scipy.spatial import cKDTree
 
 from ..constants import KDTREE_OPTIONS, Surface
 from ..errors import InputError
-from ..facets.facades import _medians
+from ..facets.roof_surroundings import medians as _medians
 from ..types import Candidates, Facets, Walls
 
 __all__ = ["DEFAULT_DIHEDRAL_BAND_M", "mark_wall_bases", "wall_feet", "walls_in_gate",

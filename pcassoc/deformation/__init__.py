@@ -73,24 +73,10 @@ from ..constants import Surface
 from ..errors import InputError
 from ..io.date_values import read_date_values
 from ..types import DisplacementSeries, Links
-from .chunks import CELLS_PER_CHUNK as _CELLS_PER_CHUNK
-from .chunks import row_chunks as _row_chunks
-from .correlation import detrended_correlation as _detrended_correlation
 from .correlation import pearson_correlation
-from .fit import MAX_CONDITION as _MAX_CONDITION
 from .fit import MIN_EPOCHS, fit_displacement, fit_series
-from .fit import MIN_LINEAR_EPOCHS as _MIN_LINEAR_EPOCHS
-from .fit import MIN_SEASONAL_EPOCHS as _MIN_SEASONAL_EPOCHS
-from .fit import fit_chunk as _fit_chunk
-from .fit import solve as _solve
 from .model import DAYS_PER_YEAR, MODEL_LINEAR, MODEL_NONE, MODEL_SEASONAL, SEASON_EPOCH, SeriesFit
-from .model import PARAMS as _PARAMS
-from .model import design as _design
-from .model import years as _years
 from .objects import SURFACE_ALL, ObjectDeformation, object_deformation
-from .objects import group_sums as _group_sums
-from .objects import groups as _groups
-from .objects import velocity_statistics as _velocity_statistics
 from .temperature import TemperatureSeries, read_temperature_csv, temperature_at_epochs
 
 __all__ = [

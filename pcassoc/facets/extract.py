@@ -39,26 +39,6 @@ from .objects import BuildingObjects, objects_of
 from .options import FacetParams
 from .segments import GroupTasks, Segment, segment_batch
 
-# the steps under their private names here too: tests and callers import them from here
-from .facade_orientation import orient_facade as _orient_facade  # noqa: F401
-from .facet_rows import FacetRow as _Row  # noqa: F401
-from .facet_rows import assemble as _assemble  # noqa: F401
-from .facet_rows import member_covariance as _member_cov  # noqa: F401
-from .facet_rows import rows_of as _rows_of  # noqa: F401
-from .facet_rows import surface_of as _surface_of  # noqa: F401
-from .footprint_roofs import clip_to_footprint as _clipped  # noqa: F401
-from .footprint_roofs import flat_roof as _flat_roof  # noqa: F401
-from .groups import group_seed as _group_seed  # noqa: F401
-from .object_walls import building_axes as _building_axes  # noqa: F401
-from .object_walls import object_walls as _walls  # noqa: F401
-from .objects import Buildings as _Buildings  # noqa: F401
-from .objects import building_objects as _objects  # noqa: F401
-from .segments import GroupTasks as _GroupTasks  # noqa: F401
-from .segments import Segment as _Segment  # noqa: F401
-from .segments import facet_outline as _outline  # noqa: F401
-from .segments import segment_batch as _segment_batch  # noqa: F401
-from .segments import segment_points as _segment_points  # noqa: F401
-
 __all__ = ["extract_facets", "start_processes"]
 
 log = logging.getLogger(__name__)

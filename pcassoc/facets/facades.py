@@ -34,12 +34,6 @@ from .outline import alpha_outline
 from .planes import horizontal_azimuth
 from .roof_surroundings import Surroundings, flat_hits, ground_heights, medians
 
-# also importable from here under their private names: tests and
-# pcassoc.association.wall_base import them from this module
-from .roof_surroundings import Surroundings as _Surroundings  # noqa: F401
-from .roof_surroundings import flat_hits as _flat_hits  # noqa: F401
-from .roof_surroundings import ground_heights as _ground_heights  # noqa: F401
-from .roof_surroundings import medians as _medians  # noqa: F401
 
 __all__ = ["RoofFacet", "ScannedFacade", "WallFacet", "covers", "reconstruct_facades",
            "sampled_wall", "surroundings"]

@@ -68,7 +68,6 @@ one :class:`~pcassoc.errors.InputError` naming the file, row and column.
 from __future__ import annotations
 
 import csv
-import datetime as dt
 import inspect
 import logging
 import os

@@ -344,11 +344,9 @@ def test_gate_keeps_every_candidate_for_random_covariances():
 def test_visit_order_is_a_permutation_whatever_the_positions(cell_m):
     """Scatterers far outside the candidates, on them, or all at one spot, and a cell
     far too small for the extent: every scatterer is visited once."""
-    import importlib
 
-    from pcassoc.association.kernel import build_grid
+    from pcassoc.association.candidate_grid import build_grid, visit_order
 
-    link_module = importlib.import_module("pcassoc.association.link")
     rng = np.random.default_rng(4)
     candidates = rng.random((50, 3)) * [30.0, 20.0, 5.0] + [84000.0, 447000.0, 0.0]
     if cell_m < 1e-300:
@@ -357,5 +355,5 @@ def test_visit_order_is_a_permutation_whatever_the_positions(cell_m):
     xyz = np.vstack([rng.random((200, 3)) * [40.0, 30.0, 5.0] + [83995.0, 446995.0, 0.0],
                      [[84000.0 + 1e6, 447000.0 - 1e6, 0.0], [-1e300, 1e300, 0.0]],
                      np.repeat(candidates[:1], 5, axis=0)])
-    order = link_module._visit_order(xyz, grid)
+    order = visit_order(xyz, grid)
     np.testing.assert_array_equal(np.sort(order), np.arange(len(xyz)))

@@ -123,7 +123,7 @@ def test_other_buildings_count_through_their_raw_points():
 
 
 def test_grouped_medians_are_numpys_medians():
-    from pcassoc.facets.facades import _medians
+    from pcassoc.facets.roof_surroundings import medians as _medians
 
     rng = np.random.default_rng(3)
     owner = rng.integers(0, 60, 500)
@@ -139,7 +139,8 @@ def test_ground_height_widens_its_radius_only_where_nothing_is_found():
     """Each probe: the median ground height within 4 m, else 8 m, else 16 m, else NaN."""
     from scipy.spatial import cKDTree
 
-    from pcassoc.facets.facades import _ground_heights, _Surroundings
+    from pcassoc.facets.roof_surroundings import Surroundings as _Surroundings
+    from pcassoc.facets.roof_surroundings import ground_heights as _ground_heights
 
     rng = np.random.default_rng(8)
     ground = np.column_stack([rng.random((300, 2)) * 10, rng.normal(0.0, 0.2, 300)])
