@@ -26,8 +26,10 @@ from .report import facets_summary, footprints_summary
 from .run_options import AssociationOptions
 from .types import Candidates, Facets, Footprints, Links, Points, Scatterers
 
-__all__ = ["SceneLinks", "footprints_meeting", "link_candidates", "link_scene",
-           "linked_visibly", "resolution_cell_m", "with_visibility_decided"]
+__all__ = ["SceneLinks", "SceneTargets", "baseline_links", "footprints_meeting", "link_candidates",
+           "link_scene", "linked_visibly", "resolution_cell_m", "scene_targets",
+           "shifted_objects",
+           "with_visibility_decided"]
 
 
 @dataclass(frozen=True)
@@ -55,7 +57,8 @@ class SceneLinks:
 def link_scene(points: Points | None, scatterers: Scatterers, options: AssociationOptions,
                *, model: ModelTargets | None = None, footprints: Footprints | None = None,
                keep_facets: bool = True, facet_visibility: bool = True,
-               processes: int | None = None, progress: bool = False) -> SceneLinks:
+               processes: int | None = None, progress: bool = False,
+               surface_density: np.ndarray | None = None) -> SceneLinks:
     """Link ``scatterers`` to the candidates of ``points`` (downsampled already, in the
     scatterers' CRS), the city ``model`` and the ``footprints`` (read in that CRS), as
     ``options`` say.
@@ -65,8 +68,47 @@ def link_scene(points: Points | None, scatterers: Scatterers, options: Associati
     tile); runs with the visibility tests keep them (they are the occluders).
     ``facet_visibility``: with the visibility tests, also each facet's shadow and layover
     per track (for ``facet_visibility.csv``).  ``processes``: the facet step's (None: every
-    core).
+    core).  ``surface_density``: (K,) the estimated surface prior's densities, given (a
+    tiled run's, for the whole scene) rather than estimated from ``scatterers``.
     """
+    targets = scene_targets(points, scatterers, options, model=model,
+                            footprints=footprints, processes=processes, progress=progress,
+                            surface_density=surface_density)
+    candidates, facets, report = targets.candidates, targets.facets, targets.report
+    if not (keep_facets or options.visibility):
+        facets = None
+    seen = None
+    if options.visibility:
+        links, seen = linked_visibly(scatterers, candidates, facets, points, options,
+                                     progress, facet_visibility)
+        report.append(seen.summary())
+    else:
+        links = link(scatterers, candidates, method=options.method,
+                     gate_probability=options.gate_probability, progress=progress,
+                     decide=options.decide)
+    return SceneLinks(links, candidates, facets, targets.model, targets.footprint_check,
+                      seen, report)
+
+
+@dataclass(frozen=True)
+class SceneTargets:
+    """What :func:`scene_targets` made: the ``candidates``, the ``facets`` (LiDAR facets
+    and the model's surfaces, or None), the ``model`` with its object ids after the
+    LiDAR's (or None), the ``footprint_check`` (or None) and the ``report`` lines."""
+
+    candidates: Candidates
+    facets: Facets | None
+    model: ModelTargets | None
+    footprint_check: FootprintCheck | None
+    report: list[str]
+
+
+def scene_targets(points: Points | None, scatterers: Scatterers, options: AssociationOptions,
+                  *, model: ModelTargets | None = None, footprints: Footprints | None = None,
+                  processes: int | None = None, progress: bool = False,
+                  surface_density: np.ndarray | None = None) -> SceneTargets:
+    """The first half of :func:`link_scene`: the height check of ``scatterers``, the
+    facets, the city model's surfaces and the candidates (arguments as there)."""
     report: list[str] = []
     if options.vertical_check:
         surface = points if points is not None else _model_points(model)
@@ -84,25 +126,39 @@ def link_scene(points: Points | None, scatterers: Scatterers, options: Associati
             report.append(footprints_summary(check))
     if model is not None:
         first = int(facets.object_id.max()) + 1 if facets is not None and len(facets) else 0
-        model = _shifted_objects(model, max(first, 0))
+        model = shifted_objects(model, max(first, 0))
         report.append(f"city model {model.source}: {len(model.facets)} surfaces of "
                       f"{len(model.object_names)} objects, "
                       f"{len(model.facets.point_xyz):,} sampled candidate points")
         facets = model.facets if facets is None else Facets.concatenate([facets,
                                                                          model.facets])
-    candidates = link_candidates(points, facets, options)
-    if not (keep_facets or options.visibility):
-        facets = None
-    seen = None
-    if options.visibility:
-        links, seen = linked_visibly(scatterers, candidates, facets, points, options,
-                                     progress, facet_visibility)
-        report.append(seen.summary())
-    else:
-        links = link(scatterers, candidates, method=options.method,
-                     gate_probability=options.gate_probability, progress=progress,
-                     decide=options.decide)
-    return SceneLinks(links, candidates, facets, model, check, seen, report)
+    candidates = link_candidates(points, facets, options, surface_density)
+    return SceneTargets(candidates, facets, model, check, report)
+
+
+def baseline_links(scatterers: Scatterers, candidates: Candidates, facets: Facets | None,
+                   points: Points | None, options: AssociationOptions, links: Links,
+                   seen) -> tuple[dict[str, Links], dict[str, Links] | None]:
+    """The links of the run's method (``links``) and of ``options.compare``, every method
+    on the same candidates, by method: under the same visibility tests (``seen``, the run's
+    :class:`~pcassoc.association.visible_link.VisibleLinks`) when the run has them, then
+    also all of them linked to every candidate (else None)."""
+    methods = (options.method, *options.compare)
+
+    def plain(method: str) -> Links:
+        return link(scatterers, candidates, method=method,
+                    gate_probability=options.gate_probability, decide=options.decide)
+
+    if seen is None:
+        return {m: links if m == options.method else plain(m) for m in methods}, None
+    from .association.visible_link import link_visible
+
+    visible = {m: links if m == options.method else link_visible(
+        scatterers, candidates, facets, points, method=m,
+        gate_probability=options.gate_probability, tracks=seen.tracks,
+        decide=options.decide).links
+        for m in methods}
+    return visible, {m: plain(m) for m in methods}
 
 
 def footprints_meeting(footprints: Footprints, points: Points) -> Footprints:
@@ -114,7 +170,7 @@ def footprints_meeting(footprints: Footprints, points: Points) -> Footprints:
     return footprints.meeting(*low, *high)
 
 
-def _shifted_objects(model: ModelTargets, first: int) -> ModelTargets:
+def shifted_objects(model: ModelTargets, first: int) -> ModelTargets:
     """The model's targets with object ids from ``first`` on (apart from the LiDAR's)."""
     object_id = np.where(model.facets.object_id >= 0, model.facets.object_id + first, -1)
     return dataclasses.replace(
@@ -131,13 +187,16 @@ def _model_points(model: ModelTargets) -> Points:
 
 
 def link_candidates(points: Points | None, facets: Facets | None,
-                    options: AssociationOptions) -> Candidates:
+                    options: AssociationOptions,
+                    surface_density: np.ndarray | None = None) -> Candidates:
     """The candidates of ``points`` and ``facets`` as ``options`` link them: curbs
-    labelled or not, the surface prior estimated at link time or not (a tiled run's job
-    calls this too, so a tile is linked like a whole run)."""
+    labelled or not, the surface prior estimated at link time (or its densities given,
+    ``surface_density`` (K,)) or not (a tiled run's job calls this too, so a tile is
+    linked like a whole run)."""
     candidates = candidates_from(points, facets, curbs=options.curbs)
     if options.surface_prior == "estimated":
-        candidates = dataclasses.replace(candidates, estimate_surface_density=True)
+        candidates = dataclasses.replace(candidates, estimate_surface_density=True,
+                                         surface_density=surface_density)
     return candidates
 
 

@@ -33,7 +33,7 @@ log = logging.getLogger(__name__)
 CACHE_DIR = ".pcassoc-tiles"
 #: version of the file layout below; a file of another layout is recomputed
 _FORMAT = "pcassoc tile cache"
-_FORMAT_VERSION = 6
+_FORMAT_VERSION = 7
 
 
 @dataclass(frozen=True)
@@ -41,10 +41,11 @@ class TileOutcome:
     """What a tile job returns.
 
     ``rows`` (n,) the scatterer rows; ``columns`` per-scatterer link columns (numeric or
-    boolean arrays, see ``pcassoc.tiling``) with ``facet_key`` (n, 4) and ``object_key``
-    (n, 2) canonical keys (−1 rows for none); ``owned_facet_keys`` (F, 4) and
-    ``owned_object_keys`` (K, 2): the facets and objects whose canonical cell lies in this
-    tile; ``error``: the one-line message of a failed tile (then the columns are empty).
+    boolean arrays, :mod:`pcassoc.tile_columns`) with ``facet_key`` (n, 4) and
+    ``object_key`` (n, 3) canonical keys; ``owned_facet_keys`` (F, 4) and
+    ``owned_object_keys`` (K, 3): the LiDAR facets and objects whose canonical cell lies in
+    this tile; ``error``: the one-line message of a failed tile (then the columns are
+    empty).
     """
 
     number: int
@@ -52,7 +53,7 @@ class TileOutcome:
     rows: np.ndarray
     columns: dict = field(default_factory=dict)
     owned_facet_keys: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), np.int64))
-    owned_object_keys: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
+    owned_object_keys: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int64))
     error: str | None = None
 
 

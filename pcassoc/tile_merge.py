@@ -9,32 +9,43 @@ evidence and the visibility flags come out as a merged run's.
 from __future__ import annotations
 
 import logging
+from typing import NamedTuple
 
 import numpy as np
 
 from .chain import with_visibility_decided
 from .run_options import AssociationOptions
 from .tile_cache import TileOutcome
+from .tile_columns import OBJECT_KEY_WIDTH, prefixed
 from .types import Links, ObjectEvidence, Scatterers
 
-__all__ = ["merge_outcomes"]
+__all__ = ["Merged", "merge_outcomes"]
+
+
+class Merged(NamedTuple):
+    """The run's ``links`` (input order), the ``failed`` tiles' outcomes and the number
+    of LiDAR objects (``lidar_objects``: a city model's are numbered after them)."""
+
+    links: Links
+    failed: list[TileOutcome]
+    lidar_objects: int
 
 # the tiled run's logger: its lines read as the tiled run's on the command line
 log = logging.getLogger("pcassoc.tiling")
 
 
 def _merged_evidence(outcomes: list, n: int, object_id: np.ndarray,
-                     object_table: np.ndarray) -> ObjectEvidence | None:
+                     object_table: np.ndarray, prefix: str) -> ObjectEvidence | None:
     """The object evidence of the merged run from the tiles' columns, or None when the
     tiles carry none."""
     good = [o for o in outcomes if o.error is None]
-    if not good or "object_probability" not in good[0].columns:
+    if not good or prefix + "object_probability" not in good[0].columns:
         return None
     probability, competing_probability = np.full(n, np.nan), np.full(n, np.nan)
     competing = np.full(n, -2, dtype=np.int64)
     has = np.zeros(n, dtype=bool)
     for outcome in good:
-        c, rows = outcome.columns, outcome.rows
+        c, rows = prefixed(outcome.columns, prefix), outcome.rows
         probability[rows] = c["object_probability"]
         competing_probability[rows] = c["competing_probability"]
         has[rows] = c["has_evidence"]
@@ -55,9 +66,20 @@ def _rank(keys: np.ndarray, table: np.ndarray) -> np.ndarray:
 
 
 def merge_outcomes(outcomes: list[TileOutcome], scatterers: Scatterers,
-                   options: AssociationOptions, crs) -> tuple[Links, list[TileOutcome]]:
+                   options: AssociationOptions, crs,
+                   known: tuple[np.ndarray, np.ndarray] | None = None, *, prefix: str = "",
+                   method: str | None = None, visibility: bool | None = None) -> Merged:
     """One :class:`Links` in input order from the tiles' outcomes; failed tiles' scatterers
-    are ``unlinked`` with reason ``tile_failed``.  Returns the failed outcomes too."""
+    are ``unlinked`` with reason ``tile_failed``.
+
+    ``known``: the keys of facets (F, 4) and objects (K, 3) numbered whether or not a
+    tile owns them (a city model's: :func:`pcassoc.tile_columns.model_keys`); ``prefix``
+    the columns of a baseline (:func:`pcassoc.tile_columns.baseline_prefix`) linked with
+    ``method`` (default the run's), with the visibility flags when ``visibility``
+    (default the run's).
+    """
+    method = options.method if method is None else method
+    visibility = options.visibility if visibility is None else visibility
     n = len(scatterers)
     xyz = np.full((n, 3), np.nan)
     surface = np.zeros(n, np.uint8)
@@ -65,20 +87,20 @@ def merge_outcomes(outcomes: list[TileOutcome], scatterers: Scatterers,
                                               "runner_up_bhattacharyya")}
     count = np.zeros(n, np.int64)
     facet_key = np.zeros((n, 4), np.int64)
-    object_key = np.zeros((n, 2), np.int64)
+    object_key = np.zeros((n, OBJECT_KEY_WIDTH), np.int64)
     has_facet = np.zeros(n, bool)
     has_object = np.zeros(n, bool)
     facet_owner = np.full(n, -1, np.int64)
     reason = np.full(n, "no_candidate_in_gate", dtype=object)
     linked = np.zeros(n, bool)
-    decided = np.zeros(n, bool) if options.visibility else None
+    decided = np.zeros(n, bool) if visibility else None
     failed = [o for o in outcomes if o.error is not None]
     for outcome in outcomes:
         rows = outcome.rows
         if outcome.error is not None:
             reason[rows] = "tile_failed"
             continue
-        c = outcome.columns
+        c = prefixed(outcome.columns, prefix)
         linked[rows] = c["linked"]
         reason[rows[c["outside"]]] = "outside_candidate_extent"
         reason[rows[c["wall_in_gate"]]] = "wall_in_gate_without_candidates"
@@ -102,10 +124,13 @@ def merge_outcomes(outcomes: list[TileOutcome], scatterers: Scatterers,
     # cut by the halo (below)
     ran = np.array([o.number for o in good], dtype=np.int64)
     orphan = has_facet & ~np.isin(facet_owner, ran)
+    facets_known, objects_known = known if known is not None else (
+        np.zeros((0, 4), np.int64), np.zeros((0, OBJECT_KEY_WIDTH), np.int64))
     facet_table = np.unique(np.concatenate([o.owned_facet_keys for o in good]
-                                           + [facet_key[orphan]]), axis=0)
+                                           + [facet_key[orphan], facets_known]), axis=0)
     object_table = np.unique(np.concatenate([o.owned_object_keys for o in good]
-                                            + [object_key[orphan & has_object]]), axis=0)
+                                            + [object_key[orphan & has_object],
+                                               objects_known]), axis=0)
     facet_id = np.where(has_facet, _rank(facet_key, facet_table), -1)
     object_id = np.where(has_object, _rank(object_key, object_table), -1)
     lost = (has_facet & (facet_id < 0)) | (has_object & (object_id < 0))
@@ -115,13 +140,14 @@ def merge_outcomes(outcomes: list[TileOutcome], scatterers: Scatterers,
     minus = np.full(n, -1, np.int64)
     if decided is not None:  # as pcassoc.workflow.linked_visibly carries it
         scatterers = with_visibility_decided(scatterers, decided)
-    return Links(
-        scatterers=scatterers, method=options.method,
+    links = Links(
+        scatterers=scatterers, method=method,
         gate_probability=options.gate_probability,
         status=np.where(linked, "linked", "unlinked").astype(object), reason=reason,
         candidate=minus.copy(), runner_up=minus.copy(), xyz=xyz, facet_id=facet_id,
         object_id=object_id, surface=surface, bhattacharyya=floats["bhattacharyya"],
         mahalanobis2=floats["mahalanobis2"],
         runner_up_bhattacharyya=floats["runner_up_bhattacharyya"], n_candidates=count,
-        crs=crs, objects=_merged_evidence(outcomes, n, object_id, object_table),
-        decide=options.decide), failed
+        crs=crs, objects=_merged_evidence(outcomes, n, object_id, object_table, prefix),
+        decide=options.decide)
+    return Merged(links, failed, int((object_table[:, 0] == 0).sum()))

@@ -14,9 +14,13 @@ The plan (:func:`plan_tiles`):
 Each job (:func:`run_tile_job`, ≥ 1 s of work: Dask's ~2 ms per task is negligible)
 extracts facets, links its scatterers (with ``options.visibility``, to what the radar
 sees past the job's own facets and points) and returns their links with *canonical*
-facet and object keys (:attr:`pcassoc.types.Facets.order_key`).  The merge numbers objects and
-facets by sorting the keys each tile owns, exactly as the merged scene numbers them, and
-puts the links back in input order.  Outputs are written once, at the end, so a failed run
+facet and object keys (:mod:`pcassoc.tile_columns`).  The merge numbers objects and
+facets by sorting the keys each tile owns (and a city model's, all of them: each job gets
+the model's objects that meet its extent), exactly as the merged scene numbers them, and
+puts the links back in input order.  Baselines (``options.compare`` with a truth) are
+linked by each job beside the run's method and merged alike.  With the estimated surface
+prior a first pass over every tile gives the scene's densities
+(:mod:`pcassoc.tile_density`).  Outputs are written once, at the end, so a failed run
 leaves none.
 
 Schedulers: in-process, one tile after another (default); ``workers=N`` local processes
@@ -25,7 +29,7 @@ dask.distributed scheduler.  The same input gives the same outputs, in the same 
 whatever the scheduler.  A finished job is kept in ``OUT/.pcassoc-tiles/`` (keyed by a
 hash of its inputs and options), so a re-run after an interruption skips it.
 
-Errors: one policy whatever the scheduler (:func:`_tile_failure`, applied to what a job
+Errors: one policy whatever the scheduler (:func:`pcassoc.tile_errors.tile_failure`, applied to what a job
 raises, in this process, on a Dask worker and to what a Dask future raises here):
 
 - a tile's inputs are bad: a :class:`~pcassoc.errors.PcassocError` (a corrupt, truncated
@@ -49,23 +53,28 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
-import sys
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
 from .association.link import AMBIGUOUS_MARGIN, gate_chi2
-from .chain import link_scene
+from .chain import baseline_links, link_scene, shifted_objects
+from .constants import Surface
 from .errors import InputError, PcassocError
 from .export.atomic import check_output_dir
 from .export.links import write_links
 from .facets import voxel_downsample
+from .facets.surfaces import ModelTargets
 from .io import read_lidar
 from .io.tile_index import TileIndex, expand_sources, index_tiles
 from .parallel import one_core
 from .report import links_summary
 from .tile_cache import CACHE_DIR, TileOutcome, cache_key
+from .tile_errors import tile_failure
+from .tile_columns import (baseline_prefix, facet_owners, link_columns, model_keys, owned_keys,
+                           with_prefix)
+from .tile_density import DensityPart, density_part, sampled_in, scene_densities
 from .tile_merge import merge_outcomes
 from .tile_cache import load as load_cached
 from .tile_cache import store as store_cached
@@ -73,6 +82,8 @@ from .types import Facets, Footprints, Links, Scatterers
 from .workflow import (
     AssociationOptions,
     AssociationResult,
+    check_model_crs,
+    read_city_model,
     read_scatterers,
     truth_report,
     write_results_extras,
@@ -110,13 +121,15 @@ def halo_m(scatterers: Scatterers, options: AssociationOptions,
     return float(np.sqrt(gate_chi2(options.gate_probability) * largest) + 1.0 + extra_m)
 
 
-def plan_tiles(index: TileIndex, scatterers: Scatterers, halo: float) -> list[TileJob]:
-    """One job per tile that owns at least one scatterer (see the module doc)."""
+def plan_tiles(index: TileIndex, scatterers: Scatterers, halo: float,
+               every_tile: bool = False) -> list[TileJob]:
+    """One job per tile that owns at least one scatterer (see the module doc); with
+    ``every_tile`` one per tile."""
     owner = index.owner_of(scatterers.xyz[:, :2]) if len(scatterers) else np.zeros(0, int)
     jobs = []
     for number, path in enumerate(index.paths):
         rows = np.flatnonzero(owner == number)
-        if not len(rows):
+        if not (len(rows) or every_tile):
             continue
         xmin, ymin, xmax, ymax = index.bounds[number]
         neighbours = index.neighbours(number, halo)
@@ -125,15 +138,11 @@ def plan_tiles(index: TileIndex, scatterers: Scatterers, halo: float) -> list[Ti
     return jobs
 
 
-_LINK_COLUMNS = ("linked", "outside", "xyz", "surface", "bhattacharyya", "mahalanobis2",
-                 "runner_up_bhattacharyya", "n_candidates", "has_facet", "facet_key",
-                 "has_object", "object_key", "facet_owner")
-
-
 def run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOptions,
                  index: TileIndex, index_cell_m: tuple[float, float],
-                 processes: int | None = 1, footprints: Footprints | None = None
-                 ) -> TileOutcome:
+                 processes: int | None = 1, footprints: Footprints | None = None,
+                 model: ModelTargets | None = None,
+                 surface_density: np.ndarray | None = None) -> TileOutcome:
     """Read, extract facets, link ``scatterers`` (the job's rows); see the module doc.
 
     ``index`` tells which tile owns a canonical cell (the one whose bounds hold its
@@ -141,7 +150,10 @@ def run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOptio
     and ground raster cells of the facet step; ``processes`` the cores of the job: 1 on a
     Dask worker, whose sibling workers have the other cores (then the job runs on one
     thread, :func:`pcassoc.parallel.one_core`), None for all of them; ``footprints``
-    those of ``options.footprints`` that meet the job's extent, in the tiles' CRS.
+    those of ``options.footprints`` that meet the job's extent, in the tiles' CRS;
+    ``model`` the city model's objects that do (:meth:`ModelTargets.meeting`);
+    ``surface_density`` the scene's (:mod:`pcassoc.tile_density`), with the estimated
+    surface prior.
 
     A tile that fails (its inputs are bad, or it runs out of memory: "Errors" in the
     module doc) comes back as an outcome with its ``error``; a bug is raised.
@@ -149,152 +161,61 @@ def run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOptio
     try:
         with one_core() if processes == 1 else contextlib.nullcontext():
             return _run_tile_job(job, scatterers, options, index, index_cell_m, processes,
-                                 footprints)
+                                 footprints, model, surface_density)
     except Exception as error:
-        failed = _tile_failure(job, error)
+        failed = tile_failure(job, error)
         if failed is None:
             raise  # a bug: the original exception, with its traceback
         return failed
 
 
-#: What a tile's bad inputs raise (see "Errors" in the module doc): that tile failed.
-_INPUT_ERRORS = (PcassocError, OSError)
-
-
-def _first_line(error: BaseException) -> str:
-    text = str(error).splitlines()
-    return text[0] if text and text[0] else type(error).__name__
-
-
-def _detail(error: BaseException) -> str:
-    """The error's type and the first line of its message (if any)."""
-    return ": ".join([type(error).__name__, *str(error).splitlines()[:1]])
-
-
-def _dask_errors() -> tuple[tuple[type, ...], tuple[type, ...]]:
-    """Dask's exceptions for (a worker that died, the cluster lost); none before
-    dask.distributed is imported (nothing can raise them then)."""
-    if "distributed" not in sys.modules:
-        return (), ()
-    from distributed import KilledWorker
-    from distributed.client import FutureCancelledError
-    from distributed.comm import CommClosedError
-
-    return (KilledWorker,), (FutureCancelledError, CommClosedError)
-
-
-def _tile_failure(job: TileJob, error: Exception) -> TileOutcome | None:
-    """The failed outcome of ``job`` whose run raised ``error``, or None when ``error`` is a
-    bug (the caller re-raises it); the one error policy of every scheduler (see "Errors" in
-    the module doc).
-
-    Raises
-    ------
-    PcassocError
-        When ``error`` says the Dask cluster is lost.
-    """
-    died, lost = _dask_errors()
-    # first: a closed connection is an OSError too, but it is not the tile's
-    if isinstance(error, lost):
-        raise PcassocError(
-            f"{job.tile}: the Dask cluster was lost while the tile ran ({_detail(error)}); "
-            "no tile can run: a re-run computes the unfinished tiles") from error
-    if isinstance(error, died):
-        message = f"the worker running it died ({_detail(error)})"
-    elif isinstance(error, MemoryError):
-        message = f"out of memory ({_first_line(error)})"
-    elif isinstance(error, _INPUT_ERRORS):  # the tile's name once (its report names it)
-        message = _first_line(error).removeprefix(f"{job.tile}: ")
-    else:
-        return None
-    return TileOutcome(job.number, job.tile, job.rows, error=message)
-
-
 def _run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOptions,
                   index: TileIndex, index_cell_m: tuple[float, float],
-                  processes: int | None, footprints: Footprints | None) -> TileOutcome:
+                  processes: int | None, footprints: Footprints | None,
+                  model: ModelTargets | None, surface_density: np.ndarray | None
+                  ) -> TileOutcome:
     points = read_lidar(list(job.read_paths), crs=options.lidar_crs, bbox=job.bbox,
                         sigma_m=options.sigma_lidar_m)
     # the occluders of the visibility tests are the job's facets and points: the halo
     # holds every building a ray from the tile's candidates can pass (at 24° incidence a
     # ray climbs 2.2 m per metre, over the roofs within 30 m); a datum mix-up fails the
     # tile with the height check's one-line reason
-    scene = link_scene(voxel_downsample(points, options.voxel_m), scatterers, options,
-                       footprints=footprints, facet_visibility=False, processes=processes)
+    points = voxel_downsample(points, options.voxel_m)
+    scene = link_scene(points, scatterers, options, model=model, footprints=footprints,
+                       facet_visibility=False, processes=processes,
+                       surface_density=surface_density)
     links, facets = scene.links, scene.facets
+    owner = facet_owners(facets, index, index_cell_m)
     decided = scene.visibility.decided if scene.visibility is not None else None
-    linked = links.status == "linked"
-    facet_key = np.zeros((len(links), 4), dtype=np.int64)
-    object_key = np.zeros((len(links), 2), dtype=np.int64)
-    on_facet = linked & (links.facet_id >= 0)
-    # by the candidate's object, not its facet's: a dihedral is a ground point (of a
-    # ground facet, or of none) that belongs to the wall's building
-    on_object = linked & (links.object_id >= 0)
-    facet_owner = np.full(len(links), -1, dtype=np.int64)
-    owned_facets = np.zeros((0, 4), np.int64)
-    owned_objects = np.zeros((0, 2), np.int64)
-    if facets is not None and len(facets):
-        keys = facets.order_key
-        facet_key[on_facet] = keys[links.facet_id[on_facet]]
-        object_key[on_object] = _object_keys(facets)[links.object_id[on_object]]
-        # a facet (and its object) belongs to the tile holding its canonical cell
-        building_cell, ground_cell = index_cell_m
-        cell = np.where(keys[:, :1] == 1, ground_cell, building_cell)
-        owner = np.asarray(index.owner_of((keys[:, 1:3] + 0.5) * cell), dtype=np.int64)
-        facet_owner[on_facet] = owner[links.facet_id[on_facet]]
-        mine = owner == job.number
-        owned_facets = keys[mine]
-        buildings = mine & (keys[:, 0] == 0)
-        owned_objects = np.unique(keys[buildings, 1:3], axis=0)
-    outside = links.reason == "outside_candidate_extent"
-    columns = {"linked": linked, "outside": outside,
-               "wall_in_gate": links.reason == "wall_in_gate_without_candidates",
-               "xyz": links.xyz,
-               "surface": links.surface, "bhattacharyya": links.bhattacharyya,
-               "mahalanobis2": links.mahalanobis2,
-               "runner_up_bhattacharyya": links.runner_up_bhattacharyya,
-               "n_candidates": links.n_candidates, "has_facet": on_facet,
-               "facet_key": facet_key, "has_object": on_object, "object_key": object_key,
-               "facet_owner": facet_owner}
-    if decided is not None:
-        columns["visibility_decided"] = decided
-        columns["hidden"] = links.reason == "no_visible_candidate_in_gate"
-    if links.objects is not None:
-        columns.update(_evidence_columns(links, facets))
+    columns = link_columns(links, facets, decided, owner)
+    if options.truth is not None and (options.compare or options.visibility):
+        by_method, plain = baseline_links(scatterers, scene.candidates, facets, points,
+                                          options, links, scene.visibility)
+        for method, found in by_method.items():
+            if method != options.method:  # scored only: no visibility flags kept
+                columns.update(with_prefix(link_columns(found, facets, None, owner),
+                                           baseline_prefix(method, plain is not None)))
+        for method, found in (plain or {}).items():
+            columns.update(with_prefix(link_columns(found, facets, None, owner),
+                                       baseline_prefix(method, False)))
+    owned_facets, owned_objects = owned_keys(facets, owner, job.number)
     return TileOutcome(job.number, job.tile, job.rows, columns, owned_facets, owned_objects)
 
 
-def _object_keys(facets: Facets) -> np.ndarray:
-    """(max object id + 1, 2) the canonical key (the building's first raster cell) of
-    each of the facets' objects: what numbers them in the merged run."""
-    building = facets.object_id >= 0
-    table = np.zeros((int(facets.object_id.max(initial=-1)) + 1, 2), dtype=np.int64)
-    table[facets.object_id[building]] = facets.order_key[building, 1:3]
-    return table
-
-
-def _evidence_columns(links: Links, facets: Facets | None) -> dict[str, np.ndarray]:
-    """The object evidence of a tile's links, its competing objects by canonical key
-    (the tile's object numbers mean nothing in the merged run)."""
-    evidence = links.objects
-    competing = evidence.competing_object_id
-    key = np.zeros((len(links), 2), dtype=np.int64)
-    building = competing >= 0
-    if facets is not None and len(facets) and building.any():
-        key[building] = _object_keys(facets)[competing[building]]
-    return {"object_probability": evidence.probability,
-            "competing_probability": evidence.competing_probability,
-            "competing_key": key, "competing_building": building,
-            "competing_street": competing == -1, "has_evidence": evidence.object_id != -2}
-
-
-def _cache_key(job: TileJob, scatterers: Scatterers, options: AssociationOptions):
+def _cache_key(job: TileJob, scatterers: Scatterers, options: AssociationOptions,
+               surface_density: np.ndarray | None = None):
     """The cache key of a job's outcome (:func:`pcassoc.tile_cache.cache_key`): its tile
-    and halo files, the footprints file, the options and the job's scatterers."""
+    and halo files, the footprints and city model files, the options, the job's
+    scatterers and the scene's surface densities (if estimated)."""
     read = list(job.read_paths)
     if options.footprints is not None:
         read.append(options.footprints.path)
-    return cache_key(job.number, job.bbox, read, options, (scatterers.xyz, scatterers.cov))
+    if options.citymodel is not None:
+        read.append(options.citymodel.path)
+    arrays = (scatterers.xyz, scatterers.cov)
+    if surface_density is not None:
+        arrays += (surface_density,)
+    return cache_key(job.number, job.bbox, read, options, arrays)
 
 
 def _client(workers: int | None, scheduler: str | None):
@@ -351,18 +272,15 @@ def associate_tiles(sources: Sequence[str | os.PathLike[str]] | str,
     >>> tiled.outputs["csv"].read_bytes() == single.outputs["csv"].read_bytes()
     True
     """
-    if options.compare:
-        log.warning("baselines (%s) are not run on tiled runs; run them on one tile",
-                    ", ".join(options.compare))
     if options.write_facets:
         log.warning("the facets of a tiled run are not kept (each tile's job drops them); "
                     "no facets.csv is written: run `pcassoc facets` on the tiles for them")
-    if options.citymodel is not None:
-        raise InputError("--citymodel: city models are linked in one run over one LiDAR "
-                         "file (or none), not tile by tile; leave out --workers/--scheduler "
-                         "and give one tile or none")
     out_dir = check_output_dir(out_dir)
     index, unreadable = _index(sources, options, keep_going)
+    model = None
+    if options.citymodel is not None:
+        model = read_city_model(options.citymodel)
+        check_model_crs(model, index.crs)
     scatterers = read_scatterers(ps, options, index.crs)
     footprints = (options.footprints.read(index.crs)
                   if options.footprints is not None and options.facets is not None else None)
@@ -372,27 +290,55 @@ def associate_tiles(sources: Sequence[str | os.PathLike[str]] | str,
              if options.facets is not None else (1.0, 1.0))
     cache = out_dir / CACHE_DIR
     outcomes: list[TileOutcome] = []
-    pending = []
-    for job in jobs:
-        part = scatterers.subset(job.rows)
-        key = _cache_key(job, part, options)
-        cached = load_cached(cache, key)
-        if cached is not None:
-            log.info("%s: done in an earlier run, skipped", job.tile)
-            outcomes.append(cached)
-        else:
-            pending.append((job, part, key))
+    known = (model_keys(model.facets, model.object_names) if model is not None
+             else None)
     client, cluster = _client(workers, scheduler)
     try:
+        density = None
+        if options.surface_prior == "estimated":
+            density, every_tile = _scene_densities(index, scatterers, options, halo, cells,
+                                                   client, keep_going, progress, footprints,
+                                                   model)
+            known = _with_keys(known, every_tile)
+        pending = []
+        for job in jobs:
+            part = scatterers.subset(job.rows)
+            key = _cache_key(job, part, options, density)
+            cached = load_cached(cache, key)
+            if cached is not None:
+                log.info("%s: done in an earlier run, skipped", job.tile)
+                outcomes.append(cached)
+            else:
+                pending.append((job, part, key))
         outcomes += _run_jobs(pending, options, index, cells, cache, client, keep_going,
-                              progress, footprints)
+                              progress, footprints, model, density)
     finally:
         if client is not None:
             client.close()
         if cluster is not None:
             cluster.close()
     outcomes.sort(key=lambda o: o.number)
-    links, failed = merge_outcomes(outcomes, scatterers, options, index.crs)
+    links, failed, lidar_objects = merge_outcomes(outcomes, scatterers, options, index.crs,
+                                                  known)
+    report = _report(index, jobs, halo, unreadable, failed, links, options)
+    if options.truth is not None:
+        report.append(truth_report(options.truth, *_merged_baselines(
+            outcomes, scatterers, options, index.crs, known, links)))
+    outputs = write_links(links, out_dir, ellipsoid_sigma=options.ellipsoid_sigma,
+                          ellipsoids=options.ellipsoids)
+    if model is not None:
+        from .export.model_objects import write_model_objects
+
+        outputs["model_objects"] = write_model_objects(
+            shifted_objects(model, lidar_objects), out_dir)
+    # deformation, pictures (of the links: the tiles' facets are not kept) and the page
+    outputs.update(write_results_extras(links, out_dir, options, report))
+    return AssociationResult(links, outputs, "\n".join(report))
+
+
+def _report(index: TileIndex, jobs: list[TileJob], halo: float, unreadable, failed,
+            links: Links, options: AssociationOptions) -> list[str]:
+    """The tiled run's report lines: tiles, failures, visibility, links."""
     report = [f"{len(index.paths)} tiles, {len(jobs)} with scatterers, halo {halo:.1f} m"]
     for path, message in unreadable:
         report.append(f"  failed: {path}: {message} (left out; its scatterers went to the "
@@ -405,13 +351,7 @@ def associate_tiles(sources: Sequence[str | os.PathLike[str]] | str,
                       f"tests changed {changed} of {len(links)} links (no "
                       "facet_visibility.csv on tiled runs)")
     report.append(links_summary(links, AMBIGUOUS_MARGIN))
-    if options.truth is not None:
-        report.append(truth_report(options.truth, {options.method: links}))
-    outputs = write_links(links, out_dir, ellipsoid_sigma=options.ellipsoid_sigma,
-                          ellipsoids=options.ellipsoids)
-    # deformation, pictures (of the links: the tiles' facets are not kept) and the page
-    outputs.update(write_results_extras(links, out_dir, options, report))
-    return AssociationResult(links, outputs, "\n".join(report))
+    return report
 
 
 def _index(sources, options: AssociationOptions, keep_going: bool
@@ -458,8 +398,111 @@ def _job_footprints(job: TileJob, footprints: Footprints | None) -> Footprints |
     return None if footprints is None else footprints.meeting(*job.bbox)
 
 
+def _job_model(job: TileJob, model: ModelTargets | None) -> ModelTargets | None:
+    """The city model's objects that meet a job's extent (tile and halo), or None."""
+    return None if model is None else model.meeting(*job.bbox)
+
+
+def _merged_baselines(outcomes, scatterers, options, crs, known, links):
+    """The run's links and its baselines' (``options.compare``), merged from the tiles'
+    columns, by method: under the visibility tests when the run has them, then also all
+    of them linked to every candidate (else None); as :func:`baseline_links` gives them."""
+    def merged(method: str, visible: bool) -> Links:
+        return merge_outcomes(outcomes, scatterers, options, crs, known,
+                              prefix=baseline_prefix(method, visible), method=method,
+                              visibility=False).links
+
+    visible = options.visibility
+    by_method = {m: links if m == options.method else merged(m, visible)
+                 for m in (options.method, *options.compare)}
+    plain = ({m: merged(m, False) for m in (options.method, *options.compare)}
+             if visible else None)
+    return by_method, plain
+
+
+def _with_keys(known, keys):
+    """The facet and object keys of ``known`` (or None) and ``keys``, joined."""
+    if known is None:
+        return keys
+    return tuple(np.concatenate([a, b]) for a, b in zip(known, keys))
+
+
+def _scene_densities(index: TileIndex, scatterers: Scatterers, options: AssociationOptions,
+                     halo: float, cells: tuple[float, float], client, keep_going: bool,
+                     progress: bool, footprints: Footprints | None,
+                     model: ModelTargets | None) -> tuple[np.ndarray, tuple]:
+    """The estimated surface prior's densities of the whole scene: a first pass over
+    every tile (:mod:`pcassoc.tile_density`), in this process or on ``client``; and the
+    keys of every tile's facets (F, 4) and objects (K, 3), so that those of tiles without
+    scatterers are numbered as in the merged run."""
+    from tqdm import tqdm
+
+    jobs = plan_tiles(index, scatterers, halo, every_tile=True)
+    bar = tqdm(total=len(jobs), desc="surface densities", unit="tile", disable=not progress)
+    calls = []
+    for job in jobs:
+        sample, local = sampled_in(job.rows, len(scatterers))
+        calls.append((job, scatterers.subset(job.rows), sample, local,
+                      _job_footprints(job, footprints), _job_model(job, model)))
+    parts = []
+    try:
+        if client is None:
+            for job, *rest in calls:
+                parts.append(run_density_job(job, *rest, options, index, cells,
+                                             processes=None))
+                bar.update(1)
+        else:
+            futures = [(job, client.submit(run_density_job, job, *rest, options, index,
+                                           cells, pure=False)) for job, *rest in calls]
+            for job, future in futures:
+                try:
+                    parts.append(future.result())
+                except Exception as error:  # the worker, or the cluster, failing
+                    failed = tile_failure(job, error)
+                    if failed is None:
+                        raise
+                    parts.append(DensityPart(job.number, job.tile, error=failed.error))
+                bar.update(1)
+    finally:
+        bar.close()
+    for part in parts:
+        if part.error is not None:
+            if not keep_going:
+                raise PcassocError(f"{part.tile}: {part.error} (--keep-going to go on with "
+                                   "the other tiles)")
+            log.warning("%s failed (surface densities estimated without it): %s",
+                        part.tile, part.error)
+    density = scene_densities(parts, len(scatterers))
+    log.info("surface densities relative to ground (%d tiles): %s", len(parts),
+             ", ".join(f"{s.label} {density[s]:.3g}" for s in Surface))
+    good = [p for p in parts if p.error is None]
+    keys = (np.concatenate([np.zeros((0, 4), np.int64)] + [p.facet_keys for p in good]),
+            np.concatenate([np.zeros((0, 3), np.int64)] + [p.object_keys for p in good]))
+    return density, keys
+
+
+def run_density_job(job: TileJob, scatterers: Scatterers, sample: np.ndarray,
+                    local: np.ndarray, footprints: Footprints | None,
+                    model: ModelTargets | None, options: AssociationOptions,
+                    index: TileIndex, index_cell_m: tuple[float, float],
+                    processes: int | None = 1) -> DensityPart:
+    """A tile's part of the scene's surface densities
+    (:func:`pcassoc.tile_density.density_part`), under the error policy of
+    :func:`run_tile_job`."""
+    try:
+        with one_core() if processes == 1 else contextlib.nullcontext():
+            return density_part(job.number, job.tile, job.read_paths, job.bbox, scatterers,
+                                sample, local, options, index, index_cell_m, processes,
+                                footprints, model)
+    except Exception as error:
+        failed = tile_failure(job, error)
+        if failed is None:
+            raise
+        return DensityPart(job.number, job.tile, error=failed.error)
+
+
 def _run_jobs(pending, options, index, cells, cache, client, keep_going, progress,
-              footprints=None):
+              footprints=None, model=None, density=None):
     from tqdm import tqdm
 
     bar = tqdm(total=len(pending), desc="tiles", unit="tile", disable=not progress)
@@ -481,7 +524,9 @@ def _run_jobs(pending, options, index, cells, cache, client, keep_going, progres
             for job, part, key in pending:
                 # one tile at a time here, its facet step on every core
                 finish(run_tile_job(job, part, options, index, cells, processes=None,
-                                    footprints=_job_footprints(job, footprints)), key)
+                                    footprints=_job_footprints(job, footprints),
+                                    model=_job_model(job, model), surface_density=density),
+                       key)
         else:
             from distributed import as_completed
 
@@ -491,6 +536,7 @@ def _run_jobs(pending, options, index, cells, cache, client, keep_going, progres
             size = {job.number: _estimated_points(job, index) for job, _, _ in pending}
             futures = {client.submit(run_tile_job, job, part, options, index, cells,
                                      footprints=_job_footprints(job, footprints),
+                                     model=_job_model(job, model), surface_density=density,
                                      pure=False, priority=size[job.number]):
                        (job, key)
                        for job, part, key in sorted(pending, key=lambda p: -size[p[0].number])}
@@ -502,7 +548,7 @@ def _run_jobs(pending, options, index, cells, cache, client, keep_going, progres
                 except Exception as error:
                     # run_tile_job applied the policy to its errors on the worker; what
                     # comes here is a bug it re-raised or the worker, or cluster, failing
-                    outcome = _tile_failure(job, error)
+                    outcome = tile_failure(job, error)
                     if outcome is None:
                         raise
                 finish(outcome, key)

@@ -21,10 +21,9 @@ from typing import Sequence
 
 import numpy as np
 
-from .association import link
 from .association.link import AMBIGUOUS_MARGIN
-from .chain import (footprints_meeting, link_candidates, link_scene, linked_visibly,
-                    resolution_cell_m, with_visibility_decided)
+from .chain import (baseline_links, footprints_meeting, link_candidates, link_scene,
+                    linked_visibly, resolution_cell_m, with_visibility_decided)
 from .errors import CrsError, InputError
 from .evaluation import (FOOTPRINT_BUFFERS_M, LinkScore, TruthScene, footprint_rule,
                          load_truth_scene, score_links)
@@ -41,7 +40,8 @@ from .sar.ps_products import read_ps_product
 from .types import Candidates, Facets, Footprints, Links, Points, Scatterers
 
 __all__ = ["AssociationOptions", "AssociationResult", "CityModel", "FootprintSource", "Truth",
-           "associate", "associate_points", "check_extras_inputs", "footprints_meeting",
+           "associate", "associate_points", "check_extras_inputs", "check_model_crs",
+           "footprints_meeting",
            "link_candidates", "linked_visibly", "read_city_model", "read_scatterers",
            "resolution_cell_m", "truth_report", "with_visibility_decided"]
 
@@ -126,32 +126,6 @@ def _truth_kinds(truth: Truth, links: Links) -> np.ndarray:
     return np.asarray([str(v) for v in extra[truth.kind_column]], dtype=object)
 
 
-def _scored_methods(scatterers: Scatterers, candidates: Candidates, facets: Facets | None,
-                    points: Points | None, options: AssociationOptions, links: Links,
-                    seen) -> str:
-    """The truth report of the run's method (``links``) and of ``options.compare``, every
-    method on the same candidates: under the same visibility tests (``seen``, the run's
-    :class:`~pcassoc.association.visible_link.VisibleLinks`) when the run has them, and
-    then also all of them without."""
-    methods = (options.method, *options.compare)
-
-    def plain(method: str) -> Links:
-        return link(scatterers, candidates, method=method,
-                    gate_probability=options.gate_probability, decide=options.decide)
-
-    if seen is None:
-        return truth_report(options.truth, {m: links if m == options.method else plain(m)
-                                            for m in methods})
-    from .association.visible_link import link_visible
-
-    visible = {m: links if m == options.method else link_visible(
-        scatterers, candidates, facets, points, method=m,
-        gate_probability=options.gate_probability, tracks=seen.tracks,
-        decide=options.decide).links
-        for m in methods}
-    return truth_report(options.truth, visible, {m: plain(m) for m in methods})
-
-
 def read_city_model(model: CityModel) -> ModelTargets:
     """The targets of a city model file (CityJSON, or a mesh by its suffix)."""
     if Path(model.path).suffix.lower() in MESH_SUFFIXES:
@@ -166,6 +140,13 @@ def read_city_model(model: CityModel) -> ModelTargets:
 
     return read_citymodel(model.path, model.crs, model.lod, spacing_m=model.spacing_m,
                           sigma_m=model.sigma_m)
+
+
+def check_model_crs(model: ModelTargets, crs) -> None:
+    """Refuse a city model in another CRS than the LiDAR's (``crs``)."""
+    if not model.facets.crs.equals(crs):
+        raise CrsError(f"{model.source}: the city model is in {model.facets.crs.name}, the "
+                       f"LiDAR in {crs.name}; give both in one CRS")
 
 
 def read_scatterers(ps: str | os.PathLike[str] | Scatterers, options: AssociationOptions,
@@ -270,9 +251,8 @@ def associate(lidar: Sequence[str | os.PathLike[str]] | None, ps: str | os.PathL
     # headers, the model and the PS table first: a bad input fails before tiles are decoded
     model = read_city_model(options.citymodel) if options.citymodel is not None else None
     crs = lidar_crs(lidar, options.lidar_crs) if lidar else model.facets.crs
-    if model is not None and not model.facets.crs.equals(crs):
-        raise CrsError(f"{model.source}: the city model is in {model.facets.crs.name}, the "
-                       f"LiDAR in {crs.name}; give both in one CRS")
+    if model is not None:
+        check_model_crs(model, crs)
     scatterers = read_scatterers(ps, options, crs)
     footprints = (options.footprints.read(crs)
                   if lidar and options.footprints is not None else None)
@@ -324,8 +304,8 @@ def _associate_downsampled(points: Points | None, scatterers: Scatterers,
                     "coordinates in %s (--ps-crs)?", scatterers.source,
                     options.ps_crs or candidates.crs.name)
     if options.truth is not None:
-        report.append(_scored_methods(scatterers, candidates, facets, points, options, links,
-                                      seen))
+        report.append(truth_report(options.truth, *baseline_links(
+            scatterers, candidates, facets, points, options, links, seen)))
     outputs = write_links(links, out_dir, ellipsoid_sigma=options.ellipsoid_sigma,
                           ellipsoids=options.ellipsoids)
     if check is not None:

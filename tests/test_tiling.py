@@ -234,6 +234,32 @@ def test_split_street_equals_merged_with_dihedrals_and_object_evidence(tmp_path)
     assert _csv(tiled) == _csv(merged)
 
 
+def test_estimated_surface_densities_are_the_scenes_in_a_tiled_run(tiles, ps_table,
+                                                                  tmp_path, caplog):
+    """With the estimated surface prior, a tiled run estimates the densities once over
+    every tile (those without scatterers too) and links like the merged run: scatterers
+    of the north-east tile only, the same bytes; estimated per tile, they would not be."""
+    import logging
+
+    from pcassoc.tiling import associate_tiles
+
+    rows = list(csv.reader(open(ps_table)))
+    ne = [r for r in rows[1:] if float(r[1]) >= SPLIT_X and float(r[2]) >= SPLIT_Y]
+    table = tmp_path / "ne.csv"
+    with open(table, "w", newline="") as handle:
+        csv.writer(handle).writerows([rows[0], *ne])
+    options = AssociationOptions(decide="object", curbs=True, surface_prior="estimated")
+    with caplog.at_level(logging.INFO, logger="pcassoc"):
+        merged = associate(tiles, table, tmp_path / "merged", options)
+        tiled = associate_tiles(tiles, table, tmp_path / "tiled", options)
+    densities = [line.split(": ", 1)[1] for line in caplog.messages
+                 if line.startswith("surface densities relative to ground")]
+    assert len(densities) == 2 and densities[0] == densities[1]
+    assert "(4 tiles)" in caplog.text  # every tile counted its area
+    for name in ("csv", "geojson"):
+        assert tiled.outputs[name].read_bytes() == merged.outputs[name].read_bytes(), name
+
+
 def test_the_tile_cache_is_data_and_matches_its_run(tiles, ps_table, merged, tmp_path,
                                                     monkeypatch, caplog):
     """Cached tiles are npz files read without pickle; a re-run with other options or by
@@ -298,16 +324,16 @@ _COMBINATIONS = [
 @pytest.mark.parametrize("visibility, voxel, decision, footprints", _COMBINATIONS)
 def test_every_tiled_option_combination_gives_the_merged_bytes(visibility, voxel, decision,
                                                                footprints, tmp_path):
-    """The dense street cut in two, linked tiled and merged with each combination of the
-    options a tiled run takes (visibility, voxels, the object decision with curbs,
-    footprints): every output file the same bytes.  The estimated surface densities are
-    the exception: a tile estimates its own (pcassoc.association.surface_prior)."""
+    """The dense street cut in two, linked tiled and merged with each combination of
+    visibility, voxels, the object decision (with curbs and the estimated surface prior)
+    and footprints: every output file the same bytes."""
     from pcassoc.tiling import associate_tiles
     from pcassoc.workflow import FootprintSource
 
     street = REPO / "samples" / "street"
     paths, _ = _split_street(tmp_path)
-    extra = dict(decide="object", curbs=True) if decision == "object" else {}
+    extra = (dict(decide="object", curbs=True, surface_prior="estimated")
+             if decision == "object" else {})
     options = AssociationOptions(
         visibility=visibility, voxel_m=voxel,
         footprints=FootprintSource(street / "footprints.geojson") if footprints else None,
@@ -319,3 +345,106 @@ def test_every_tiled_option_combination_gives_the_merged_bytes(visibility, voxel
     assert names <= set(merged.outputs) and names <= set(tiled.outputs)
     for name in sorted(names):
         assert tiled.outputs[name].read_bytes() == merged.outputs[name].read_bytes(), name
+
+
+#: two generated LOD2 houses (CityJSON) on open ground of the Delft sample: one inside the
+#: north-west tile, one across the cut between the two southern tiles
+MODEL_ORIGINS = (np.array([84405.0, 447470.0, 0.45]), np.array([84475.0, 447400.0, 0.45]))
+
+
+@pytest.fixture(scope="module")
+def city_model(tmp_path_factory):
+    import json
+
+    from tests.facets.test_citymodel import HOUSE, HOUSE_FACES, city_json, house_geometry
+
+    objects = {}
+    for k in range(len(MODEL_ORIGINS)):
+        faces = [(kind, [i + len(HOUSE) * k for i in indices]) for kind, indices in HOUSE_FACES]
+        objects[f"house-{k + 1}"] = {"type": "Building",
+                                     "geometry": [house_geometry("Solid", "2.2", faces)]}
+    document = city_json("2.0", None, transform=False, objects=objects)
+    document["vertices"] = np.concatenate([HOUSE + o for o in MODEL_ORIGINS]).tolist()
+    path = tmp_path_factory.mktemp("model") / "houses.city.json"
+    path.write_text(json.dumps(document))
+    return path
+
+
+@pytest.fixture(scope="module")
+def scored_table(ps_table, tmp_path_factory):
+    """The 2×2 scene's scatterers with their true object (the truth scene's facet they
+    were drawn on) and six more on the model houses' gable walls (true object -1: not
+    in the truth scene), all with a descending track's angles."""
+    import json
+
+    truth = json.loads((REPO / "samples" / "delft" / "truth.json").read_text())
+    counts = [30 if f["surface"] == "ground" else 2 for f in truth["facets"]]
+    objects = np.repeat([f["object_id"] for f in truth["facets"]], counts)
+    rows = list(csv.reader(open(ps_table)))
+    header, body = rows[0], rows[1:]
+    assert len(body) == len(objects)
+    cov = [float(v) for v in body[0][4:10]]
+    for k, origin in enumerate(MODEL_ORIGINS):
+        for j, offset in enumerate(([10.2, 3.0, 2.5], [10.1, 5.5, 4.0], [-0.2, 4.0, 3.0])):
+            body.append([f"M{k}{j}", *(f"{v:.4f}" for v in origin + offset),
+                         *(f"{v:.8g}" for v in cov)])
+    objects = np.concatenate([objects, np.full(3 * len(MODEL_ORIGINS), -1)])
+    path = tmp_path_factory.mktemp("scored") / "ps_scored.csv"
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow([*header, "true_object"])
+        writer.writerows([*row, int(o)] for row, o in zip(body, objects))
+    return path
+
+
+def _truth_lines(report: str) -> list[str]:
+    lines = report.splitlines()
+    first = next(k for k, line in enumerate(lines) if line.startswith("against the planted"))
+    return lines[first:]
+
+
+_TILED_2X2 = [
+    pytest.param(visibility, voxel, model, baselines,
+                 id=f"vis{int(visibility)}-voxel{voxel}-model{int(model)}-base{int(baselines)}")
+    for visibility in (False, True) for voxel in (0.0, 0.5)
+    for model in (False, True) for baselines in (False, True)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("visibility, voxel, model, baselines", _TILED_2X2)
+def test_every_option_combination_tiled_2x2_gives_the_merged_bytes(
+        tiles, scored_table, city_model, visibility, voxel, model, baselines, tmp_path):
+    """The sample cut 2×2, linked tiled and merged with each combination of visibility,
+    voxels, a city model (one house inside a tile, one across a cut) and baselines
+    scored against the truth: every output file the same bytes, and the same scores."""
+    from pcassoc.run_options import CityModel, Truth
+    from pcassoc.tiling import associate_tiles
+
+    extra = {}
+    if visibility:
+        extra["look_angles_deg"] = (24.2, 196.2)
+    if model:
+        extra["citymodel"] = CityModel(city_model)
+    if baselines:
+        extra.update(compare=("mahalanobis", "euclidean"),
+                     truth=Truth(REPO / "samples" / "delft" / "truth.json",
+                                 object_column="true_object"))
+    options = AssociationOptions(visibility=visibility, voxel_m=voxel, **extra)
+    merged = associate(tiles, scored_table, tmp_path / "merged", options)
+    tiled = associate_tiles(tiles, scored_table, tmp_path / "tiled", options)
+    names = {"csv", "geojson", "ply", "ellipsoids"} | ({"model_objects"} if model else set())
+    assert names <= set(merged.outputs) and names <= set(tiled.outputs)
+    for name in sorted(names):
+        assert tiled.outputs[name].read_bytes() == merged.outputs[name].read_bytes(), name
+    rows = list(csv.DictReader(open(tiled.outputs["csv"])))
+    if model:  # the houses' scatterers reached the model's two objects
+        model_ids = {int(r["object_id"]) for r in csv.DictReader(
+            open(tiled.outputs["model_objects"]))}
+        reached = {int(r["object_id"]) for r in rows
+                   if r["ps_id"].startswith("M") and r["status"] == "linked"}
+        assert reached == model_ids and len(model_ids) == 2
+    if baselines:
+        truth = _truth_lines(tiled.report)
+        assert truth == _truth_lines(merged.report)
+        assert sum(method in line for line in truth
+                   for method in ("mahalanobis", "euclidean")) == (4 if visibility else 2)

@@ -354,11 +354,12 @@ def test_a_lost_cluster_stops_the_run_with_one_line():
     so the run stops, keep_going or not, with one line (not as a bug)."""
     from distributed.client import FutureCancelledError
 
-    from pcassoc.tiling import TileJob, _tile_failure
+    from pcassoc.tile_errors import tile_failure
+    from pcassoc.tiling import TileJob
 
     job = TileJob(0, "tiles/a.laz", ("tiles/a.laz",), (0.0, 0.0, 1.0, 1.0), np.arange(3))
     with pytest.raises(PcassocError) as stop:
-        _tile_failure(job, FutureCancelledError("run_tile_job-1", "scheduler-connection-lost"))
+        tile_failure(job, FutureCancelledError("run_tile_job-1", "scheduler-connection-lost"))
     message = str(stop.value)
     assert message.startswith("tiles/a.laz: the Dask cluster was lost while the tile ran "
                               "(FutureCancelledError: run_tile_job-1 cancelled for reason: "

@@ -377,7 +377,9 @@ def _candidate_columns(scatterers: Scatterers, candidates: Candidates, chi2: flo
         # runs with and without visibility and for every gated method (kept with the
         # candidates for the next method on the same scatterers)
         cached = candidates.index.get("surface_density")
-        if cached is not None and cached[0] is scatterers and cached[1] == chi2:
+        if candidates.surface_density is not None:
+            density = candidates.surface_density
+        elif cached is not None and cached[0] is scatterers and cached[1] == chi2:
             density = cached[2]
         else:
             density = estimate_surface_density(scatterers, candidates, chi2)

@@ -20,11 +20,17 @@ from (empirical Bayes; no truth used):
 The evidence W is the same PDA weight as the link's (:mod:`pcassoc.association.kernel`).
 The link then weighs each candidate by A_j λ_s instead of A_j. It is computed on at most
 :data:`SAMPLE` scatterers, drawn with a fixed seed: the same input gives the same λ.
-The density of a kind is a property of the scene and its sensor. A tile of a tiled run
-estimates its own, so tiled runs with this prior do not equal merged ones.
+The density of a kind is a property of the scene and its sensor, so a tiled run estimates
+it once for the whole scene from its tiles' parts (:func:`sample_rows`,
+:func:`kind_area_quanta`, :func:`evidence`, :func:`densities_from_evidence`).  Each part
+is exact whatever the order of the sums: W is an exactly rounded sum (``math.fsum``) per
+scatterer and kind, and A_s a sum of integers (each candidate's area in units of
+:data:`AREA_QUANTUM_M2`), so a tiled run's λ equals the merged run's bit for bit.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -32,7 +38,8 @@ from scipy.spatial import cKDTree
 from ..constants import KDTREE_OPTIONS, SURFACE_PRIORS, Surface
 from ..types import Candidates, Scatterers, matrix_from_cov6
 
-__all__ = ["SAMPLE", "SURFACE_PRIORS", "estimate_surface_density"]
+__all__ = ["AREA_QUANTUM_M2", "SAMPLE", "SURFACE_PRIORS", "densities_from_evidence",
+           "estimate_surface_density", "evidence", "kind_area_quanta", "sample_rows"]
 
 
 #: Most scatterers the densities are estimated from.
@@ -40,15 +47,46 @@ SAMPLE = 4000
 #: EM iterations (the shares settle within a few tens).
 ITERATIONS = 60
 _SEED = 20240601
+#: unit of the candidates' areas in the kinds' totals, m² (2⁻²⁰: a micro square metre;
+#: a square kilometre of candidates is 2⁴⁰ units, far inside int64)
+AREA_QUANTUM_M2 = 2.0 ** -20
 
 
-def _evidence(scatterers: Scatterers, candidates: Candidates, area: np.ndarray,
-              rows: np.ndarray, chi2: float) -> np.ndarray:
-    """(n, K) PDA evidence W_is of the scatterers ``rows`` on each surface kind."""
+def sample_rows(n: int) -> np.ndarray:
+    """The sorted rows of the (at most :data:`SAMPLE`) scatterers of a table of ``n``
+    that the densities are estimated from (a fixed seed: the same for a table linked
+    whole or tile by tile)."""
+    if n <= SAMPLE:
+        return np.arange(n)
+    return np.sort(np.random.default_rng(_SEED).choice(n, SAMPLE, replace=False))
+
+
+def _areas(candidates: Candidates) -> np.ndarray:
+    return candidates.area_m2 if candidates.area_m2 is not None else np.ones(len(candidates))
+
+
+def kind_area_quanta(candidates: Candidates, mask: np.ndarray | None = None) -> np.ndarray:
+    """(K,) int64 total area of the candidates (those of ``mask``, (P,) bool) of each
+    surface kind, in units of :data:`AREA_QUANTUM_M2` (module doc: sums of parts add up
+    exactly)."""
+    quanta = np.rint(_areas(candidates) / AREA_QUANTUM_M2).astype(np.int64)
+    surface = candidates.surface
+    if mask is not None:
+        quanta, surface = quanta[mask], surface[mask]
+    out = np.zeros(len(Surface), dtype=np.int64)
+    np.add.at(out, surface.astype(np.intp), quanta)
+    return out
+
+
+def evidence(scatterers: Scatterers, candidates: Candidates, rows: np.ndarray,
+             chi2: float) -> np.ndarray:
+    """(n, K) PDA evidence W_is of the scatterers ``rows`` on each surface kind (module
+    doc), each an exactly rounded sum: the same for any order of the candidates."""
     kinds = len(Surface)
     out = np.zeros((len(rows), kinds))
     if not len(candidates):
         return out
+    area = _areas(candidates)
     # the trace bounds each candidate's largest eigenvalue: a reach that misses none
     cov6 = candidates.cov6
     largest_candidate = float((cov6[:, 0] + cov6[:, 3] + cov6[:, 5]).max())
@@ -67,8 +105,30 @@ def _evidence(scatterers: Scatterers, candidates: Candidates, area: np.ndarray,
             continue
         j = near[gated]
         weight = area[j] * np.exp(-0.5 * d2[gated]) / np.sqrt(np.linalg.det(s[gated]))
-        out[k] = np.bincount(candidates.surface[j], weights=weight, minlength=kinds)
+        kind = candidates.surface[j]
+        for s_ in np.unique(kind).tolist():
+            out[k, s_] = math.fsum(weight[kind == s_].tolist())
     return out
+
+
+def densities_from_evidence(found: np.ndarray, area_quanta: np.ndarray) -> np.ndarray:
+    """(K,) relative density λ_s per square metre of each kind, ground = 1, from the
+    sample's evidence ``found`` (n, K) (rows in :func:`sample_rows` order) and the kinds'
+    areas ``area_quanta`` (K,) (:func:`kind_area_quanta`); 1 for a kind of no area."""
+    kinds = len(Surface)
+    total = np.asarray(area_quanta, dtype=np.float64) * AREA_QUANTUM_M2
+    found = found[found.sum(axis=1) > 0]
+    present = total > 0
+    density = np.ones(kinds)
+    if not len(found):
+        return density
+    for _ in range(ITERATIONS):
+        weighted = found * density
+        share = weighted / weighted.sum(axis=1, keepdims=True)
+        mixture = (share.sum(axis=0) + 1.0) / (len(found) + kinds)
+        density = np.where(present, mixture / np.where(present, total, 1.0), 1.0)
+    ground = density[Surface.GROUND] if present[Surface.GROUND] else density[present].min()
+    return np.where(present, density / ground, 1.0)
 
 
 def estimate_surface_density(scatterers: Scatterers, candidates: Candidates, chi2: float
@@ -77,24 +137,6 @@ def estimate_surface_density(scatterers: Scatterers, candidates: Candidates, chi
     :class:`~pcassoc.constants.Surface` kind (module doc), ground = 1; 1 for a kind the
     candidates do not have.  Over every candidate (visible or not: one prior per scene).
     """
-    kinds = len(Surface)
-    area = candidates.area_m2 if candidates.area_m2 is not None else np.ones(len(candidates))
-    total = np.bincount(candidates.surface, weights=area, minlength=kinds)
-    n = len(scatterers)
-    rows = np.arange(n)
-    if n > SAMPLE:
-        rows = np.sort(np.random.default_rng(_SEED).choice(n, SAMPLE, replace=False))
-    evidence = _evidence(scatterers, candidates, area, rows, chi2)
-    seen = evidence.sum(axis=1) > 0
-    evidence = evidence[seen]
-    present = total > 0
-    density = np.ones(kinds)
-    if not len(evidence):
-        return density
-    for _ in range(ITERATIONS):
-        weighted = evidence * density
-        share = weighted / weighted.sum(axis=1, keepdims=True)
-        mixture = (share.sum(axis=0) + 1.0) / (len(evidence) + kinds)
-        density = np.where(present, mixture / np.where(present, total, 1.0), 1.0)
-    ground = density[Surface.GROUND] if present[Surface.GROUND] else density[present].min()
-    return np.where(present, density / ground, 1.0)
+    rows = sample_rows(len(scatterers))
+    return densities_from_evidence(evidence(scatterers, candidates, rows, chi2),
+                                   kind_area_quanta(candidates))

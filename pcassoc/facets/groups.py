@@ -13,12 +13,13 @@ import numpy as np
 from ..extent import column_min
 from .clustering import raster_cells
 
-__all__ = ["KIND_BUILDING", "KIND_GROUND", "KIND_WALL", "building_groups", "ground_groups",
+__all__ = ["KIND_BUILDING", "KIND_GROUND", "KIND_MODEL", "KIND_WALL", "building_groups", "ground_groups",
            "group_seed"]
 
 #: First column of ``Facets.order_key``: segmented building facets, ground facets,
-#: reconstructed facades (also the kind mixed into a group's RANSAC seed).
-KIND_BUILDING, KIND_GROUND, KIND_WALL = 0, 1, 2
+#: reconstructed facades (also the kind mixed into a group's RANSAC seed), and a city
+#: model's surfaces (after every LiDAR facet, as a run numbers them).
+KIND_BUILDING, KIND_GROUND, KIND_WALL, KIND_MODEL = 0, 1, 2, 3
 
 
 def group_seed(seed: int, kind: int, cell: np.ndarray) -> int:

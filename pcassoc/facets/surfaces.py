@@ -39,6 +39,7 @@ about 0.25 m for flat roofs and 0.5–1 m for the worst-fitting parts of non-fla
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -51,6 +52,7 @@ from ..constants import Surface
 from ..errors import InputError
 from ..types import Facets
 from .covariance import plane_covariance
+from .groups import KIND_MODEL
 
 __all__ = [
     "BOTTOM_TOLERANCE_M",
@@ -134,6 +136,24 @@ class ModelTargets:
     facet_semantic: tuple[str, ...]
     source: str = "model"
     skipped: dict[str, int] = field(default_factory=dict, compare=False)
+
+    def meeting(self, xmin: float, ymin: float, xmax: float, ymax: float) -> "ModelTargets":
+        """The objects (whole: every facet of an object one of whose facets' outlines
+        meets the box, plan view, CRS units) and the object-less facets that meet the box;
+        facets renumbered in order (:meth:`Facets.select`), their order keys kept."""
+        facets = self.facets
+        low = np.array([ring[:, :2].min(axis=0) for ring in facets.outline]).reshape(-1, 2)
+        high = np.array([ring[:, :2].max(axis=0) for ring in facets.outline]).reshape(-1, 2)
+        meets = ((low[:, 0] <= xmax) & (high[:, 0] >= xmin) & (low[:, 1] <= ymax)
+                 & (high[:, 1] >= ymin))
+        objects = np.unique(facets.object_id[meets & (facets.object_id >= 0)])
+        keep = np.where(facets.object_id >= 0, np.isin(facets.object_id, objects), meets)
+        kept = set(objects.tolist())
+        return dataclasses.replace(
+            self, facets=facets.select(keep),
+            object_names={k: v for k, v in self.object_names.items() if k in kept},
+            facet_object=tuple(np.asarray(self.facet_object, dtype=object)[keep]),
+            facet_semantic=tuple(np.asarray(self.facet_semantic, dtype=object)[keep]))
 
 
 def surface_from_normal(normal: np.ndarray, at_bottom: np.ndarray) -> np.ndarray:
@@ -419,4 +439,8 @@ def _model_facets(made: list[_SampledFacet], object_ids: list[int], codes: list[
         point_source=np.full(int(n_points.sum()), -1, dtype=np.int64),
         crs=crs,
         params=record,
+        # canonical: the surface's row in the model and its object (a tile's share of the
+        # model keeps them, so a tiled run numbers the model's facets and objects as one)
+        order_key=np.column_stack([np.full(m, KIND_MODEL), np.arange(m), object_ids,
+                                   np.zeros(m)]).astype(np.int64).reshape(m, 4),
     )

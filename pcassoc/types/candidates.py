@@ -68,6 +68,9 @@ class Candidates:
     #: weigh the object decision by each surface kind's scatterer density, estimated at
     #: link time from the scatterers (pcassoc.association.surface_prior), not by area alone
     estimate_surface_density: bool = field(default=False, compare=False)
+    #: (K,) those densities given (a tiled run's, estimated once for the whole scene):
+    #: used instead of estimating them from the scatterers linked
+    surface_density: np.ndarray | None = field(default=None, repr=False, compare=False)
     #: search structures built by pcassoc.link, cached per grid cell size (not data)
     index: dict = field(default_factory=dict, repr=False, compare=False)
 

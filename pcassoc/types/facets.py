@@ -63,7 +63,8 @@ class Facets:
         with kind 0 a segmented building facet, 1 a ground facet, 2 a reconstructed
         facade; (ix, iy) the building's first raster cell (lexicographic minimum of its
         ``cluster_cell_m`` cells, anchored at the CRS origin) or the ground cell; index
-        the facet's number within that building's or cell's facets of its kind.
+        the facet's number within that building's or cell's facets of its kind.  A city
+        model's surfaces: (3, row in the model, the model's object id, 0).
         :func:`~pcassoc.facets.extract_facets` emits facets sorted by it; None when not
         known (e.g. facets read from a file).
 
@@ -142,7 +143,8 @@ class Facets:
         before it; object ids are kept (give the parts disjoint ones, e.g. with
         ``read_citymodel(..., first_object_id=...)``); ``point_source`` is kept, so it
         indexes the points of the parts that were extracted from LiDAR; ``order_key`` is
-        dropped and ``params`` are kept per part under ``"parts"``."""
+        kept when every part has one (else None) and ``params`` are kept per part under
+        ``"parts"``."""
         if not parts:
             raise InputError("Facets.concatenate: nothing to concatenate")
         crs = parts[0].crs
@@ -170,4 +172,28 @@ class Facets:
             point_cov=join([p.point_cov for p in parts]),
             point_source=join([p.point_source for p in parts]),
             crs=crs, params={"parts": [p.params for p in parts]},
+            order_key=(join([p.order_key for p in parts])
+                       if all(p.order_key is not None for p in parts) else None),
             object_names={k: v for p in parts for k, v in p.object_names.items()})
+
+    def select(self, rows: np.ndarray) -> "Facets":
+        """The facets ``rows`` (sorted (m,) row indices, or an (M,) bool mask) with their
+        member points, renumbered 0 … m-1 in order; object ids, ``params``, the order
+        keys and ``object_names`` are kept."""
+        rows = np.flatnonzero(rows) if np.asarray(rows).dtype == bool else np.asarray(rows)
+        new_row = np.full(len(self), -1, dtype=np.int64)
+        new_row[rows] = np.arange(len(rows))
+        members = new_row[self.point_facet] >= 0
+        return Facets(
+            facet_id=np.arange(len(rows), dtype=self.facet_id.dtype),
+            object_id=self.object_id[rows], surface=self.surface[rows],
+            normal=self.normal[rows], offset_m=self.offset_m[rows],
+            centroid=self.centroid[rows], area_m2=self.area_m2[rows],
+            n_points=self.n_points[rows], rmse_m=self.rmse_m[rows],
+            reconstructed=self.reconstructed[rows],
+            outline=tuple(self.outline[k] for k in rows.tolist()),
+            point_xyz=self.point_xyz[members], point_facet=new_row[self.point_facet[members]],
+            point_cov=self.point_cov[members], point_source=self.point_source[members],
+            crs=self.crs, params=self.params,
+            order_key=None if self.order_key is None else self.order_key[rows],
+            object_names=self.object_names)
