@@ -18,15 +18,11 @@ from typing import Annotated, Optional
 import typer
 
 from . import __version__
-from .cli_link_options import (CitymodelCrsOption, CitymodelOption, EgmsHeightOption,
-    KeepDsOption, LidarOption, LodOption, LookHeadingOption, LookIncidenceOption,
-    LookSideOption, ModelSigmaOption, ModelSpacingOption, NoFacetsOption, PlotFormat,
-    PlotOption, PlotPsOption, PsColumnOption, PsCrsOption, PsFormat, PsFormatOption,
-    PsOption, PsQualityOption, PsSeriesOption, PsSeriesUnitOption, SensorOption,
-    TemperatureOption, ViewOption)
-from .cli_run_options import with_run_options
+from .cli_link_options import (FOOTPRINT_OPTIONS, LINK_OPTIONS, TILE_OPTIONS, PlotFormat,
+    footprint_source, look_angles, ps_reader_options, tiled)
+from .cli_run_options import with_declared_options, with_run_options
 from .errors import InputError, PcassocError
-from .option_specs import spec
+from .option_specs import flag_spec, spec
 
 
 class PlateFrame(str, Enum):
@@ -93,23 +89,12 @@ def _say(text: str) -> None:
         typer.echo(text)
 
 
-# options shared by the LiDAR commands
+# options shared by the LiDAR commands, beside the declared ones (pcassoc.option_specs)
 LidarTiles = Annotated[list[Path], typer.Option("--lidar", help="LAS/LAZ tile(s); repeat for "
                                                 "several tiles.", show_default=False)]
-OutDir = Annotated[Path, typer.Option("--out", help="Output folder.")]
-LidarCrs = Annotated[Optional[str], typer.Option(
-    "--lidar-crs", help="CRS of the tiles, overriding theirs (e.g. EPSG:7415 for AHN, whose "
-    "tiles carry none).")]
+# a FacetParams field: declared there ([facets] seed in pipelines)
 Seed = Annotated[int, typer.Option("--seed", help="RANSAC seed of the facet step.")]
-# options of the tiled runs (pcassoc.tiling)
-Workers = Annotated[Optional[int], typer.Option(
-    "--workers", help="Run the tiles on N local worker processes (Dask LocalCluster).")]
-Scheduler = Annotated[Optional[str], typer.Option(
-    "--scheduler", help="Run the tiles on a running dask.distributed scheduler "
-    "(e.g. tcp://host:8786).")]
-KeepGoing = Annotated[bool, typer.Option(
-    "--keep-going", help="Report a failed tile and go on with the others (its scatterers "
-    "are unlinked, reason tile_failed).")]
+_OUT, _LIDAR_CRS = flag_spec("--out"), flag_spec("--lidar-crs")
 
 # the solid-earth tide's implementation (pcassoc.sar.corrections.tide)
 class TideModel(str, Enum):
@@ -133,53 +118,23 @@ IonexOption = Annotated[Optional[list[Path]], typer.Option(
     "the TEC at each line of sight's pierce point.")]
 
 
-# building footprints: walls on their edges (pcassoc.facets.footprint_walls)
-FootprintsFile = Annotated[Optional[Path], typer.Option(
-    "--footprints", help="Building footprints (BAG, BGT, OSM): GeoPackage, GeoJSON, "
-    "Shapefile, FlatGeobuf or CSV with a WKT column; walls stand on their edges.")]
-FootprintsLayer = Annotated[Optional[str], typer.Option(
-    "--footprints-layer", help="Layer of the footprints file (default: its first).")]
-FootprintsCrs = Annotated[Optional[str], typer.Option(
-    "--footprints-crs", help="CRS of the footprints (needed when the file states none, "
-    "e.g. CSV; overrides it otherwise).")]
-FootprintsId = Annotated[Optional[str], typer.Option(
-    "--footprints-id", help="Column of the footprints' ids (default: identificatie, id, "
-    "fid, … whichever is there).")]
-
-
-def _footprints(path: Path | None, layer: str | None, crs: str | None, id_column: str | None):
-    """The footprint options as a FootprintSource, or None (refusing orphan options)."""
-    from .workflow import FootprintSource
-
-    if path is None:
-        if layer or crs or id_column:
-            raise InputError("--footprints-layer/--footprints-crs/--footprints-id: give the "
-                             "footprints (--footprints FILE)")
-        return None
-    return FootprintSource(path, layer, crs, id_column)
-
-
-def _tiled(lidar: list[Path], workers: int | None, scheduler: str | None) -> bool:
-    """Tile by tile (pcassoc.tiling) unless one plain file and no scheduler are given."""
-    return (len(lidar) > 1 or workers is not None or scheduler is not None
-            or not lidar[0].is_file())
-
-
 @app.command()
 @with_run_options("voxel_m", "sigma_lidar_m")
+@with_declared_options(_OUT, _LIDAR_CRS, *FOOTPRINT_OPTIONS)
 def facets(
+    *,
     lidar: LidarTiles,
-    out: OutDir,
-    lidar_crs: LidarCrs = None,
+    out,
+    lidar_crs,
     covariance: Annotated[Covariance, typer.Option("--covariance", help="Member covariance "
                                                    "model.")] = Covariance.anisotropic,
     no_reconstruct: Annotated[bool, typer.Option("--no-reconstruct", help="Do not build "
                                                  "facades from roof outlines.")] = False,
     seed: Seed = 0,
-    footprints: FootprintsFile = None,
-    footprints_layer: FootprintsLayer = None,
-    footprints_crs: FootprintsCrs = None,
-    footprints_id: FootprintsId = None,
+    footprints,
+    footprints_layer,
+    footprints_crs,
+    footprints_id,
     run_options: Optional[dict] = None,
 ) -> None:
     """Extract building and ground facets from LiDAR tiles.
@@ -196,7 +151,7 @@ def facets(
     # options first: a bad value fails before any tile is read
     params = FacetParams(covariance=covariance.value, reconstruct_facades=not no_reconstruct,
                          seed=seed)
-    source = _footprints(footprints, footprints_layer, footprints_crs, footprints_id)
+    source = footprint_source(footprints, footprints_layer, footprints_crs, footprints_id)
     for field, value in run_options.items():
         spec(field).check(value)
     voxel, sigma_lidar = run_options["voxel_m"], run_options["sigma_lidar_m"]
@@ -356,86 +311,45 @@ def calibrate(
         _say(f"wrote {epoch_table}")
 
 
-
-
-
-
-
-
-def _column_mapping(pairs: list[str] | None) -> dict[str, str] | None:
-    """``KEY=COLUMN`` options as a mapping (None when none were given)."""
-    if not pairs:
-        return None
-    mapping = {}
-    for pair in pairs:
-        key, sep, column = pair.partition("=")
-        if not sep or not key.strip() or not column.strip():
-            raise InputError(f"--ps-column: expected KEY=COLUMN (e.g. id=PS_ID), got {pair!r}")
-        mapping[key.strip()] = column.strip()
-    return mapping
-
-
-def _look_angles(incidence: float | None, heading: float | None
-                 ) -> tuple[float, float] | None:
-    """(incidence, heading) of the track, or None; both or neither."""
-    if (incidence is None) != (heading is None):
-        raise InputError("--look-incidence and --look-heading: give both (the track's "
-                         "incidence and heading, degrees)")
-    return None if incidence is None else (float(incidence), float(heading))
-
-
-def _ps_options(look_side: str | None, sensor: str | None, quality: str | None,
-                egms_height: str | None,
-                keep_ds: bool, columns: list[str] | None = None, series: str | None = None,
-                series_unit: str = "mm") -> dict:
-    """The reader options that were given (read_ps_product refuses one that does not
-    apply to the table's format, by name)."""
-    from .io.series_columns import SeriesColumns
-
-    given = {"look_side": look_side,
-             "sensor": sensor, "quality": quality, "height": egms_height,
-             "keep_ds": True if keep_ds else None, "columns": _column_mapping(columns),
-             "series": None if series is None else SeriesColumns(series, series_unit)}
-    return {name: value for name, value in given.items() if value is not None}
-
-
 @app.command("link")
 @with_run_options()
+@with_declared_options(*LINK_OPTIONS)
 def link_command(
-    ps: PsOption,
-    out: OutDir,
-    lidar: LidarOption = None,
-    citymodel: CitymodelOption = None,
-    citymodel_crs: CitymodelCrsOption = None,
-    lod: LodOption = None,
-    footprints: FootprintsFile = None,
-    footprints_layer: FootprintsLayer = None,
-    footprints_crs: FootprintsCrs = None,
-    footprints_id: FootprintsId = None,
-    model_spacing: ModelSpacingOption = 0.5,
-    model_sigma: ModelSigmaOption = 0.3,
-    lidar_crs: LidarCrs = None,
-    ps_crs: PsCrsOption = None,
-    ps_format: PsFormatOption = PsFormat.auto,
-    look_incidence: LookIncidenceOption = None,
-    look_heading: LookHeadingOption = None,
-    look_side: LookSideOption = None,
-    sensor: SensorOption = None,
-    ps_quality: PsQualityOption = None,
-    egms_height: EgmsHeightOption = None,
-    keep_ds: KeepDsOption = False,
-    ps_column: PsColumnOption = None,
-    ps_series: PsSeriesOption = None,
-    ps_series_unit: PsSeriesUnitOption = "mm",
-    no_facets: NoFacetsOption = False,
-    temperature: TemperatureOption = None,
-    plot: PlotOption = None,
-    plot_ps: PlotPsOption = None,
-    view: ViewOption = False,
+    *,
+    ps,
+    out,
+    lidar,
+    citymodel,
+    citymodel_crs,
+    lod,
+    footprints,
+    footprints_layer,
+    footprints_crs,
+    footprints_id,
+    model_spacing,
+    model_sigma,
+    lidar_crs,
+    ps_crs,
+    ps_format,
+    look_incidence,
+    look_heading,
+    look_side,
+    sensor,
+    ps_quality,
+    egms_height,
+    keep_ds,
+    ps_column,
+    ps_series,
+    ps_series_unit,
+    no_facets,
+    temperature,
+    plot,
+    plot_ps,
+    view,
     seed: Seed = 0,
-    workers: Workers = None,
-    scheduler: Scheduler = None,
-    keep_going: KeepGoing = False,
+    workers,
+    scheduler,
+    keep_going,
     run_options: Optional[dict] = None,
 ) -> None:
     """Link each scatterer to the most probable LiDAR point or facet (docs/method.md section 4).
@@ -454,29 +368,31 @@ def link_command(
     options = AssociationOptions(
         lidar_crs=lidar_crs, ps_crs=ps_crs,
         facets=None if no_facets else FacetParams(seed=seed),
-        ps_format=ps_format.value,
-        ps_options=_ps_options(None if look_side is None else look_side.value, sensor,
-                               ps_quality, egms_height, keep_ds, ps_column, ps_series,
-                               ps_series_unit),
-        look_angles_deg=_look_angles(look_incidence, look_heading),
+        ps_format=ps_format,
+        ps_options=ps_reader_options(
+            look_side=look_side, sensor=sensor, ps_quality=ps_quality, egms_height=egms_height,
+            keep_ds=keep_ds, ps_column=ps_column, ps_series=ps_series,
+            ps_series_unit=ps_series_unit),
+        look_angles_deg=look_angles(look_incidence, look_heading),
         citymodel=None if citymodel is None else CityModel(
             citymodel, citymodel_crs, lod, model_spacing, model_sigma),
         temperature=temperature,
-        plots=tuple(f.value for f in plot or ()), plot_ps=tuple(plot_ps) if plot_ps else None,
+        plots=tuple(plot or ()), plot_ps=tuple(plot_ps) if plot_ps else None,
         view=view,
-        footprints=_footprints(footprints, footprints_layer, footprints_crs, footprints_id),
+        footprints=footprint_source(footprints, footprints_layer, footprints_crs,
+                                    footprints_id),
         **run_options,
     )
     if citymodel is None and (citymodel_crs or lod):
         raise InputError("--citymodel-crs/--lod: give the city model (--citymodel FILE)")
     if not lidar and citymodel is None:
         raise InputError("--lidar: give at least one LAS/LAZ tile, or --citymodel FILE")
-    if citymodel is not None and (workers is not None or scheduler is not None):
+    if not lidar and (workers is not None or scheduler is not None):
         # without --lidar nothing would be tiled: the option would be silently ignored
-        raise InputError("--workers/--scheduler: a city model is linked in one run, not tile "
-                         "by tile; leave them out with --citymodel")
+        raise InputError("--workers/--scheduler: they run LiDAR tiles; a city model without "
+                         "--lidar is linked in one run: leave them out")
     progress = not _state["quiet"]
-    if lidar and _tiled(lidar, workers, scheduler):
+    if lidar and tiled(lidar, workers, scheduler):
         from .tiling import associate_tiles
 
         result = associate_tiles(lidar, ps, out, options, workers=workers, scheduler=scheduler,
@@ -497,10 +413,12 @@ BackgroundLidar = Annotated[Optional[list[Path]], typer.Option(
 
 
 @app.command()
+@with_declared_options(_LIDAR_CRS)
 def plot(
+    *,
     run_dir: RunDir,
     lidar: BackgroundLidar = None,
-    lidar_crs: LidarCrs = None,
+    lidar_crs,
     ps: Annotated[Optional[list[str]], typer.Option(
         "--ps", help="Scatterer id to draw an ellipsoid view of; repeat (default: the most "
         "ambiguous links).")] = None,
@@ -526,10 +444,12 @@ def plot(
 
 
 @app.command()
+@with_declared_options(_LIDAR_CRS)
 def view(
+    *,
     run_dir: RunDir,
     lidar: BackgroundLidar = None,
-    lidar_crs: LidarCrs = None,
+    lidar_crs,
     out: Annotated[Optional[Path], typer.Option(
         "--out", help="The HTML file (default RUN_DIR/view.html).")] = None,
     ellipsoid_sigma: Annotated[float, typer.Option(
@@ -546,15 +466,17 @@ def view(
 
 
 @app.command()
+@with_declared_options(*TILE_OPTIONS, *FOOTPRINT_OPTIONS)
 def run(
+    *,
     pipeline: Annotated[Path, typer.Argument(help="Pipeline TOML file (see pipelines/).")],
-    workers: Workers = None,
-    scheduler: Scheduler = None,
-    keep_going: KeepGoing = False,
-    footprints: FootprintsFile = None,
-    footprints_layer: FootprintsLayer = None,
-    footprints_crs: FootprintsCrs = None,
-    footprints_id: FootprintsId = None,
+    workers,
+    scheduler,
+    keep_going,
+    footprints,
+    footprints_layer,
+    footprints_crs,
+    footprints_id,
 ) -> None:
     """Run a declarative pipeline file end to end (--footprints replaces the pipeline's
     [lidar] footprints)."""
@@ -562,8 +484,8 @@ def run(
 
     result = run_pipeline(pipeline, progress=not _state["quiet"], workers=workers,
                           scheduler=scheduler, keep_going=keep_going,
-                          footprints=_footprints(footprints, footprints_layer, footprints_crs,
-                                                 footprints_id))
+                          footprints=footprint_source(footprints, footprints_layer,
+                                                      footprints_crs, footprints_id))
     _say(result.report)
     for path in result.outputs.values():
         _say(f"wrote {path}")

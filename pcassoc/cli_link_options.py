@@ -1,113 +1,80 @@
-"""The options of ``pcassoc link`` other than the declared run options
-(:mod:`pcassoc.cli_run_options`): inputs, readers, city model, footprints, pictures, tiles.
-Kept apart so the command's signature reads as a list."""
+"""The declared options of ``pcassoc link`` other than the run options
+(:mod:`pcassoc.option_specs`: inputs, readers, city model, footprints, pictures, tiles), as
+the commands take them, and how their values become the library's objects."""
 
 from __future__ import annotations
 
-from enum import Enum
 from pathlib import Path
-from typing import Annotated, Optional
 
-import typer
+from .cli_run_options import choice_type
+from .errors import InputError
+from .option_specs import LINK_SPECS, flag_spec, specs_of
 
-__all__ = ["CitymodelCrsOption", "CitymodelOption", "EgmsHeightOption", "KeepDsOption",
-    "LidarOption", "LodOption", "LookHeadingOption", "LookIncidenceOption",
-    "LookSide", "LookSideOption", "ModelSigmaOption", "ModelSpacingOption",
-    "NoFacetsOption", "PlotFormat", "PlotOption", "PlotPsOption",
-    "PsColumnOption", "PsCrsOption", "PsFormat", "PsFormatOption", "PsOption",
-    "PsQualityOption", "PsSeriesOption", "PsSeriesUnitOption", "SensorOption",
-    "TemperatureOption", "ViewOption"]
+__all__ = ["FOOTPRINT_OPTIONS", "LINK_OPTIONS", "PlotFormat", "TILE_OPTIONS", "column_mapping",
+           "footprint_source", "look_angles", "ps_reader_options", "tiled"]
 
-
-class PsFormat(str, Enum):
-    """Formats of scatterer tables and PS products (see pcassoc.sar.ps_products)."""
-
-    auto = "auto"
-    pcassoc = "pcassoc"
-    depsi = "depsi"
-    egms = "egms"
-    mapped = "mapped"
+#: every declared option of ``pcassoc link`` beside the run options
+LINK_OPTIONS = tuple(s for s in LINK_SPECS if s.flag is not None)
+#: --footprints, --footprints-layer, --footprints-crs, --footprints-id
+FOOTPRINT_OPTIONS = specs_of("FootprintSource")
+#: --workers, --scheduler, --keep-going
+TILE_OPTIONS = specs_of("associate_tiles")
+#: picture formats of `pcassoc plot --format` and `pcassoc link --plot`
+PlotFormat = choice_type(flag_spec("--plot"))
 
 
-class LookSide(str, Enum):
-    """Side the sensor looks to (see pcassoc.sar.ps_products.read_depsi)."""
+def footprint_source(path: Path | None, layer: str | None, crs: str | None,
+                     id_column: str | None):
+    """The footprint options as a FootprintSource, or None (refusing orphan options)."""
+    from .workflow import FootprintSource
 
-    right = "right"
-    left = "left"
+    if path is None:
+        if layer or crs or id_column:
+            raise InputError("--footprints-layer/--footprints-crs/--footprints-id: give the "
+                             "footprints (--footprints FILE)")
+        return None
+    return FootprintSource(path, layer, crs, id_column)
 
 
-class PlotFormat(str, Enum):
-    """Picture formats of `pcassoc plot` and `pcassoc link --plot`."""
+def tiled(lidar: list[Path], workers: int | None, scheduler: str | None) -> bool:
+    """Tile by tile (pcassoc.tiling) unless one plain file and no scheduler are given."""
+    return (len(lidar) > 1 or workers is not None or scheduler is not None
+            or not lidar[0].is_file())
 
-    png = "png"
-    svg = "svg"
+
+def column_mapping(pairs: list[str] | None) -> dict[str, str] | None:
+    """``KEY=COLUMN`` options as a mapping (None when none were given): the command
+    line's form of a pipeline's ``[ps] columns`` table."""
+    if not pairs:
+        return None
+    mapping = {}
+    for pair in pairs:
+        key, sep, column = pair.partition("=")
+        if not sep or not key.strip() or not column.strip():
+            raise InputError(f"--ps-column: expected KEY=COLUMN (e.g. id=PS_ID), got {pair!r}")
+        mapping[key.strip()] = column.strip()
+    return mapping
 
 
-PsOption = Annotated[Path, typer.Option("--ps", help="Scatterers: a pcassoc table (CSV or "
-    "Parquet: id, x,y,z or lon,lat,h, and cxx..czz or "
-    "sigma_r,sigma_a,sigma_c with incidence_deg,heading_deg; "
-    "what `pcassoc position` writes), a DePSI export or an "
-    "EGMS L2a/L2b CSV.")]
-LidarOption = Annotated[Optional[list[Path]], typer.Option(
-    "--lidar", help="LAS/LAZ tile(s); repeat for several tiles. Optional with "
-    "--citymodel.", show_default=False)]
-CitymodelOption = Annotated[Optional[Path], typer.Option(
-    "--citymodel", help="City model as targets, beside or instead of the LiDAR: "
-    "CityJSON 1.0-2.0, or a mesh (OBJ, PLY, glTF/GLB, OFF, STL).")]
-CitymodelCrsOption = Annotated[Optional[str], typer.Option(
-    "--citymodel-crs", help="CRS of the city model (needed when the file states none; "
-    "meshes always).")]
-LodOption = Annotated[Optional[str], typer.Option(
-    "--lod", help="CityJSON LOD to use, e.g. 2.2 (default: each object's highest).")]
-ModelSpacingOption = Annotated[float, typer.Option(
-    "--model-spacing", help="Spacing of the candidate points sampled on the model's "
-    "surfaces, metres.")]
-ModelSigmaOption = Annotated[float, typer.Option(
-    "--model-sigma", help="1-sigma accuracy of the model's surfaces, metres.")]
-PsCrsOption = Annotated[Optional[str], typer.Option(
-    "--ps-crs", help="CRS of the PS coordinates (default: the LiDAR CRS; EPSG:4979 for "
-    "lon,lat,h and DePSI; the EGMS columns' own).")]
-PsFormatOption = Annotated[PsFormat, typer.Option(
-    "--ps-format", help="Format of --ps (auto: from its header).")]
-LookIncidenceOption = Annotated[Optional[float], typer.Option(
-    "--look-incidence", help="Incidence angle of the track, degrees, for tables "
-    "without angles (DePSI; pcassoc tables with cxx..czz, for --visibility).")]
-LookHeadingOption = Annotated[Optional[float], typer.Option(
-    "--look-heading", help="Heading of the track, degrees clockwise from north, for "
-    "tables without angles (right-looking).")]
-LookSideOption = Annotated[Optional[LookSide], typer.Option(
-    "--look-side", help="right (default) or left-looking sensor (DePSI).")]
-SensorOption = Annotated[Optional[str], typer.Option(
-    "--sensor", help="Sensor of the precision model of products without covariances: "
-    "sentinel-1, envisat, ers.")]
-PsQualityOption = Annotated[Optional[str], typer.Option(
-    "--ps-quality", help="Which quality column models the sigmas: coherence or "
-    "amplitude_dispersion.")]
-EgmsHeightOption = Annotated[Optional[str], typer.Option(
-    "--egms-height", help="EGMS height column: height_wgs84 (default, ellipsoidal) or "
-    "height (EGM2008; needs the EGM2008 grid).")]
-KeepDsOption = Annotated[bool, typer.Option(
-    "--keep-ds", help="EGMS: keep distributed scatterers (mp_type > 0).")]
-PsColumnOption = Annotated[Optional[list[str]], typer.Option(
-    "--ps-column", help="Mapped tables (--ps-format mapped): KEY=COLUMN, e.g. id=PS_ID, "
-    "lat=LAT, lon=LON, h=HEIGHT, coherence=COH, incidence_deg=INC, heading_deg=HDG; "
-    "repeat.")]
-PsSeriesOption = Annotated[Optional[str], typer.Option(
-    "--ps-series", help=r"Mapped tables: regular expression of the displacement columns "
-    r"whose first group is the YYYYMMDD date, e.g. 'D(\d{8})'.")]
-PsSeriesUnitOption = Annotated[str, typer.Option(
-    "--ps-series-unit", help="Mapped tables: unit of the displacement columns, mm or "
-    "m.")]
-NoFacetsOption = Annotated[bool, typer.Option("--no-facets", help="Link to the LiDAR points "
-    "only (no facets, no reconstructed facades).")]
-TemperatureOption = Annotated[Optional[Path], typer.Option(
-    "--temperature", help="Temperature series (CSV date,value) to correlate the "
-    "displacement series with.")]
-PlotOption = Annotated[Optional[list[PlotFormat]], typer.Option(
-    "--plot", help="Also write the pictures (OUT/plots/) in this format; repeat for "
-    "both.")]
-PlotPsOption = Annotated[Optional[list[str]], typer.Option(
-    "--plot-ps", help="Scatterer id to draw an ellipsoid view of; repeat (default: the "
-    "most ambiguous links).")]
-ViewOption = Annotated[bool, typer.Option("--view", help="Also write OUT/view.html, the "
-    "interactive 3-D page.")]
+def look_angles(incidence: float | None, heading: float | None
+                ) -> tuple[float, float] | None:
+    """(incidence, heading) of the track, or None; both or neither."""
+    if (incidence is None) != (heading is None):
+        raise InputError("--look-incidence and --look-heading: give both (the track's "
+                         "incidence and heading, degrees)")
+    return None if incidence is None else (float(incidence), float(heading))
+
+
+def ps_reader_options(**given: object) -> dict:
+    """The reader options that were given, from the command's values by parameter name
+    (``ps_quality=…``; read_ps_product refuses one that does not apply to the table's
+    format, by name)."""
+    from .io.series_columns import SeriesColumns
+
+    options = {s.field: given[s.parameter] for s in specs_of("read_ps_product")
+               if s.kind is not dict}
+    options["keep_ds"] = True if options["keep_ds"] else None  # the flag: given or not
+    options["columns"] = column_mapping(given["ps_column"])
+    series = {s.field: given[s.parameter] for s in specs_of("SeriesColumns")}
+    options["series"] = None if series["pattern"] is None else SeriesColumns(**series)
+    return {name: value for name, value in options.items() if value is not None}

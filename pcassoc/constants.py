@@ -29,6 +29,15 @@ LINK_METHODS = ("bhattacharyya", "mahalanobis", "euclidean", "look")
 LINK_DECISIONS = ("object", "candidate")
 #: the object decision's priors over surfaces: every square metre alike, or estimated
 SURFACE_PRIORS = ("area", "estimated")
+#: formats of scatterer tables and PS products (pcassoc.sar.ps_products)
+PS_FORMATS = ("auto", "pcassoc", "depsi", "egms", "mapped")
+#: picture formats (pcassoc.plot.figures), chosen by the file suffix
+PLOT_FORMATS = ("png", "svg")
+#: default grid spacing of the member points sampled on city-model surfaces, metres
+#: (pcassoc.facets.surfaces)
+DEFAULT_MODEL_SPACING_M = 0.5
+#: default 1-sigma accuracy of a city-model surface, metres (pcassoc.facets.surfaces)
+DEFAULT_MODEL_SIGMA_M = 0.3
 
 
 class Surface(IntEnum):

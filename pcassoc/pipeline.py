@@ -52,8 +52,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .constants import LINK_METHODS
-from .option_specs import OPTION_SPECS
+from .option_specs import DEFAULTS, LINK_SPECS, OPTION_SPECS, spec_at, specs_of
 from .sar.corrections.tide import DEFAULT_TIDE_MODEL, TIDE_MODELS
 from .errors import ConfigError, InputError
 from .export import write_facets
@@ -74,15 +73,8 @@ _CORRECTIONS = ("lo_drift", "bistatic", "doppler_range", "fm_rate_mismatch", "tr
 
 #: section -> key -> (accepted types, required)
 _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
-    "lidar": {
-        "paths": ((list,), True),
-        "crs": ((str,), False),
-        "classes": ((list,), False),
-        "footprints": ((str,), False),
-        "footprints_layer": ((str,), False),
-        "footprints_crs": ((str,), False),
-        "footprints_id": ((str,), False),
-    },
+    # the declared keys (pcassoc.option_specs) are added below
+    "lidar": {},
     "downsample": {},
     "facets": {
         f.name: ((bool,) if f.type in ("bool", bool) else (str,) if f.type in ("str", str)
@@ -114,41 +106,38 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
         "tec_table": ((str,), False),
         "ionex": ((list,), False),
     },
-    "ps": {"path": ((str,), True), "crs": ((str,), False), "format": ((str,), False),
-           "incidence_deg": (_NUMBER, False), "heading_deg": (_NUMBER, False),
-           "look_side": ((str,), False), "sensor": ((str,), False),
-           "quality": ((str,), False), "height": ((str,), False),
-           "keep_ds": ((bool,), False), "columns": ((dict,), False),
-           "series": ((str,), False), "series_unit": ((str,), False)},
-    "citymodel": {"path": ((str,), True), "crs": ((str,), False), "lod": ((str,), False),
-                  "spacing_m": (_NUMBER, False), "sigma_m": (_NUMBER, False)},
-    "link": {
-        "compare": ((list,), False),
-    },
-    "deformation": {"temperature": ((str,), False)},
-    "plots": {"formats": ((list,), False), "ps": ((list,), False)},
-    "view": {"enabled": ((bool,), False)},
+    "ps": {},
+    "citymodel": {},
+    "link": {},
+    "deformation": {},
+    "plots": {},
+    "view": {},
     "truth": {
         "scene": ((str,), True),
         "object_column": ((str,), False),
         "facet_column": ((str,), False),
         "kind_column": ((str,), False),
     },
-    "output": {"dir": ((str,), True)},
+    "output": {},
 }
-# the declared run options (pcassoc.option_specs), each under its key
-for _option in OPTION_SPECS:
-    _SCHEMA[_option.section][_option.key] = (
-        (bool,) if _option.kind is bool else (str,) if _option.kind is str else _NUMBER, False)
+_DECLARED = tuple(s for s in (*LINK_SPECS, *OPTION_SPECS) if s.section is not None)
+# each declared option under its key, in declaration order (which errors list)
+for _option in _DECLARED:
+    _SCHEMA[_option.section][_option.key] = (_option.toml_types,
+                                             _option.required or _option.required_key)
 _REQUIRED_SECTIONS = ("output",)
 #: keys holding a path (or a list of paths) resolved relative to the pipeline file
-_PATH_KEYS = {("lidar", "paths"), ("lidar", "footprints"), ("calibration", "reflectors"), ("calibration", "peaks"),
-              ("radar", "product"), ("radar", "ps"), ("ps", "path"), ("truth", "scene"),
-              ("citymodel", "path"), ("deformation", "temperature"), ("output", "dir"),
+_PATH_KEYS = {("calibration", "reflectors"), ("calibration", "peaks"), ("radar", "product"),
+              ("radar", "ps"), ("truth", "scene"),
+              *((s.section, s.key) for s in _DECLARED if s.kind is Path),
               *((section, key) for section in ("radar", "calibration")
                 for key in ("zenith_delays", "tec_table", "ionex"))}
-#: [ps] keys passed to pcassoc.read_ps_product as reader options
-_PS_OPTIONS = ("look_side", "sensor", "quality", "height", "keep_ds")
+#: [ps] options passed to pcassoc.read_ps_product as they are (the table of columns is
+#: made strings; series and series_unit make one SeriesColumns)
+_PS_OPTIONS = tuple(s for s in specs_of("read_ps_product") if s.kind is not dict)
+#: list options checked item by item as declared (the others, where their objects are
+#: made: CityModel, read_ps_product, with the errors those give)
+_CHECKED_LISTS = (spec_at("link", "compare"), spec_at("plots", "formats"))
 
 
 @dataclass(frozen=True)
@@ -189,6 +178,17 @@ def _check_types(path: Path, config: dict[str, Any]) -> None:
                 raise ConfigError(f"{path}: missing key {section}.{key}")
 
 
+def _check_declared(path: Path, config: dict[str, Any], specs) -> None:
+    """Each given value of ``specs`` against its declaration, named ``section.key``."""
+    for option in specs:
+        if option.key in config.get(option.section, {}):
+            try:
+                option.check(config[option.section][option.key],
+                             f"{option.section}.{option.key}")
+            except InputError as error:
+                raise ConfigError(f"{path}: {error}") from None
+
+
 def _check_values(path: Path, config: dict[str, Any]) -> None:
     def paths_list(section: str, key: str) -> None:
         value = config[section][key]
@@ -204,13 +204,7 @@ def _check_values(path: Path, config: dict[str, Any]) -> None:
                 raise ConfigError(f"{path}: [{section}] needs a [lidar] section")
     if "lidar" in config:
         paths_list("lidar", "paths")
-    for option in OPTION_SPECS:
-        if option.key in config.get(option.section, {}):
-            try:
-                option.check(config[option.section][option.key],
-                             f"{option.section}.{option.key}")
-            except InputError as error:
-                raise ConfigError(f"{path}: {error}") from None
+    _check_declared(path, config, OPTION_SPECS)
     classes = config.get("lidar", {}).get("classes", [])
     if not all(isinstance(c, int) and not isinstance(c, bool) and 0 <= c <= 255
                for c in classes):
@@ -234,13 +228,7 @@ def _check_values(path: Path, config: dict[str, Any]) -> None:
                               f"{', '.join(TIDE_MODELS)}, got {model!r}")
     if "calibration" in config and "radar" not in config:
         raise ConfigError(f"{path}: [calibration] needs a [radar] section to apply it to")
-    for method in config.get("link", {}).get("compare", []):
-        if method not in LINK_METHODS:
-            raise ConfigError(f"{path}: link.compare: expected one of "
-                              f"{', '.join(LINK_METHODS)}, got {method!r}")
-    for name in config.get("plots", {}).get("formats", []):
-        if name not in ("png", "svg"):
-            raise ConfigError(f"{path}: plots.formats: expected png or svg, got {name!r}")
+    _check_declared(path, config, _CHECKED_LISTS)
     if not all(isinstance(ps, str) for ps in config.get("plots", {}).get("ps", [])):
         raise ConfigError(f"{path}: plots.ps must be a list of scatterer ids")
     truth = config.get("truth")
@@ -295,16 +283,23 @@ def _look_angles(ps: dict[str, Any]) -> tuple[float, float] | None:
 
 
 def _ps_reader_options(ps: dict[str, Any]) -> dict[str, Any]:
-    """The [ps] keys that go to pcassoc.read_ps_product (a mapped table's ``columns``
-    and ``series`` / ``series_unit`` included)."""
+    """The keys of a [ps] section that go to pcassoc.read_ps_product (a mapped table's
+    ``columns`` and ``series`` / ``series_unit`` included), by its keywords."""
     from .io.series_columns import SeriesColumns
 
-    options = {key: ps[key] for key in _PS_OPTIONS if key in ps}
+    config = {"ps": ps}
+    options = _declared_values(config, _PS_OPTIONS)
     if "columns" in ps:
         options["columns"] = {str(k): str(v) for k, v in ps["columns"].items()}
     if "series" in ps:
-        options["series"] = SeriesColumns(ps["series"], ps.get("series_unit", "mm"))
+        options["series"] = SeriesColumns(**_declared_values(config, specs_of("SeriesColumns")))
     return options
+
+
+def _declared_values(config: dict[str, Any], specs) -> dict[str, object]:
+    """The values of ``specs`` a pipeline file gives, by field (numbers as floats)."""
+    given = [(s, config[s.section][s.key]) for s in specs if s.key in config.get(s.section, {})]
+    return {s.field: float(value) if s.kind is float else value for s, value in given}
 
 
 def _facet_params(path: Path, config: dict[str, Any]) -> FacetParams:
@@ -323,8 +318,7 @@ def _footprint_source(config: dict[str, Any]):
     lidar = config.get("lidar", {})
     if "footprints" not in lidar:
         return None
-    return FootprintSource(lidar["footprints"], lidar.get("footprints_layer"),
-                           lidar.get("footprints_crs"), lidar.get("footprints_id"))
+    return FootprintSource(**_declared_values(config, specs_of("FootprintSource")))
 
 
 def _positioned_scatterers(config: dict[str, Any], crs, out_dir: Path, report: list[str],
@@ -383,12 +377,7 @@ def _positioned_scatterers(config: dict[str, Any], crs, out_dir: Path, report: l
 def run_option_values(config: dict[str, Any]) -> dict[str, object]:
     """The declared run options (:mod:`pcassoc.option_specs`) a pipeline file gives, by
     field (numbers as floats); the others are left to their defaults."""
-    values = {}
-    for option in OPTION_SPECS:
-        if option.key in config.get(option.section, {}):
-            value = config[option.section][option.key]
-            values[option.field] = float(value) if option.kind is float else value
-    return values
+    return _declared_values(config, OPTION_SPECS)
 
 
 def _association_options(path: Path, config: dict[str, Any], params: FacetParams | None,
@@ -406,13 +395,13 @@ def _association_options(path: Path, config: dict[str, Any], params: FacetParams
             truth=Truth(truth["scene"], truth.get("object_column"), truth.get("facet_column"),
                         truth.get("kind_column"))
             if truth else None,
-            ps_crs=ps.get("crs"), ps_format=ps.get("format", "auto"),
+            ps_crs=ps.get("crs"), ps_format=ps.get("format", DEFAULTS["ps_format"]),
             ps_options=_ps_reader_options(ps),
             citymodel=None if model_section is None else CityModel(
-                model_section["path"], model_section.get("crs"), model_section.get("lod"),
-                float(model_section.get("spacing_m", 0.5)),
-                float(model_section.get("sigma_m", 0.3))),
+                **_declared_values(config, specs_of("CityModel"))),
             temperature=config.get("deformation", {}).get("temperature"),
+            # a [plots] section draws png unless it names its formats, a [view] section
+            # writes the page unless disabled: a section's defaults, not the options'
             plots=tuple(plots.get("formats", ["png"])) if "plots" in config else (),
             plot_ps=tuple(plots["ps"]) if plots.get("ps") else None,
             view=config.get("view", {}).get("enabled", "view" in config),
@@ -470,12 +459,11 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
         return PipelineResult(written, summary)
     if tiled and lidar.get("classes"):
         raise ConfigError(f"{path}: lidar.classes is not supported on tiled runs")
-    if options.citymodel is not None and (tiled or workers is not None
-                                          or scheduler is not None):
-        # refused before the model is read (tiled runs refuse it too, later)
-        raise ConfigError(f"{path}: [citymodel] is linked in one run over one LiDAR file or "
-                          "none, not tile by tile; give one lidar.paths entry and leave out "
-                          "--workers/--scheduler")
+    if options.citymodel is not None and not lidar and (workers is not None
+                                                        or scheduler is not None):
+        # without LiDAR nothing would be tiled: the option would be silently ignored
+        raise ConfigError(f"{path}: --workers/--scheduler run LiDAR tiles; a [citymodel] "
+                          "without [lidar] is linked in one run: leave them out")
     # headers and the city model first: bad inputs fail before tiles are decoded
     model = read_city_model(options.citymodel) if options.citymodel is not None else None
     crs = lidar_crs(lidar["paths"], lidar.get("crs")) if lidar else model.facets.crs

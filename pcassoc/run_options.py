@@ -8,14 +8,11 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 
-import numpy as np
-
-from .constants import LINK_METHODS
 from .errors import InputError
 from .facets import FacetParams
 from .facets.surfaces import DEFAULT_MODEL_SIGMA_M, DEFAULT_SPACING_M
 from .io.footprints import read_footprints
-from .option_specs import DEFAULTS, OPTION_SPECS
+from .option_specs import DEFAULTS, OPTION_SPECS, spec_at, specs_of
 from .types import Footprints
 
 __all__ = ["AssociationOptions", "CityModel", "FootprintSource", "Truth"]
@@ -55,10 +52,9 @@ class CityModel:
     sigma_m: float = DEFAULT_MODEL_SIGMA_M
 
     def __post_init__(self) -> None:
-        for name in ("spacing_m", "sigma_m"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
-                raise InputError(f"citymodel {name}: expected a length > 0 m, got {value!r}")
+        for option in specs_of("CityModel"):  # the numbers against their declarations
+            if option.kind is float:
+                option.check(getattr(self, option.field), f"citymodel {option.field}")
 
 
 @dataclass(frozen=True)
@@ -104,30 +100,30 @@ class AssociationOptions:
     pcassoc.errors.InputError: gate: expected a probability in (0, 1), got 1.5
     """
 
-    lidar_crs: object = None
-    ps_crs: object = None
+    lidar_crs: object = DEFAULTS["lidar_crs"]
+    ps_crs: object = DEFAULTS["ps_crs"]
     voxel_m: float = DEFAULTS["voxel_m"]
     sigma_lidar_m: float = DEFAULTS["sigma_lidar_m"]
     facets: FacetParams | None = field(default_factory=FacetParams)
     method: str = DEFAULTS["method"]
     gate_probability: float = DEFAULTS["gate_probability"]
-    compare: tuple[str, ...] = ()
+    compare: tuple[str, ...] = DEFAULTS["compare"]
     ellipsoid_sigma: float = DEFAULTS["ellipsoid_sigma"]
     truth: Truth | None = None
     #: False: no ellipsoids.ply (about 10 KB per scatterer)
     ellipsoids: bool = DEFAULTS["ellipsoids"]
-    ps_format: str = "auto"
+    ps_format: str = DEFAULTS["ps_format"]
     ps_options: dict = field(default_factory=dict)
     vertical_check: bool = DEFAULTS["vertical_check"]
     vertical_tolerance_m: float = DEFAULTS["vertical_tolerance_m"]
     citymodel: CityModel | None = None
     #: building footprints: walls on their edges (pcassoc.facets.footprint_walls)
     footprints: FootprintSource | None = None
-    temperature: str | os.PathLike[str] | None = None
+    temperature: str | os.PathLike[str] | None = DEFAULTS["temperature"]
     seasonal: bool = DEFAULTS["seasonal"]
-    plots: tuple[str, ...] = ()
-    plot_ps: tuple[str, ...] | None = None
-    view: bool = False
+    plots: tuple[str, ...] = DEFAULTS["plots"]
+    plot_ps: tuple[str, ...] | None = DEFAULTS["plot_ps"]
+    view: bool = DEFAULTS["view"]
     #: also write the facets (facets.csv, .geojson, .ply, facet_points.ply), so that
     #: `pcassoc plot` / `pcassoc view` of the output folder can draw them
     write_facets: bool = DEFAULTS["write_facets"]
@@ -149,14 +145,13 @@ class AssociationOptions:
     def __post_init__(self) -> None:
         for option in OPTION_SPECS:  # each value against its declaration
             option.check(getattr(self, option.field))
-        for method in self.compare:
-            if method not in LINK_METHODS:
-                raise InputError(f"compare: expected one of {', '.join(LINK_METHODS)}, got "
-                                 f"{method!r}")
+        spec_at("link", "compare").check(self.compare)
         if self.surface_prior == "estimated" and self.decide != "object":
             raise InputError("surface-prior: 'estimated' weighs the object decision; give "
                              "decide 'object' too (--decide object)")
-        if self.plots:  # matplotlib (0.5 s) only for runs that draw: not on every worker
+        # the writers' own rule (any case, "SVG" too), not the declared choices: matplotlib
+        # (0.5 s) only for runs that draw, not on every worker
+        if self.plots:
             from .plot.figures import check_format
 
             for name in self.plots:

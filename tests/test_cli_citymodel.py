@@ -216,7 +216,7 @@ def test_pipeline_with_a_city_model_and_no_lidar(house, tmp_path):
     assert all(float(r["x"]) == pytest.approx(HOUSE_ORIGIN[0] + 10.0, abs=1e-3) for r in rows)
 
 
-def test_pipeline_with_a_city_model_refuses_workers(house, tmp_path):
+def test_pipeline_with_a_city_model_and_no_lidar_refuses_workers(house, tmp_path):
     table = _house_table(tmp_path / "ps.csv", with_lidar_buildings=False)
     pipeline = tmp_path / "model.toml"
     pipeline.write_text(f'[citymodel]\npath = "{house}"\n[ps]\npath = "{table}"\n'
@@ -226,11 +226,24 @@ def test_pipeline_with_a_city_model_refuses_workers(house, tmp_path):
     assert not (tmp_path / "out").exists()
 
 
-def test_link_with_a_city_model_refuses_workers(house, tmp_path):
+def test_link_with_a_city_model_and_no_lidar_refuses_workers(house, tmp_path):
     out = tmp_path / "out"
     table = _house_table(tmp_path / "ps.csv", with_lidar_buildings=False)
-    for extra in ([], ["--lidar", SAMPLE]):
-        result = run_pcassoc("-q", "link", "--citymodel", house, "--ps", table, "--out", out,
-                      "--workers", "1", *extra)
-        assert_one_line_error(result, "--workers", "city model")
-        assert not out.exists()
+    result = run_pcassoc("-q", "link", "--citymodel", house, "--ps", table, "--out", out,
+                         "--workers", "1")
+    assert_one_line_error(result, "--workers", "city model")
+    assert not out.exists()
+
+
+def test_link_with_a_city_model_and_lidar_runs_on_workers(house, tmp_path):
+    """Tile by tile on a Dask worker, the LiDAR and the model give the single run's links
+    and model objects."""
+    table = _house_table(tmp_path / "ps.csv", with_lidar_buildings=True)
+    common = ("--lidar", SAMPLE, "--citymodel", house, "--ps", table, "--no-ellipsoids")
+    single = run_pcassoc("-q", "link", *common, "--out", tmp_path / "single")
+    tiled = run_pcassoc("-q", "link", *common, "--out", tmp_path / "tiled", "--workers", "1")
+    assert single.returncode == 0 and tiled.returncode == 0, tiled.stderr
+    for name in ("links.csv", "model_objects.csv"):
+        assert (tmp_path / "tiled" / name).read_bytes() == \
+            (tmp_path / "single" / name).read_bytes(), name
+    assert list(_model_names(tmp_path / "tiled").values()) == ["house-1"]

@@ -48,7 +48,7 @@ import numpy as np
 import pyproj
 import shapely
 
-from ..constants import Surface
+from ..constants import DEFAULT_MODEL_SIGMA_M, DEFAULT_MODEL_SPACING_M, Surface
 from ..errors import InputError
 from ..types import Facets
 from .covariance import plane_covariance
@@ -67,10 +67,9 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-#: Default grid spacing of the member points sampled on model surfaces, metres.
-DEFAULT_SPACING_M = 0.5
-#: Default 1-sigma accuracy of a model surface, metres (see the module doc).
-DEFAULT_MODEL_SIGMA_M = 0.3
+#: Default grid spacing of the member points sampled on model surfaces, metres (and the
+#: model's 1-sigma accuracy, see the module doc): declared with the run options
+DEFAULT_SPACING_M = DEFAULT_MODEL_SPACING_M
 #: A polygon without a semantic label within this angle of vertical is a facade, degrees
 #: (the tolerance of LiDAR facet labelling, :class:`~pcassoc.facets.FacetParams`).
 FACADE_MAX_TILT_DEG = 10.0

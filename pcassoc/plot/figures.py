@@ -25,6 +25,7 @@ from matplotlib.figure import Figure
 
 import numpy as np
 
+from ..constants import PLOT_FORMATS
 from ..errors import InputError
 from ..export.atomic import atomic_path
 from ..export.palette import GROUND_COLOUR, OTHER_COLOUR
@@ -32,8 +33,6 @@ from ..export.palette import GROUND_COLOUR, OTHER_COLOUR
 __all__ = ["BACKGROUND_COLOUR", "DPI", "PLOT_FORMATS", "SURFACE_COLOURS", "check_format",
            "label_colours", "new_figure", "save_figure"]
 
-#: Formats :func:`save_figure` writes, chosen by the file suffix.
-PLOT_FORMATS = ("png", "svg")
 #: Raster resolution of PNG files, dots per inch.
 DPI = 150
 #: rcParams that make SVG output reproducible: matplotlib otherwise salts the ids of

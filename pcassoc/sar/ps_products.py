@@ -81,7 +81,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pa_parquet
 
-from ..constants import WGS84_3D_CRS
+from ..constants import PS_FORMATS, WGS84_3D_CRS
 from ..errors import InputError
 from ..io.series_columns import SeriesColumns, series_columns, series_from_columns
 from ..io.table_files import Table, read_table, scatterer_ids
@@ -114,7 +114,7 @@ __all__ = [
 # the input readers' name (pcassoc.io.*): the name users see and filter on
 log = logging.getLogger("pcassoc.io.ps_products")
 
-FORMATS = ("auto", "pcassoc", "depsi", "egms", "mapped")
+FORMATS = PS_FORMATS
 
 #: keys of a column mapping (:func:`read_mapped_table`) and what they name
 MAPPING_KEYS = {
