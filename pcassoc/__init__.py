@@ -8,8 +8,6 @@ open3d, dask nor pyproj's transformations, and changes no global state of them.
 
 from __future__ import annotations
 
-from importlib import metadata as _metadata
-
 from .constants import Surface
 from .errors import (
     ConfigError,
@@ -70,7 +68,20 @@ _LAZY = {
 }
 
 
+def _version() -> str:
+    # importlib.metadata adds tens of ms to every command's start-up: read when asked for
+    from importlib import metadata
+
+    try:
+        return metadata.version("pcassoc")
+    except metadata.PackageNotFoundError:  # running from a source tree without installing
+        return "0+unknown"
+
+
 def __getattr__(name: str):
+    if name == "__version__":
+        globals()[name] = value = _version()
+        return value
     if name in _LAZY:
         import importlib
 
@@ -81,13 +92,8 @@ def __getattr__(name: str):
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted(set(globals()) | set(_LAZY) | {"__version__"})
 
-
-try:
-    __version__ = _metadata.version("pcassoc")
-except _metadata.PackageNotFoundError:  # running from a source tree without installing
-    __version__ = "0+unknown"
 
 __all__ = sorted(["ConfigError", "ConvergenceError", "CrsError", "InputError",
                   "LidarFileError", "PcassocError", "ProductError", "Surface", "__version__",

@@ -8,7 +8,6 @@ missing file) becomes one line on stderr and exit code 1; usage errors exit with
 
 from __future__ import annotations
 
-import logging
 import os
 import sys
 from enum import Enum
@@ -17,7 +16,6 @@ from typing import Annotated, Optional
 
 import typer
 
-from . import __version__
 from .cli_link_options import (FOOTPRINT_OPTIONS, LINK_OPTIONS, TILE_OPTIONS, PlotFormat,
     footprint_source, look_angles, ps_reader_options, tiled)
 from .cli_run_options import with_declared_options, with_run_options
@@ -55,6 +53,8 @@ _state = {"debug": False, "quiet": False}
 
 def _version(value: bool) -> None:
     if value:
+        from . import __version__
+
         typer.echo(f"pcassoc {__version__}")
         raise typer.Exit()
 
@@ -72,6 +72,8 @@ def _main(
                                                     help="Print the version and exit.")] = None,
 ) -> None:
     """pcassoc: which real-world object does each radar scatterer come from?"""
+    import logging
+
     _state["debug"] = debug
     _state["quiet"] = quiet
     level = logging.WARNING - 10 * verbose if not quiet else logging.ERROR
@@ -87,6 +89,15 @@ def _main(
 def _say(text: str) -> None:
     if not _state["quiet"]:
         typer.echo(text)
+
+
+def _announce_compiles(lidar: bool, facets: bool, linking: bool) -> None:
+    """Say now which of the run's kernels compile (a first run), before any step starts:
+    the processes it starts (the facet pool, Dask workers) then say nothing again."""
+    from .compile_notice import announce
+
+    announce(*[name for name, used in (("LiDAR reading", lidar), ("facet", lidar and facets),
+                                       ("linking", linking)) if used])
 
 
 # options shared by the LiDAR commands, beside the declared ones (pcassoc.option_specs)
@@ -155,6 +166,7 @@ def facets(
     for field, value in run_options.items():
         spec(field).check(value)
     voxel, sigma_lidar = run_options["voxel_m"], run_options["sigma_lidar_m"]
+    _announce_compiles(lidar=True, facets=True, linking=False)
     shapes = source.read(_lidar_crs(lidar, lidar_crs)) if source is not None else None
     start_processes(lidar_point_count(lidar, lidar_crs))  # they start while reading
     points = voxel_downsample(read_lidar(lidar, crs=lidar_crs, sigma_m=sigma_lidar,
@@ -392,6 +404,7 @@ def link_command(
         raise InputError("--workers/--scheduler: they run LiDAR tiles; a city model without "
                          "--lidar is linked in one run: leave them out")
     progress = not _state["quiet"]
+    _announce_compiles(lidar=bool(lidar), facets=not no_facets, linking=True)
     if lidar and tiled(lidar, workers, scheduler):
         from .tiling import associate_tiles
 
@@ -480,12 +493,14 @@ def run(
 ) -> None:
     """Run a declarative pipeline file end to end (--footprints replaces the pipeline's
     [lidar] footprints)."""
-    from .pipeline import run_pipeline
+    from .pipeline import load_pipeline, run_pipeline
 
+    source = footprint_source(footprints, footprints_layer, footprints_crs, footprints_id)
+    config = load_pipeline(pipeline)  # the checks run_pipeline starts with, as it makes them
+    _announce_compiles(lidar=config.get("lidar") is not None, facets=True,
+                       linking="radar" in config or "ps" in config)
     result = run_pipeline(pipeline, progress=not _state["quiet"], workers=workers,
-                          scheduler=scheduler, keep_going=keep_going,
-                          footprints=footprint_source(footprints, footprints_layer,
-                                                      footprints_crs, footprints_id))
+                          scheduler=scheduler, keep_going=keep_going, footprints=source)
     _say(result.report)
     for path in result.outputs.values():
         _say(f"wrote {path}")

@@ -20,7 +20,10 @@ def _run(code: str) -> str:
 
 
 def _state() -> str:
+    # the numba cache stays where numba puts it (the notice of first compiles reads it)
     return ("(pyproj.datadir.get_data_dir(), list(numba.config.THREADING_LAYER_PRIORITY), "
+            "numba.config.CACHE_DIR, sorted((k, v) for k, v in __import__('os').environ.items() "
+            "if k.startswith(('NUMBA', 'PCASSOC'))), "
             "__import__('multiprocessing').active_children())")
 
 

@@ -50,6 +50,7 @@ from scipy.special import chdtri
 
 from ..constants import DEFAULT_GATE_PROBABILITY, LINK_DECISIONS, Surface
 from .._numba import numba
+from ..compile_notice import announce
 from ..errors import CrsError, InputError
 from ..types import Candidates, Links, ObjectEvidence, Scatterers
 from .candidate_grid import (CandidateGrid, build_grid, grid_cell_m, in_grid_order,
@@ -490,6 +491,7 @@ def _link(scatterers: Scatterers, candidates: Candidates, method: str,
           ) -> tuple[Links, np.ndarray | None]:
     """:func:`link` on a checked mask; also the unmasked winners when ``unmasked``."""
     decide = _check_arguments(scatterers, candidates, method, gate_probability, cell_m, decide)
+    announce("linking")  # before the first kernel call: the first run compiles them
     weigh = method in GATED_METHODS
     q6, logdet_q, largest = _check_scatterer_covariances(scatterers)
 
