@@ -47,6 +47,7 @@ import pyproj
 from tqdm import tqdm
 
 from .._numba import numba
+from ..compile_notice import announce
 from ..constants import DEFAULT_LIDAR_SIGMA_M
 from ..errors import InputError, LidarFileError
 from ..types import Points
@@ -559,6 +560,7 @@ def read_lidar(paths: str | os.PathLike | Sequence[str | os.PathLike],
     filters = _point_filters(classes, bbox, sigma_m, sigma_by_class)
     backend = laz_backend()
     files, tiles = inspect_all(paths, crs, backend)
+    announce("LiDAR reading")  # after the headers: a bad file fails without the wait
     xyz, classification, kept = _read_tiles(tiles, backend, filters, check_header_bounds,
                                             progress)
     tile_number = np.repeat(np.arange(len(tiles), dtype=np.int32), kept)
