@@ -33,6 +33,13 @@ numba's cold compile time (a process with an empty cache) is printed apart.
 
     .venv/bin/python benchmarks/bench_link.py                        # 1 km², ~24 M points
     .venv/bin/python benchmarks/bench_link.py --points 1e6 --scatterers 10000 100000
+
+On the largest ``--scatterers`` count a process of its own (``--child write``) links
+them and then writes the links in each format alone (``write_links(links, dir, formats=[f])``: csv, geojson, parquet, gpkg, ply,
+ellipsoids at the default limit of 10 000) and, as the baseline in the same process,
+links.csv and links.geojson with the cell-by-cell reference writer of
+``tests/export/row_reference.py`` (the row-by-row writer the columnar one replaced);
+``--no-writers`` skips this.
 """
 
 from __future__ import annotations
@@ -226,6 +233,42 @@ def _warm_up(points, xyz, cov, sigma_m: float) -> float:
     return time.perf_counter() - t0
 
 
+#: the formats timed by --child link (each written alone, one after another)
+WRITER_FORMATS = ("csv", "geojson", "parquet", "gpkg", "ply", "ellipsoids")
+
+
+def _time_writers(links, folder: Path) -> dict[str, dict[str, float]]:
+    """Seconds and MB of each format written alone by ``write_links`` (ellipsoids at the
+    default limit), and of links.csv / links.geojson by the cell-by-cell reference writer
+    (tests/export/row_reference.py, the writer before the columnar one), in this process."""
+    sys.path.insert(0, str(HERE.parent / "tests" / "export"))
+    import row_reference
+
+    from pcassoc.export import links as links_module
+    from pcassoc.export.link_checks import check_links
+    from pcassoc.export.links import write_links
+    from pcassoc.formats.geojson import geojson_text
+
+    out = {}
+    for name in WRITER_FORMATS:
+        t0 = time.perf_counter()
+        path = write_links(links, folder / name, formats=[name])[name]
+        out[name] = {"s": time.perf_counter() - t0, "mb": path.stat().st_size / 1e6}
+    t0 = time.perf_counter()
+    (folder / "reference.csv").write_text(row_reference.csv_text(links), encoding="utf-8")
+    out["csv"]["reference_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    geo = links_module._geo_positions(links, check_links(links))
+    features = row_reference.geojson_features(links, geo.geometry, geo.ps_lonlat, geo.ps_h)
+    text = geojson_text({"type": "FeatureCollection", "features": []})[:-2]
+    (folder / "reference.geojson").write_text(
+        text + row_reference.features_text(features) + "]}\n", encoding="utf-8")
+    out["geojson"]["reference_s"] = time.perf_counter() - t0
+    same = (folder / "csv" / "links.csv").read_bytes() == (folder / "reference.csv").read_bytes()
+    out["csv"]["same"] = float(same)
+    return out
+
+
 def _child_link(args) -> None:
     import numba
 
@@ -250,6 +293,20 @@ def _child_link(args) -> None:
     if args.save:
         np.savez(args.save, candidate=links.candidate, b=links.bhattacharyya,
                  count=links.n_candidates)
+    report_result(result)
+
+
+def _child_write(args) -> None:
+    """link on the scatterers, then the writers timed (:func:`_time_writers`)."""
+    from pcassoc.association import link
+
+    points, candidates, xyz, cov, _, _, result = _prepare(args)
+    scatterers = _scatterers(xyz, cov, args.n, points.crs)
+    del points
+    links = link(scatterers, candidates, method="bhattacharyya",
+                 gate_probability=args.gate_probability)
+    with tempfile.TemporaryDirectory(prefix="bench-writers-") as folder:
+        result["writers"] = _time_writers(links, Path(folder))
     report_result(result)
 
 
@@ -321,6 +378,25 @@ def _machine() -> str:
             f"{numba.config.NUMBA_NUM_THREADS} threads")
 
 
+def _print_writers(done: list[dict], n: int) -> None:
+    """The writers' seconds per format (min over the rounds), against the reference."""
+    timed = [r["writers"] for r in done if "writers" in r]
+    if not timed:
+        return
+    print(f"\nwriters on {n:,} links (each format alone, write_links(formats=[f]); "
+          f"min over {len(timed)} round(s)):")
+    for name in WRITER_FORMATS:
+        seconds = min(t[name]["s"] for t in timed)
+        line = f"  {name:<11} {seconds:7.2f} s {timed[0][name]['mb']:9.1f} MB"
+        if "reference_s" in timed[0][name]:
+            reference = min(t[name]["reference_s"] for t in timed)
+            line += (f"   cell-by-cell reference writer {reference:7.2f} s: "
+                     f"{reference / seconds:5.1f}x")
+        print(line)
+    print(f"  links.csv byte-identical to the reference writer's: "
+          f"{all(t['csv']['same'] for t in timed)}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=float, default=None,
@@ -338,11 +414,15 @@ def main() -> None:
     parser.add_argument("--no-cold-compile", action="store_true",
                         help="skip measuring numba's compile time with an empty cache")
     parser.add_argument("--compile-probe", action="store_true", help=argparse.SUPPRESS)
-    parser.add_argument("--child", choices=("link", "naive", "threads"), help=argparse.SUPPRESS)
+    parser.add_argument("--child", choices=("link", "naive", "threads", "write"),
+                        help=argparse.SUPPRESS)
     parser.add_argument("--tile", help=argparse.SUPPRESS)
     parser.add_argument("--n", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--plant", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--save", help=argparse.SUPPRESS)
+    parser.add_argument("--no-writers", action="store_true",
+                        help="skip timing the link writers (each format, and the "
+                             "cell-by-cell reference writer) on the largest count")
     args = parser.parse_args()
     if args.repeat < 1:
         parser.error(f"--repeat: expected at least 1 run, got {args.repeat}")
@@ -350,7 +430,8 @@ def main() -> None:
         _compile_probe()
         return
     if args.child:
-        {"link": _child_link, "naive": _child_naive, "threads": _child_threads}[args.child](args)
+        {"link": _child_link, "naive": _child_naive, "threads": _child_threads,
+         "write": _child_write}[args.child](args)
         return
 
     size_m = 1000.0
@@ -386,6 +467,8 @@ def main() -> None:
                     child("naive", args.baseline, save=round_ == 0))
                 runs.setdefault(("threads", args.baseline), []).append(
                     child("threads", args.baseline))
+            if not args.no_writers:
+                runs.setdefault(("write", max(counts)), []).append(child("write", max(counts)))
             print(f"round {round_ + 1} of {args.repeat} done", file=sys.stderr, flush=True)
         saved = ({role: dict(np.load(Path(tmp) / f"{role}.npz")) for role in ("link", "naive")}
                  if args.baseline else {})
@@ -440,6 +523,7 @@ def main() -> None:
           f"RSS before it"
           + (f" — n/a: {'; '.join(sorted(refused))})" if refused else ")"))
 
+    _print_writers(runs.get(("write", max(counts)), []), max(counts))
     if not args.baseline:
         print(load_note(load))
         return

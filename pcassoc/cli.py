@@ -366,8 +366,9 @@ def link_command(
 ) -> None:
     """Link each scatterer to the most probable LiDAR point or facet (docs/method.md section 4).
 
-    Writes OUT/links.csv, OUT/links.geojson (RFC 7946), OUT/links.ply and
-    OUT/ellipsoids.ply (unless --no-ellipsoids).  Unlinked scatterers stay in the outputs
+    Writes OUT/links.csv, OUT/links.geojson (RFC 7946), OUT/links.parquet (GeoParquet),
+    OUT/links.ply and OUT/ellipsoids.ply (the first 10 000 scatterers'; --ellipsoid-limit),
+    or the --formats named (also links.gpkg).  Unlinked scatterers stay in the outputs
     with their reason.  Products with displacement series (DePSI, EGMS) also give
     OUT/objects.csv, OUT/timeseries.csv and OUT/scatterers_deformation.csv.
     Several tiles (files, folders, glob patterns) are processed tile by tile with a halo,

@@ -31,6 +31,10 @@ LINK_DECISIONS = ("object", "candidate")
 SURFACE_PRIORS = ("area", "estimated")
 #: formats of scatterer tables and PS products (pcassoc.sar.ps_products)
 PS_FORMATS = ("auto", "pcassoc", "depsi", "egms", "mapped")
+#: the formats the links can be written in (pcassoc.export.links.write_links), and those
+#: written unless the run names its own
+LINK_FORMATS = ("csv", "geojson", "parquet", "gpkg", "ply", "ellipsoids")
+DEFAULT_LINK_FORMATS = ("csv", "geojson", "parquet", "ply", "ellipsoids")
 #: picture formats (pcassoc.plot.figures), chosen by the file suffix
 PLOT_FORMATS = ("png", "svg")
 #: default grid spacing of the member points sampled on city-model surfaces, metres

@@ -31,11 +31,12 @@ import numpy as np
 
 from .constants import (DEFAULT_GATE_PROBABILITY, DEFAULT_LIDAR_SIGMA_M,
                         DEFAULT_MODEL_SIGMA_M, DEFAULT_MODEL_SPACING_M, LINK_DECISIONS,
-                        LINK_METHODS, PLOT_FORMATS, PS_FORMATS, SURFACE_PRIORS)
+                        DEFAULT_LINK_FORMATS, LINK_FORMATS, LINK_METHODS, PLOT_FORMATS,
+                        PS_FORMATS, SURFACE_PRIORS)
 from .errors import InputError
 
-__all__ = ["DEFAULTS", "LINK_SPECS", "OPTION_SPECS", "OptionSpec", "flag_spec", "spec",
-           "spec_at", "specs_of"]
+__all__ = ["DEFAULTS", "DEFAULT_LINK_FORMATS", "LINK_FORMATS", "LINK_SPECS", "OPTION_SPECS",
+           "OptionSpec", "flag_spec", "spec", "spec_at", "specs_of"]
 
 #: TOML value types of a declared kind (a path is a string)
 _TOML_TYPES: dict[type, tuple[type, ...]] = {bool: (bool,), float: (int, float), int: (int,),
@@ -173,6 +174,10 @@ OPTION_SPECS: tuple[OptionSpec, ...] = (
     OptionSpec("ellipsoids", bool, True,
                "Do not write ellipsoids.ply (about 10 KB per scatterer: for tables of "
                "millions of PS).", "--no-ellipsoids", "link", "ellipsoids", negated=True),
+    OptionSpec("ellipsoid_limit", int, 10_000,
+               "Write the ellipsoids of the first N scatterers only (a viewer shows no more); "
+               "0: all of them.", "--ellipsoid-limit", "link", "ellipsoid_limit",
+               minimum=0, expected="a count >= 0 (0: all)"),
     OptionSpec("visibility", bool, False,
                "Link only to candidates the radar can see: on surfaces facing the sensor and "
                "not hidden from it (needs the line of sight: angle columns or "
@@ -180,6 +185,11 @@ OPTION_SPECS: tuple[OptionSpec, ...] = (
     OptionSpec("write_facets", bool, False,
                "Also write the facets (facets.csv, .geojson, .ply, facet_points.ply), for "
                "`pcassoc plot` / `view` of OUT later.", "--write-facets", "output", "facets"),
+    OptionSpec("formats", str, DEFAULT_LINK_FORMATS,
+               "Write the links in this format; repeat for several (default: csv, geojson, "
+               "parquet, ply, ellipsoids). --no-ellipsoids drops ellipsoids.", "--formats",
+               "output", "formats", choices=LINK_FORMATS, multiple=True,
+               expected="csv, geojson, parquet, gpkg, ply or ellipsoids"),
 )
 
 #: the other options of ``pcassoc link`` and of pipelines, in the order of their pipeline

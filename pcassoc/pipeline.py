@@ -26,14 +26,15 @@ Stages, in the order they run (sections in brackets; ``[output]`` and one of
                      quality, height, keep_ds, columns (table), series, series_unit
                                                                 or: a table or PS product
     [link]           method, gate, compare (list), decide, curbs (bool), surface_prior,
-                     ellipsoid_sigma, ellipsoids (bool),
+                     ellipsoid_sigma, ellipsoids (bool), ellipsoid_limit,
                      vertical_check (bool), vertical_tolerance_m, visibility (bool)
     [deformation]    temperature, seasonal (bool)               with displacement series
     [plots]          formats (list of png, svg), ps (list)      pictures in <dir>/plots
     [view]           enabled (bool)                             <dir>/view.html
     [truth]          scene, object_column | facet_column, kind_column
                                                                score against planted truth
-    [output]         dir, facets (bool: also write the facets of a link run)
+    [output]         dir, facets (bool: also write the facets of a link run),
+                     formats (list of csv, geojson, parquet, gpkg, ply, ellipsoids)
 
 Without ``[radar]`` or ``[ps]`` the pipeline stops after the facets (and writes them).
 ``[radar].corrections`` is a table of booleans: ``lo_drift``, ``bistatic``,

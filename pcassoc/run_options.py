@@ -112,6 +112,11 @@ class AssociationOptions:
     truth: Truth | None = None
     #: False: no ellipsoids.ply (about 10 KB per scatterer)
     ellipsoids: bool = DEFAULTS["ellipsoids"]
+    #: only the first this many scatterers get an ellipsoid in ellipsoids.ply (0: all)
+    ellipsoid_limit: int = DEFAULTS["ellipsoid_limit"]
+    #: the formats the links are written in (pcassoc.export.links.write_links; None or
+    #: empty: the default ones); ellipsoids=False drops "ellipsoids"
+    formats: tuple[str, ...] = DEFAULTS["formats"]
     ps_format: str = DEFAULTS["ps_format"]
     ps_options: dict = field(default_factory=dict)
     vertical_check: bool = DEFAULTS["vertical_check"]
@@ -143,6 +148,11 @@ class AssociationOptions:
     surface_prior: str = DEFAULTS["surface_prior"]
 
     def __post_init__(self) -> None:
+        # a list from a pipeline file, nothing from a command line that does not give it:
+        # the default formats (a run writes its links in some format)
+        formats = (self.formats,) if isinstance(self.formats, str) else self.formats
+        formats = formats or DEFAULTS["formats"]
+        object.__setattr__(self, "formats", tuple(formats))
         for option in OPTION_SPECS:  # each value against its declaration
             option.check(getattr(self, option.field))
         spec_at("link", "compare").check(self.compare)

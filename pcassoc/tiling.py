@@ -325,7 +325,8 @@ def associate_tiles(sources: Sequence[str | os.PathLike[str]] | str,
         report.append(truth_report(options.truth, *_merged_baselines(
             outcomes, scatterers, options, index.crs, known, links)))
     outputs = write_links(links, out_dir, ellipsoid_sigma=options.ellipsoid_sigma,
-                          ellipsoids=options.ellipsoids)
+                          ellipsoids=options.ellipsoids, formats=options.formats,
+                          ellipsoid_limit=options.ellipsoid_limit)
     if model is not None:
         from .export.model_objects import write_model_objects
 

@@ -307,7 +307,8 @@ def _associate_downsampled(points: Points | None, scatterers: Scatterers,
         report.append(truth_report(options.truth, *baseline_links(
             scatterers, candidates, facets, points, options, links, seen)))
     outputs = write_links(links, out_dir, ellipsoid_sigma=options.ellipsoid_sigma,
-                          ellipsoids=options.ellipsoids)
+                          ellipsoids=options.ellipsoids, formats=options.formats,
+                          ellipsoid_limit=options.ellipsoid_limit)
     if check is not None:
         outputs["footprints"] = write_footprint_check(check, out_dir)
     if model is not None:

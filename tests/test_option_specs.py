@@ -72,7 +72,9 @@ def _python_default(option):
 
 
 def _other_value(option):
-    """A valid value other than the default."""
+    """A valid value other than the default (a list of one for a repeatable option)."""
+    if option.multiple:
+        return [next(c for c in option.choices if c not in option.default)]
     if option.kind is bool:
         return not option.default
     if option.choices:
@@ -81,6 +83,8 @@ def _other_value(option):
 
 
 def _invalid_value(option):
+    if option.multiple:
+        return ["nonsense"]
     if option.kind is bool:
         return "yes"
     if option.choices:
@@ -153,7 +157,7 @@ def test_a_pipeline_file_gives_it_under_its_key(option):
     if option.field == "surface_prior":  # an estimated prior weighs the object decision
         config["link"]["decide"] = "object"
     options = AssociationOptions(**run_option_values(config))
-    assert getattr(options, option.field) == value
+    assert getattr(options, option.field) == (tuple(value) if option.multiple else value)
 
 
 @pytest.mark.parametrize("option", OPTION_SPECS, ids=_IDS)

@@ -12,6 +12,7 @@ little-endian double.
 from __future__ import annotations
 
 import functools
+import logging
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -26,13 +27,21 @@ from .link_checks import check_links, links_crs
 from .palette import link_colours, palette_comment
 
 __all__ = [
+    "DEFAULT_ELLIPSOID_LIMIT",
     "ELLIPSOID_FACE_DTYPE",
     "ELLIPSOID_VERTEX_DTYPE",
     "check_ellipsoids",
+    "ellipsoid_count",
     "ellipsoid_mesh",
     "stream_ellipsoids_ply",
     "write_ellipsoids_ply",
 ]
+
+logger = logging.getLogger(__name__)
+
+#: Scatterers given an ellipsoid in ``ellipsoids.ply`` by default: the first this many
+#: (about 100 MB of mesh; a viewer shows no more at once).  0: all.
+DEFAULT_ELLIPSOID_LIMIT = 10_000
 
 #: One ``ellipsoids.ply`` vertex.
 ELLIPSOID_VERTEX_DTYPE = np.dtype([
@@ -99,10 +108,13 @@ def _check_sigma(sigma: float) -> None:
         raise InputError(f"ellipsoid sigma: expected a positive number, got {sigma!r}")
 
 
-def check_ellipsoids(links: Links, sigma: float) -> None:
-    """Raise :class:`InputError` for a bad ``sigma`` or covariance (all N checked at once)."""
+def check_ellipsoids(links: Links, sigma: float, limit: int | None = None) -> None:
+    """Raise :class:`InputError` for a bad ``sigma`` or ``limit``, or a bad covariance
+    among the scatterers that get an ellipsoid (:func:`ellipsoid_count`; checked at
+    once)."""
     _check_sigma(sigma)
-    _ellipsoid_axes(links.scatterers.cov, float(sigma), links.scatterers.ids)
+    n = ellipsoid_count(len(links.scatterers), limit)
+    _ellipsoid_axes(links.scatterers.cov[:n], float(sigma), links.scatterers.ids[:n])
 
 
 def ellipsoid_mesh(
@@ -160,24 +172,45 @@ def ellipsoid_mesh(
     return vertices.reshape(-1, 3), faces.reshape(-1, 3)
 
 
-def stream_ellipsoids_ply(links: Links, path: Path, sigma: float, subdivisions: int) -> None:
-    """Write ``ellipsoids.ply`` straight to ``path``, not atomically, in chunks.
+def ellipsoid_count(n: int, limit: int | None) -> int:
+    """How many of ``n`` scatterers get an ellipsoid: the first ``limit`` (0 or None: all).
+
+    Examples
+    --------
+    >>> ellipsoid_count(25_000, 10_000), ellipsoid_count(25_000, 0), ellipsoid_count(5, 10)
+    (10000, 25000, 5)
+    """
+    if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, np.integer))
+                              or limit < 0):
+        raise InputError(f"ellipsoid-limit: expected a count >= 0 (0: all), got {limit!r}")
+    return n if not limit else min(n, int(limit))
+
+
+def stream_ellipsoids_ply(links: Links, path: Path, sigma: float, subdivisions: int,
+                          limit: int | None = None) -> None:
+    """Write ``ellipsoids.ply`` straight to ``path``, not atomically, in chunks: the
+    ellipsoids of the first ``limit`` scatterers (0 or None: all; a WARNING line says
+    how many of how many when that leaves some out).
 
     For callers that manage the temporary file themselves (as
     :func:`~pcassoc.export.links.write_links` does); otherwise use
     :func:`write_ellipsoids_ply`.
     """
     linked = check_links(links)
-    scatterers = links.scatterers
-    n = len(scatterers)
+    n = ellipsoid_count(len(links.scatterers), limit)
+    if n < len(links.scatterers):
+        logger.warning("ellipsoids.ply: the ellipsoids of the first %d of %d scatterers (a "
+                       "viewer shows no more); --ellipsoid-limit 0 ([link] ellipsoid_limit "
+                       "= 0) writes all of them", n, len(links.scatterers))
     n_vertex, n_face = (len(a) for a in _unit_sphere(int(subdivisions)))
     if n * n_vertex > _INT32_MAX:
         raise InputError(
             f"{n} ellipsoids of {n_vertex} vertices exceed the 32-bit vertex indices of "
             "ellipsoids.ply; write fewer scatterers or lower the subdivisions"
         )
-    check_ellipsoids(links, sigma)  # before anything is written
-    colours = link_colours(np.where(linked, links.object_id, -1), links.surface, linked)
+    check_ellipsoids(links, sigma, n)  # before anything is written
+    colours = link_colours(np.where(linked, links.object_id, -1)[:n], links.surface[:n],
+                           linked[:n])
     write_ply(
         path,
         [f"pcassoc scatterer error ellipsoids: {sigma:g}-sigma surfaces "
@@ -186,20 +219,19 @@ def stream_ellipsoids_ply(links: Links, path: Path, sigma: float, subdivisions: 
          palette_comment()],
         # the faces follow all vertices; they do not depend on the covariances
         [PlyElement("vertex", n * n_vertex, ELLIPSOID_VERTEX_DTYPE,
-                    _vertex_chunks(links, colours, sigma, int(subdivisions))),
+                    _vertex_chunks(links, colours, sigma, int(subdivisions), n)),
          PlyElement("face", n * n_face, ELLIPSOID_FACE_DTYPE,
                     _face_chunks(n, int(subdivisions)))],
         links_crs(links),
     )
 
 
-def _vertex_chunks(links: Links, colours: np.ndarray, sigma: float, subdivisions: int
-                   ) -> Iterator[np.ndarray]:
-    """``ellipsoids.ply`` vertex records, :data:`_ELLIPSOID_CHUNK` scatterers at a time:
-    (K, V) records of :data:`ELLIPSOID_VERTEX_DTYPE` for K scatterers ((N, 3) uint8
-    ``colours``, metres in the scatterers' CRS)."""
+def _vertex_chunks(links: Links, colours: np.ndarray, sigma: float, subdivisions: int,
+                   n: int) -> Iterator[np.ndarray]:
+    """``ellipsoids.ply`` vertex records of the first ``n`` scatterers,
+    :data:`_ELLIPSOID_CHUNK` at a time: (K, V) records of :data:`ELLIPSOID_VERTEX_DTYPE`
+    for K scatterers ((n, 3) uint8 ``colours``, metres in the scatterers' CRS)."""
     scatterers = links.scatterers
-    n = len(scatterers)
     unit_vertices, _ = _unit_sphere(subdivisions)
     for start in range(0, n, _ELLIPSOID_CHUNK):
         stop = min(start + _ELLIPSOID_CHUNK, n)
@@ -231,8 +263,11 @@ def _face_chunks(n: int, subdivisions: int) -> Iterator[np.ndarray]:
 
 def write_ellipsoids_ply(
     links: Links, path: str | os.PathLike[str], *, sigma: float = 2.0, subdivisions: int = 2,
+    limit: int | None = None,
 ) -> Path:
-    """Write every scatterer's ``sigma``-level error ellipsoid as one PLY mesh, atomically.
+    """Write the scatterers' ``sigma``-level error ellipsoids as one PLY mesh, atomically:
+    every scatterer's, or the first ``limit`` (0 or None: all; see
+    :func:`stream_ellipsoids_ply`).
 
     The ellipsoids of :func:`ellipsoid_mesh`, merged: ``element vertex`` with ``x y z``
     (double, metres in ``links.crs``), ``red green blue`` (uchar, the colour of the
@@ -249,6 +284,6 @@ def write_ellipsoids_ply(
         ``sigma`` (see :func:`ellipsoid_mesh`), or more than 2³¹ vertices.
     """
     with atomic_path(path) as tmp:
-        stream_ellipsoids_ply(links, tmp, sigma, subdivisions)
+        stream_ellipsoids_ply(links, tmp, sigma, subdivisions, limit)
     return Path(path)
 

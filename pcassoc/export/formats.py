@@ -45,12 +45,12 @@ def write_text(text: str, path: Path) -> None:
     write_text_chunks([text], path)
 
 
-def write_text_chunks(chunks: Iterable[str], path: Path) -> None:
-    """Write text chunks to ``path`` as UTF-8, verbatim, one after another (the text of
-    a large output need never be held whole)."""
-    with open(path, "w", encoding="utf-8", newline="") as handle:
+def write_text_chunks(chunks: Iterable[str | bytes], path: Path) -> None:
+    """Write text chunks (str, written as UTF-8, or bytes already encoded) to ``path``,
+    verbatim, one after another (the text of a large output need never be held whole)."""
+    with open(path, "wb") as handle:
         for chunk in chunks:
-            handle.write(chunk)
+            handle.write(chunk.encode("utf-8") if isinstance(chunk, str) else chunk)
 
 
 # --------------------------------------------------------------------------- GeoJSON

@@ -1,6 +1,8 @@
-"""Write :class:`~pcassoc.types.Links` as CSV, RFC 7946 GeoJSON and binary PLY.
+"""Write :class:`~pcassoc.types.Links` as CSV, RFC 7946 GeoJSON, GeoParquet, GeoPackage
+and binary PLY.
 
-Four files, each written atomically (see :mod:`pcassoc.export.atomic`):
+Up to six files (:data:`LINK_FORMATS`; :data:`DEFAULT_LINK_FORMATS` unless the caller
+chooses), each written atomically (see :mod:`pcassoc.export.atomic`):
 
 ``links.csv``
     One row per scatterer, in input order, with the columns of :data:`LINKS_CSV_COLUMNS`
@@ -25,12 +27,18 @@ Four files, each written atomically (see :mod:`pcassoc.export.atomic`):
     ``facets.csv``.
 ``links.geojson``
     An RFC 7946 FeatureCollection, one Point Feature per scatterer; see
-    :func:`write_links_geojson`.
+    :func:`write_links_geojson`.  Both text files are made from whole columns
+    (:mod:`~pcassoc.export.links_columns`), with the bytes of formatting cell by cell.
+``links.parquet``, ``links.gpkg``
+    The columns of ``links.csv``, typed, with the scatterer's position as a 3-D point
+    geometry: GeoParquet 1.1 and a GeoPackage layer ``links``; see
+    :mod:`~pcassoc.export.links_tables`.
 ``links.ply``
     The scatterers and their linked points as one coloured point cloud with an ``edge``
     element joining each pair; see :func:`write_links_ply`.
 ``ellipsoids.ply``
-    The k-sigma error ellipsoid of every scatterer as one triangle mesh; see
+    The k-sigma error ellipsoids of the first ``ellipsoid_limit`` scatterers (default
+    10 000; 0: all) as one triangle mesh; see
     :func:`~pcassoc.export.ellipsoids.write_ellipsoids_ply`.
 
 Both PLY files are written with NumPy, not trimesh: trimesh's PLY exporter stores
@@ -48,25 +56,18 @@ import contextlib
 import logging
 import os
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..constants import Surface
+from ..constants import DEFAULT_LINK_FORMATS, LINK_FORMATS, Surface
 from ..errors import CrsError, InputError
-from ..formats.csv_table import csv_text
-from ..formats.geojson import (
-    HEIGHT_DECIMALS,
-    feature,
-    feature_collection_chunks,
-    json_number,
-    rounded_positions,
-)
+from ..formats.geojson import feature_collection_text, json_number, rounded_positions
 from ..formats.ply import PlyElement, write_ply
-from ..types import COV6_COLUMNS, COV6_TERMS, Links
+from ..types import Links
 from .atomic import atomic_path
 from .ellipsoids import (
+    DEFAULT_ELLIPSOID_LIMIT,
     ELLIPSOID_FACE_DTYPE,
     ELLIPSOID_VERTEX_DTYPE,
     check_ellipsoids,
@@ -76,6 +77,16 @@ from .ellipsoids import (
 )
 from .formats import height_members, wgs84_positions, write_text_chunks
 from .link_checks import check_int32_ids, check_links, links_crs, require_crs
+from .links_columns import (
+    EXTRA_COLUMN_PREFIX,
+    LINKS_CSV_COLUMNS,
+    PS_COV_COLUMNS,
+    GeoPositions,
+    csv_chunks,
+    extra_column_names,
+    feature_chunks,
+)
+from .links_tables import write_links_gpkg_file, write_links_parquet_file
 from .palette import (
     GROUND_COLOUR,
     OBJECT_PALETTE,
@@ -86,6 +97,8 @@ from .palette import (
 )
 
 __all__ = [
+    "DEFAULT_ELLIPSOID_LIMIT",
+    "DEFAULT_LINK_FORMATS",
     "ELLIPSOIDS_PLY",
     "ELLIPSOID_FACE_DTYPE",
     "ELLIPSOID_VERTEX_DTYPE",
@@ -94,7 +107,10 @@ __all__ = [
     "LINKS_CSV",
     "LINKS_CSV_COLUMNS",
     "LINKS_GEOJSON",
+    "LINKS_GPKG",
+    "LINKS_PARQUET",
     "LINKS_PLY",
+    "LINK_FORMATS",
     "LINKS_PLY_EDGE_DTYPE",
     "LINKS_PLY_VERTEX_DTYPE",
     "OBJECT_PALETTE",
@@ -116,34 +132,12 @@ logger = logging.getLogger(__name__)
 #: File names written by :func:`write_links`.
 LINKS_CSV = "links.csv"
 LINKS_GEOJSON = "links.geojson"
+LINKS_PARQUET = "links.parquet"
+LINKS_GPKG = "links.gpkg"
 LINKS_PLY = "links.ply"
 ELLIPSOIDS_PLY = "ellipsoids.ply"
-
-#: Columns of ``links.csv`` before the scatterer's extra columns (also the first
-#: properties of each GeoJSON Feature, which adds ``ps_lon ps_lat ps_h``).
-LINKS_CSV_COLUMNS = (
-    "ps_id", "status", "reason", "x", "y", "z", "facet_id", "object_id", "surface",
-    "bhattacharyya", "mahalanobis2", "n_candidates", "runner_up_bhattacharyya", "margin",
-    "object_probability", "competing_object_id", "competing_object_probability",
-    "object_ambiguous",
-    "ps_x", "ps_y", "ps_z", *(f"ps_{name}" for name in COV6_COLUMNS),
-)
-#: The scatterer covariance columns of ``links.csv`` (m², CRS axes), in
-#: :data:`~pcassoc.types.COV6_TERMS` order.
-PS_COV_COLUMNS = LINKS_CSV_COLUMNS[-len(COV6_COLUMNS):]
-_GEOJSON_POSITION_COLUMNS = ("ps_lon", "ps_lat", "ps_h")
-#: Put before the name of an extra input column that is named like a standard column.
-EXTRA_COLUMN_PREFIX = "input_"
-#: Decimals of the float columns: coordinates to 1e-6 m, B and d² to 1e-6.
-_DECIMALS = dict.fromkeys(
-    ("x", "y", "z", "ps_x", "ps_y", "ps_z", "bhattacharyya", "mahalanobis2",
-     "runner_up_bhattacharyya", "margin", "object_probability",
-     "competing_object_probability"), 6)
-#: Significant digits of the covariance columns (their size varies over decades).
-_SIGNIFICANT = dict.fromkeys(PS_COV_COLUMNS, 10)
-#: Columns that are empty for an unlinked scatterer.
-_LINK_ONLY = ("x", "y", "z", "facet_id", "object_id", "surface", "bhattacharyya",
-              "mahalanobis2", "runner_up_bhattacharyya", "margin")
+_FILE_NAMES = {"csv": LINKS_CSV, "geojson": LINKS_GEOJSON, "parquet": LINKS_PARQUET,
+               "gpkg": LINKS_GPKG, "ply": LINKS_PLY, "ellipsoids": ELLIPSOIDS_PLY}
 
 #: One ``links.ply`` vertex (packed little-endian, in the order of the header).
 LINKS_PLY_VERTEX_DTYPE = np.dtype([
@@ -162,158 +156,7 @@ _KIND_SCATTERER, _KIND_LINKED_POINT = 0, 1
 # --------------------------------------------------------------------------- tables
 
 
-def extra_column_names(names: Iterable[str]) -> dict[str, str]:
-    """The output name of each extra input column: its own, unless a standard one has it.
-
-    A name among :data:`LINKS_CSV_COLUMNS` or the GeoJSON's ``ps_lon ps_lat ps_h`` gets
-    :data:`EXTRA_COLUMN_PREFIX` in front, again and again until it is free (not a
-    standard column, not another extra column, not an earlier renamed one).
-
-    Parameters
-    ----------
-    names : iterable of str
-        The extra column names, in order (the keys of ``Scatterers.extra``).
-
-    Returns
-    -------
-    dict
-        ``{input name: output name}``, in the input order.
-
-    Examples
-    --------
-    >>> list(extra_column_names(["v", "x", "status", "input_status"]).values())
-    ['v', 'input_x', 'input_input_status', 'input_status']
-    """
-    names = list(names)
-    standard = set(LINKS_CSV_COLUMNS) | set(_GEOJSON_POSITION_COLUMNS)
-    taken = standard | set(names)
-    out = {}
-    for name in names:
-        new = name
-        if name in standard:
-            new = EXTRA_COLUMN_PREFIX + name
-            while new in taken:
-                new = EXTRA_COLUMN_PREFIX + new
-            taken.add(new)
-        out[name] = new
-    return out
-
-
-def _object_evidence(links: Links, rows: slice) -> dict[str, np.ndarray]:
-    """The object decision's evidence columns for ``rows``: NaN / -2 where there is none
-    (written empty)."""
-    n = len(links.status[rows])
-    evidence = links.objects
-    if evidence is None:
-        return {"object_probability": np.full(n, np.nan),
-                "competing_object_id": np.full(n, -2, dtype=np.int64),
-                "competing_object_probability": np.full(n, np.nan),
-                "object_ambiguous": np.full(n, -2, dtype=np.int64)}
-    known = np.isfinite(evidence.probability[rows])
-    return {"object_probability": evidence.probability[rows],
-            "competing_object_id": np.asarray(evidence.competing_object_id[rows], np.int64),
-            "competing_object_probability": evidence.competing_probability[rows],
-            "object_ambiguous": np.where(known, evidence.ambiguous[rows].astype(np.int64), -2)}
-
-
-def _cells(values, empty: np.ndarray, decimals: int | None = None,
-           significant: int | None = None) -> list:
-    """(N,) values as Python objects, ``None`` where ``empty`` or not finite; rounded to
-    ``decimals`` decimals or to ``significant`` significant digits."""
-    values = np.asarray(values)
-    if decimals is not None:
-        values = np.round(values.astype(np.float64), decimals)
-        empty = empty | ~np.isfinite(values)
-    out = values.tolist()
-    if significant is not None:
-        empty = empty | ~np.isfinite(values.astype(np.float64))
-        out = [float(f"{v:.{significant}g}") for v in out]
-    for row in np.flatnonzero(empty):
-        out[row] = None
-    return out
-
-
-#: Rows formatted at a time by the CSV and GeoJSON writers: the text of millions of
-#: links is streamed to the file, never held whole.
-_ROWS_PER_CHUNK = 50_000
-
-
-def _chunks(n: int) -> list[slice]:
-    return [slice(start, min(start + _ROWS_PER_CHUNK, n))
-            for start in range(0, n, _ROWS_PER_CHUNK)]
-
-
-def _table(links: Links, linked: np.ndarray, rows: slice) -> dict[str, list]:
-    """Every column of :data:`LINKS_CSV_COLUMNS` and the extras for ``rows``: lists,
-    ``None`` empty (``linked``: the (N,) linked flags of all links)."""
-    linked = linked[rows]
-    unlinked = ~linked
-    never = np.zeros(len(linked), dtype=bool)
-    labels = np.array([s.label for s in Surface])
-    xyz, ps_xyz = links.xyz[rows], links.scatterers.xyz[rows]
-    raw = {
-        "ps_id": np.array(links.scatterers.ids[rows], dtype=str),
-        "status": np.asarray(links.status[rows]).astype(str),
-        "reason": np.asarray(links.reason[rows]).astype(str),
-        "x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
-        "facet_id": np.asarray(links.facet_id[rows], dtype=np.int64),
-        "object_id": np.asarray(links.object_id[rows], dtype=np.int64),
-        "surface": labels[np.where(linked, links.surface[rows], 0).astype(np.intp)],
-        "bhattacharyya": links.bhattacharyya[rows],
-        "mahalanobis2": links.mahalanobis2[rows],
-        "n_candidates": np.asarray(links.n_candidates[rows], dtype=np.int64),
-        "runner_up_bhattacharyya": links.runner_up_bhattacharyya[rows],
-        "margin": links.margin[rows],
-        **_object_evidence(links, rows),
-        "ps_x": ps_xyz[:, 0],
-        "ps_y": ps_xyz[:, 1],
-        "ps_z": ps_xyz[:, 2],
-    }
-    cov = links.scatterers.cov[rows]
-    for name, (i, j) in zip(PS_COV_COLUMNS, COV6_TERMS):
-        raw[name] = cov[:, i, j]
-    table = {}
-    for name in LINKS_CSV_COLUMNS:
-        empty = unlinked if name in _LINK_ONLY else never
-        if name == "reason":
-            empty = raw[name] == ""
-        if name in ("competing_object_id", "object_ambiguous"):
-            empty = raw[name] < -1
-        table[name] = _cells(raw[name], empty, _DECIMALS.get(name), _SIGNIFICANT.get(name))
-    renamed = extra_column_names(links.scatterers.extra)
-    for name, values in links.scatterers.extra.items():
-        if renamed[name] != name and rows.start == 0:
-            logger.info("%s: extra column %r is written as %r (%r is a links column)",
-                        links.scatterers.source, name, renamed[name], name)
-        table[renamed[name]] = [str(v) for v in values[rows]]
-    return table
-
-
-def _csv_chunks(links: Links, linked: np.ndarray) -> Iterator[str]:
-    """links.csv as text, the header and then ``_ROWS_PER_CHUNK`` rows at a time."""
-    formats = {name: f"{{:.{_DECIMALS[name]}f}}" for name in _DECIMALS}
-    formats.update({name: f"{{:.{_SIGNIFICANT[name]}g}}" for name in _SIGNIFICANT})
-    for number, rows in enumerate(_chunks(len(linked)) or [slice(0, 0)]):
-        table = _table(links, linked, rows)
-        columns = [
-            ["" if v is None else formats[name].format(v) if name in formats else str(v)
-             for v in values]
-            for name, values in table.items()
-        ]
-        yield csv_text(zip(*columns), header=list(table) if number == 0 else None)
-
-
-@dataclass(frozen=True)
-class _GeoPositions:
-    """WGS84 positions of the GeoJSON, all transformed (and checked) before any text."""
-
-    geometry: np.ndarray   # (N, 2 or 3) rounded [lon, lat(, h)] of each Feature's Point
-    ps_lonlat: np.ndarray  # (N, 2) the scatterers' own lon, lat
-    ps_h: list             # (N,) their ellipsoidal heights, None without an accurate route
-    height: bool           # whether positions carry heights
-
-
-def _geo_positions(links: Links, linked: np.ndarray) -> _GeoPositions:
+def _geo_positions(links: Links, linked: np.ndarray) -> GeoPositions:
     crs = require_crs(links)
     n = len(linked)
     positions = np.concatenate([links.scatterers.xyz, links.xyz[linked]]).astype(np.float64)
@@ -329,14 +172,14 @@ def _geo_positions(links: Links, linked: np.ndarray) -> _GeoPositions:
     coordinates = rounded_positions(lonlat, height)
     geometry = coordinates[:n].copy()
     geometry[linked] = coordinates[n:]
-    ps_h = (_cells(height[:n], np.zeros(n, bool), HEIGHT_DECIMALS) if height is not None
-            else [None] * n)
-    return _GeoPositions(geometry, coordinates[:n, :2], ps_h, height is not None)
+    ps_h = np.asarray(height[:n], dtype=np.float64) if height is not None else np.full(n, np.nan)
+    return GeoPositions(geometry, coordinates[:n, :2], ps_h, height is not None)
 
 
-def _geojson_chunks(links: Links, linked: np.ndarray, geo: _GeoPositions) -> Iterator[str]:
+def _geojson_chunks(links: Links, linked: np.ndarray, geo: GeoPositions
+                    ) -> Iterator[str | bytes]:
     """links.geojson as text: the collection's members, then the Features
-    ``_ROWS_PER_CHUNK`` at a time, then the closing brackets (the same bytes as one
+    ``ROWS_PER_CHUNK`` at a time, then the closing brackets (the same bytes as one
     ``json.dumps`` of the whole collection)."""
     n = len(linked)
     members: dict[str, object] = {}
@@ -349,24 +192,7 @@ def _geojson_chunks(links: Links, linked: np.ndarray, geo: _GeoPositions) -> Ite
         logger.info("GeoJSON without heights: no accurate offline route from %s to WGS84 "
                     "ellipsoidal heights; z and ps_z keep the source datum",
                     height_info["height_datum"])
-    # one encoder call per chunk, not per feature (~1 s per 100 k features)
-    yield from feature_collection_chunks(
-        members, (_features(links, linked, geo, rows) for rows in _chunks(n)))
-
-
-def _features(links: Links, linked: np.ndarray, geo: _GeoPositions, rows: slice
-              ) -> list[dict]:
-    """The Point Features of links ``rows``, at their :class:`_GeoPositions`."""
-    table = _table(links, linked, rows)
-    features = []
-    for k, position in enumerate(geo.geometry[rows].tolist()):
-        row = rows.start + k
-        properties = {name: values[k] for name, values in table.items()}
-        properties["ps_lon"], properties["ps_lat"] = geo.ps_lonlat[row].tolist()
-        properties["ps_h"] = geo.ps_h[row]
-        features.append(feature(links.scatterers.ids[row],
-                                {"type": "Point", "coordinates": position}, properties))
-    return features
+    yield from feature_collection_text(members, feature_chunks(links, linked, geo))
 
 
 # --------------------------------------------------------------------------- PLY
@@ -433,7 +259,7 @@ def write_links_csv(links: Links, path: str | os.PathLike[str]) -> Path:
     linked = check_links(links)
     final = Path(path)
     with atomic_path(final) as tmp:
-        write_text_chunks(_csv_chunks(links, linked), tmp)
+        write_text_chunks(csv_chunks(links, linked), tmp)
     return final
 
 
@@ -498,24 +324,38 @@ def write_links_ply(links: Links, path: str | os.PathLike[str]) -> Path:
     return final
 
 
+def _chosen_formats(formats: Iterable[str] | None, ellipsoids: bool) -> tuple[str, ...]:
+    """The formats to write, in :data:`LINK_FORMATS` order, each once."""
+    chosen = DEFAULT_LINK_FORMATS if formats is None else tuple(formats)
+    for name in chosen:
+        if name not in LINK_FORMATS:
+            raise InputError(f"formats: expected one of {', '.join(LINK_FORMATS)}, got {name!r}")
+    return tuple(name for name in LINK_FORMATS
+                 if name in chosen and (ellipsoids or name != "ellipsoids"))
+
+
 def write_links(
     links: Links, out_dir: str | os.PathLike[str], *, ellipsoid_sigma: float = 2.0,
     ellipsoid_subdivisions: int = 2, ellipsoids: bool = True,
+    formats: Iterable[str] | None = None, ellipsoid_limit: int | None = DEFAULT_ELLIPSOID_LIMIT,
 ) -> dict[str, Path]:
-    """Write ``links.csv``, ``links.geojson``, ``links.ply`` and ``ellipsoids.ply``.
+    """Write the links in the chosen ``formats``: ``links.csv``, ``links.geojson``,
+    ``links.parquet``, ``links.gpkg``, ``links.ply`` and ``ellipsoids.ply``.
 
     Everything is checked (and every position transformed to WGS84) before any file is
-    created; the four files are then streamed into temporary files, a chunk of links at
-    a time (memory does not grow with the text of millions of links), and all four
-    renamed into place only when every one is complete.  A failure (a :class:`~pcassoc.errors.CrsError`, a bad
-    covariance, a full disk, a folder in the way) leaves ``out_dir`` without new, partial
-    or temporary files.  The four renames are not one transaction: a crash between them
-    can leave a new file beside older ones, never a partial file.
+    created; the files are then written into temporary files (the text ones streamed, a
+    chunk of links at a time: memory does not grow with the text of millions of links),
+    and all renamed into place only when every one is complete.  A failure (a
+    :class:`~pcassoc.errors.CrsError`, a bad covariance, a full disk, a folder in the way)
+    leaves ``out_dir`` without new, partial or temporary files.  The renames are not one
+    transaction: a crash between them can leave a new file beside older ones, never a
+    partial file.
 
     Parameters
     ----------
     links : Links
-        N links with their scatterers, in ``links.crs`` (required, for the GeoJSON).
+        N links with their scatterers, in ``links.crs`` (required, for the GeoJSON,
+        GeoParquet and GeoPackage).
     out_dir : path-like
         Output folder, created when missing.
     ellipsoid_sigma : float
@@ -524,13 +364,19 @@ def write_links(
         Icosphere subdivisions of each ellipsoid (2: 162 vertices, 320 faces; about 10 KB
         per scatterer).
     ellipsoids : bool
-        False: no ``ellipsoids.ply`` (for tables of millions of scatterers); one left in
-        ``out_dir`` by an earlier run is reported in a warning, not removed.
+        False: no ``ellipsoids.ply``, whatever ``formats`` says; one left in ``out_dir``
+        by an earlier run is reported in a warning, not removed.
+    formats : iterable of str, optional
+        Among :data:`LINK_FORMATS` (``csv geojson parquet gpkg ply ellipsoids``); None:
+        :data:`DEFAULT_LINK_FORMATS`.
+    ellipsoid_limit : int or None
+        Only the first this many scatterers get an ellipsoid (a WARNING line says so when
+        there are more); 0 or None: all.
 
     Returns
     -------
     dict
-        ``{"csv": path, "geojson": path, "ply": path, "ellipsoids": path}``.
+        ``{format: path}`` of the files written (``"csv"``, ``"geojson"``, …).
 
     Examples
     --------
@@ -547,36 +393,42 @@ def write_links(
     ...               pyproj.CRS("EPSG:7415"))
     >>> paths = write_links(links, tempfile.mkdtemp())
     >>> sorted(paths)
-    ['csv', 'ellipsoids', 'geojson', 'ply']
+    ['csv', 'ellipsoids', 'geojson', 'parquet', 'ply']
     >>> paths["csv"].read_text().splitlines()[1]
     'a,unlinked,no_candidate_in_gate,,,,,,,,,0,,,,,,,85000.000000,446000.000000,5.000000,1,0,0,1,0,1'
     """
     folder = Path(out_dir)
+    chosen = _chosen_formats(formats, ellipsoids)
     linked = check_links(links)
-    geo = _geo_positions(links, linked)  # raises CrsError before any file exists
-    check_int32_ids(links, linked)
-    if ellipsoids:
-        check_ellipsoids(links, ellipsoid_sigma)
+    geo = _geo_positions(links, linked) if "geojson" in chosen else None  # CrsError first
+    if {"parquet", "gpkg"} & set(chosen):
+        require_crs(links)
+    if "ply" in chosen:
+        check_int32_ids(links, linked)
+    if "ellipsoids" in chosen:
+        check_ellipsoids(links, ellipsoid_sigma, ellipsoid_limit)
     folder.mkdir(parents=True, exist_ok=True)
-    paths = {"csv": folder / LINKS_CSV, "geojson": folder / LINKS_GEOJSON,
-             "ply": folder / LINKS_PLY}
-    if ellipsoids:
-        paths["ellipsoids"] = folder / ELLIPSOIDS_PLY
-    elif (folder / ELLIPSOIDS_PLY).exists():
+    paths = {name: folder / _FILE_NAMES[name] for name in chosen}
+    if "ellipsoids" not in chosen and (folder / ELLIPSOIDS_PLY).exists():
         logger.warning("%s is from an earlier run (no ellipsoids were written this time)",
                        folder / ELLIPSOIDS_PLY)
     for path in paths.values():
         _check_target(path)
+    writers = {
+        "csv": lambda tmp: write_text_chunks(csv_chunks(links, linked), tmp),
+        "geojson": lambda tmp: write_text_chunks(_geojson_chunks(links, linked, geo), tmp),
+        "parquet": lambda tmp: write_links_parquet_file(links, tmp),
+        "gpkg": lambda tmp: write_links_gpkg_file(links, tmp),
+        "ply": lambda tmp: _write_links_ply_file(links, tmp),
+        "ellipsoids": lambda tmp: stream_ellipsoids_ply(
+            links, tmp, ellipsoid_sigma, ellipsoid_subdivisions, ellipsoid_limit),
+    }
     with contextlib.ExitStack() as stack:
         # each context renames its file on exit; an error in any writer removes every
         # temporary file and renames none
         tmp = {key: stack.enter_context(atomic_path(path)) for key, path in paths.items()}
-        write_text_chunks(_csv_chunks(links, linked), tmp["csv"])
-        write_text_chunks(_geojson_chunks(links, linked, geo), tmp["geojson"])
-        _write_links_ply_file(links, tmp["ply"])
-        if ellipsoids:
-            stream_ellipsoids_ply(links, tmp["ellipsoids"], ellipsoid_sigma,
-                                  ellipsoid_subdivisions)
+        for name in chosen:
+            writers[name](tmp[name])
     logger.info("wrote %d links (%d linked) to %s", len(links),
                 int(np.count_nonzero(np.asarray(links.status) == "linked")), folder)
     return paths

@@ -21,6 +21,7 @@ __all__ = [
     "LONLAT_DECIMALS",
     "feature",
     "feature_collection_chunks",
+    "feature_collection_text",
     "geojson_text",
     "json_number",
     "rounded_positions",
@@ -102,13 +103,31 @@ def feature_collection_chunks(members: dict, feature_lists: Iterable[list[dict]]
     ...                       "features": features}) + "\\n"
     True
     """
+    return feature_collection_text(
+        members, (geojson_text(features)[1:-1] for features in feature_lists if features))
+
+
+def feature_collection_text(members: dict, feature_texts: Iterable[str | bytes]
+                            ) -> Iterator[str | bytes]:
+    """The text of a FeatureCollection from the text of its Features, ending in a newline.
+
+    Each item of ``feature_texts`` is the JSON text of one or more Features joined by
+    commas (empty items are skipped); the collection's ``type`` and ``members`` come
+    first, as in :func:`feature_collection_chunks`.
+
+    Examples
+    --------
+    >>> "".join(feature_collection_text({}, ['{"a":1}', "", '{"b":2}']))
+    '{"type":"FeatureCollection","features":[{"a":1},{"b":2}]}\\n'
+    """
     head = geojson_text({"type": "FeatureCollection", **members, "features": []})
     yield head[:-2]  # without the empty list's "]" and the collection's "}"
     first = True
-    for features in feature_lists:
-        if not features:
+    for text in feature_texts:
+        if not text:
             continue
-        # the list's brackets dropped, its "," separators are the collection's
-        yield ("" if first else ",") + geojson_text(features)[1:-1]
+        if not first:
+            yield ","
+        yield text
         first = False
     yield "]}\n"

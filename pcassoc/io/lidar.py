@@ -416,6 +416,7 @@ def _read_tiles(tiles: Sequence[Tile], backend: tuple[laspy.LazBackend, ...],
     """The kept points of all tiles, tile after tile in file order: (N, 3) float64
     coordinates in the tiles' CRS units, (N,) uint8 classes, and the count kept of each
     tile; an :class:`InputError` when the filters leave none."""
+    announce("LiDAR reading")  # after the headers were read: a bad one fails at once
     counts = [tile.point_count for tile in tiles]
     # without filters every point is kept: decode straight into the merged arrays, if
     # the headers' counts are plausible for the files' sizes (else chunk by chunk)
@@ -560,7 +561,6 @@ def read_lidar(paths: str | os.PathLike | Sequence[str | os.PathLike],
     filters = _point_filters(classes, bbox, sigma_m, sigma_by_class)
     backend = laz_backend()
     files, tiles = inspect_all(paths, crs, backend)
-    announce("LiDAR reading")  # after the headers: a bad file fails without the wait
     xyz, classification, kept = _read_tiles(tiles, backend, filters, check_header_bounds,
                                             progress)
     tile_number = np.repeat(np.arange(len(tiles), dtype=np.int32), kept)

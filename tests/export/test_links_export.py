@@ -14,6 +14,7 @@ from pcassoc.constants import Surface
 from pcassoc.errors import CrsError, InputError
 from pcassoc.export import ellipsoids as ellipsoids_module
 from pcassoc.export import links as links_module
+from pcassoc.export import links_columns
 from pcassoc.export.links import (
     ELLIPSOID_FACE_DTYPE,
     ELLIPSOID_VERTEX_DTYPE,
@@ -207,7 +208,7 @@ def test_csv_covariance_columns_rebuild_the_scatterer_covariance(tmp_path, rd_li
 
 def test_csv_and_geojson_in_chunks_are_the_same_bytes(tmp_path, rd_links, monkeypatch):
     whole = write_links(rd_links, tmp_path / "whole", ellipsoids=False)
-    monkeypatch.setattr(links_module, "_ROWS_PER_CHUNK", 4)  # 6 links: 2 chunks
+    monkeypatch.setattr(links_columns, "ROWS_PER_CHUNK", 4)  # 6 links: 2 chunks
     chunked = write_links(rd_links, tmp_path / "chunked", ellipsoids=False)
     for key in ("csv", "geojson"):
         assert chunked[key].read_bytes() == whole[key].read_bytes()
@@ -551,11 +552,12 @@ def test_palette_is_deterministic_by_object():
 # --------------------------------------------------------------------------- write_links
 
 
-def test_write_links_writes_four_files(tmp_path, rd_links):
+def test_write_links_writes_the_default_files(tmp_path, rd_links):
     paths = write_links(rd_links, tmp_path / "out", ellipsoid_sigma=3.0)
-    assert sorted(paths) == ["csv", "ellipsoids", "geojson", "ply"]
+    assert sorted(paths) == ["csv", "ellipsoids", "geojson", "parquet", "ply"]
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
-        "ellipsoids.ply", "links.csv", "links.geojson", "links.ply"]  # no temporary files
+        "ellipsoids.ply", "links.csv", "links.geojson", "links.parquet",
+        "links.ply"]  # no temporary files
     _, elements = read_ply(paths["ellipsoids"])
     first = np.column_stack([elements["vertex"][c] for c in "xyz"])[:N_VERTEX]
     d2 = mahalanobis2(first, rd_links.scatterers.xyz[0], rd_links.scatterers.cov[0])
@@ -578,7 +580,7 @@ def test_failure_in_last_writer_leaves_no_file(tmp_path, rd_links, monkeypatch):
     out.mkdir()
     (out / "links.csv").write_text("old\n")
 
-    def broken(links, path, sigma, subdivisions):
+    def broken(links, path, sigma, subdivisions, limit):
         path.write_bytes(b"ply\npartial")
         raise OSError("disk full")
 
