@@ -40,6 +40,12 @@ ellipsoids at the default limit of 10 000) and, as the baseline in the same proc
 links.csv and links.geojson with the cell-by-cell reference writer of
 ``tests/export/row_reference.py`` (the row-by-row writer the columnar one replaced);
 ``--no-writers`` skips this.
+
+``pcassoc link`` (``--child cli``, ``--no-cli`` skips it) on the largest count: the
+planted scatterers as a pcassoc table (id, x, y, z, cxx … czz; written before, not timed)
+and the tile, through the command line's own entry point in a fresh process, with its
+defaults: facets, the link and every default output written.  The headline of the
+acceptance: its scatterers per second (start to exit) against the naive whole process's.
 """
 
 from __future__ import annotations
@@ -310,6 +316,38 @@ def _child_write(args) -> None:
     report_result(result)
 
 
+def _write_table(path: Path, xyz: np.ndarray, cov: np.ndarray) -> None:
+    """The scatterers as a pcassoc PS table: id, x, y, z and the six covariance terms."""
+    from pcassoc.types import COV6_TERMS
+
+    columns = {"id": np.char.add("P", np.arange(len(xyz)).astype(str))}
+    for axis, name in enumerate("xyz"):
+        columns[name] = np.char.mod("%.4f", xyz[:, axis])
+    for (i, j), name in zip(COV6_TERMS, ("cxx", "cxy", "cxz", "cyy", "cyz", "czz")):
+        columns[name] = np.char.mod("%.8g", cov[:, i, j])
+    rows = np.column_stack(list(columns.values()))
+    with open(path, "w", encoding="utf-8") as handle:
+        handle.write(",".join(columns) + "\n")
+        handle.write("\n".join(",".join(row) for row in rows.tolist()) + "\n")
+
+
+def _child_cli(args) -> None:
+    """``pcassoc link`` on the tile and ``--table``, its defaults, as the console script
+    runs it (:func:`pcassoc.cli.main`); the outputs' sizes."""
+    from pcassoc.cli import main as pcassoc_main
+
+    with tempfile.TemporaryDirectory(prefix="bench-cli-") as out:
+        sys.argv = ["pcassoc", "-q", "link", "--lidar", args.tile, "--ps", args.table,
+                    "--out", out]
+        try:
+            pcassoc_main()
+        except SystemExit as stop:
+            if stop.code:
+                raise
+        sizes = {p.name: p.stat().st_size for p in Path(out).iterdir() if p.is_file()}
+    report_result({"outputs": sizes, "peak_kib": PeakMeter().since_start_kib()})
+
+
 def _child_naive(args) -> None:
     from scipy.spatial import cKDTree
 
@@ -378,6 +416,33 @@ def _machine() -> str:
             f"{numba.config.NUMBA_NUM_THREADS} threads")
 
 
+def _cli_table(tile: Path, n: int, seed: int, table: Path) -> None:
+    """The first ``n`` planted scatterers (as every child plants them) as a PS table."""
+    from pcassoc import read_lidar
+
+    points = read_lidar(tile)
+    xyz, cov, _ = _plant_scatterers(points, n, np.random.default_rng([seed, 1]))
+    _write_table(table, xyz[:n], cov[:n])
+
+
+def _print_cli(done: list[dict], n: int, naive: list[dict], n_naive: int) -> None:
+    """The whole `pcassoc link` command's rate against the naive whole process's."""
+    if not done:
+        return
+    whole = [r["wall_s"] for r in done]
+    outputs = done[0]["outputs"]
+    print(f"\npcassoc link (the command, its defaults: facets, link, every default output) "
+          f"on {n:,} scatterers: whole process {spread(whole, unit='s')}, peak RSS "
+          f"{max(r['peak_kib'] for r in done) / 2**20:.2f} GiB; wrote "
+          + ", ".join(f"{name} {size / 1e6:.1f} MB" for name, size in sorted(outputs.items())))
+    if naive:
+        rates = [(n / a) / (n_naive / b["wall_s"]) for a, b in zip(whole, naive)]
+        print(f"  scatterers per second, pcassoc link / naive whole process: "
+              f"{spread(rates, unit='x')}  ({n:,} scatterers in {min(whole):.1f} s against "
+              f"the naive loop's {n_naive:,} in {min(r['wall_s'] for r in naive):.1f} s, "
+              "paired by round; the naive loop makes no facets and writes nothing)")
+
+
 def _print_writers(done: list[dict], n: int) -> None:
     """The writers' seconds per format (min over the rounds), against the reference."""
     timed = [r["writers"] for r in done if "writers" in r]
@@ -414,7 +479,10 @@ def main() -> None:
     parser.add_argument("--no-cold-compile", action="store_true",
                         help="skip measuring numba's compile time with an empty cache")
     parser.add_argument("--compile-probe", action="store_true", help=argparse.SUPPRESS)
-    parser.add_argument("--child", choices=("link", "naive", "threads", "write"),
+    parser.add_argument("--no-cli", action="store_true",
+                        help="skip the whole `pcassoc link` command on the largest count")
+    parser.add_argument("--table", help=argparse.SUPPRESS)
+    parser.add_argument("--child", choices=("link", "naive", "threads", "write", "cli"),
                         help=argparse.SUPPRESS)
     parser.add_argument("--tile", help=argparse.SUPPRESS)
     parser.add_argument("--n", type=int, help=argparse.SUPPRESS)
@@ -431,7 +499,7 @@ def main() -> None:
         return
     if args.child:
         {"link": _child_link, "naive": _child_naive, "threads": _child_threads,
-         "write": _child_write}[args.child](args)
+         "write": _child_write, "cli": _child_cli}[args.child](args)
         return
 
     size_m = 1000.0
@@ -469,6 +537,12 @@ def main() -> None:
                     child("threads", args.baseline))
             if not args.no_writers:
                 runs.setdefault(("write", max(counts)), []).append(child("write", max(counts)))
+            if not args.no_cli:
+                if round_ == 0:
+                    table = Path(tmp) / "ps.csv"
+                    _cli_table(path, max(counts), args.seed, table)
+                runs.setdefault(("cli", max(counts)), []).append(run_child(
+                    __file__, ["--child", "cli", "--tile", str(path), "--table", str(table)]))
             print(f"round {round_ + 1} of {args.repeat} done", file=sys.stderr, flush=True)
         saved = ({role: dict(np.load(Path(tmp) / f"{role}.npz")) for role in ("link", "naive")}
                  if args.baseline else {})
@@ -524,6 +598,8 @@ def main() -> None:
           + (f" — n/a: {'; '.join(sorted(refused))})" if refused else ")"))
 
     _print_writers(runs.get(("write", max(counts)), []), max(counts))
+    _print_cli(runs.get(("cli", max(counts)), []), max(counts),
+               runs.get(("naive", args.baseline), []), args.baseline)
     if not args.baseline:
         print(load_note(load))
         return
