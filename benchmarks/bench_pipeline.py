@@ -10,7 +10,7 @@ with ``--compare-one-process``, also on one process).  Each run is a fresh proce
 own (this script with ``--child``); ``--repeat`` rounds are interleaved, and each figure is
 printed as the min and the median over the rounds.  It prints the wall time of the whole
 process (start to exit) and of each stage (the functions ``associate`` calls, timed where
-it calls them), the gated pairs per second of the link, and memory: the run's own peak
+they are called), the gated pairs per second of the link, and memory: the run's own peak
 RSS since its start, each stage's peak, and the peak of each of the facet step's child
 processes (all VmHWM, exact).
 
@@ -39,19 +39,23 @@ from bench_lidar import (  # noqa: E402  (the shared tile generator and measurin
     status_kib)
 from bench_link import _plant_scatterers  # noqa: E402  (Table I scatterers)
 
-#: The functions ``associate`` calls, by the names its module calls them.
-STAGES = ("read_scatterers", "read_lidar", "voxel_downsample", "check_vertical", "extract_facets",
-          "candidates_from", "link", "write_links")
+#: The functions a run calls, each with the module that calls it (by that name).
+STAGE_MODULES = {"read_scatterers": "pcassoc.workflow", "read_lidar": "pcassoc.workflow",
+                 "voxel_downsample": "pcassoc.workflow", "check_vertical": "pcassoc.chain",
+                 "extract_facets": "pcassoc.chain", "candidates_from": "pcassoc.chain",
+                 "link": "pcassoc.chain", "write_links": "pcassoc.workflow"}
+STAGES = tuple(STAGE_MODULES)
 
 
 def _instrument(meter: PeakMeter) -> tuple[dict[str, float], dict[str, int | None]]:
     """Wrap the stages: (seconds, peak RSS KiB of this process during the stage)."""
-    import pcassoc.workflow
+    import importlib
 
     spent = dict.fromkeys(STAGES, 0.0)
     peak: dict[str, int | None] = dict.fromkeys(STAGES, 0)
     for name in STAGES:
-        original = getattr(pcassoc.workflow, name)
+        module = importlib.import_module(STAGE_MODULES[name])
+        original = getattr(module, name)
 
         def timed(*args, _original=original, _name=name, **kwargs):
             meter.reset()
@@ -63,7 +67,7 @@ def _instrument(meter: PeakMeter) -> tuple[dict[str, float], dict[str, int | Non
                 stage = meter.stage_kib()
                 peak[_name] = None if stage is None else max(peak[_name], stage)
 
-        setattr(pcassoc.workflow, name, timed)
+        setattr(module, name, timed)
     return spent, peak
 
 
@@ -97,6 +101,7 @@ def children_peaks_kib() -> list[tuple[str, int]]:
 
 def _child_run(args) -> None:
     """One pipeline run in this fresh process; reports its figures."""
+    import pcassoc.chain
     import pcassoc.workflow
     from pcassoc.workflow import AssociationOptions, associate
 
@@ -104,8 +109,9 @@ def _child_run(args) -> None:
     spent, peak = _instrument(meter)
     # the facet step, and the start of its processes while the tile is read, on
     # --processes processes
-    extract, start = pcassoc.workflow.extract_facets, pcassoc.workflow.start_processes
-    pcassoc.workflow.extract_facets = lambda *a, **k: extract(*a, processes=args.processes, **k)
+    extract, start = pcassoc.chain.extract_facets, pcassoc.workflow.start_processes
+    pcassoc.chain.extract_facets = lambda *a, **k: extract(
+        *a, **{**k, "processes": args.processes})
     pcassoc.workflow.start_processes = lambda n: start(n, processes=args.processes)
     t0 = time.perf_counter()
     result = associate([Path(args.tile)], Path(args.table), Path(args.out),
