@@ -441,6 +441,13 @@ def _print_cli(done: list[dict], n: int, naive: list[dict], n_naive: int) -> Non
               f"{spread(rates, unit='x')}  ({n:,} scatterers in {min(whole):.1f} s against "
               f"the naive loop's {n_naive:,} in {min(r['wall_s'] for r in naive):.1f} s, "
               "paired by round; the naive loop makes no facets and writes nothing)")
+        # the naive process at the same count: its fixed part (start-up, reading,
+        # candidates) plus its per-scatterer loop scaled from the measured one
+        projected = [b["wall_s"] - b["step_s"] + b["step_s"] * n / n_naive for b in naive]
+        fair = [p / a for a, p in zip(whole, projected)]
+        print(f"  the same at {n:,} scatterers for both (the naive process projected: its "
+              f"fixed part plus its loop scaled to {n:,}, {min(projected):.0f} s): "
+              f"{spread(fair, unit='x')}")
 
 
 def _print_writers(done: list[dict], n: int) -> None:
