@@ -240,7 +240,7 @@ def associate(lidar: Sequence[str | os.PathLike[str]] | None, ps: str | os.PathL
     >>> result = associate(["samples/street/street_lidar.laz"], "samples/street/ps_street.csv",
     ...                    tempfile.mkdtemp(), AssociationOptions(facets=None, ellipsoids=False))
     >>> len(result.links), sorted(result.outputs)
-    (438, ['csv', 'geojson', 'ply'])
+    (438, ['csv', 'geojson', 'parquet', 'ply'])
     >>> print(result.report.splitlines()[1])
     400 of 438 scatterers linked (bhattacharyya, gate 0.999, 48254 gated candidates)
     """

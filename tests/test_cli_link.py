@@ -38,7 +38,7 @@ LINKS_COLUMNS = ("ps_id,status,reason,x,y,z,facet_id,object_id,surface,bhattacha
 #: columns that are empty for an unlinked scatterer
 LINK_ONLY = ("x", "y", "z", "facet_id", "object_id", "surface", "bhattacharyya",
              "mahalanobis2", "runner_up_bhattacharyya", "margin")
-OUTPUT_FILES = {"links.csv", "links.geojson", "links.ply", "ellipsoids.ply"}
+OUTPUT_FILES = {"links.csv", "links.geojson", "links.parquet", "links.ply", "ellipsoids.ply"}
 #: chi-squared (3 dof) quantile of the default gate 0.999
 GATE_D2 = 16.2662
 #: (id, x, y, z, surface, building) a few decimetres off facets of samples/delft/truth.json,
