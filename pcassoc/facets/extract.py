@@ -82,7 +82,7 @@ def _segment_work(xyz: np.ndarray, groups: list[tuple[np.ndarray, int]], n_first
     first = batches(sizes[:n_first], target)
     rest = [slice(span.start + n_first, span.stop + n_first)
             for span in batches(sizes[n_first:], target)]
-    tasks = GroupTasks(xyz, groups, first + rest, params, processes > 1)
+    tasks = GroupTasks(xyz, groups, first + rest, params, processes > 1, n_first)
     return SharedWork(segment_batch, tasks, processes, on_result), len(first)
 
 

@@ -32,6 +32,7 @@ from .covariance import plane_covariance
 from .options import WallParams
 from .outline import alpha_outline
 from .planes import horizontal_azimuth
+from .plan_grid import plan_grid
 from .roof_surroundings import Surroundings, flat_hits, ground_heights, medians
 
 
@@ -40,6 +41,14 @@ __all__ = ["RoofFacet", "ScannedFacade", "WallFacet", "covers", "reconstruct_fac
 
 log = logging.getLogger(__name__)
 
+
+#: Plan-view cell of the ground lookup, metres: half the default ground radius, so a
+#: ball reads 5 x 5 cells.
+GROUND_CELL_M = 2.0
+
+#: Roofs at most this steep take their plan-view outline from their own (in their
+#: plane), degrees.
+_REUSED_OUTLINE_MAX_SLOPE_DEG = 20.0
 
 #: Share of a wall's length a scanned facade must cover to make the reconstruction redundant.
 _COVERED_SHARE = 0.5
@@ -54,7 +63,10 @@ class RoofFacet:
     """A segmented roof: plane ``normal · x + offset_m = 0`` and its member points (K, 3).
 
     ``sigma_m`` (K,) is the LiDAR precision of the members, metres (None: the
-    ``lidar_sigma_m`` of the :class:`~pcassoc.facets.options.WallParams`).
+    ``lidar_sigma_m`` of the :class:`~pcassoc.facets.options.WallParams`).  ``outline``
+    (L, 3) is the roof's outline in its plane when it has one already (the facet's alpha
+    shape): its plan view then gives the edges, without a second alpha shape of the
+    points in plan view.
     """
 
     object_id: int
@@ -62,6 +74,7 @@ class RoofFacet:
     offset_m: float
     xyz: np.ndarray
     sigma_m: np.ndarray | None = None
+    outline: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -192,11 +205,30 @@ class _Edge:
     s: np.ndarray
 
 
+def _plan_outline(roof: RoofFacet, origin: np.ndarray, params: WallParams
+                  ) -> shapely.Polygon | None:
+    """The roof's outline in plan view, relative to ``origin`` (2,), simplified by
+    ``params.outline_simplify_m``.
+
+    A roof within :data:`_REUSED_OUTLINE_MAX_SLOPE_DEG` of flat has its own outline
+    projected: its plan view is its plane's up to a shortening of at most 6 %, so the
+    projected alpha shape is the plan view's.  Steeper roofs (a gable, a spire) get the
+    alpha shape of their points in plan view: across the slope the plane's alpha is a
+    shorter one in plan, which cuts notches into the outline that the walls would follow.
+    """
+    if (roof.outline is not None and len(roof.outline) >= 3
+            and abs(roof.normal[2]) >= np.cos(np.radians(_REUSED_OUTLINE_MAX_SLOPE_DEG))):
+        polygon = shapely.Polygon(roof.outline[:, :2] - origin)
+        if polygon.is_valid and polygon.area > 0:
+            return shapely.simplify(polygon, params.outline_simplify_m, preserve_topology=True)
+    return alpha_outline(roof.xyz[:, :2] - origin, params.alpha_m, params.outline_simplify_m)
+
+
 def _pieces_of_roof(roof: RoofFacet, roof_number: int, around: Surroundings,
                     params: WallParams) -> list[_Piece]:
     xy = roof.xyz[:, :2]
     origin = xy.mean(axis=0)
-    polygon = alpha_outline(xy - origin, params.alpha_m, params.outline_simplify_m)
+    polygon = _plan_outline(roof, origin, params)
     if polygon is None:
         return []
     ring = np.asarray(shapely.geometry.polygon.orient(polygon, 1.0).exterior.coords)[:-1] + origin
@@ -494,9 +526,7 @@ def surroundings(roofs: list[RoofFacet], ground_xyz: np.ndarray,
         building_object=(np.asarray(building_object, dtype=np.int64)
                          if building_object is not None else np.zeros(0, np.int64)),
         building_z=building_xyz[:, 2] if building_xyz is not None else np.zeros(0),
-        ground_tree=(cKDTree(ground_xyz[:, :2], **KDTREE_OPTIONS)
-                     if len(ground_xyz) else None),
-        ground_z=ground_xyz[:, 2] if len(ground_xyz) else np.zeros(0),
+        ground=plan_grid(ground_xyz, GROUND_CELL_M),
     )
 
 

@@ -54,7 +54,7 @@ def object_walls(points: Points, building_rows: list[FacetRow], ground: np.ndarr
     scanned = [ScannedFacade(r.object_id, r.normal, r.offset_m, r.outline)
                for r in building_rows if r.surface == Surface.FACADE]
     roofs = [RoofFacet(r.object_id, r.normal, r.offset_m, r.member_xyz,
-                       points.sigma_m[r.member_source])
+                       points.sigma_m[r.member_source], r.outline)
              for r in building_rows if r.surface == Surface.ROOF]
     walls = reconstruct_facades(
         [r for r in roofs if r.object_id not in footprint_of],

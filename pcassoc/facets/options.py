@@ -27,7 +27,7 @@ FACADE_SIDE_OFFSET_M = 1.0
 #: ... within this radius, metres.
 FACADE_SIDE_RADIUS_M = 0.75
 
-_MAY_BE_ZERO = {"outline_simplify_m", "simplify_m"}
+_MAY_BE_ZERO = {"outline_simplify_m", "simplify_m", "ground_voxel_m"}
 
 
 def _check_fields(options: object) -> None:
@@ -155,6 +155,10 @@ class FacetParams:
         A plane sloping at most this much is a roof (steeper non-facade planes: other).
     ground_cell_m : float
         Ground is segmented in square cells of this size.
+    ground_voxel_m : float
+        Ground planes are searched on one point per voxel of this edge and then take
+        every point near them (:func:`~pcassoc.facets.segments.segment_ground`); 0:
+        on every point.
     alpha_m : float
         Longest triangle edge of outline alpha shapes (at least 3 point spacings).
     reconstruct_facades : bool
@@ -195,6 +199,7 @@ class FacetParams:
     facade_max_tilt_deg: float = 10.0
     roof_max_slope_deg: float = 80.0
     ground_cell_m: float = 25.0
+    ground_voxel_m: float = 0.5
     alpha_m: float = 1.5
     reconstruct_facades: bool = True
     covariance: str = "anisotropic"

@@ -22,57 +22,106 @@ from .._numba import numba
 __all__ = ["alpha_outline"]
 
 
-def _thin_interior(uv: np.ndarray, cell_m: float) -> np.ndarray:
-    """Keep every point of boundary raster cells and one point per interior cell.
+#: Cells (of alpha / 3) at least this many cells from every empty cell (Chebyshev) lose
+#: their point: see :func:`_thinned`.
+DEEP_CELLS = 6
+#: A triangle whose circumcentre lies at least this many cells from every empty cell is
+#: inside the filled region (see :func:`_thinned`).
+INSIDE_CELLS = 4
 
-    The outline depends only on points near the boundary; one point per interior cell of
-    ``alpha / 3`` keeps neighbours closer than alpha (cell diagonal of two cells: 0.94
-    alpha), so the interior stays filled while Delaunay and the union get 3-10x fewer
-    points.
+
+def _thinned(uv: np.ndarray, cell_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The points the outline needs, and the grid that says where the region is filled.
+
+    Raster cells of ``cell_m`` = alpha / 3; ``depth`` is each cell's Chebyshev distance
+    (in cells) to the nearest empty cell.  Kept: every point of a cell next to an empty
+    cell (depth 1), the first point of each cell of depth 2 … :data:`DEEP_CELLS` - 1;
+    none deeper.  One point a cell keeps neighbours closer than alpha (a diagonal of two
+    cells is 0.94 alpha), so the thinned set has the same alpha shape.
+
+    Dropping the deep cells' points as well leaves the outline exactly as it is.  Every
+    point inside the circumcircle of a triangle with an edge longer than alpha (radius
+    over alpha / 2) lies within alpha of an empty cell, i.e. within 3 cells: such
+    triangles, their vertices and their circumcentres stay at depth <= 3 and survive the
+    deletion, as does every triangle without a deleted vertex (a Delaunay triangle stays
+    Delaunay in a subset).  The triangles that fill the hole left by the deletion tile
+    exactly the short triangles that had a deleted vertex; each is short or has its
+    circumcentre at depth >= DEEP_CELLS - 1 (its empty circumcircle holds a deep cell and
+    so no empty one).  Keeping those with a circumcentre at depth >= :data:`INSIDE_CELLS`
+    therefore restores the region, and its boundary edges are the same.  On a ground cell
+    (25 m, 0.5 m cells) that takes half the points out of the triangulation.
+
+    Returns the kept points (K, 2), in input order, the (R, C) int32 depth grid and the
+    grid's lower-left corner (2,), metres.
     """
+    # from 1: a row and column of empty cells around the points
     ij = np.floor((uv - uv.min(axis=0)) / cell_m).astype(np.int64) + 1
-    return uv[_thin_mask(ij)]
+    low = uv.min(axis=0) - cell_m  # the corner of cell (0, 0), near enough for a centre
+    keep, depth = _thin_mask(ij, DEEP_CELLS)
+    return uv[keep], depth, low
 
 
 @numba.njit(cache=True, nogil=True)
-def _thin_mask(ij: np.ndarray) -> np.ndarray:
-    """(N,) bool: the first point of each cell, and every point of a cell with an empty
-    cell among its 8 neighbours (``ij`` (N, 2) cells, from 1: row and column 0 and the
-    last ones stay empty)."""
+def _thin_mask(ij: np.ndarray, deep: int) -> tuple[np.ndarray, np.ndarray]:
+    """(N,) bool kept points and the (R, C) depth grid of :func:`_thinned` (``ij`` (N, 2)
+    cells, from 1: row and column 0 and the last ones stay empty)."""
     n = len(ij)
     rows, columns = ij[:, 0].max() + 2, ij[:, 1].max() + 2
-    occupied = np.zeros((rows, columns), dtype=np.bool_)
+    big = rows + columns
+    depth = np.zeros((rows, columns), dtype=np.int32)
     for p in range(n):
-        occupied[ij[p, 0], ij[p, 1]] = True
+        depth[ij[p, 0], ij[p, 1]] = big
+    # two-pass chessboard distance transform: exact for the Chebyshev metric
+    for i in range(1, rows - 1):
+        for j in range(1, columns - 1):
+            if depth[i, j]:
+                depth[i, j] = min(depth[i, j], depth[i - 1, j - 1] + 1, depth[i - 1, j] + 1,
+                                  depth[i - 1, j + 1] + 1, depth[i, j - 1] + 1)
+    for i in range(rows - 2, 0, -1):
+        for j in range(columns - 2, 0, -1):
+            if depth[i, j]:
+                depth[i, j] = min(depth[i, j], depth[i + 1, j + 1] + 1, depth[i + 1, j] + 1,
+                                  depth[i + 1, j - 1] + 1, depth[i, j + 1] + 1)
     seen = np.zeros((rows, columns), dtype=np.bool_)
     keep = np.empty(n, dtype=np.bool_)
     for p in range(n):
         i, j = ij[p, 0], ij[p, 1]
-        if not seen[i, j]:
+        d = depth[i, j]
+        if d >= deep:
+            keep[p] = False
+        elif not seen[i, j]:
             seen[i, j] = True
             keep[p] = True
-            continue
-        interior = True
-        for di in range(-1, 2):
-            for dj in range(-1, 2):
-                interior &= occupied[i + di, j + dj]
-        keep[p] = not interior
-    return keep
+        else:
+            keep[p] = d == 1
+    return keep, depth
 
 
 @numba.njit(cache=True, nogil=True)
-def _short_triangles(uv: np.ndarray, simplices: np.ndarray, alpha_m: float) -> np.ndarray:
-    """(T,) bool: triangles with no edge longer than ``alpha_m`` and a non-zero area."""
+def _kept_triangles(uv: np.ndarray, simplices: np.ndarray, alpha_m: float, depth: np.ndarray,
+                    low: np.ndarray, cell_m: float, inside: int) -> np.ndarray:
+    """(T,) bool: triangles with no edge longer than ``alpha_m`` and a non-zero area, or
+    with their circumcentre in a cell of ``depth`` >= ``inside`` (:func:`_thinned`)."""
     kept = np.empty(len(simplices), dtype=np.bool_)
+    rows, columns = depth.shape
     for t in range(len(simplices)):
         a, b, c = simplices[t, 0], simplices[t, 1], simplices[t, 2]
         longest = 0.0
         for p, q in ((a, c), (b, a), (c, b)):
             dx, dy = uv[p, 0] - uv[q, 0], uv[p, 1] - uv[q, 1]
             longest = max(longest, math.sqrt(dx * dx + dy * dy))
-        cross = (uv[b, 0] - uv[a, 0]) * (uv[c, 1] - uv[a, 1]) - (
-            uv[b, 1] - uv[a, 1]) * (uv[c, 0] - uv[a, 0])
+        bx, by = uv[b, 0] - uv[a, 0], uv[b, 1] - uv[a, 1]
+        cx, cy = uv[c, 0] - uv[a, 0], uv[c, 1] - uv[a, 1]
+        cross = bx * cy - by * cx
         kept[t] = longest <= alpha_m and abs(cross) > 1e-12
+        if not kept[t] and abs(cross) > 1e-12:
+            b2, c2 = bx * bx + by * by, cx * cx + cy * cy
+            ox = uv[a, 0] + (cy * b2 - by * c2) / (2.0 * cross)
+            oy = uv[a, 1] + (bx * c2 - cx * b2) / (2.0 * cross)
+            i = math.floor((ox - low[0]) / cell_m)
+            j = math.floor((oy - low[1]) / cell_m)
+            if 0 <= i < rows and 0 <= j < columns:
+                kept[t] = depth[i, j] >= inside
     return kept
 
 
@@ -105,7 +154,8 @@ def alpha_outline(
     """
     if len(uv) < 3:
         return None
-    uv = _thin_interior(uv, alpha_m / 3.0)
+    cell_m = alpha_m / 3.0
+    uv, depth, low = _thinned(uv, cell_m)
     try:
         triangulation = Delaunay(uv)
     except QhullError:
@@ -114,7 +164,7 @@ def alpha_outline(
         except QhullError:
             return None
     simplices = triangulation.simplices
-    kept = _short_triangles(uv, simplices, float(alpha_m))
+    kept = _kept_triangles(uv, simplices, float(alpha_m), depth, low, cell_m, INSIDE_CELLS)
     if not kept.any():
         return None
     # the outline is made of the edges of exactly one kept triangle: those of a kept

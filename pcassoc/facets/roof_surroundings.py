@@ -2,9 +2,11 @@
 median heights found in them.
 
 Walls (under roof outlines and on footprints) are footed on what they find outside their
-building: another roof, another building's raw points, or the ground.  The lookups are
-plan-view trees of those points (metres, the points' projected CRS); a vectorised ball
-query gives, for many probes at once, the points near each, whose medians are the heights.
+building: another roof, another building's raw points, or the ground.  The roofs and
+buildings are plan-view trees of those points (metres, the points' projected CRS): a
+vectorised ball query gives, for many probes at once, the points near each, whose medians
+are the heights.  The ground, the bulk of a tile, is a plan-view grid whose compiled ball
+query takes the medians itself (:mod:`~pcassoc.facets.plan_grid`).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .options import WallParams
+from .plan_grid import PlanGrid, ball_medians
 
 __all__ = ["Surroundings", "flat_hits", "ground_heights", "medians"]
 
@@ -31,8 +34,7 @@ class Surroundings:
     building_tree: cKDTree | None  # raw points of all buildings (None: roofs of any object)
     building_object: np.ndarray
     building_z: np.ndarray
-    ground_tree: cKDTree | None
-    ground_z: np.ndarray
+    ground: PlanGrid  # the ground points, for the median heights near a probe
 
 
 def flat_hits(hits) -> tuple[np.ndarray, np.ndarray]:
@@ -65,13 +67,10 @@ def ground_heights(around: Surroundings, xy: np.ndarray, params: WallParams) -> 
     its maximum where no ground point is found (NaN where there is none even then: the
     foot of a wall is unknown)."""
     height = np.full(len(xy), np.nan)
-    if around.ground_tree is None:
-        return height
     radius = params.ground_radius_m
     open_ = np.arange(len(xy))
     while len(open_):
-        found, owner = flat_hits(around.ground_tree.query_ball_point(xy[open_], radius))
-        median, counts = medians(owner, around.ground_z[found], len(open_))
+        median, counts = ball_medians(around.ground, xy[open_], radius)
         height[open_] = median
         if radius >= params.ground_max_radius_m:
             break

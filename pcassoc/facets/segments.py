@@ -19,9 +19,10 @@ import shapely
 from ..parallel import one_core
 from .options import FacetParams
 from .outline import alpha_outline
-from .planes import PlaneFit, plane_basis, segment_planes
+from .planes import PlaneFit, fit_plane, plane_basis, segment_planes
 
-__all__ = ["GroupTasks", "Segment", "facet_outline", "segment_batch", "segment_points"]
+__all__ = ["GroupTasks", "Segment", "facet_outline", "segment_batch", "segment_ground",
+           "segment_points"]
 
 
 def facet_outline(xyz: np.ndarray, normal: np.ndarray, offset_m: float,
@@ -62,27 +63,80 @@ class Segment:
     area_m2: float
 
 
+def _planes(xyz: np.ndarray, seed: int, params: FacetParams) -> list[tuple[np.ndarray, PlaneFit]]:
+    return segment_planes(xyz, distance_m=params.distance_m,
+                          min_points=params.min_facet_points,
+                          normal_angle_deg=params.normal_angle_deg, seed=seed)
+
+
 def segment_points(xyz: np.ndarray, seed: int, params: FacetParams) -> list[Segment]:
     """Planes of one building or ground cell (xyz (N, 3), metres), with their outlines."""
-    segments = segment_planes(
-        xyz,
-        distance_m=params.distance_m,
-        min_points=params.min_facet_points,
-        normal_angle_deg=params.normal_angle_deg,
-        seed=seed,
-    )
     return [Segment(members, fit, *facet_outline(xyz[members], fit.normal, fit.offset_m,
                                                  params.alpha_m))
-            for members, fit in segments]
+            for members, fit in _planes(xyz, seed, params)]
 
 
-def segment_batch(task: tuple[list[tuple[np.ndarray, int]], FacetParams, bool]
+def voxel_representatives(xyz: np.ndarray, edge_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The first point of each voxel of ``edge_m`` metres (anchored at the CRS origin, so
+    a crop of the cloud gives the same voxels) among (N, 3) points, in input order.
+
+    Returns (R,) sorted indices of the representatives and (N,) each point's
+    representative's position in them.
+    """
+    cells = np.floor(xyz / edge_m).astype(np.int64)
+    _, first, inverse = np.unique(cells, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty(len(first), dtype=np.int64)
+    rank[order] = np.arange(len(first))
+    return first[order], rank[inverse.reshape(-1)]
+
+
+def segment_ground(xyz: np.ndarray, seed: int, params: FacetParams) -> list[Segment]:
+    """Planes of one ground cell (xyz (N, 3), metres), searched on a thinned copy.
+
+    Ground is the bulk of an airborne cloud (about 70 % of an urban tile) and, over a
+    cell, a few large planes: RANSAC, the normals and the outlines need no more than one
+    point per voxel of ``params.ground_voxel_m``.  The planes are found on the voxels'
+    first points (:func:`segment_points`); then every point joins the plane of its
+    voxel's representative when it lies within ``params.distance_m`` of it, and each
+    plane is refitted by least squares on all its members (those off the refitted
+    plane's band leave), which carry the candidates at full density.  The outline and area come from the representatives, on the final
+    plane.  ``ground_voxel_m`` = 0 segments every point.
+    """
+    if params.ground_voxel_m <= 0:
+        return segment_points(xyz, seed, params)
+    first, voxel_of = voxel_representatives(xyz, params.ground_voxel_m)
+    found = _planes(xyz[first], seed, params)
+    plane_of_voxel = np.full(len(first), -1, dtype=np.int64)
+    for number, (members, _) in enumerate(found):
+        plane_of_voxel[members] = number
+    plane_of_point = plane_of_voxel[voxel_of]
+    segments = []
+    for number, (_, plane) in enumerate(found):
+        candidates = np.flatnonzero(plane_of_point == number)
+        near = np.abs(xyz[candidates] @ plane.normal + plane.offset_m)
+        members = candidates[near <= params.distance_m]
+        if len(members) < max(params.min_facet_points, 3):
+            continue
+        fit = fit_plane(xyz[members])
+        # as for every facet, members lie within the band of the final plane (the plane
+        # stays the fit of this superset)
+        members = members[np.abs(xyz[members] @ fit.normal + fit.offset_m) <= params.distance_m]
+        if len(members) < max(params.min_facet_points, 3):
+            continue
+        segments.append(Segment(members, fit, *facet_outline(
+            xyz[members], fit.normal, fit.offset_m, params.alpha_m)))
+    return segments
+
+
+def segment_batch(task: tuple[list[tuple[np.ndarray, int, bool]], FacetParams, bool]
                   ) -> list[list[Segment]]:
-    """Pool task: the planes of several groups, given as (xyz, seed) pairs; on one thread
-    (:func:`~pcassoc.parallel.one_core`) when processes share the cores."""
+    """Pool task: the planes of several groups, given as (xyz, seed, ground) triples; on
+    one thread (:func:`~pcassoc.parallel.one_core`) when processes share the cores."""
     groups, params, shared = task
     with one_core() if shared else contextlib.nullcontext():
-        return [segment_points(xyz, seed, params) for xyz, seed in groups]
+        return [(segment_ground if ground else segment_points)(xyz, seed, params)
+                for xyz, seed, ground in groups]
 
 
 @dataclass(frozen=True)
@@ -91,7 +145,8 @@ class GroupTasks(Sequence):
     the coordinates of the tasks in flight are copied, not those of the whole cloud.
 
     ``xyz`` (N, 3) is the whole cloud, metres; ``groups`` the (indices into ``xyz``,
-    seed) of every group; ``spans`` the groups of each task.
+    seed) of every group, the first ``n_buildings`` buildings and the rest ground cells;
+    ``spans`` the groups of each task.
     """
 
     xyz: np.ndarray
@@ -99,6 +154,7 @@ class GroupTasks(Sequence):
     spans: list[slice]
     params: FacetParams
     shared: bool  # more than one process: each on one thread
+    n_buildings: int
 
     def __len__(self) -> int:
         return len(self.spans)
@@ -106,5 +162,6 @@ class GroupTasks(Sequence):
     def __getitem__(self, k):
         if not 0 <= k < len(self.spans):
             raise IndexError(k)
-        return [(self.xyz[index], seed) for index, seed in self.groups[self.spans[k]]], \
-            self.params, self.shared
+        span = self.spans[k]
+        return [(self.xyz[index], seed, span.start + j >= self.n_buildings)
+                for j, (index, seed) in enumerate(self.groups[span])], self.params, self.shared

@@ -139,6 +139,7 @@ def test_ground_height_widens_its_radius_only_where_nothing_is_found():
     """Each probe: the median ground height within 4 m, else 8 m, else 16 m, else NaN."""
     from scipy.spatial import cKDTree
 
+    from pcassoc.facets.plan_grid import plan_grid
     from pcassoc.facets.roof_surroundings import Surroundings as _Surroundings
     from pcassoc.facets.roof_surroundings import ground_heights as _ground_heights
 
@@ -147,7 +148,7 @@ def test_ground_height_widens_its_radius_only_where_nothing_is_found():
     probes = np.array([[5.0, 5.0], [16.0, 5.0], [22.0, 5.0], [60.0, 60.0], [-3.0, 12.0]])
     tree = cKDTree(ground[:, :2])
     around = _Surroundings(tree, np.zeros(0, int), np.zeros(0, int), np.zeros(0), None,
-                           np.zeros(0, int), np.zeros(0), tree, ground[:, 2])
+                           np.zeros(0, int), np.zeros(0), plan_grid(ground, 2.0))
     params = WallParams()
     expected = []
     for probe in probes:

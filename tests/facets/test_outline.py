@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from pcassoc.facets.outline import alpha_outline
+from pcassoc.facets.outline import DEEP_CELLS, _thinned, alpha_outline
 
 
 def test_alpha_outline_of_an_l_shape_is_concave():
@@ -19,16 +19,24 @@ def test_degenerate_inputs():
     assert alpha_outline(collinear, 2.0) is None or alpha_outline(collinear, 2.0).area < 1e-6
 
 
-@pytest.mark.parametrize("shape", ["l", "annulus", "sparse"])
+@pytest.mark.parametrize("shape", ["l", "annulus", "sparse", "dense"])
 def test_outline_is_the_union_of_the_short_delaunay_triangles(shape):
     """Against the definition, on all points (no thinning): the largest polygon of the
     union of Delaunay triangles whose edges are all within alpha."""
     import shapely
     from scipy.spatial import Delaunay
 
-    rng = np.random.default_rng({"l": 1, "annulus": 2, "sparse": 3}[shape])
+    rng = np.random.default_rng({"l": 1, "annulus": 2, "sparse": 3, "dense": 4}[shape])
     uv = rng.random((5000, 2)) * 20 - 10
-    if shape == "l":
+    if shape == "dense":
+        # 40 points per m², a courtyard and a notch: wide interiors with no empty cell,
+        # whose points the triangulation leaves out (cells deeper than DEEP_CELLS)
+        uv = rng.random((36_000, 2)) * 30 - 15
+        uv = uv[~((np.abs(uv[:, 0] - 3) < 4) & (np.abs(uv[:, 1] + 2) < 3))]
+        uv = uv[~((uv[:, 0] > 10) & (np.abs(uv[:, 1]) < 1.2))]
+        depth = _thinned(uv, 0.5)[1]
+        assert (depth >= DEEP_CELLS).sum() > 1000
+    elif shape == "l":
         uv = uv[~((uv[:, 0] > 0) & (uv[:, 1] > 0))]
     elif shape == "annulus":
         radius = np.hypot(*uv.T)
