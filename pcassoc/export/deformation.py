@@ -75,6 +75,7 @@ import numpy as np
 from ..constants import Surface
 from ..deformation import ObjectDeformation, SeriesFit
 from ..errors import InputError
+from ..formats import text_columns as tc
 from ..formats.csv_table import csv_text
 from .atomic import atomic_path
 from .formats import write_text_chunks
@@ -127,23 +128,46 @@ _DECIMALS = {
     "temperature_correlation": 4, "temperature": 4,
 }
 #: Rows formatted at a time: the text of millions of rows is streamed, never held whole.
-_ROWS_PER_CHUNK = 50_000
+_ROWS_PER_CHUNK = 65_536
 
 
-def _text(name: str, values: np.ndarray) -> list[str]:
-    """(K,) values as CSV cells: fixed decimals for the float columns, '' for NaN."""
+def _number_cells(name: str, values: np.ndarray) -> np.ndarray | None:
+    """(K,) values as CSV cells when they are numbers: fixed decimals for the float
+    columns ('' for NaN, rounded by NumPy, a rounded tiny negative written without its
+    sign), integers as they are; None for a column of strings."""
     values = np.asarray(values)
     if name in _DECIMALS:
-        # + 0.0 turns the -0.0 of a rounded tiny negative into 0.0
-        rounded = np.round(values.astype(np.float64), _DECIMALS[name]) + 0.0
-        form = f"{{:.{_DECIMALS[name]}f}}"
-        return ["" if v != v else form.format(v) for v in rounded.tolist()]
-    return [str(v) for v in values.tolist()]
+        with np.errstate(over="ignore", invalid="ignore"):
+            # + 0.0 turns the -0.0 of a rounded tiny negative into 0.0
+            rounded = np.round(values.astype(np.float64), _DECIMALS[name]) + 0.0
+        return tc.fixed_cells(rounded, _DECIMALS[name], exact=True, infinity=True)
+    if values.dtype.kind in "iu":
+        return tc.int_cells(values)
+    return None
 
 
-def _rows(table: dict[str, np.ndarray], header: bool) -> str:
-    return csv_text(zip(*(_text(name, values) for name, values in table.items())),
-                    header=list(table) if header else None)
+def _strings(values: np.ndarray) -> list[str]:
+    texts = np.asarray(values).tolist()
+    return texts if all(type(v) is str for v in texts) else [str(v) for v in texts]
+
+
+def _cells(name: str, values: np.ndarray) -> np.ndarray:
+    """(K,) values as CSV cells (strings quoted as the csv module quotes them)."""
+    cells = _number_cells(name, values)
+    return cells if cells is not None else tc.csv_string_cells(_strings(values))
+
+
+def _lines(names: list[str], cells: list[np.ndarray], header: bool) -> bytes:
+    """CSV lines of the cell matrices (the header line of ``names`` first when
+    ``header``)."""
+    head = csv_text([], header=names).encode() if header else b""
+    return head + (tc.csv_rows(cells) if len(cells[0]) else b"")
+
+
+def _rows(table: dict[str, np.ndarray], header: bool) -> bytes:
+    """CSV lines of the columns of ``table`` (the header line first when ``header``)."""
+    return _lines(list(table), [_cells(name, values) for name, values in table.items()],
+                  header)
 
 
 def _fit_table(fit: SeriesFit, rows: slice | np.ndarray, correlation: np.ndarray,
@@ -172,8 +196,12 @@ def scatterer_columns(result: ObjectDeformation) -> dict[str, np.ndarray]:
     """
     table = _fit_table(result.scatterer_fit, slice(None), result.scatterer_correlation,
                        result.scatterer_correlation_n, result.temperature is not None)
-    return {name: np.array(_text(name, values), dtype=object)
-            for name, values in table.items()}
+    out = {}
+    for name, values in table.items():
+        cells = _number_cells(name, values)
+        out[name] = (tc.strings(cells) if cells is not None
+                     else np.array(_strings(values), dtype=object))
+    return out
 
 
 def _mean_positions(result: ObjectDeformation) -> np.ndarray:
@@ -190,9 +218,10 @@ def _mean_positions(result: ObjectDeformation) -> np.ndarray:
     return out
 
 
-def _objects_text(result: ObjectDeformation) -> str:
+def _objects_table(result: ObjectDeformation) -> dict[str, np.ndarray]:
+    """The (G,) columns of objects.csv."""
     xyz = _mean_positions(result)
-    table = {
+    return {
         "object_id": result.object_id, "surface": result.surface,
         "n_scatterers": result.n_scatterers, "n_fitted": result.n_fitted,
         "x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
@@ -202,44 +231,72 @@ def _objects_text(result: ObjectDeformation) -> str:
         **_fit_table(result.mean_fit, slice(None), result.correlation, result.correlation_n,
                      result.temperature is not None),
     }
-    return _rows(table, header=True)
 
 
-def _timeseries_chunks(result: ObjectDeformation, scatterer_rows: bool) -> Iterator[str]:
-    dates = result.dates
-    t = len(dates)
-    date_text = np.asarray(dates, dtype="datetime64[D]").astype(str)
-    temperature = (result.temperature_at_epochs if result.temperature_at_epochs is not None
-                   else np.full(t, np.nan))
-    mean_model = result.mean_fit.model_m(dates)
+def _objects_text(result: ObjectDeformation) -> bytes:
+    return _rows(_objects_table(result), header=True)
+
+
+class _Epochs:
+    """The per-epoch cells of timeseries.csv, formatted once and repeated for every series:
+    the dates (T,), the temperature at each (T,) and the model of each group's mean."""
+
+    def __init__(self, result: ObjectDeformation) -> None:
+        self.dates = result.dates
+        self.t = len(self.dates)
+        self.date = tc.csv_string_cells(
+            np.asarray(self.dates, dtype="datetime64[D]").astype(str))
+        at_epochs = result.temperature_at_epochs
+        self.temperature = _cells("temperature", at_epochs if at_epochs is not None
+                                  else np.full(self.t, np.nan))
+        self.mean_model = result.mean_fit.model_m(self.dates)
+
+    def rows(self, object_id: np.ndarray, surface: np.ndarray, ps_id: np.ndarray | None,
+             n_scatterers: np.ndarray | None, displacement: np.ndarray, model: np.ndarray
+             ) -> bytes:
+        """The lines of K series (``object_id surface`` (K,), ``ps_id`` (K,) or None on
+        mean rows, ``n_scatterers`` (K, T) or None on scatterer rows, ``displacement``
+        and ``model`` (K, T) metres), each series' T epochs in date order."""
+        k, t = len(object_id), self.t
+        series = np.repeat(np.arange(k), t)
+        cells = [tc.int_cells(object_id)[series], _cells("surface", surface)[series],
+                 tc.literal_cells("", k * t) if ps_id is None else _cells("ps_id", ps_id)[series],
+                 np.tile(self.date, (k, 1)),
+                 (tc.literal_cells("", k * t) if n_scatterers is None
+                  else tc.int_cells(np.ravel(n_scatterers))),
+                 _cells("displacement_m", np.ravel(displacement)),
+                 _cells("model_m", np.ravel(model)), np.tile(self.temperature, (k, 1))]
+        return tc.csv_rows(cells)
+
+
+def _timeseries_chunks(result: ObjectDeformation, scatterer_rows: bool
+                       ) -> Iterator[str | bytes]:
+    epochs = _Epochs(result)
+    t = epochs.t
     series = result.links.scatterers.series
     ids = np.array(result.links.scatterers.ids, dtype=object)
     members = np.flatnonzero(result.surface_group >= 0) if scatterer_rows else np.zeros(0, int)
     members = members[np.argsort(result.surface_group[members], kind="stable")]
     starts = np.searchsorted(result.surface_group[members], np.arange(len(result) + 1))
-    yield _rows(dict.fromkeys(TIMESERIES_CSV_COLUMNS, np.zeros(0)), header=True)
-    for g in range(len(result)):
-        yield _rows({
-            "object_id": np.full(t, result.object_id[g]),
-            "surface": np.full(t, result.surface[g]), "ps_id": np.full(t, ""),
-            "date": date_text, "n_scatterers": result.mean_count[g],
-            "displacement_m": result.mean_series_m[g], "model_m": mean_model[g],
-            "temperature": temperature}, header=False)
-        rows = members[starts[g]:starts[g + 1]]
-        for start in range(0, len(rows), max(1, _ROWS_PER_CHUNK // max(t, 1))):
-            block = rows[start:start + max(1, _ROWS_PER_CHUNK // max(t, 1))]
+    yield csv_text([], header=list(TIMESERIES_CSV_COLUMNS))
+    per_chunk = max(1, _ROWS_PER_CHUNK // max(t, 1))
+    # the group means a chunk of groups at a time; each group's members after its means
+    step = 1 if scatterer_rows else per_chunk
+    for g in range(0, len(result) if t else 0, step):
+        groups = slice(g, g + step)
+        yield epochs.rows(result.object_id[groups], result.surface[groups], None,
+                          result.mean_count[groups], result.mean_series_m[groups],
+                          epochs.mean_model[groups])
+        rows = members[starts[g]:starts[g + 1]] if scatterer_rows else members[:0]
+        for start in range(0, len(rows), per_chunk):
+            block = rows[start:start + per_chunk]
             k = len(block)
-            yield _rows({
-                "object_id": np.full(k * t, result.object_id[g]),
-                "surface": np.full(k * t, result.surface[g]),
-                "ps_id": np.repeat(ids[block], t), "date": np.tile(date_text, k),
-                "n_scatterers": np.full(k * t, ""),
-                "displacement_m": series.displacement_m[block].ravel(),
-                "model_m": result.scatterer_fit.model_m(dates, block).ravel(),
-                "temperature": np.tile(temperature, k)}, header=False)
+            yield epochs.rows(np.full(k, result.object_id[g]), np.full(k, result.surface[g]),
+                              ids[block], None, series.displacement_m[block],
+                              result.scatterer_fit.model_m(epochs.dates, block))
 
 
-def _scatterers_chunks(result: ObjectDeformation) -> Iterator[str]:
+def _scatterers_chunks(result: ObjectDeformation) -> Iterator[str | bytes]:
     links = result.links
     labels = np.array([s.label for s in Surface])
     linked = np.asarray(links.status).astype(str) == "linked"
@@ -247,17 +304,16 @@ def _scatterers_chunks(result: ObjectDeformation) -> Iterator[str]:
     ids = np.array(links.scatterers.ids, dtype=object)
     for start in range(0, max(n, 1), _ROWS_PER_CHUNK):
         rows = slice(start, min(start + _ROWS_PER_CHUNK, n))
-        is_linked = linked[rows]
-        table = {
-            "ps_id": ids[rows], "status": np.asarray(links.status[rows]).astype(str),
-            "object_id": np.where(is_linked, np.asarray(links.object_id[rows]).astype(str),
-                                  ""),
-            "surface": np.where(is_linked, labels[np.where(is_linked, links.surface[rows],
-                                                           0).astype(np.intp)], ""),
-            **_fit_table(result.scatterer_fit, rows, result.scatterer_correlation,
-                         result.scatterer_correlation_n, result.temperature is not None),
-        }
-        yield _rows(table, header=start == 0)
+        unlinked = ~linked[rows]
+        surface = labels[np.where(unlinked, 0, links.surface[rows]).astype(np.intp)]
+        fit = _fit_table(result.scatterer_fit, rows, result.scatterer_correlation,
+                         result.scatterer_correlation_n, result.temperature is not None)
+        cells = [_cells("ps_id", ids[rows]),
+                 _cells("status", np.asarray(links.status[rows]).astype(str)),
+                 tc.int_cells(np.asarray(links.object_id[rows]), unlinked),
+                 tc.csv_string_cells(surface, unlinked),
+                 *(_cells(name, values) for name, values in fit.items())]
+        yield _lines(list(_SCATTERERS_CSV_COLUMNS), cells, header=start == 0)
 
 
 # --------------------------------------------------------------------------- public

@@ -31,6 +31,8 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -39,11 +41,20 @@ import pyproj
 from ..constants import Surface
 from ..errors import CrsError, InputError
 from ..facets.triangulation import outline_triangles
-from ..formats.geojson import feature, feature_collection_chunks, json_number, rounded_positions
+from ..formats.geojson import feature_collection_text, rounded_positions
 from ..formats.ply import PlyElement, write_ply
 from ..types import Facets
-from .atomic import atomic_path, atomic_write_text
-from .formats import height_members, vertical_datum_name, wgs84_positions, write_text
+from .atomic import atomic_path
+from .facets_columns import (
+    LINESTRING,
+    NO_GEOMETRY,
+    POINT,
+    POLYGON,
+    FacetGeometry,
+    csv_chunks,
+    feature_chunks,
+)
+from .formats import height_members, vertical_datum_name, wgs84_positions, write_text_chunks
 
 __all__ = [
     "CSV_COLUMNS",
@@ -165,61 +176,88 @@ def _signed_area(ring_xy: np.ndarray) -> float:
 
 
 def _is_degenerate(outline_xy: np.ndarray) -> bool:
-    """True when the outline, seen from above, is too thin to be a polygon."""
-    distinct = np.unique(outline_xy, axis=0)
-    if len(distinct) < 3:
+    """True when the outline, seen from above, is too thin to be a polygon: fewer than
+    three distinct corners, or a mean width (area / extent) below 1 cm."""
+    if len(outline_xy) < 3:
         return True
-    extent = float(np.linalg.norm(distinct.max(axis=0) - distinct.min(axis=0)))
+    # two distinct corners (or one) span no area: the shoelace sum is exactly 0 then
+    extent = float(np.linalg.norm(outline_xy.max(axis=0) - outline_xy.min(axis=0)))
     if extent == 0.0:
         return True
     return abs(_signed_area(_closed(outline_xy))) / extent < _MIN_POLYGON_WIDTH_M
 
 
-def _geometry(outline: np.ndarray, lonlat: np.ndarray, height: np.ndarray | None) -> dict | None:
-    """GeoJSON geometry of one facet outline (``lonlat``/``height`` of its vertices)."""
-    if len(outline) == 0:
-        return None
-    positions = rounded_positions(lonlat, height)
-    if len(outline) == 1:
-        return {"type": "Point", "coordinates": positions[0].tolist()}
-    # Close on the source vertices: in 2-D, a facade's first and last corners coincide.
-    if np.array_equal(outline[0], outline[-1]):
-        ring = positions
-    else:
-        ring = np.concatenate([positions, positions[:1]])
-    if _is_degenerate(outline[:, :2]):
-        # A vertical facade: a zero-area Polygon is invalid for OGC/GEOS, and QGIS
-        # processing stops on invalid geometries by default.  A closed LineString keeps
-        # the full outline (with heights when present) and draws as the facade's trace.
-        return {"type": "LineString", "coordinates": ring.tolist()}
-    if _signed_area(ring[:, :2]) < 0:
-        ring = ring[::-1]  # RFC 7946 §3.1.6: exterior rings counter-clockwise
-    return {"type": "Polygon", "coordinates": [ring.tolist()]}
-
-
-def _z_range(facets: Facets, row: int, members: np.ndarray) -> tuple[float, float]:
-    outline = facets.outline[row]
-    z = outline[:, 2] if len(outline) else facets.point_xyz[members, 2]
-    if len(z) == 0:
-        return float("nan"), float("nan")
-    return float(np.min(z)), float(np.max(z))
-
-
 # --------------------------------------------------------------------------- content
 
 
-def _csv_text(facets: Facets) -> str:
+def _csv_chunks(facets: Facets) -> Iterator[bytes]:
     _check_surface_codes(facets)
-    columns = _columns(facets)
-    lines = [",".join(CSV_COLUMNS)]
-    formats = {name: (f"{{:.{_DECIMALS[name]}f}}" if name in _DECIMALS else "{}")
-               for name in CSV_COLUMNS}
-    for row in range(len(facets)):
-        lines.append(",".join(formats[name].format(columns[name][row]) for name in CSV_COLUMNS))
-    return "\n".join(lines) + "\n"
+    return csv_chunks(_columns(facets), _DECIMALS)
 
 
-def _geojson_text(facets: Facets) -> str:
+@dataclass(frozen=True)
+class _GeoJSONInput:
+    """What facets.geojson needs, transformed and checked before any text is written."""
+
+    members: dict[str, str | None]  # the collection's foreign members (height_members)
+    geometry: FacetGeometry
+    z_range: np.ndarray             # (M, 2) outline (or member point) heights, source datum
+
+
+def _geometry_plan(outlines: list[np.ndarray], positions: np.ndarray) -> FacetGeometry:
+    """Each outline's GeoJSON geometry: a Point for one corner; else its ring closed on
+    the source vertices (in 2-D a facade's first and last corners coincide), a LineString
+    when the ring is a sliver seen from above (a vertical facade: a zero-area Polygon is
+    invalid for OGC/GEOS, and QGIS processing stops on invalid geometries by default), a
+    Polygon counter-clockwise in lon/lat otherwise (RFC 7946 §3.1.6)."""
+    kind = np.full(len(outlines), NO_GEOMETRY, dtype=np.intp)
+    rings, start = [], 0
+    for row, outline in enumerate(outlines):
+        n = len(outline)
+        ring = np.arange(start, start + n)
+        if n == 1:
+            kind[row] = POINT
+        elif n > 1:
+            if not np.array_equal(outline[0], outline[-1]):
+                ring = np.append(ring, start)
+            if _is_degenerate(outline[:, :2]):
+                kind[row] = LINESTRING
+            else:
+                kind[row] = POLYGON
+                if _signed_area(positions[ring, :2]) < 0:
+                    ring = ring[::-1]
+        rings.append(ring)
+        start += n
+    counts = np.array([len(r) for r in rings], dtype=np.int64)
+    vertices = np.concatenate(rings) if counts.sum() else np.zeros(0, dtype=np.intp)
+    return FacetGeometry(kind, vertices, counts, positions)
+
+
+def _z_ranges(facets: Facets, counts: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """(M, 2) min and max height of each facet's outline (``counts`` corners each, their
+    heights ``z`` facet by facet), or of its member points when it has no outline (NaN
+    when it has neither); metres in the source datum."""
+    out = np.full((len(counts), 2), np.nan)
+    members = np.bincount(facets.point_facet, minlength=len(counts))
+    order = np.argsort(facets.point_facet, kind="stable")
+    for rows, sizes, values in ((counts > 0, counts, z),
+                                ((counts == 0) & (members > 0), members,
+                                 facets.point_xyz[order, 2])):
+        rows = np.flatnonzero(rows)
+        if not len(rows):
+            continue
+        starts = np.cumsum(sizes) - sizes
+        # reduceat over [start, end) pairs (every other result), a sentinel past the end
+        bounds = np.column_stack([starts[rows], starts[rows] + sizes[rows]]).ravel()
+        padded = np.append(values, 0.0)
+        out[rows, 0] = np.minimum.reduceat(padded, bounds)[::2]
+        out[rows, 1] = np.maximum.reduceat(padded, bounds)[::2]
+    return out
+
+
+def _geojson_input(facets: Facets) -> _GeoJSONInput:
+    """The positions, geometries and heights of facets.geojson (CrsError and InputError
+    raised here, before any file is written)."""
     crs = _require_crs(facets)
     _check_surface_codes(facets)
     outlines = [np.asarray(o, dtype=np.float64).reshape(-1, 3) for o in facets.outline]
@@ -233,40 +271,23 @@ def _geojson_text(facets: Facets) -> str:
             f"could not be transformed from {crs.name!r} to WGS84 (outside the CRS's "
             "area of use, or a wrong CRS?)"
         )
-    height_info = height_members(crs, height is not None)
-    datum = height_info["height_datum"]
-    starts = np.concatenate([[0], np.cumsum(counts)])
-    member_rows = np.argsort(facets.point_facet, kind="stable")
-    member_starts = np.searchsorted(facets.point_facet[member_rows], np.arange(len(facets) + 1))
-    columns = _columns(facets)
-    features = []
-    for row in range(len(facets)):
-        span = slice(starts[row], starts[row + 1])
-        members = member_rows[member_starts[row]:member_starts[row + 1]]
-        z_min, z_max = _z_range(facets, row, members)
-        properties: dict[str, object] = {}
-        for name in CSV_COLUMNS:
-            value = columns[name][row]
-            if name == "surface":
-                properties[name] = str(value)
-            elif name in _DECIMALS:
-                properties[name] = json_number(value, _DECIMALS[name])
-            else:
-                properties[name] = int(value)
-        properties["z_min_m"] = json_number(z_min, _DECIMALS["z_min_m"])
-        properties["z_max_m"] = json_number(z_max, _DECIMALS["z_max_m"])
-        properties["height_datum"] = datum
-        features.append(feature(
-            int(columns["facet_id"][row]),
-            _geometry(outlines[row], lonlat[span], None if height is None else height[span]),
-            properties,
-        ))
+    members = height_members(crs, height is not None)
     if height is None:
         logger.info(
             "GeoJSON without heights: no accurate offline route from %s to WGS84 ellipsoidal "
-            "heights; z_min_m/z_max_m keep the source datum", datum,
+            "heights; z_min_m/z_max_m keep the source datum", members["height_datum"],
         )
-    return "".join(feature_collection_chunks(height_info, [features]))
+    geometry = _geometry_plan(outlines, rounded_positions(lonlat, height))
+    return _GeoJSONInput(members, geometry, _z_ranges(facets, counts, vertices[:, 2]))
+
+
+def _geojson_chunks(facets: Facets, prepared: _GeoJSONInput) -> Iterator[str | bytes]:
+    """facets.geojson: the collection's members, the Features
+    :data:`~pcassoc.export.facets_columns.ROWS_PER_CHUNK` at a time, the closing brackets
+    (the same bytes as one ``json.dumps`` of the whole collection)."""
+    features = feature_chunks(_columns(facets), _DECIMALS, prepared.z_range,
+                              str(prepared.members["height_datum"]), prepared.geometry)
+    return feature_collection_text(prepared.members, features)
 
 
 def _check_int32_ids(facets: Facets) -> None:
@@ -364,7 +385,10 @@ def write_facets_csv(facets: Facets, path: str | os.PathLike[str]) -> Path:
         ``path``.  One header line plus M rows (header only when M = 0); columns as in
         :data:`CSV_COLUMNS`, ``reconstructed`` as 0/1, ``surface`` as its label.
     """
-    return atomic_write_text(path, _csv_text(facets))
+    final = Path(path)
+    with atomic_path(final) as tmp:
+        write_text_chunks(_csv_chunks(facets), tmp)
+    return final
 
 
 def write_facets_geojson(facets: Facets, path: str | os.PathLike[str]) -> Path:
@@ -395,7 +419,11 @@ def write_facets_geojson(facets: Facets, path: str | os.PathLike[str]) -> Path:
     CrsError
         When ``facets.crs`` is None, or an outline cannot be transformed to WGS84.
     """
-    return atomic_write_text(path, _geojson_text(facets))
+    prepared = _geojson_input(facets)
+    final = Path(path)
+    with atomic_path(final) as tmp:
+        write_text_chunks(_geojson_chunks(facets, prepared), tmp)
+    return final
 
 
 def write_facet_points_ply(facets: Facets, path: str | os.PathLike[str]) -> Path:
@@ -489,8 +517,8 @@ def write_facets(facets: Facets, out_dir: str | os.PathLike[str]) -> dict[str, P
     ['facet_id', 'object_id', 'surface']
     """
     folder = Path(out_dir)
-    csv_text = _csv_text(facets)
-    geojson_text = _geojson_text(facets)  # raises CrsError before any file exists
+    _check_surface_codes(facets)
+    prepared = _geojson_input(facets)  # raises CrsError before any file exists
     mesh = _outline_mesh(facets)
     folder.mkdir(parents=True, exist_ok=True)
     paths = {"csv": folder / FACETS_CSV, "geojson": folder / FACETS_GEOJSON,
@@ -499,8 +527,8 @@ def write_facets(facets: Facets, out_dir: str | os.PathLike[str]) -> dict[str, P
         # Each context renames its file on exit; an error in any writer removes every
         # temporary file and renames none.
         tmp = {key: stack.enter_context(atomic_path(path)) for key, path in paths.items()}
-        write_text(csv_text, tmp["csv"])
-        write_text(geojson_text, tmp["geojson"])
+        write_text_chunks(_csv_chunks(facets), tmp["csv"])
+        write_text_chunks(_geojson_chunks(facets, prepared), tmp["geojson"])
         _write_ply(facets, tmp["ply"])
         _write_outline_ply(facets, mesh, tmp["outlines"])
     logger.info("wrote %d facets and %d member points to %s", len(facets),

@@ -184,7 +184,18 @@ def write_ply(path: str | os.PathLike[str], comments: list[str],
         handle.write(header)
         for element in elements:
             for records in element.records:
-                handle.write(records.tobytes())
+                _write_records(handle, records)
+
+
+#: records written to the file at a time (a contiguous block is written without a copy)
+_WRITE_ROWS = 1 << 16
+
+
+def _write_records(handle, records: np.ndarray) -> None:
+    """The bytes of ``records`` (any shape, C order), never copied whole."""
+    flat = records.reshape(-1)
+    for start in range(0, len(flat), _WRITE_ROWS):
+        handle.write(np.ascontiguousarray(flat[start:start + _WRITE_ROWS]).view(np.uint8))
 
 
 # --------------------------------------------------------------------------- reading

@@ -6,10 +6,10 @@ table is written by putting its columns and separators side by side and dropping
 SKIP bytes (:func:`joined`): the text of every row, in order, with NumPy alone, never a
 Python string per cell.  The texts are those of Python's own formatting, byte for byte:
 
-- :func:`fixed_cells`: ``f"{np.round(v, d):.{d}f}"``;
+- :func:`fixed_cells`: ``f"{np.round(v, d):.{d}f}"``, or with ``exact`` ``f"{v:.{d}f}"``;
 - :func:`general_cells`: ``f"{v:.{p}g}"``;
 - :func:`json_fixed_cells` / :func:`json_general_cells`: ``repr`` of those rounded
-  values, i.e. the number :func:`json.dumps` writes;
+  values, i.e. the number :func:`json.dumps` writes (``exact``: of Python's ``round``);
 - :func:`int_cells`: ``str`` of integers;
 - :func:`csv_string_cells` / :func:`json_string_cells`: a string as :mod:`csv` (minimal
   quoting) or :func:`json.dumps` (ASCII, escaped) writes it.
@@ -17,7 +17,10 @@ Python string per cell.  The texts are those of Python's own formatting, byte fo
 A cell without a value (``empty``, or a non-finite number) is ``null`` (default ``b""``).
 The digits come from integer arithmetic on the rounded values; a value whose digits that
 arithmetic cannot vouch for (beyond 2^52 after scaling, or next to a rounding tie for
-``%g``) and a string that needs quoting or escaping are formatted by Python instead.
+``%g`` and for ``exact`` decimals) and a string that needs quoting or escaping are
+formatted by Python instead.  :func:`csv_rows` makes CSV lines of cell matrices,
+:func:`interleaved` puts rows of several matrices in any order (ragged text such as
+rings of positions), :func:`strings` turns cells back into Python strings.
 """
 
 from __future__ import annotations
@@ -31,12 +34,15 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 
-__all__ = ["MAX_SIGNIFICANT", "SKIP", "csv_string_cells", "fixed_cells", "general_cells",
-           "int_cells", "joined", "json_fixed_cells", "json_general_cells",
-           "json_string_cells", "literal_cells", "text_cells"]
+__all__ = ["JOIN_ROWS", "MAX_SIGNIFICANT", "SKIP", "csv_rows", "csv_string_cells",
+           "fixed_cells", "general_cells", "int_cells", "interleaved", "joined",
+           "json_fixed_cells", "json_general_cells", "json_string_cells", "literal_cells",
+           "strings", "text_cells"]
 
 #: the filler byte of a cell matrix (never part of UTF-8 text)
 SKIP = 0xFF
+#: rows of a cell table :func:`joined` puts side by side at a time
+JOIN_ROWS = 8192
 #: the most significant digits the %g fast path handles
 MAX_SIGNIFICANT = 12
 _POWERS = 10 ** np.arange(19, dtype=np.int64)
@@ -71,15 +77,85 @@ def literal_cells(text: str, n: int) -> np.ndarray:
 
 def joined(columns: Sequence[np.ndarray]) -> bytes:
     """The bytes of every row of the cell matrices side by side, rows one after another,
-    without the :data:`SKIP` filler.
+    without the :data:`SKIP` filler (put side by side :data:`JOIN_ROWS` rows at a time, so
+    no copy of the whole table is made).
 
     Examples
     --------
     >>> bytes(joined([int_cells(np.array([1, -20])), literal_cells(";", 2)]))
     b'1;-20;'
     """
-    table = np.hstack([np.asarray(c, dtype=np.uint8) for c in columns])
-    return table[table != SKIP].tobytes()
+    columns = [np.asarray(c, dtype=np.uint8) for c in columns]
+    n = len(columns[0]) if columns else 0
+    parts = []
+    for start in range(0, n, JOIN_ROWS):
+        table = np.hstack([c[start:start + JOIN_ROWS] for c in columns])
+        parts.append(table[table != SKIP])
+    return b"".join(parts)
+
+
+def csv_rows(columns: Sequence[np.ndarray]) -> bytes:
+    """CSV lines of the cell matrices (cells as the csv module writes them, e.g.
+    :func:`csv_string_cells`): each row's cells separated by commas, ending in ``\\n``.
+
+    Examples
+    --------
+    >>> csv_rows([int_cells(np.array([1, 2])), csv_string_cells(["a,b", "c"])])
+    b'1,"a,b"\\n2,c\\n'
+    """
+    n = len(columns[0])
+    comma, newline = literal_cells(",", n), literal_cells("\n", n)
+    parts = [part for column in columns for part in (column, comma)]
+    parts[-1] = newline
+    return joined(parts)
+
+
+def _row_bytes(cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(bytes, starts): the text of every row of ``cells`` one after another, and the
+    (N + 1,) offsets where each row's text starts (the last: the end)."""
+    kept = np.count_nonzero(cells != SKIP, axis=1)
+    starts = np.zeros(len(cells) + 1, dtype=np.int64)
+    np.cumsum(kept, out=starts[1:])
+    return np.frombuffer(joined([cells]), dtype=np.uint8), starts
+
+
+def interleaved(tables: Sequence[np.ndarray], sources: np.ndarray, rows: np.ndarray) -> bytes:
+    """The text of row ``rows[k]`` of the cell matrix ``tables[sources[k]]`` for every k,
+    one after another: rows of tables of different widths and counts put in any order
+    (e.g. each Feature's head, then its many vertices, then its tail).
+
+    Examples
+    --------
+    >>> heads, items = text_cells(["A:", "B:"]), text_cells(["1", "22", "333"])
+    >>> interleaved([heads, items], np.array([0, 1, 1, 0, 1]), np.array([0, 0, 1, 1, 2]))
+    b'A:122B:333'
+    """
+    texts, starts = zip(*(_row_bytes(np.asarray(t, dtype=np.uint8)) for t in tables))
+    base = np.cumsum([0, *(len(t) for t in texts)])[:-1]
+    sources, rows = np.asarray(sources, dtype=np.intp), np.asarray(rows, dtype=np.intp)
+    begin, end = np.zeros(len(rows), dtype=np.int64), np.zeros(len(rows), dtype=np.int64)
+    for number, offsets in enumerate(starts):
+        mine = sources == number
+        begin[mine] = offsets[rows[mine]] + base[number]
+        end[mine] = offsets[rows[mine] + 1] + base[number]
+    lengths = end - begin
+    # the index of each output byte: a run of consecutive indices a piece
+    shift = np.repeat(begin - (np.cumsum(lengths) - lengths), lengths)
+    return np.concatenate(texts)[shift + np.arange(len(shift))].tobytes()
+
+
+def strings(cells: np.ndarray) -> np.ndarray:
+    """(N,) object array of the text of each row of ``cells`` (Python str).
+
+    Examples
+    --------
+    >>> strings(fixed_cells(np.array([1.0, np.nan]), 2)).tolist()
+    ['1.00', '']
+    """
+    data, starts = _row_bytes(np.asarray(cells, dtype=np.uint8))
+    text = pa.Array.from_buffers(pa.large_string(), len(cells),
+                                 [None, pa.py_buffer(starts), pa.py_buffer(data)])
+    return text.to_numpy(zero_copy_only=False)
 
 
 def text_cells(texts: Sequence[str]) -> np.ndarray:
@@ -167,35 +243,55 @@ def _finish(cells: np.ndarray, values: np.ndarray, empty: np.ndarray, python: np
 # --------------------------------------------------------------------------- numbers
 
 
-def _rounded(values: np.ndarray, decimals: int):
-    """(rounded, empty, python, units): ``np.round(values, decimals)``, its non-finite
-    rows, the rows whose double is too coarse for exact digits, and
+def _rounded(values: np.ndarray, decimals: int, exact: bool = False,
+             infinity: bool = False):
+    """(shown, empty, python, units): the values Python formats (``np.round(values,
+    decimals)``, or with ``exact`` the values themselves), the rows without a value
+    (non-finite, or with ``infinity`` NaN only), the rows Python formats (a double too
+    coarse for exact digits, an infinity; with ``exact`` also a value next to a rounding
+    tie, where NumPy's scaled rounding and the correctly rounded decimals may differ) and
     |rounded|·10^decimals as int64 (0 in the other rows)."""
+    values = np.asarray(values, dtype=np.float64)
     with np.errstate(over="ignore", invalid="ignore"):
-        rounded = np.round(np.asarray(values, dtype=np.float64), decimals)
-        empty = ~np.isfinite(rounded)
+        rounded = np.round(values, decimals)
+        shown = values if exact else rounded
+        empty = np.isnan(shown) if infinity else ~np.isfinite(shown)
         # the double nearest to k·10^-d prints as k·10^-d while its spacing is below 10^-d
         python = ~empty & ~(np.abs(np.spacing(rounded)) < 10.0 ** -decimals)
-    exact = ~empty & ~python
+        if exact:
+            # |values|·10^d is off the exact product by half its spacing at most
+            scaled = np.abs(values) * 10.0 ** decimals
+            tie = np.abs(scaled - np.floor(scaled) - 0.5) <= _TIE_MARGIN + np.spacing(scaled)
+            python |= ~empty & tie
+    exact_rows = ~empty & ~python
     units = np.zeros(len(rounded), dtype=np.int64)
-    units[exact] = np.rint(np.abs(rounded[exact]) * 10.0 ** decimals).astype(np.int64)
-    return rounded, empty, python, units
+    units[exact_rows] = np.rint(np.abs(rounded[exact_rows]) * 10.0 ** decimals).astype(np.int64)
+    return shown, empty, python, units
 
 
-def fixed_cells(values: np.ndarray, decimals: int, null: bytes = b"") -> np.ndarray:
-    """``f"{np.round(v, decimals):.{decimals}f}"`` of each of (N,) values.
+def fixed_cells(values: np.ndarray, decimals: int, null: bytes = b"", *, exact: bool = False,
+                infinity: bool = False) -> np.ndarray:
+    """``f"{np.round(v, decimals):.{decimals}f}"`` of each of (N,) values; with ``exact``
+    ``f"{v:.{decimals}f}"``, the correctly rounded decimals of the double itself.
+
+    A non-finite value is ``null``; with ``infinity`` only NaN is, an infinity is written
+    as Python writes it (``inf``, ``-inf``).
 
     Examples
     --------
     >>> cells = fixed_cells(np.array([1.5, -0.0000001, np.nan, 2.0000005]), 6)
     >>> bytes(joined([cells, literal_cells(" ", 4)]))
     b'1.500000 -0.000000  2.000000 '
+    >>> cells = fixed_cells(np.array([2.0000005, np.nan, -np.inf]), 6, b"nan", exact=True,
+    ...                     infinity=True)
+    >>> bytes(joined([cells, literal_cells(" ", 3)]))
+    b'2.000001 nan -inf '
     """
-    rounded, empty, python, units = _rounded(values, decimals)
+    shown, empty, python, units = _rounded(values, decimals, exact, infinity)
     scale = _POWERS[decimals]
-    cells = _number(np.signbit(rounded), units // scale, units % scale,
+    cells = _number(np.signbit(shown), units // scale, units % scale,
                     np.full(len(units), decimals), np.full(len(units), decimals > 0))
-    return _finish(cells, rounded, empty, python, lambda v: f"{v:.{decimals}f}", null)
+    return _finish(cells, shown, empty, python, lambda v: f"{v:.{decimals}f}", null)
 
 
 def _shortest(negative: np.ndarray, digits: np.ndarray, exponent: np.ndarray,
@@ -225,18 +321,25 @@ def _shortest(negative: np.ndarray, digits: np.ndarray, exponent: np.ndarray,
                    np.where(positional, -1000, lead))
 
 
-def json_fixed_cells(values: np.ndarray, decimals: int, null: bytes = b"null") -> np.ndarray:
-    """``repr(np.round(v, decimals))`` of each value: its JSON number.
+def json_fixed_cells(values: np.ndarray, decimals: int, null: bytes = b"null", *,
+                     exact: bool = False) -> np.ndarray:
+    """``repr(np.round(v, decimals))`` of each value: its JSON number; with ``exact``
+    ``repr(round(v, decimals))``, Python's correctly rounded ``round``.
 
     Examples
     --------
     >>> cells = json_fixed_cells(np.array([85000.0, 0.0000123, -1.25, -0.0, np.inf]), 6)
     >>> bytes(joined([cells, literal_cells(" ", 5)]))
     b'85000.0 1.2e-05 -1.25 -0.0 null '
+    >>> values = np.array([2.0000005, -1e-9])
+    >>> [bytes(joined([json_fixed_cells(values, 6, exact=e), literal_cells(" ", 2)]))
+    ...  for e in (False, True)]
+    [b'2.0 -0.0 ', b'2.000001 -0.0 ']
     """
-    rounded, empty, python, units = _rounded(values, decimals)
-    cells = _shortest(np.signbit(rounded), units, np.full(len(units), -decimals), 16, True)
-    return _finish(cells, rounded, empty, python, repr, null)
+    shown, empty, python, units = _rounded(values, decimals, exact)
+    cells = _shortest(np.signbit(shown), units, np.full(len(units), -decimals), 16, True)
+    python_text = (lambda v: repr(round(v, decimals))) if exact else repr
+    return _finish(cells, shown, empty, python, python_text, null)
 
 
 def _power(exponent: np.ndarray) -> np.ndarray:

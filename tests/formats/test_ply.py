@@ -152,3 +152,20 @@ def test_other_layouts_are_refused_naming_the_file(mesh_file, edit, message):
 def test_missing_file(tmp_path):
     with pytest.raises(InputError, match=r"nothing\.ply: cannot read \(No such file"):
         read_ply(tmp_path / "nothing.ply", [("vertex", VERTEX)])
+
+
+def test_records_are_written_in_blocks_with_the_bytes_of_tobytes(tmp_path, monkeypatch):
+    from pcassoc.formats import ply
+
+    monkeypatch.setattr(ply, "_WRITE_ROWS", 3)
+    rng = np.random.default_rng(1)
+    vertex = np.zeros((4, 5), dtype=VERTEX)  # (K, V) blocks, as the ellipsoid writer's
+    vertex["x"], vertex["object_id"] = rng.normal(size=(4, 5)), rng.integers(-9, 9, (4, 5))
+    strided = np.zeros(14, dtype=FACE)[::2]  # not contiguous
+    strided["vertex_indices"] = rng.integers(0, 20, (7, 3))
+    path = tmp_path / "blocks.ply"
+    write_ply(path, ["blocks"], [PlyElement("vertex", 20, VERTEX, [vertex[:1], vertex[1:]]),
+                                 PlyElement.of("face", strided)])
+    raw = path.read_bytes()
+    body = raw[raw.index(b"end_header\n") + len(b"end_header\n"):]
+    assert body == vertex.tobytes() + strided.tobytes()
