@@ -84,11 +84,18 @@ def voxel_representatives(xyz: np.ndarray, edge_m: float) -> tuple[np.ndarray, n
     representative's position in them.
     """
     cells = np.floor(xyz / edge_m).astype(np.int64)
-    _, first, inverse = np.unique(cells, axis=0, return_index=True, return_inverse=True)
-    order = np.argsort(first, kind="stable")
+    cells -= cells.min(axis=0)
+    size = cells.max(axis=0) + 1  # a ground cell's voxels: the key stays far within int64
+    key = (cells[:, 0] * size[1] + cells[:, 1]) * size[2] + cells[:, 2]
+    order = np.argsort(key, kind="stable")  # input order within a voxel
+    starts = np.r_[True, key[order[1:]] != key[order[:-1]]]
+    voxel = np.empty(len(key), dtype=np.int64)
+    voxel[order] = np.cumsum(starts) - 1
+    first = order[starts]  # each voxel's first point, voxels in key order
+    by_input = np.argsort(first)
     rank = np.empty(len(first), dtype=np.int64)
-    rank[order] = np.arange(len(first))
-    return first[order], rank[inverse.reshape(-1)]
+    rank[by_input] = np.arange(len(first))
+    return first[by_input], rank[voxel]
 
 
 def segment_ground(xyz: np.ndarray, seed: int, params: FacetParams) -> list[Segment]:
