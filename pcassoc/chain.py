@@ -11,6 +11,7 @@ tile does the same way.
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 from dataclasses import dataclass, field
 
@@ -75,6 +76,10 @@ def link_scene(points: Points | None, scatterers: Scatterers, options: Associati
                             footprints=footprints, processes=processes, progress=progress,
                             surface_density=surface_density)
     candidates, facets, report = targets.candidates, targets.facets, targets.report
+    model, check = targets.model, targets.footprint_check
+    # no reference to the facets may outlive this unless they are kept: their members
+    # (1.9 GiB on a 1 km² tile) would otherwise stay beside the link's search grid
+    del targets
     if not (keep_facets or options.visibility):
         facets = None
     seen = None
@@ -86,8 +91,7 @@ def link_scene(points: Points | None, scatterers: Scatterers, options: Associati
         links = link(scatterers, candidates, method=options.method,
                      gate_probability=options.gate_probability, progress=progress,
                      decide=options.decide)
-    return SceneLinks(links, candidates, facets, targets.model, targets.footprint_check,
-                      seen, report)
+    return SceneLinks(links, candidates, facets, model, check, seen, report)
 
 
 @dataclass(frozen=True)
@@ -120,6 +124,7 @@ def scene_targets(points: Points | None, scatterers: Scatterers, options: Associ
         footprints = footprints_meeting(footprints, points) if footprints is not None else None
         facets = extract_facets(points, options.facets, progress=progress,
                                 processes=processes, footprints=footprints)
+        _release_free_heap()
         report.append(facets_summary(facets))
         if footprints is not None:
             check = footprint_check(facets, footprints)
@@ -134,6 +139,23 @@ def scene_targets(points: Points | None, scatterers: Scatterers, options: Associ
                                                                          model.facets])
     candidates = link_candidates(points, facets, options, surface_density)
     return SceneTargets(candidates, facets, model, check, report)
+
+
+def _release_free_heap() -> None:
+    """Hand the C heap's free pages back to the system (glibc's ``malloc_trim``; a no-op
+    elsewhere).
+
+    The facet step's many arrays below glibc's mmap threshold come from the heap, and once
+    freed they stay resident there, fragmented, where the far larger (mmapped) arrays of
+    the candidates and of the search grid never reuse them: 1.9 GiB free in the heap after
+    the facets of a 1 km² tile, a third of the run's memory then.
+    """
+    try:
+        trim = ctypes.CDLL(None).malloc_trim
+    except (AttributeError, OSError, TypeError):  # not glibc
+        return
+    trim.argtypes, trim.restype = [ctypes.c_size_t], ctypes.c_int
+    trim(0)
 
 
 def baseline_links(scatterers: Scatterers, candidates: Candidates, facets: Facets | None,

@@ -306,6 +306,9 @@ def _associate_downsampled(points: Points | None, scatterers: Scatterers,
     if options.truth is not None:
         report.append(truth_report(options.truth, *baseline_links(
             scatterers, candidates, facets, points, options, links, seen)))
+    # no link follows: the search grid kept with the candidates (1.7 GiB on a 1 km² tile)
+    # goes before the writers
+    candidates.index.clear()
     outputs = write_links(links, out_dir, ellipsoid_sigma=options.ellipsoid_sigma,
                           ellipsoids=options.ellipsoids, formats=options.formats,
                           ellipsoid_limit=options.ellipsoid_limit)

@@ -72,21 +72,19 @@ def build_grid(xyz: np.ndarray, cov6: np.ndarray, cell_m: float = 1.0) -> Candid
         cell *= 2.0
     nx = int(math.floor(extent[0] / cell)) + 1
     ny = int(math.floor(extent[1] / cell)) + 1
-    local = xyz - origin
-    ix = np.minimum((local[:, 0] / cell).astype(np.int64), nx - 1)
-    iy = np.minimum((local[:, 1] / cell).astype(np.int64), ny - 1)
-    column = iy * nx + ix
+    column = _columns(xyz, origin, cell, nx, ny)
     # a stable integer sort by column, then each column by height (stable: ties keep the
     # input order) — the same order as lexsort((z, column)), several times faster
     order = np.argsort(column, kind="stable")
     column_start = np.zeros(nx * ny + 1, dtype=np.int64)
     np.cumsum(np.bincount(column, minlength=nx * ny), out=column_start[1:])
+    del column  # each temporary goes before the next: 18 M candidates take 0.14 GiB a column
     sort_columns_by_height(order, np.ascontiguousarray(xyz[:, 2]), column_start)
     sorted_cov = np.ascontiguousarray(cov6[order])
+    sorted_xyz = np.ascontiguousarray(xyz[order])
     logdet = np.empty(len(order))
     row_sum = np.empty(len(order))
     bad = np.zeros(len(order), dtype=np.bool_)
-    sorted_xyz = np.ascontiguousarray(xyz[order])
     if len(order):
         candidate_stats(sorted_xyz, sorted_cov, logdet, row_sum, bad)
     if bad.any():
@@ -97,6 +95,24 @@ def build_grid(xyz: np.ndarray, cov6: np.ndarray, cell_m: float = 1.0) -> Candid
     max_eigenvalue = float(row_sum.max()) if len(row_sum) else 0.0
     return CandidateGrid(order, sorted_xyz, sorted_cov, logdet, column_start, origin, cell,
                          nx, ny, max_eigenvalue, origin.copy(), top)
+
+
+#: rows of the candidates whose columns are computed at a time (bounds the temporaries)
+_COLUMN_CHUNK = 1 << 20
+
+
+def _columns(xyz: np.ndarray, origin: np.ndarray, cell: float, nx: int, ny: int
+             ) -> np.ndarray:
+    """(P,) int64 grid column iy · nx + ix of each candidate (P, 3), m, in the grid of
+    ``cell`` m from ``origin`` (3,) m, nx × ny columns (the last row and column take what
+    lies on the far edge); chunk by chunk, so only the result is of the candidates' size."""
+    column = np.empty(len(xyz), dtype=np.int64)
+    for start in range(0, len(xyz), _COLUMN_CHUNK):
+        local = xyz[start:start + _COLUMN_CHUNK, :2] - origin[:2]
+        ix = np.minimum((local[:, 0] / cell).astype(np.int64), nx - 1)
+        iy = np.minimum((local[:, 1] / cell).astype(np.int64), ny - 1)
+        np.add(iy * nx, ix, out=column[start:start + _COLUMN_CHUNK])
+    return column
 
 
 @numba.njit(cache=True, parallel=True)

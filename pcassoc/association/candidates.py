@@ -26,21 +26,77 @@ __all__ = ["candidates_from"]
 _AREA_CELL_M = 1.0
 
 
-def _free_point_area_m2(all_xy: np.ndarray, free_xy: np.ndarray) -> np.ndarray:
+def _free_point_area_m2(xyz: np.ndarray, own: np.ndarray, free_xy: np.ndarray) -> np.ndarray:
     """(K,) the horizontal area each point on no facet (free_xy (K, 2), m) stands for, m²:
     the 3 × 3 cells of :data:`_AREA_CELL_M` around it over the number of the LiDAR's
-    points (``all_xy`` (P, 2), not the points sampled on reconstructed walls) in them —
-    the local density of the whole cloud, so a tree's points share its crown, and a lone
-    ground point between facets is one of many."""
+    points in them (the candidates ``xyz`` (P, 3) m where ``own`` (P,) bool, not the
+    points sampled on reconstructed walls) — the local density of the whole cloud, so a
+    tree's points share its crown, and a lone ground point between facets is one of many.
+
+    The LiDAR's points are counted a chunk of rows at a time: their coordinates' copy, cells
+    and temporaries, all at once, took 0.5 GiB on a 1 km² tile.
+    """
     if not len(free_xy):
         return np.zeros(0)
+    counted = _cell_counts(xyz, own) if np.isfinite(free_xy).all() else None
+    if counted is None:  # a NaN position, or a regional extent
+        return _area_of_points(xyz[own, :2], free_xy)
+    return _area_in_window(*counted, free_xy)
+
+
+#: candidate rows whose cells are counted at a time
+_COUNT_CHUNK = 1 << 20
+
+
+def _cell_counts(xyz: np.ndarray, own: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The number of the candidates ``xyz`` (P, 3) m where ``own`` (P,) bool in each cell
+    of :data:`_AREA_CELL_M`: (rows, columns) counts of a grid one cell beyond them and
+    its (2,) lowest cell; None for a non-finite position or more than 2²⁶ cells."""
+    n_own = int(np.count_nonzero(own))
+    if not n_own:
+        return None
+    # a NaN or an infinity among them is a NaN or an infinity here
+    low_xy = np.array([np.min(xyz[:, k], where=own, initial=np.inf) for k in (0, 1)])
+    high_xy = np.array([np.max(xyz[:, k], where=own, initial=-np.inf) for k in (0, 1)])
+    if not (np.isfinite(low_xy).all() and np.isfinite(high_xy).all()):
+        return None
+    # the floor is monotonic: the cells' extent is that of the lowest and highest point
+    low = np.floor(low_xy / _AREA_CELL_M).astype(np.int64) - 1
+    shape = np.floor(high_xy / _AREA_CELL_M).astype(np.int64) - low + 2
+    if int(shape[0]) * int(shape[1]) > 1 << 26:
+        return None
+    key, done = np.empty(n_own, dtype=np.int64), 0
+    for start in range(0, len(xyz), _COUNT_CHUNK):
+        xy = xyz[start:start + _COUNT_CHUNK, :2][own[start:start + _COUNT_CHUNK]]
+        cells = np.floor(xy / _AREA_CELL_M).astype(np.int64)
+        key[done:done + len(xy)] = (cells[:, 1] - low[1]) * shape[0] + (cells[:, 0] - low[0])
+        done += len(xy)
+    grid = np.bincount(key, minlength=int(shape[0] * shape[1])).reshape(shape[1], shape[0])
+    return grid, low
+
+
+def _area_in_window(grid: np.ndarray, low: np.ndarray, free_xy: np.ndarray) -> np.ndarray:
+    """(K,) the area of each of free_xy (K, 2) m, m², from the (rows, columns) ``grid``
+    of counts whose lowest cell is ``low`` (2,) (see :func:`_free_point_area_m2`)."""
+    # 3 × 3 sums by padded shifts
+    padded = np.pad(grid, 1)
+    window = sum(padded[1 + dy:1 + dy + grid.shape[0], 1 + dx:1 + dx + grid.shape[1]]
+                 for dx in (-1, 0, 1) for dy in (-1, 0, 1))
+    mine = np.floor(free_xy / _AREA_CELL_M).astype(np.int64) - low
+    total = window[mine[:, 1], mine[:, 0]].astype(float)
+    return 9.0 * _AREA_CELL_M**2 / np.maximum(total, 1.0)
+
+
+def _area_of_points(all_xy: np.ndarray, free_xy: np.ndarray) -> np.ndarray:
+    """:func:`_free_point_area_m2` from the LiDAR's points ``all_xy`` (P, 2) m, where some
+    position is not finite or the extent is regional."""
     finite = np.isfinite(all_xy).all(axis=1)
     if not finite.all() or not np.isfinite(free_xy).all():
         # a NaN position: the search refuses it, naming the candidate; 1 m² meanwhile
         out = np.ones(len(free_xy))
         good = np.isfinite(free_xy).all(axis=1)
         if finite.any() and good.any():
-            out[good] = _free_point_area_m2(all_xy[finite], free_xy[good])
+            out[good] = _area_of_points(all_xy[finite], free_xy[good])
         return out
     cells = np.floor(all_xy / _AREA_CELL_M).astype(np.int64)
     low = cells.min(axis=0) - 1
@@ -51,16 +107,10 @@ def _free_point_area_m2(all_xy: np.ndarray, free_xy: np.ndarray) -> np.ndarray:
         mine = np.floor(free_xy / _AREA_CELL_M).astype(np.int64)
         total = np.array([sum(lookup.get((x + dx, y + dy), 0) for dx in (-1, 0, 1)
                               for dy in (-1, 0, 1)) for x, y in mine.tolist()], dtype=float)
-    else:
-        grid = np.bincount((cells[:, 1] - low[1]) * shape[0] + (cells[:, 0] - low[0]),
-                           minlength=int(shape[0] * shape[1])).reshape(shape[1], shape[0])
-        # 3 × 3 sums by padded shifts
-        padded = np.pad(grid, 1)
-        window = sum(padded[1 + dy:1 + dy + grid.shape[0], 1 + dx:1 + dx + grid.shape[1]]
-                     for dx in (-1, 0, 1) for dy in (-1, 0, 1))
-        mine = np.floor(free_xy / _AREA_CELL_M).astype(np.int64) - low
-        total = window[mine[:, 1], mine[:, 0]].astype(float)
-    return 9.0 * _AREA_CELL_M**2 / np.maximum(total, 1.0)
+        return 9.0 * _AREA_CELL_M**2 / np.maximum(total, 1.0)
+    grid = np.bincount((cells[:, 1] - low[1]) * shape[0] + (cells[:, 0] - low[0]),
+                       minlength=int(shape[0] * shape[1])).reshape(shape[1], shape[0])
+    return _area_in_window(grid, low, free_xy)
 
 
 def candidates_from(points: Points | None = None, facets: Facets | None = None, *,
@@ -152,7 +202,7 @@ def candidates_from(points: Points | None = None, facets: Facets | None = None, 
         np.take(per_member, facets.point_facet, out=area[:n_members])
     if len(index):
         # the density of the sensor's own points: not of the points sampled on walls
-        area[n_members:] = _free_point_area_m2(xyz[source >= 0, :2], xyz[n_members:, :2])
+        area[n_members:] = _free_point_area_m2(xyz, source >= 0, xyz[n_members:, :2])
     crs = facets.crs if facets is not None else points.crs
     candidates = Candidates(xyz, cov6, facet_id, object_id, surface, source, crs=crs,
                             area_m2=area,

@@ -367,8 +367,7 @@ def _candidate_columns(scatterers: Scatterers, candidates: Candidates, chi2: flo
     # runner-up groups: object and surface kind (not facet: the ground and large roofs
     # come in many adjoining facets, whose competition says nothing to a user); in grid
     # order, kept with the grid
-    group = in_grid_order(candidates, grid, "group", lambda: (
-        (candidates.object_id + 1) * 8 + candidates.surface.astype(np.int64)))
+    group = in_grid_order(candidates, grid, "group", lambda: _groups(candidates))
     objects = area = None
     if weigh:
         objects = in_grid_order(candidates, grid, "object", lambda: candidates.object_id)
@@ -390,6 +389,16 @@ def _candidate_columns(scatterers: Scatterers, candidates: Candidates, chi2: flo
         surface = in_grid_order(candidates, grid, "surface", lambda: candidates.surface)
         area = area * density[surface]
     return _CandidateColumns(grid, group, objects, area)
+
+
+def _groups(candidates: Candidates) -> np.ndarray:
+    """(P,) int64 runner-up group of each candidate, (object id + 1) · 8 + surface code,
+    computed in place (one column of the candidates' size, not four)."""
+    group = candidates.object_id.astype(np.int64)
+    group += 1
+    group *= 8
+    group += candidates.surface
+    return group
 
 
 def _search_all(scatterers: Scatterers, columns: _CandidateColumns, gates: _Gates,

@@ -23,6 +23,8 @@ outline ring at its lowest height (edges with both ends within ``band_m`` of it)
 from __future__ import annotations
 
 import dataclasses
+import itertools
+import math
 
 import numpy as np
 import shapely
@@ -174,9 +176,13 @@ def _pairs_near_feet(xyz: np.ndarray, rows: np.ndarray, segments: np.ndarray,
                      outward: np.ndarray, band_m: float
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(candidate row, segment, horizontal distance) of the candidate ``rows`` of points
-    (P, 3) within the band of a foot segment (see :func:`_near_segments`): the segments
-    are sampled every half band, the candidates near a sample found in a KD-tree of them,
-    and tested exactly."""
+    (P, 3) within the band of a foot segment (see :func:`_near_segments`), ordered by
+    candidate row, then segment: the segments are sampled every half band, the candidates
+    near a sample found in a KD-tree of them, and tested exactly.
+
+    Only the candidates near some sample go into the tree (a tile's ground is mostly far
+    from any wall), and the samples are queried a few thousand at a time: all at once,
+    the tree's lists of hits and the pairs took 1.3 GiB on the ground of a 1 km² tile."""
     none = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
     if not len(rows):
         return none
@@ -186,20 +192,80 @@ def _pairs_near_feet(xyz: np.ndarray, rows: np.ndarray, segments: np.ndarray,
     t = np.concatenate([np.linspace(0.0, 1.0, k + 1) for k in counts])
     of_sample = np.repeat(np.arange(len(segments)), counts + 1)
     samples = a[of_sample, :2] + t[:, None] * (b - a)[of_sample, :2]
-    tree = cKDTree(xyz[rows, :2], **KDTREE_OPTIONS)
     # a point within the band of a segment is within band + step/2 of one of its samples
-    found = tree.query_ball_point(samples, band_m + step, return_sorted=False)
-    sizes = np.fromiter((len(f) for f in found), dtype=np.int64, count=len(found))
-    if not sizes.sum():
+    reach = band_m + step
+    rows = rows[_near_samples(xyz, rows, samples, reach)]
+    if not len(rows):
         return none
-    segment = np.repeat(of_sample, sizes)
-    candidate = rows[np.concatenate([np.asarray(f, dtype=np.int64) for f in found
-                                     if len(f)])]
-    pair = np.unique(candidate * len(segments) + segment)
-    candidate, segment = pair // len(segments), pair % len(segments)
-    exact, distance = _near_segments(xyz[candidate], a[segment], b[segment],
-                                     outward[segment], band_m)
-    return candidate[exact], segment[exact], distance[exact]
+    tree = cKDTree(xyz[rows, :2], **KDTREE_OPTIONS)
+    first = np.concatenate([[0], np.cumsum(counts + 1)])  # each segment's first sample
+    parts = []
+    lo = 0
+    while lo < len(segments):  # whole segments at a time: their pairs are apart
+        hi = min(max(int(np.searchsorted(first, first[lo] + _SAMPLE_CHUNK, side="right")) - 1,
+                     lo + 1), len(segments))
+        span = slice(first[lo], first[hi])
+        found = tree.query_ball_point(samples[span], reach, return_sorted=False)
+        sizes = np.fromiter((len(f) for f in found), dtype=np.int64, count=len(found))
+        lo = hi
+        if not sizes.sum():
+            continue
+        segment = np.repeat(of_sample[span], sizes)
+        candidate = rows[np.fromiter(itertools.chain.from_iterable(found), dtype=np.int64,
+                                     count=int(sizes.sum()))]
+        pair = np.unique(candidate * len(segments) + segment)
+        candidate, segment = pair // len(segments), pair % len(segments)
+        exact, distance = _near_segments(xyz[candidate], a[segment], b[segment],
+                                         outward[segment], band_m)
+        parts.append((candidate[exact], segment[exact], distance[exact]))
+    if not parts:
+        return none
+    candidate, segment, distance = (np.concatenate(column) for column in zip(*parts))
+    order = np.argsort(candidate * len(segments) + segment)  # each pair once
+    return candidate[order], segment[order], distance[order]
+
+
+#: samples of the feet queried at a time (bounds the lists of hits)
+_SAMPLE_CHUNK = 4096
+#: candidate rows placed in the raster of :func:`_near_samples` at a time
+_ROW_CHUNK = 1 << 20
+#: largest raster of :func:`_near_samples`, cells (its cells grow beyond)
+_MAX_CELLS = 1 << 24
+
+
+def _near_samples(xyz: np.ndarray, rows: np.ndarray, samples: np.ndarray,
+                  reach_m: float) -> np.ndarray:
+    """(R,) bool over the candidate ``rows`` of ``xyz`` (P, 3) m: True for every one
+    within ``reach_m`` (horizontally) of one of ``samples`` (S, 2) m, and for some more.
+
+    A raster of cells wider than the reach marks each sample's cell and the eight around
+    it; a candidate in no marked cell is farther than the reach from every sample (and a
+    candidate with a NaN position is near none: the search refuses it, naming it)."""
+    if not np.isfinite(samples).all():  # an outline with a NaN vertex: no raster
+        return np.ones(len(rows), dtype=bool)
+    cell = reach_m * 1.001  # wider than the reach by far more than any rounding
+    span = samples.max(axis=0) - samples.min(axis=0)
+    while (math.floor(span[0] / cell) + 5) * (math.floor(span[1] / cell) + 5) > _MAX_CELLS:
+        cell *= 2.0
+    # two cells of margin: each sample's neighbours lie inside
+    origin = samples.min(axis=0) - 2.0 * cell
+    nx, ny = (int(math.floor((samples[:, k].max() - origin[k]) / cell)) + 3 for k in (0, 1))
+    marked = np.zeros((ny, nx), dtype=bool)
+    of_sample = np.floor((samples - origin) / cell).astype(np.int64)
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            marked[of_sample[:, 1] + dy, of_sample[:, 0] + dx] = True
+    near = np.zeros(len(rows), dtype=bool)
+    for start in range(0, len(rows), _ROW_CHUNK):
+        part = slice(start, start + _ROW_CHUNK)
+        cells = np.floor((xyz[rows[part], :2] - origin) / cell)
+        inside = ((cells[:, 0] >= 0) & (cells[:, 0] < nx)
+                  & (cells[:, 1] >= 0) & (cells[:, 1] < ny))
+        mine = cells[inside].astype(np.int64)
+        found = np.zeros(len(cells), dtype=bool)
+        found[inside] = marked[mine[:, 1], mine[:, 0]]
+        near[part] = found
+    return near
 
 
 #: Widest strip in front of a wall foot that the band skips for want of ground points,
@@ -296,8 +362,10 @@ def mark_wall_bases(candidates: Candidates, facets: Facets,
     junction, segment = ground[first], segment[first]
     surface[junction] = Surface.DIHEDRAL
     object_id[junction] = facets.object_id[rows[segment]]
-    # the wall's own lowest strip, above each standing foot
-    by_facet = np.argsort(candidates.facet_id, kind="stable")
+    # the wall's own lowest strip, above each standing foot (only the candidates of those
+    # walls sorted by facet, not every candidate of the tile)
+    walled = np.flatnonzero(np.isin(candidates.facet_id, facets.facet_id[rows[standing]]))
+    by_facet = walled[np.argsort(candidates.facet_id[walled], kind="stable")]
     sorted_facet = candidates.facet_id[by_facet]
     for (a, b), row in zip(segments[standing], rows[standing]):
         facet = facets.facet_id[row]

@@ -357,3 +357,23 @@ def test_visit_order_is_a_permutation_whatever_the_positions(cell_m):
                      np.repeat(candidates[:1], 5, axis=0)])
     order = visit_order(xyz, grid)
     np.testing.assert_array_equal(np.sort(order), np.arange(len(xyz)))
+
+
+@pytest.mark.parametrize("chunk", [1 << 20, 7])
+def test_the_grid_sorts_by_column_then_height(monkeypatch, chunk):
+    # its columns computed a chunk of rows at a time or all at once: the order of
+    # np.lexsort by (column, height), ties in input order, and each column's slot range
+    from pcassoc.association import candidate_grid
+
+    monkeypatch.setattr(candidate_grid, "_COLUMN_CHUNK", chunk)
+    rng = np.random.default_rng(5)
+    xyz = rng.random((300, 3)) * [12.0, 7.0, 4.0] + [84000.0, 447000.0, 0.0]
+    xyz[::3, 2] = 1.0  # ties in height
+    grid = candidate_grid.build_grid(xyz, np.tile([0.01, 0, 0, 0.01, 0, 0.01], (300, 1)), 1.5)
+    ix = np.floor((xyz[:, 0] - xyz[:, 0].min()) / 1.5).astype(int)
+    iy = np.floor((xyz[:, 1] - xyz[:, 1].min()) / 1.5).astype(int)
+    column = iy * grid.nx + ix
+    np.testing.assert_array_equal(grid.order, np.lexsort((np.arange(300), xyz[:, 2], column)))
+    starts = np.searchsorted(np.sort(column), np.arange(grid.nx * grid.ny + 1))
+    np.testing.assert_array_equal(grid.column_start, starts)
+    np.testing.assert_array_equal(grid.xyz, xyz[grid.order])

@@ -125,3 +125,50 @@ def test_a_gate_that_reaches_a_wall_but_none_of_its_points_says_so():
     links = link(ps, candidates)
     assert links.status.tolist() == ["unlinked", "unlinked"]
     assert links.reason.tolist() == ["wall_in_gate_without_candidates", "no_candidate_in_gate"]
+
+
+def pairs_by_brute_force(xyz, segments, outward, band_m):
+    """Every (point, segment) within the band (horizontally within ``band_m`` of the
+    segment, on its outward side with 0.1 band of slack, within ``band_m`` of its height
+    there), every point against every segment, sorted by point then segment."""
+    found = []
+    for s, (a, b) in enumerate(segments):
+        ab = b[:2] - a[:2]
+        t = np.clip((xyz[:, :2] - a[:2]) @ ab / (ab @ ab), 0.0, 1.0)
+        on = a + t[:, None] * (b - a)
+        offset = xyz[:, :2] - on[:, :2]
+        near = ((np.hypot(offset[:, 0], offset[:, 1]) <= band_m)
+                & (offset @ outward[s] >= -0.1 * band_m) & (np.abs(xyz[:, 2] - on[:, 2]) <= band_m))
+        found += [(int(k), s) for k in np.flatnonzero(near)]
+    return sorted(found)
+
+
+@pytest.mark.parametrize("sample_chunk, max_cells", [(4096, 1 << 24), (3, 1 << 24), (3, 64)])
+def test_the_pairs_near_the_feet_are_every_pair_within_the_band(monkeypatch, sample_chunk,
+                                                                max_cells):
+    # a few walls' feet over points scattered around them (most far from every foot),
+    # searched in one pass, a few segments at a time, and on a raster coarser than the reach
+    from pcassoc.association import wall_base
+
+    monkeypatch.setattr(wall_base, "_SAMPLE_CHUNK", sample_chunk)
+    monkeypatch.setattr(wall_base, "_MAX_CELLS", max_cells)
+    rng = np.random.default_rng(7)
+    start = rng.uniform(0, 60, (12, 2))
+    end = start + rng.uniform(-8, 8, (12, 2))
+    height = rng.uniform(0, 0.3, (12, 1))
+    segments = np.stack([np.hstack([start, height]), np.hstack([end, height])], axis=1)
+    along = (end - start) / np.hypot(*(end - start).T)[:, None]
+    outward = np.stack([along[:, 1], -along[:, 0]], axis=1)
+    xyz = np.column_stack([rng.uniform(-5, 70, (20000, 2)), rng.uniform(-0.5, 1.0, 20000)])
+    rows = np.flatnonzero(rng.random(20000) < 0.8)  # the search looks at these rows only
+    band = 0.8
+    candidate, segment, distance = wall_base._pairs_near_feet(xyz, rows, segments, outward,
+                                                              band)
+    expected = pairs_by_brute_force(xyz[rows], segments, outward, band)
+    assert len(expected) > 200
+    assert list(zip(candidate.tolist(), segment.tolist())) == [(int(rows[k]), s)
+                                                              for k, s in expected]
+    a, b = segments[segment, 0, :2], segments[segment, 1, :2]
+    t = np.clip(np.einsum("ki,ki->k", xyz[candidate, :2] - a, b - a)
+                / np.einsum("ki,ki->k", b - a, b - a), 0, 1)
+    assert np.allclose(distance, np.hypot(*(xyz[candidate, :2] - a - t[:, None] * (b - a)).T))
