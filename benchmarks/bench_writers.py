@@ -9,7 +9,10 @@ made once, by a process of their own, and pickled; then each format is written b
 process (this script with ``--child FORMAT``) that loads them and calls
 ``write_links(links, folder, formats=[FORMAT])`` (ellipsoids at the default limit), and
 one more writes the default formats together (``formats=None``, as ``pcassoc link``
-does; the row ``default``).
+does; the row ``default``).  ``gpkg``, not a default format, is measured when
+``--formats`` names it.  With ``--baseline DIR`` (a folder holding an earlier ``pcassoc``
+package, e.g. a ``git worktree`` of the previous commit) each row is measured twice, in
+turn: by that package (``PYTHONPATH=DIR``), then by this one, on the same pickled links.
 
 Printed per format: the seconds of the ``write_links`` call, the size of what it wrote
 and the process's peak RSS during the call above its RSS just before it (VmHWM after a
@@ -19,6 +22,9 @@ size; one that builds its whole file in memory first shows at least the file's s
 
     .venv/bin/python benchmarks/bench_writers.py                     # 1 M links
     .venv/bin/python benchmarks/bench_writers.py --links 100000 --formats csv geojson
+    git worktree add /tmp/previous HEAD~1
+    .venv/bin/python benchmarks/bench_writers.py --baseline /tmp/previous \
+        --formats csv geojson parquet ply ellipsoids default gpkg
 """
 
 from __future__ import annotations
@@ -44,10 +50,12 @@ from bench_lidar import (  # noqa: E402  (the shared measuring)
 from bench_link import (  # noqa: E402  (the writers' input, made as bench_link makes it)
     POINTS_PER_KM2_PER_DENSITY, _plant_scatterers, _scatterers, _tile)
 
-from pcassoc.constants import DEFAULT_LINK_FORMATS  # noqa: E402
+from pcassoc.constants import DEFAULT_LINK_FORMATS, LINK_FORMATS  # noqa: E402
 
 #: the rows: each default format alone, then all of them in one call
 ROWS = (*DEFAULT_LINK_FORMATS, "default")
+#: the rows --formats may name: also the formats written only when asked for
+CHOICES = (*ROWS, *(f for f in LINK_FORMATS if f not in ROWS))
 
 
 def _make_links(args) -> None:
@@ -74,6 +82,7 @@ def _sizes(folder: Path) -> dict[str, int]:
 
 def _child(args) -> None:
     """Load the pickled links, write ``--child`` (a format, or ``default``), measure."""
+    import pcassoc
     from pcassoc.export.links import write_links
 
     with open(args.load, "rb") as handle:
@@ -92,7 +101,28 @@ def _child(args) -> None:
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     report_result({"s": seconds, "bytes": sum(sizes.values()), "files": sorted(sizes),
-                   "rss_before_kib": rss_before, "peak_kib": peak, "reset": meter.refused})
+                   "rss_before_kib": rss_before, "peak_kib": peak, "reset": meter.refused,
+                   "package": str(Path(pcassoc.__file__).parent)})
+
+
+def _above(r: dict) -> str:
+    return (f"{(r['peak_kib'] - r['rss_before_kib']) / 1024:7.0f} MiB"
+            if r["peak_kib"] is not None else f"{'n/a':>11}")
+
+
+def _row(name: str, r: dict, files: str) -> str:
+    return (f"{name:<11} {r['s']:8.2f} {r['bytes'] / 1e6:9.1f} "
+            f"{r['rss_before_kib'] / 1024:7.0f} MiB {_above(r)}  {files}")
+
+
+def _ratios(r: dict, base: dict) -> str:
+    """This package's figures against the baseline's: time and peak above start."""
+    if r["peak_kib"] is None or base["peak_kib"] is None:
+        peak = "n/a"
+    else:
+        above = [x["peak_kib"] - x["rss_before_kib"] for x in (r, base)]
+        peak = f"{above[0] / max(1, above[1]):.2f}x"
+    return f"(this one: {r['s'] / base['s']:.2f}x the time, {peak} the peak above)"
 
 
 def main() -> None:
@@ -102,13 +132,16 @@ def main() -> None:
                         help="approximate size of the tile the scatterers are planted on, "
                              "points (a square tile of --density)")
     parser.add_argument("--density", type=float, default=20.0, help="points per m²")
-    parser.add_argument("--formats", nargs="+", choices=ROWS, default=list(ROWS),
+    parser.add_argument("--formats", nargs="+", choices=CHOICES, default=list(ROWS),
                         help="the rows to measure (default: every default format, then "
-                             "all of them together)")
+                             "all of them together; gpkg only when named)")
+    parser.add_argument("--baseline", type=Path,
+                        help="a folder holding an earlier pcassoc package: every row also "
+                             "measured with it, in turn with this one")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--sigma-m", type=float, default=0.1, help="candidate 1-sigma, m")
     parser.add_argument("--gate-probability", type=float, default=0.999)
-    parser.add_argument("--child", choices=ROWS, help=argparse.SUPPRESS)
+    parser.add_argument("--child", choices=CHOICES, help=argparse.SUPPRESS)
     parser.add_argument("--make", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--tile", help=argparse.SUPPRESS)
     parser.add_argument("--save", help=argparse.SUPPRESS)
@@ -117,6 +150,9 @@ def main() -> None:
     args = parser.parse_args()
     if args.links < 1:
         parser.error(f"--links: expected at least 1 link, got {args.links}")
+    if args.baseline is not None and not (args.baseline / "pcassoc" / "__init__.py").is_file():
+        parser.error(f"--baseline: expected a folder holding a pcassoc package, got "
+                     f"{args.baseline}")
     if args.make:
         _make_links(args)
         return
@@ -137,21 +173,32 @@ def main() -> None:
         print(f"{args.links:,} links ({made['linked']:,} linked) of scatterers planted on "
               f"{tile.name} ({made['points']:,} points), made in {made['s']:.1f} s and "
               f"pickled ({pickled.stat().st_size / 1e6:.0f} MB)")
-        done = {name: run_child(__file__, ["--child", name, "--load", str(pickled),
-                                           "--dir", tmp])
-                for name in args.formats}
-    refused = {r["reset"] for r in done.values() if r["reset"]}
+        child = ["--load", str(pickled), "--dir", tmp]
+        base_env = None
+        if args.baseline is not None:
+            base_env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+                p for p in (str(args.baseline.resolve()), os.environ.get("PYTHONPATH"))
+                if p)}
+        done, before = {}, {}
+        for name in args.formats:
+            if base_env is not None:
+                before[name] = run_child(__file__, ["--child", name, *child], env=base_env)
+            done[name] = run_child(__file__, ["--child", name, *child])
+    refused = {r["reset"] for r in (*done.values(), *before.values()) if r["reset"]}
     print(f"\n{'format':<11} {'write s':>8} {'wrote MB':>9} {'RSS before':>11} "
           f"{'peak above':>11}  files")
     for name, r in done.items():
-        above = (f"{(r['peak_kib'] - r['rss_before_kib']) / 1024:7.0f} MiB"
-                 if r["peak_kib"] is not None else f"{'n/a':>11}")
-        print(f"{name:<11} {r['s']:8.2f} {r['bytes'] / 1e6:9.1f} "
-              f"{r['rss_before_kib'] / 1024:7.0f} MiB {above}  {', '.join(r['files'])}")
+        print(_row(name, r, ", ".join(r["files"])))
+        if name in before:
+            print(_row("  baseline", before[name], _ratios(r, before[name])))
     print("(each row a fresh process that loads the links, then write_links(formats=[f]); "
           "'default': the default formats in one call; write s: that call, fsync included; "
           "peak above: the process's peak RSS during the call above its RSS before it"
           + (f" — n/a: {'; '.join(sorted(refused))})" if refused else ")"))
+    packages = {r["package"] for r in done.values()}
+    print(f"pcassoc: {', '.join(sorted(packages))}" + (
+        f"; baseline: {', '.join(sorted({r['package'] for r in before.values()}))}"
+        if before else ""))
     print(load_note(load))
 
 

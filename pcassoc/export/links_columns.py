@@ -210,21 +210,23 @@ def _csv_cells(column: Column) -> np.ndarray:
     return tc.general_cells(np.where(column.empty, np.nan, column.values), SIGNIFICANT)
 
 
+def _row_slices(cells: list[np.ndarray]) -> Iterator[list[np.ndarray]]:
+    """The cell matrices :data:`~pcassoc.formats.text_columns.JOIN_ROWS` rows at a time
+    (views): each slice's text is made and written before the next, never a chunk's."""
+    for start in range(0, len(cells[0]), tc.JOIN_ROWS):
+        yield [column[start:start + tc.JOIN_ROWS] for column in cells]
+
+
 def csv_chunks(links: Links, linked: np.ndarray) -> Iterator[str | bytes]:
-    """links.csv: the header, then the bytes of :data:`ROWS_PER_CHUNK` rows at a time."""
+    """links.csv: the header, then the bytes of its rows (formatted
+    :data:`ROWS_PER_CHUNK` at a time, given a few thousand at a time)."""
     for number, rows in enumerate(row_chunks(len(linked))):
         columns = link_columns(links, linked, rows)
         if number == 0:
             yield csv_text([], header=list(columns))
-        k = rows.stop - rows.start
-        if not k:
-            continue
-        comma, newline = tc.literal_cells(",", k), tc.literal_cells("\n", k)
-        cells = []
-        for column in columns.values():
-            cells += [_csv_cells(column), comma]
-        cells[-1] = newline
-        yield tc.joined(cells)
+        if rows.stop > rows.start:
+            cells = [_csv_cells(column) for column in columns.values()]
+            yield from (tc.csv_rows(part) for part in _row_slices(cells))
 
 
 # --------------------------------------------------------------------------- GeoJSON
@@ -249,8 +251,9 @@ def _ids(ids: tuple, rows: slice) -> np.ndarray:
 
 
 def feature_chunks(links: Links, linked: np.ndarray, geo: GeoPositions) -> Iterator[bytes]:
-    """The Point Features of links.geojson, :data:`ROWS_PER_CHUNK` at a time, each chunk
-    the bytes of its Features joined by commas (the text ``json.dumps`` writes)."""
+    """The Point Features of links.geojson, formatted :data:`ROWS_PER_CHUNK` at a time and
+    given a few thousand at a time, each item the bytes of its Features joined by commas
+    (the text ``json.dumps`` writes)."""
     for rows in row_chunks(len(linked)):
         k = rows.stop - rows.start
         if not k:
@@ -269,6 +272,8 @@ def feature_chunks(links: Links, linked: np.ndarray, geo: GeoPositions) -> Itera
             cells += [lit(("," if number else "") + json.dumps(name) + ":"), _json_cells(column)]
         cells += [lit(',"ps_lon":'), tc.json_fixed_cells(geo.ps_lonlat[rows, 0], LONLAT_DECIMALS),
                   lit(',"ps_lat":'), tc.json_fixed_cells(geo.ps_lonlat[rows, 1], LONLAT_DECIMALS),
-                  lit(',"ps_h":'), tc.json_fixed_cells(geo.ps_h[rows], HEIGHT_DECIMALS), lit("}},")]
-        text = tc.joined(cells)
-        yield text[:-1]  # without the last Feature's comma
+                  lit(',"ps_h":'), tc.json_fixed_cells(geo.ps_h[rows], HEIGHT_DECIMALS), lit("}}")]
+        for part in _row_slices(cells):
+            between = np.full((len(part[0]), 1), ord(","), dtype=np.uint8)
+            between[0] = tc.SKIP  # commas between the Features, none before the first
+            yield tc.joined([between, *part])

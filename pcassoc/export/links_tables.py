@@ -9,11 +9,15 @@ the extra columns are strings; ``facet_id object_id n_candidates competing_objec
 int64; ``object_ambiguous`` boolean; the other numbers float64 at full precision (the
 CSV rounds them to 6 decimals or 10 significant digits).  A cell empty in the CSV is null
 (an empty extra-column string stays ``""``).
+
+Both are written :data:`ROWS_PER_BATCH` links at a time (:func:`links_arrow_batches`):
+a row group of the Parquet file, a batch handed to GDAL for the GeoPackage.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -25,21 +29,23 @@ from ..types import Links
 from .link_checks import check_links, require_crs
 from .links_columns import link_columns
 
-__all__ = ["GEOMETRY_COLUMN", "LINKS_LAYER", "links_arrow_table", "write_links_gpkg_file",
-           "write_links_parquet_file"]
+__all__ = ["GEOMETRY_COLUMN", "LINKS_LAYER", "ROWS_PER_BATCH", "links_arrow_batches",
+           "links_arrow_table", "write_links_gpkg_file", "write_links_parquet_file"]
 
 #: The geometry column of links.parquet and links.gpkg, and the GeoPackage's layer.
 GEOMETRY_COLUMN = "geometry"
 LINKS_LAYER = "links"
+#: Links turned into Arrow columns at a time: large row groups compress well, and the
+#: columns of a million links are never held at once.
+ROWS_PER_BATCH = 131_072
 
 
-def links_arrow_table(links: Links, linked: np.ndarray | None = None) -> pa.Table:
-    """The N links as an Arrow table: the typed columns of links.csv and ``geometry``
-    (WKB Point Z of each scatterer, metres in ``links.crs``)."""
-    linked = check_links(links) if linked is None else linked
-    columns = link_columns(links, linked, slice(0, len(linked)))
+def _arrow_table(links: Links, linked: np.ndarray, rows: slice) -> pa.Table:
+    """Links ``rows`` as an Arrow table (``linked``: the (N,) linked flags of all)."""
+    columns = link_columns(links, linked, rows)
     arrays = {}
-    for name, column in columns.items():
+    for name in list(columns):
+        column = columns.pop(name)  # each NumPy column let go of once it is in Arrow
         mask = column.empty if column.empty.any() else None
         if column.kind == "str":
             values = column.values.tolist()
@@ -50,17 +56,34 @@ def links_arrow_table(links: Links, linked: np.ndarray | None = None) -> pa.Tabl
             arrays[name] = pa.array(column.values, type=pa.int64(), mask=mask)
         else:
             arrays[name] = pa.array(column.values, type=pa.float64(), mask=mask)
-    arrays[GEOMETRY_COLUMN] = point_wkb(links.scatterers.xyz)
+    arrays[GEOMETRY_COLUMN] = point_wkb(links.scatterers.xyz[rows])
     return pa.table(arrays)
+
+
+def links_arrow_table(links: Links, linked: np.ndarray | None = None) -> pa.Table:
+    """The N links as an Arrow table: the typed columns of links.csv and ``geometry``
+    (WKB Point Z of each scatterer, metres in ``links.crs``)."""
+    linked = check_links(links) if linked is None else linked
+    return _arrow_table(links, linked, slice(0, len(linked)))
+
+
+def links_arrow_batches(links: Links, linked: np.ndarray | None = None
+                        ) -> Iterator[pa.Table]:
+    """:func:`links_arrow_table`'s rows, :data:`ROWS_PER_BATCH` at a time, in order (one
+    empty table for no links): tables of one schema, each made when it is asked for."""
+    linked = check_links(links) if linked is None else linked
+    n = len(linked)
+    for start in range(0, max(n, 1), ROWS_PER_BATCH):
+        yield _arrow_table(links, linked, slice(start, min(start + ROWS_PER_BATCH, n)))
 
 
 def write_links_parquet_file(links: Links, path: str | os.PathLike[str]) -> Path:
     """Write ``links.parquet`` to ``path`` (not atomically: the caller renames it)."""
-    return write_geoparquet(links_arrow_table(links), path, GEOMETRY_COLUMN,
+    return write_geoparquet(links_arrow_batches(links), path, GEOMETRY_COLUMN,
                             links.scatterers.xyz, require_crs(links))
 
 
 def write_links_gpkg_file(links: Links, path: str | os.PathLike[str]) -> Path:
     """Write ``links.gpkg`` (layer ``links``) to ``path`` (not atomically)."""
-    return write_geopackage(links_arrow_table(links), path, LINKS_LAYER, GEOMETRY_COLUMN,
+    return write_geopackage(links_arrow_batches(links), path, LINKS_LAYER, GEOMETRY_COLUMN,
                             require_crs(links))

@@ -25,6 +25,7 @@ from pcassoc.export import links as links_module
 from pcassoc.export import links_columns
 from pcassoc.export.links import LINKS_CSV_COLUMNS, PS_COV_COLUMNS, write_links
 from pcassoc.export.link_checks import check_links
+from pcassoc.formats import text_columns
 from pcassoc.formats.geojson import geojson_text
 from pcassoc.pipeline import run_option_values
 from pcassoc.run_options import AssociationOptions
@@ -75,17 +76,31 @@ def cases():
     return _all_cases()
 
 
+# rows formatted at a time, rows joined into text at a time (None: the writers' own)
+PIECES = [(None, None), (700, 97)]
+
+
+def _pieces(monkeypatch, rows_per_chunk, join_rows):
+    if rows_per_chunk is not None:
+        monkeypatch.setattr(links_columns, "ROWS_PER_CHUNK", rows_per_chunk)
+        monkeypatch.setattr(text_columns, "JOIN_ROWS", join_rows)
+
+
+@pytest.mark.parametrize("pieces", PIECES)
 @pytest.mark.parametrize("name", [*sorted(CASES), "random"])
-def test_the_csv_is_the_cell_by_cell_writers_bytes(cases, name, tmp_path):
+def test_the_csv_is_the_cell_by_cell_writers_bytes(cases, name, pieces, tmp_path,
+                                                   monkeypatch):
     links = cases[name]
+    _pieces(monkeypatch, *pieces)
     paths = write_links(links, tmp_path, formats=["csv"])
     assert paths["csv"].read_text(encoding="utf-8") == csv_text(links)
 
 
+@pytest.mark.parametrize("pieces", [(700, 8192), (700, 97)])
 @pytest.mark.parametrize("name", [*sorted(CASES), "random"])
-def test_the_geojson_is_the_json_modules_bytes(cases, name, tmp_path, monkeypatch):
+def test_the_geojson_is_the_json_modules_bytes(cases, name, pieces, tmp_path, monkeypatch):
     links = cases[name]
-    monkeypatch.setattr(links_columns, "ROWS_PER_CHUNK", 700)
+    _pieces(monkeypatch, *pieces)
     text = write_links(links, tmp_path, formats=["geojson"])["geojson"].read_text()
     geo = links_module._geo_positions(links, check_links(links))
     members = {k: v for k, v in json.loads(text).items() if k not in ("type", "features")}
