@@ -44,6 +44,7 @@ def _merged_evidence(outcomes: list, n: int, object_id: np.ndarray,
     probability, competing_probability = np.full(n, np.nan), np.full(n, np.nan)
     competing = np.full(n, -2, dtype=np.int64)
     has = np.zeros(n, dtype=bool)
+    buildings, keys = [np.zeros(0, np.int64)], [np.zeros((0, OBJECT_KEY_WIDTH), np.int64)]
     for outcome in good:
         c, rows = prefixed(outcome.columns, prefix), outcome.rows
         probability[rows] = c["object_probability"]
@@ -51,18 +52,31 @@ def _merged_evidence(outcomes: list, n: int, object_id: np.ndarray,
         has[rows] = c["has_evidence"]
         numbered = np.full(len(rows), -2, dtype=np.int64)
         numbered[c["competing_street"]] = -1
-        building = c["competing_building"]
-        ranked = _rank(c["competing_key"][building], object_table)
-        numbered[building] = np.where(ranked >= 0, ranked, -2)  # not found: unknown
         competing[rows] = numbered
+        buildings.append(rows[c["competing_building"]])
+        keys.append(c["competing_key"][c["competing_building"]])
+    # the tiles' rows are disjoint: their buildings are numbered in one lookup
+    ranked = _rank(np.concatenate(keys), object_table)
+    competing[np.concatenate(buildings)] = np.where(ranked >= 0, ranked, -2)  # not found
     return ObjectEvidence(np.where(has, object_id, -2), probability, competing,
                           competing_probability, np.full(n, -1, dtype=np.int64))
 
 
 def _rank(keys: np.ndarray, table: np.ndarray) -> np.ndarray:
-    """(N,) row of each key (N, k) in the sorted unique ``table`` (T, k), −1 if absent."""
-    lookup = {tuple(row): number for number, row in enumerate(table.tolist())}
-    return np.array([lookup.get(tuple(row), -1) for row in keys.tolist()], dtype=np.int64)
+    """(N,) row of each key (N, k) in the unique ``table`` (T, k), −1 if absent.
+
+    One sort of table and keys together (integer rows, lexicographic): equal rows are
+    neighbours, so each group of equal rows takes the table row among them, if any."""
+    if not len(keys) or not len(table):
+        return np.full(len(keys), -1, dtype=np.int64)
+    rows = np.concatenate([table, keys]).astype(np.int64, copy=False)
+    order = np.lexsort(rows.T[::-1])
+    ordered = rows[order]
+    group = np.empty(len(rows), dtype=np.int64)
+    group[order] = np.cumsum(np.r_[True, (ordered[1:] != ordered[:-1]).any(axis=1)]) - 1
+    row_of_group = np.full(group.max() + 1, -1, dtype=np.int64)
+    row_of_group[group[:len(table)]] = np.arange(len(table))
+    return row_of_group[group[len(table):]]
 
 
 def merge_outcomes(outcomes: list[TileOutcome], scatterers: Scatterers,

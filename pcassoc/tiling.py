@@ -126,12 +126,15 @@ def plan_tiles(index: TileIndex, scatterers: Scatterers, halo: float,
     """One job per tile that owns at least one scatterer (see the module doc); with
     ``every_tile`` one per tile."""
     owner = index.owner_of(scatterers.xyz[:, :2]) if len(scatterers) else np.zeros(0, int)
-    jobs = []
+    # each tile's rows, ascending: one stable sort by owner, not a pass per tile
+    by_owner = np.argsort(owner, kind="stable")
+    ends = np.searchsorted(owner[by_owner], np.arange(len(index) + 1))
+    jobs, bounds = [], index.bounds
     for number, path in enumerate(index.paths):
-        rows = np.flatnonzero(owner == number)
+        rows = by_owner[ends[number]:ends[number + 1]].copy()
         if not (len(rows) or every_tile):
             continue
-        xmin, ymin, xmax, ymax = index.bounds[number]
+        xmin, ymin, xmax, ymax = bounds[number]
         neighbours = index.neighbours(number, halo)
         jobs.append(TileJob(number, str(path), tuple(str(index.paths[k]) for k in neighbours),
                             (xmin - halo, ymin - halo, xmax + halo, ymax + halo), rows))
@@ -378,15 +381,16 @@ def _index(sources, options: AssociationOptions, keep_going: bool
     return index_tiles(good, crs=options.lidar_crs), unreadable
 
 
-def _estimated_points(job: TileJob, index: TileIndex) -> int:
+def _estimated_points(job: TileJob, index: TileIndex,
+                      numbers: dict[str, int] | None = None) -> int:
     """Points a job reads, from the headers: each file's count times the share of its
-    bounds inside the job's box (a job's work grows with its points)."""
+    bounds inside the job's box (a job's work grows with its points); ``numbers`` each
+    path's tile number (built from ``index`` if not given: pass it for many jobs)."""
     total = 0.0
-    paths = {path: k for k, path in enumerate(index.paths)}
-    bounds = index.bounds
+    paths = numbers if numbers is not None else {p: k for k, p in enumerate(index.paths)}
     for path in job.read_paths:
         k = paths[path]
-        xmin, ymin, xmax, ymax = bounds[k]
+        xmin, ymin, _, xmax, ymax, _ = index.header_bounds[k]
         width = max(min(xmax, job.bbox[2]) - max(xmin, job.bbox[0]), 0.0)
         height = max(min(ymax, job.bbox[3]) - max(ymin, job.bbox[1]), 0.0)
         area = max((xmax - xmin) * (ymax - ymin), 1e-9)
@@ -534,7 +538,9 @@ def _run_jobs(pending, options, index, cells, cache, client, keep_going, progres
             # the largest jobs first, so that no big tile is left to run alone at the end:
             # submitted in that order too (the first ones start before the priorities of
             # the later ones are known)
-            size = {job.number: _estimated_points(job, index) for job, _, _ in pending}
+            numbers = {path: k for k, path in enumerate(index.paths)}
+            size = {job.number: _estimated_points(job, index, numbers)
+                    for job, _, _ in pending}
             futures = {client.submit(run_tile_job, job, part, options, index, cells,
                                      footprints=_job_footprints(job, footprints),
                                      model=_job_model(job, model), surface_density=density,

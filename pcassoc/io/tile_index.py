@@ -224,8 +224,10 @@ _check_bbox, _inspect_all = check_bbox, inspect_all
 
 #: Suffixes of the files a folder source contributes (compared in lower case).
 _LIDAR_SUFFIXES = (".las", ".laz")
-#: Points × tiles compared at once when looking for the nearest tile of outside points.
-_NEAREST_BATCH = 4_000_000
+#: Points whose nearest tile is looked up at once (the candidates' memory).
+_NEAREST_BATCH = 65_536
+#: Grid cells per tile at most in the lookup of the tile holding each point.
+_CELLS_PER_TILE = 4
 
 
 def expand_sources(sources: str | os.PathLike | Sequence[str | os.PathLike]) -> list[Path]:
@@ -376,20 +378,13 @@ class TileIndex:
         if not (np.isfinite(x).all() and np.isfinite(y).all()):
             raise InputError("owner_of: xy contains NaN or infinity")
         owner = np.full(len(points), -1, dtype=np.int64)
-        b = self.bounds
         if len(points):
-            extent = (x.min(), y.min(), x.max(), y.max())
-            for tile in self.tiles_intersecting(extent)[::-1]:  # lower indices overwrite
-                owner[(x >= b[tile, 0]) & (x < b[tile, 2])
-                      & (y >= b[tile, 1]) & (y < b[tile, 3])] = tile
+            near = self.tiles_intersecting((x.min(), y.min(), x.max(), y.max()))
+            found = _containing(self.bounds[near], x, y)
+            owner[found >= 0] = near[found[found >= 0]]
         outside = np.flatnonzero(owner < 0)
-        step = max(1, _NEAREST_BATCH // len(self))
-        for start in range(0, len(outside), step):
-            rows = outside[start:start + step]
-            px, py = x[rows, None], y[rows, None]
-            dx = np.maximum(np.maximum(b[:, 0] - px, px - b[:, 2]), 0.0)
-            dy = np.maximum(np.maximum(b[:, 1] - py, py - b[:, 3]), 0.0)
-            owner[rows] = np.argmin(dx * dx + dy * dy, axis=1)  # first index on a tie
+        if len(outside):
+            owner[outside] = _nearest(self.bounds, x[outside], y[outside])
         return int(owner[0]) if single else owner
 
     def _tile_number(self, i: int) -> int:
@@ -400,6 +395,89 @@ class TileIndex:
         if not 0 <= number < len(self):
             raise InputError(f"tile: expected an index 0 … {len(self) - 1}, got {number}")
         return number
+
+
+def _grid_cells(b: np.ndarray):
+    """A grid over boxes ``b`` (T, 4): about one cell per typical box, at most
+    ``_CELLS_PER_TILE`` cells per box; ``cell(x, y)`` (N,) the flat cell of each point and
+    (C + 1,) offsets into the (R,) boxes registered in each cell, ascending in each.
+
+    A box is registered in every cell from its minima's to its maxima's; the cell of a
+    coordinate is monotone in it, so a point inside a box falls in one of its cells."""
+    lo, span = b[:, :2].min(axis=0), b[:, 2:].max(axis=0) - b[:, :2].min(axis=0)
+    size = np.median(b[:, 2:] - b[:, :2], axis=0)
+    n = np.where(size > 0, np.ceil(span / np.where(size > 0, size, 1.0)), 1.0).clip(1.0)
+    if n.prod() > _CELLS_PER_TILE * len(b):
+        n = np.floor(n * np.sqrt(_CELLS_PER_TILE * len(b) / n.prod())).clip(1.0)
+    step = np.where(span / n > 0, span / n, 1.0)
+    n = n.astype(np.int64)
+
+    def cell(v: np.ndarray, axis: int) -> np.ndarray:
+        return np.clip(np.floor((v - lo[axis]) / step[axis]), 0, n[axis] - 1).astype(np.int64)
+
+    ix0, ix1, iy0, iy1 = cell(b[:, 0], 0), cell(b[:, 2], 0), cell(b[:, 1], 1), cell(b[:, 3], 1)
+    wide = ix1 - ix0 + 1
+    per = wide * (iy1 - iy0 + 1)
+    box = np.repeat(np.arange(len(b)), per)
+    k = np.arange(len(box)) - np.repeat(np.cumsum(per) - per, per)
+    flat = ((np.repeat(iy0, per) + k // np.repeat(wide, per)) * n[0]
+            + np.repeat(ix0, per) + k % np.repeat(wide, per))
+    order = np.lexsort((box, flat))
+    offsets = np.searchsorted(flat[order], np.arange(n[0] * n[1] + 1))
+    return (lambda x, y: cell(y, 1) * n[0] + cell(x, 0)), offsets, box[order]
+
+
+def _containing(b: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(N,) the lowest row of ``b`` (T, 4) whose box ``[xmin, xmax) × [ymin, ymax)`` holds
+    each point (x, y), −1 for none: one pass over the points, a few boxes each."""
+    owner = np.full(len(x), -1, dtype=np.int64)
+    if not (len(x) and len(b)):
+        return owner
+    cell, offsets, boxes = _grid_cells(b)
+    c = cell(x, y)
+    first, count = offsets[c], offsets[c + 1] - offsets[c]
+    todo, j = np.flatnonzero(count > 0), 0
+    while len(todo):  # the j-th box of each point's cell, lowest rows first
+        t = boxes[first[todo] + j]
+        px, py = x[todo], y[todo]
+        hit = (px >= b[t, 0]) & (px < b[t, 2]) & (py >= b[t, 1]) & (py < b[t, 3])
+        owner[todo[hit]] = t[hit]
+        j += 1
+        todo = todo[~hit & (count[todo] > j)]
+    return owner
+
+
+def _nearest(b: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(N,) the row of ``b`` (T, 4) nearest each point (x, y) by distance to its closed
+    box, the lowest row on a tie.
+
+    The box of the nearest centre bounds the distance D; every box within D has its centre
+    within D + the largest half-diagonal (with a margin for rounding), so the exact
+    distances of those candidates decide, as over all boxes."""
+    from scipy.spatial import cKDTree
+
+    centre = (b[:, :2] + b[:, 2:]) / 2
+    reach = float(np.hypot(*(b[:, 2:] - b[:, :2]).T).max()) / 2
+    margin = 1e-6 * (1.0 + float(np.abs(b).max()) + float(np.abs([x, y]).max()))
+    tree = cKDTree(centre)
+    owner = np.empty(len(x), dtype=np.int64)
+
+    def squared(t: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        dx = np.maximum(np.maximum(b[t, 0] - px, px - b[t, 2]), 0.0)
+        dy = np.maximum(np.maximum(b[t, 1] - py, py - b[t, 3]), 0.0)
+        return dx * dx + dy * dy
+
+    for start in range(0, len(x), _NEAREST_BATCH):
+        px, py = x[start:start + _NEAREST_BATCH], y[start:start + _NEAREST_BATCH]
+        points = np.column_stack([px, py])
+        bound = np.sqrt(squared(tree.query(points)[1], px, py))
+        found = tree.query_ball_point(points, (bound + reach) * (1 + 1e-9) + margin)
+        row = np.repeat(np.arange(len(px)), [len(f) for f in found])
+        t = np.concatenate([np.asarray(f, dtype=np.int64) for f in found])
+        order = np.lexsort((t, squared(t, px[row], py[row]), row))
+        first = np.searchsorted(row[order], np.arange(len(px)))
+        owner[start:start + len(px)] = t[order[first]]
+    return owner
 
 
 def index_tiles(sources: str | os.PathLike | Sequence[str | os.PathLike],

@@ -339,3 +339,48 @@ def test_sorted_points_are_the_file_points_permuted(grid):
 def test_docstring_examples():
     result = doctest.testmod(pcassoc.io.tile_index, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0
+
+
+def owners_by_brute_force(bounds, xy):
+    """Each point's owner, every point against every tile: the lowest tile whose half-open
+    box holds it, else the tile whose closed box is nearest (the lowest on a tie)."""
+    owner = []
+    for x, y in xy:
+        inside = [k for k, (x0, y0, x1, y1) in enumerate(bounds)
+                  if x0 <= x < x1 and y0 <= y < y1]
+        if inside:
+            owner.append(inside[0])
+            continue
+        d2 = [max(x0 - x, x - x1, 0.0) ** 2 + max(y0 - y, y - y1, 0.0) ** 2
+              for x0, y0, x1, y1 in bounds]
+        owner.append(int(np.argmin(d2)))
+    return owner
+
+
+@pytest.mark.parametrize("layout", ["grid", "irregular"])
+def test_owner_of_is_every_tile_against_every_point(layout, monkeypatch):
+    # tiles of a grid with gaps and some missing, or of random sizes that overlap; points
+    # inside, on edges, in gaps and far outside; looked up a few points at a time too
+    rng = np.random.default_rng(21 if layout == "grid" else 22)
+    if layout == "grid":
+        i, j = np.meshgrid(np.arange(9), np.arange(7))
+        keep = rng.random(i.size) < 0.8
+        x0, y0 = (i.ravel()[keep] * 50.0 + 1e5), (j.ravel()[keep] * 50.0 + 4e5)
+        gap = rng.choice([0.0, 0.0, 0.5], size=len(x0))
+        b = np.column_stack([x0, y0, x0 + 50.0 - gap, y0 + 50.0 - gap])
+    else:
+        low = rng.uniform(0, 400, (60, 2))
+        b = np.column_stack([low, low + rng.uniform(5, 90, (60, 2))]) + [1e5, 4e5, 1e5, 4e5]
+    rng.shuffle(b)
+    header = np.column_stack([b[:, :2], np.zeros(len(b)), b[:, 2:], np.ones(len(b))])
+    index = TileIndex(tuple(f"t{k}.laz" for k in range(len(b))), header,
+                      np.ones(len(b), dtype=np.int64), CRS)
+    lo, hi = b[:, :2].min(axis=0), b[:, 2:].max(axis=0)
+    xy = np.vstack([rng.uniform(lo - 80, hi + 80, (3000, 2)),
+                    b[rng.integers(len(b), size=300)][:, [0, 1]],   # lower-left corners
+                    b[rng.integers(len(b), size=300)][:, [2, 3]],   # upper-right corners
+                    np.column_stack([b[:40, 2], rng.uniform(lo[1], hi[1], 40)])])
+    expected = owners_by_brute_force(b.tolist(), xy.tolist())
+    np.testing.assert_array_equal(index.owner_of(xy), expected)
+    monkeypatch.setattr(pcassoc.io.tile_index, "_NEAREST_BATCH", 7)
+    np.testing.assert_array_equal(index.owner_of(xy), expected)
