@@ -23,8 +23,6 @@ outline ring at its lowest height (edges with both ends within ``band_m`` of it)
 from __future__ import annotations
 
 import dataclasses
-import itertools
-import math
 
 import numpy as np
 import shapely
@@ -34,6 +32,7 @@ from ..constants import KDTREE_OPTIONS, Surface
 from ..errors import InputError
 from ..facets.roof_surroundings import medians as _medians
 from ..types import Candidates, Facets, Walls
+from .foot_band import pairs_in_band
 
 __all__ = ["DEFAULT_DIHEDRAL_BAND_M", "mark_wall_bases", "wall_feet", "walls_in_gate",
            "walls_of"]
@@ -154,120 +153,6 @@ def _walls_in_gate(xyz: np.ndarray, cov: np.ndarray, walls: Walls, which: np.nda
     return out
 
 
-def _near_segments(xyz: np.ndarray, a: np.ndarray, b: np.ndarray, outward: np.ndarray,
-                   band_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """(K,) bool per pair: point xyz[k] (K, 3) within ``band_m`` horizontally of segment
-    a[k]–b[k] (K, 3), on its ``outward[k]`` side (a horizontal unit normal (K, 2); 0.1
-    band of slack behind it), and within ``band_m`` of the segment's height there; and
-    (K,) the horizontal distance, metres."""
-    ab = b[:, :2] - a[:, :2]
-    t = np.clip(np.einsum("ki,ki->k", xyz[:, :2] - a[:, :2], ab)
-                / np.einsum("ki,ki->k", ab, ab), 0.0, 1.0)
-    on = a + t[:, None] * (b - a)
-    offset = xyz[:, :2] - on[:, :2]
-    horizontal = np.hypot(offset[:, 0], offset[:, 1])
-    ahead = np.einsum("ki,ki->k", offset, outward)
-    near = ((horizontal <= band_m) & (ahead >= -0.1 * band_m)
-            & (np.abs(xyz[:, 2] - on[:, 2]) <= band_m))
-    return near, horizontal
-
-
-def _pairs_near_feet(xyz: np.ndarray, rows: np.ndarray, segments: np.ndarray,
-                     outward: np.ndarray, band_m: float
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(candidate row, segment, horizontal distance) of the candidate ``rows`` of points
-    (P, 3) within the band of a foot segment (see :func:`_near_segments`), ordered by
-    candidate row, then segment: the segments are sampled every half band, the candidates
-    near a sample found in a KD-tree of them, and tested exactly.
-
-    Only the candidates near some sample go into the tree (a tile's ground is mostly far
-    from any wall), and the samples are queried a few thousand at a time: all at once,
-    the tree's lists of hits and the pairs took 1.3 GiB on the ground of a 1 km² tile."""
-    none = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
-    if not len(rows):
-        return none
-    a, b = segments[:, 0], segments[:, 1]
-    step = 0.5 * band_m
-    counts = np.maximum(np.ceil(np.hypot(*(b - a)[:, :2].T) / step), 1).astype(np.int64)
-    t = np.concatenate([np.linspace(0.0, 1.0, k + 1) for k in counts])
-    of_sample = np.repeat(np.arange(len(segments)), counts + 1)
-    samples = a[of_sample, :2] + t[:, None] * (b - a)[of_sample, :2]
-    # a point within the band of a segment is within band + step/2 of one of its samples
-    reach = band_m + step
-    rows = rows[_near_samples(xyz, rows, samples, reach)]
-    if not len(rows):
-        return none
-    tree = cKDTree(xyz[rows, :2], **KDTREE_OPTIONS)
-    first = np.concatenate([[0], np.cumsum(counts + 1)])  # each segment's first sample
-    parts = []
-    lo = 0
-    while lo < len(segments):  # whole segments at a time: their pairs are apart
-        hi = min(max(int(np.searchsorted(first, first[lo] + _SAMPLE_CHUNK, side="right")) - 1,
-                     lo + 1), len(segments))
-        span = slice(first[lo], first[hi])
-        found = tree.query_ball_point(samples[span], reach, return_sorted=False)
-        sizes = np.fromiter((len(f) for f in found), dtype=np.int64, count=len(found))
-        lo = hi
-        if not sizes.sum():
-            continue
-        segment = np.repeat(of_sample[span], sizes)
-        candidate = rows[np.fromiter(itertools.chain.from_iterable(found), dtype=np.int64,
-                                     count=int(sizes.sum()))]
-        pair = np.unique(candidate * len(segments) + segment)
-        candidate, segment = pair // len(segments), pair % len(segments)
-        exact, distance = _near_segments(xyz[candidate], a[segment], b[segment],
-                                         outward[segment], band_m)
-        parts.append((candidate[exact], segment[exact], distance[exact]))
-    if not parts:
-        return none
-    candidate, segment, distance = (np.concatenate(column) for column in zip(*parts))
-    order = np.argsort(candidate * len(segments) + segment)  # each pair once
-    return candidate[order], segment[order], distance[order]
-
-
-#: samples of the feet queried at a time (bounds the lists of hits)
-_SAMPLE_CHUNK = 4096
-#: candidate rows placed in the raster of :func:`_near_samples` at a time
-_ROW_CHUNK = 1 << 20
-#: largest raster of :func:`_near_samples`, cells (its cells grow beyond)
-_MAX_CELLS = 1 << 24
-
-
-def _near_samples(xyz: np.ndarray, rows: np.ndarray, samples: np.ndarray,
-                  reach_m: float) -> np.ndarray:
-    """(R,) bool over the candidate ``rows`` of ``xyz`` (P, 3) m: True for every one
-    within ``reach_m`` (horizontally) of one of ``samples`` (S, 2) m, and for some more.
-
-    A raster of cells wider than the reach marks each sample's cell and the eight around
-    it; a candidate in no marked cell is farther than the reach from every sample (and a
-    candidate with a NaN position is near none: the search refuses it, naming it)."""
-    if not np.isfinite(samples).all():  # an outline with a NaN vertex: no raster
-        return np.ones(len(rows), dtype=bool)
-    cell = reach_m * 1.001  # wider than the reach by far more than any rounding
-    span = samples.max(axis=0) - samples.min(axis=0)
-    while (math.floor(span[0] / cell) + 5) * (math.floor(span[1] / cell) + 5) > _MAX_CELLS:
-        cell *= 2.0
-    # two cells of margin: each sample's neighbours lie inside
-    origin = samples.min(axis=0) - 2.0 * cell
-    nx, ny = (int(math.floor((samples[:, k].max() - origin[k]) / cell)) + 3 for k in (0, 1))
-    marked = np.zeros((ny, nx), dtype=bool)
-    of_sample = np.floor((samples - origin) / cell).astype(np.int64)
-    for dx in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            marked[of_sample[:, 1] + dy, of_sample[:, 0] + dx] = True
-    near = np.zeros(len(rows), dtype=bool)
-    for start in range(0, len(rows), _ROW_CHUNK):
-        part = slice(start, start + _ROW_CHUNK)
-        cells = np.floor((xyz[rows[part], :2] - origin) / cell)
-        inside = ((cells[:, 0] >= 0) & (cells[:, 0] < nx)
-                  & (cells[:, 1] >= 0) & (cells[:, 1] < ny))
-        mine = cells[inside].astype(np.int64)
-        found = np.zeros(len(cells), dtype=bool)
-        found[inside] = marked[mine[:, 1], mine[:, 0]]
-        near[part] = found
-    return near
-
-
 #: Widest strip in front of a wall foot that the band skips for want of ground points,
 #: metres: roofs overhang their walls by 0.3–0.6 m and hide the ground under them from an
 #: airborne scanner.
@@ -343,13 +228,13 @@ def mark_wall_bases(candidates: Candidates, facets: Facets,
         return dataclasses.replace(candidates, surface=surface, index={})
     xyz = candidates.xyz
     # a foot with roof candidates in its band stands on a roof: no junction
-    _, on_roof, _ = _pairs_near_feet(xyz, np.flatnonzero(candidates.surface == Surface.ROOF),
+    _, on_roof, _ = pairs_in_band(xyz, np.flatnonzero(candidates.surface == Surface.ROOF),
                                      segments, outward, band_m)
     standing = np.ones(len(segments), dtype=bool)
     standing[on_roof] = False
     # ground in front of a standing foot, beyond the strip an overhang hides: the nearest
     # such foot's building (ties: the first in facet order)
-    ground, segment, distance = _pairs_near_feet(
+    ground, segment, distance = pairs_in_band(
         xyz, np.flatnonzero(candidates.surface == Surface.GROUND), segments, outward,
         band_m + MAX_HIDDEN_M)
     hidden = _hidden_strip_m(xyz, ground, segment, distance, segments, candidates.area_m2)
