@@ -57,12 +57,12 @@ class Costs:
     args_b: float                # a task's arguments: a job's with a small index
     index_tile_b: float          # more per tile of the index
     header_s: float              # the index: per tile header
-    owner_s: float               # the plan: owners, per tile × scatterer
-    plan_s: float                # the plan: neighbours and points read, per tile²
+    owner_s: float               # the plan: owners and their sort by tile, per scatterer
+    plan_tile_s: float           # the plan: neighbours, jobs and points read, per tile
+    plan_s: float                # more per tile² (each tile's neighbours among all tiles)
     merge_fixed_s: float
     merge_tile_s: float
-    merge_link_s: float
-    merge_tile_link_s: float     # per tile × link (each tile's ranks look up every object)
+    merge_link_s: float          # (all tiles' keys numbered in one sort)
     write_fixed_s: float
     write_link_s: float
     driver_link_b: float         # the driver's peak RSS growth per link (merge, writing)
@@ -80,6 +80,14 @@ def fit_line(x: list[float], y: list[float]) -> tuple[float, float]:
     if my - slope * mx >= 0:
         return slope, my - slope * mx
     return sum(a * b for a, b in zip(x, y)) / sum(a * a for a in x), 0.0
+
+
+def fit_terms(columns: list[list[float]], y: list[float]) -> list[float]:
+    """Least-squares ``y = Σ k_j · columns[j]``, every ``k_j`` ≥ 0 (costs); the ``k_j``."""
+    import numpy as np
+    from scipy.optimize import nnls
+
+    return nnls(np.array(columns, dtype=float).T, np.asarray(y, dtype=float))[0].tolist()
 
 
 def makespan(costs: list[float], workers: int, start: float = 0.0) -> float:
@@ -108,9 +116,8 @@ def serial_seconds(c: Costs, tiles: int, links: float) -> dict[str, float]:
     return {"start and imports": c.start_s,
             "cluster start and close": c.cluster_start_s + c.cluster_close_s,
             "index (headers)": c.header_s * tiles,
-            "plan": c.owner_s * tiles * links + c.plan_s * tiles ** 2,
-            "merge": c.merge_fixed_s + c.merge_tile_s * tiles + c.merge_link_s * links
-            + c.merge_tile_link_s * tiles * links,
+            "plan": c.owner_s * links + c.plan_tile_s * tiles + c.plan_s * tiles ** 2,
+            "merge": c.merge_fixed_s + c.merge_tile_s * tiles + c.merge_link_s * links,
             "write": c.write_fixed_s + c.write_link_s * links}
 
 
@@ -330,7 +337,11 @@ def _merge_and_write(outcome, part, copies: int, per_tile: int, out: Path, write
 
 def _plan_times(crs, tiles: int, per_tile: int, halo: float) -> dict:
     """Seconds of the plan on a synthetic grid index of 1 km tiles in ``crs`` with
-    ``per_tile`` scatterers each (uniform): the owners; the rest and the points read."""
+    ``per_tile`` scatterers each (uniform): the owners and their sort by tile (as
+    ``plan_tiles`` sorts them); the rest with the points read (as the driver estimates
+    them, one path → tile lookup for all jobs).  Each the median of 3 runs."""
+    import statistics
+
     import numpy as np
 
     from pcassoc.tiling import _estimated_points, plan_tiles
@@ -342,9 +353,11 @@ def _plan_times(crs, tiles: int, per_tile: int, halo: float) -> dict:
     xyz = np.column_stack([np.random.default_rng(1).uniform(low, high, (n, 2)), np.zeros(n)])
     scatterers = Scatterers(tuple(map(str, range(n))), xyz, np.tile(np.eye(3), (n, 1, 1)),
                             crs=index.crs)
-    _, owner = _timed(index.owner_of, xyz)
-    jobs, plan = _timed(plan_tiles, index, scatterers, halo)
-    _, points = _timed(lambda: [_estimated_points(job, index) for job in jobs])
+    median = lambda func: statistics.median(_timed(func)[1] for _ in range(3))  # noqa: E731
+    owner = median(lambda: np.argsort(index.owner_of(xyz), kind="stable"))
+    plan = median(lambda: plan_tiles(index, scatterers, halo))
+    jobs, numbers = plan_tiles(index, scatterers, halo), dict(zip(index.paths, range(tiles)))
+    points = median(lambda: [_estimated_points(job, index, numbers) for job in jobs])
     return {"tiles": tiles, "scatterers": n, "owner_s": owner, "plan_s": plan - owner + points}
 
 
@@ -361,12 +374,13 @@ def _child_serial(args) -> None:
 
     paths = sorted(Path(args.folder).glob("tile_*.laz"))
     header = statistics.median(_timed(index_tiles, paths)[1] for _ in range(5)) / len(paths)
-    plans = [_plan_times(index_tiles(paths).crs, t, 50, float(args.halo)) for t in (400, 1600)]
+    plans = [_plan_times(index_tiles(paths).crs, t, k, float(args.halo))
+             for t, k in ((400, 50), (1600, 50), (1600, 1000), (6400, 50), (25600, 10))]
     with open(args.outcome, "rb") as handle:
         outcome, part = pickle.load(handle)
     merges = []
-    for copies, per_tile, write in ((4, 1, True), (64, 1, True), (16, 4, False),
-                                    (64, 4, True), (16, 16, False), (32, 4, False)):
+    for copies, per_tile, write in ((4, 1, True), (64, 1, True), (16, 4, False), (64, 4, True),
+                                    (16, 16, False), (32, 4, False), (256, 1, False)):
         out = Path(args.out) / f"merge_{copies}_{per_tile}"
         out.mkdir()
         merge, written, grown = _merge_and_write(outcome, part, copies, per_tile, out, write)
@@ -381,22 +395,44 @@ def _child_serial(args) -> None:
                                    sum(counts[p] for p in j.read_paths)) for j in jobs]})
 
 
+def _fitted(columns: list[list[float]], y: list[float]) -> tuple[list[float], str]:
+    """:func:`fit_terms`' costs and ``measured - fit: …`` of each of ``y``, seconds."""
+    k = fit_terms(columns, y)
+    fit = [sum(kj * col[i] for kj, col in zip(k, columns)) for i in range(len(y))]
+    return k, "measured - fit: " + ", ".join(f"{a - b:+.3f}" for a, b in zip(y, fit)) + " s"
+
+
+def _serial_fits(serial: dict) -> tuple[dict, list[str]]:
+    """The plan's and the merge's costs and a line on each fit."""
+    p, m = serial["plans"], serial["merges"]
+    tiles, n, links = [x["tiles"] for x in p], [x["tiles"] for x in m], [x["links"] for x in m]
+    owner, owner_misfit = _fitted([[x["scatterers"] for x in p]], [x["owner_s"] for x in p])
+    rest, rest_misfit = _fitted([tiles, [t * t for t in tiles]], [x["plan_s"] for x in p])
+    one, merged = [1.0] * len(m), [x["merge_s"] for x in m]
+    merge, merge_misfit = _fitted([one, n, links], merged)
+    square, square_misfit = _fitted([one, n, links, [a * b for a, b in zip(n, links)]], merged)
+    per = ", ".join(f"{x['tiles']:,} tiles {x['owner_s'] / x['scatterers'] * 1e9:.0f}" for x in p)
+    return {"owner_s": owner[0], "plan_tile_s": rest[0], "plan_s": rest[1],
+            "merge_fixed_s": merge[0], "merge_tile_s": merge[1], "merge_link_s": merge[2]}, [
+        f"owners and their sort = {owner[0] * 1e9:.0f} ns × scatterers ({owner_misfit}; "
+        f"ns a scatterer at {per})",
+        f"plan's rest = {rest[0] * 1e6:.1f} µs × tiles + {rest[1] * 1e9:.2f} ns × tiles² "
+        f"({rest_misfit})",
+        f"merge = {merge[0]:.3f} s + {merge[1] * 1e3:.2f} ms × tiles + {merge[2] * 1e6:.2f} µs "
+        f"× links ({merge_misfit}); a tile × link term fitted too: {square[3] * 1e12:.1f} ps "
+        f"({square_misfit})"]
+
 
 def _costs(tiles: list[dict], dask: dict, serial: dict, main: dict) -> tuple[Costs, list[str]]:
     """The model's inputs from the children's figures; a line on each fit."""
-    import numpy as np
-
     read = fit_line([t["points_files"] for t in tiles], [t["read_s"] for t in tiles])
     work = fit_line([t["points_halo"] for t in tiles], [t["job_s"] - t["read_s"] for t in tiles])
     peaks = [t for t in tiles if t["peak_b"] is not None]
     rss = fit_line([t["points_halo"] for t in peaks], [t["peak_b"] for t in peaks])
-    m = serial["merges"]
-    merge = np.linalg.lstsq(np.array([[1.0, x["tiles"], x["links"], x["tiles"] * x["links"]]
-                                      for x in m]), [x["merge_s"] for x in m], rcond=None)[0]
-    writes = [x for x in m if x["write_s"] is not None]
+    fitted, serial_lines = _serial_fits(serial)
+    writes = [x for x in serial["merges"] if x["write_s"] is not None]
     write = fit_line([x["links"] for x in writes], [x["write_s"] for x in writes])
     grown = [x for x in writes if x["grown_b"] is not None]
-    last = serial["plans"][-1]
     costs = Costs(
         read_fixed_s=read[1], read_point_s=read[0], work_fixed_s=work[1],
         work_point_s=work[0], rss_fixed_b=rss[1], rss_point_b=rss[0],
@@ -405,12 +441,7 @@ def _costs(tiles: list[dict], dask: dict, serial: dict, main: dict) -> tuple[Cos
         index_tile_task_s=max(0.0, (dask["big_task_s"] - dask["job_task_s"]) / dask["big_tiles"]),
         args_b=dask["args_b"],
         index_tile_b=(dask["big_args_b"] - dask["args_b"]) / dask["big_tiles"],
-        header_s=serial["header_s"],
-        owner_s=last["owner_s"] / (last["tiles"] * last["scatterers"]),
-        plan_s=last["plan_s"] / last["tiles"] ** 2, merge_fixed_s=max(0.0, merge[0]),
-        merge_tile_s=max(0.0, merge[1]), merge_link_s=max(0.0, merge[2]),
-        merge_tile_link_s=max(0.0, merge[3]),
-        write_fixed_s=write[1], write_link_s=write[0],
+        header_s=serial["header_s"], **fitted, write_fixed_s=write[1], write_link_s=write[0],
         driver_link_b=fit_line([x["links"] for x in grown], [x["grown_b"] for x in grown])[0],
         start_s=dask["wall_s"] - dask["inside_s"] + dask["imports_s"],
         cluster_start_s=dask["cluster_start_s"], cluster_close_s=dask["cluster_close_s"])
@@ -420,7 +451,7 @@ def _costs(tiles: list[dict], dask: dict, serial: dict, main: dict) -> tuple[Cos
             for name, (a, b), x, y in (("read", read, "points_files", lambda t: t["read_s"]),
                                        ("rest", work, "points_halo", rest))]
     fits.append(f"worker's peak RSS = {rss[1] / GIB:.2f} GiB + {rss[0]:.0f} B × points halo")
-    return costs, fits
+    return costs, fits + serial_lines
 
 
 def _print_measured(tiles: list[dict], fits: list[str], c: Costs, dask: dict, serial: dict,
@@ -445,17 +476,13 @@ def _print_measured(tiles: list[dict], fits: list[str], c: Costs, dask: dict, se
           f"index of {dask['big_tiles']:,} tiles ({dask['big_args_b'] / 1e6:.1f} MB) "
           f"{dask['big_task_s'] * 1e3:.1f} ms")
     plans = "; ".join(f"{p['tiles']:,} tiles, {p['scatterers']:,} scatterers: owners "
-                      f"{p['owner_s']:.2f} s, neighbours and points read {p['plan_s']:.2f} s"
-                      for p in serial["plans"])
+                      f"{p['owner_s']:.3f} s, rest {p['plan_s']:.3f} s" for p in serial["plans"])
     print(f"  driver: start and imports {c.start_s:.1f} s; index {c.header_s * 1e3:.2f} ms a "
-          f"header; plan ({plans}): {c.owner_s * 1e9:.2f} ns a tile × scatterer, "
-          f"{c.plan_s * 1e6:.2f} µs a tile²")
-    print(f"  driver: merge {c.merge_fixed_s:.2f} s + {c.merge_tile_s * 1e3:.2f} ms a tile + "
-          f"{c.merge_link_s * 1e6:.2f} µs a link + {c.merge_tile_link_s * 1e9:.0f} ns a tile × "
-          f"link; writing {c.write_fixed_s:.2f} s + "
-          f"{c.write_link_s * 1e6:.1f} µs a link; peak RSS {c.driver_link_b:.0f} B more a link "
-          "(" + ", ".join(f"{x['tiles']} tiles × {x['links'] // x['tiles']:,} links "
-                          f"{x['merge_s']:.2f} s" for x in serial["merges"]) + ")")
+          f"header; plan ({plans}; the rest: neighbours, jobs, points read)")
+    print("  driver: merge (" + ", ".join(f"{x['tiles']} tiles × {x['links'] // x['tiles']:,} "
+                                          f"links {x['merge_s']:.3f} s" for x in serial["merges"])
+          + f"); writing {c.write_fixed_s:.2f} s + {c.write_link_s * 1e6:.1f} µs a link; "
+          f"peak RSS {c.driver_link_b:.0f} B more a link")
 
 
 def _hours(seconds: float) -> str:
@@ -487,12 +514,12 @@ def _print_estimate(c: Costs, args, main: dict) -> None:
           f"~{e['driver_rss_b'] / GIB:.0f} GiB")
     print(f"  wall {_hours(e['wall_s'])}: bound by the {e['bound']}; the serial parts "
           f"{sum(s.values()) / e['wall_s']:.0%} of it")
-    linear = replace(c, owner_s=0.0, merge_tile_link_s=0.0, index_tile_task_s=0.0)
+    own = replace(c, index_tile_task_s=0.0)  # a task carrying its part of the index only
     for label, costs, key, value in (
             ("at 10 points/m²", c, "points_m2", 10.0), ("at 20 points/m²", c, "points_m2", 20.0),
             ("tiles of 500 m", c, "tile_m", 500.0), ("tiles of 2000 m", c, "tile_m", 2000.0),
-            ("1,000 scatterers/km²", c, "scatterers_km2", 1000.0),
-            ("no tile × link, tile × scatterer, task × tile", linear, "cores", args.cores)):
+            ("1,000 scatterers/km²", c, "scatterers_km2", 1000.0), ("256 cores", c, "cores", 256),
+            ("no task × tile (each task its part of the index)", own, "cores", args.cores)):
         o = estimate(costs, **{**given, key: value})
         print(f"  {label}: wall {_hours(o['wall_s'])} ({o['bound']} "
               f"{_hours(o['parallel'][o['bound']])}, serial {_hours(sum(o['serial'].values()))}"
