@@ -153,10 +153,11 @@ class SharedWork:
     from the back, results kept in input order.
 
     Every item is submitted to the pool at once (``processes - 1`` children, kept for
-    later calls, see :func:`warm_up`); this process takes items from the back whenever it
-    waits (:meth:`wait_for`, :meth:`results`), by cancelling their pending futures, so no
-    process idles while another still starts or works — and between waits it can do
-    other work that needs the first items only (the children go on meanwhile).  With one
+    later calls, see :func:`warm_up`); the children take them from the front, and this
+    process, whenever it waits, takes from the back of what it waits for (:meth:`wait_for`,
+    :meth:`results`), by cancelling their pending futures, so no process idles while
+    another still starts or works.  Between waits it can do other work that needs the
+    first items only: the children go on with the items after them meanwhile.  With one
     process every item is computed here, when it is waited for.  ``func`` must be a
     module-level function and items and results picklable; ``on_result`` is called once
     per result (possibly from a pool thread: a progress bar).  BLAS runs one thread in
@@ -177,7 +178,7 @@ class SharedWork:
         self._results: list = [None] * len(items)
         self._done = [False] * len(items)
         self._futures: dict[int, Future] = {}
-        self._back = len(items)  # items at or after this index are settled here
+        self._claimed = [False] * len(items)  # computed here, their futures cancelled
         if processes > 1 and len(items) > 1:
             futures = _submit_each(processes - 1, [(func, item) for item in items])
             for k, future in enumerate(futures):
@@ -203,23 +204,29 @@ class SharedWork:
             raise PcassocError("a worker process died (out of memory, or killed); run with "
                                "one process to see its error") from None
 
-    def _steal(self) -> bool:
-        """Compute the last item no child has started; False when there is none."""
-        if self._back == 0:
+    def _steal(self, below: int) -> bool:
+        """Compute the last item before ``below`` that no child has started; False when
+        there is none (the children start items in order: one started, all before it
+        are)."""
+        k = below - 1
+        while k >= 0 and self._claimed[k]:
+            k -= 1
+        if k < 0:
             return False
-        k = self._back - 1
         future = self._futures.get(k)
         if future is not None and not future.cancel():
-            return False  # running or queued in a child: the rest is theirs
-        self._back = k
+            return False  # running or done in a child: so are the ones before it
+        self._claimed[k] = True
         self._futures.pop(k, None)
         if not self._done[k]:
             self._compute_here(k)
         return True
 
     def wait_for(self, indices: Iterable[int]) -> list:
-        """The results of ``indices``; this process helps from the back meanwhile."""
+        """The results of ``indices``; meanwhile this process computes the last of them
+        (up to the highest index) that no child has started."""
         indices = list(indices)
+        below = max(indices, default=-1) + 1
         for k in indices:
             if self._done[k]:
                 continue
@@ -227,7 +234,7 @@ class SharedWork:
             if future is None:  # one process
                 self._compute_here(k)
                 continue
-            while not future.done() and self._steal():
+            while not future.done() and self._steal(below):
                 pass
             if not self._done[k]:
                 self._results[k] = self._result_of(future)

@@ -57,3 +57,32 @@ def test_a_kept_pool_whose_child_died_is_replaced():
         time.sleep(0.05)
     assert pool._broken
     assert ordered_map(math.factorial, list(range(8)), 2) == [math.factorial(i) for i in range(8)]
+
+
+def pid_after(seconds: float) -> tuple[int, float]:
+    """A slow item: the process that computed it and when it was done."""
+    import os
+    import time
+
+    time.sleep(seconds)
+    return os.getpid(), time.monotonic()
+
+
+def test_a_wait_takes_from_the_back_of_what_it_waits_for():
+    # while this process waits for the first items, it computes none of the items after
+    # them: those are the children's, from the front (it may take some later, from the
+    # back, when it waits for them all)
+    import os
+    import time
+
+    from pcassoc.parallel import SharedWork
+
+    ordered_map(math.factorial, list(range(8)), 2)  # the kept pool started
+    work = SharedWork(pid_after, [0.1] * 12, 2)
+    first = work.wait_for(range(4))
+    waited = time.monotonic()
+    assert os.getpid() in [pid for pid, _ in first]  # it helped with the first ones
+    everything = work.results()
+    assert everything[:4] == first
+    assert all(when > waited for pid, when in everything[4:] if pid == os.getpid())
+    assert {pid for pid, _ in everything[4:]} - {os.getpid()}  # the child had some

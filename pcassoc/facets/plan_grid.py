@@ -5,7 +5,8 @@ The walls are footed on the median ground height near each probe outside a roof 
 hundreds of the tile's ~10⁷ ground points.  A k-d tree (``cKDTree.query_ball_point``)
 returns each probe's hits as a Python list and the medians then sort them all again; the
 compiled loop here reads the points of the cells each ball covers and takes the median
-of the heights it found, with no list and no build of a tree (a sort of the cell keys).
+of the heights it found, with no list and no build of a tree (a counting sort of the
+points by cell).
 A point is within the radius when ``dx*dx + dy*dy <= r*r``, the test ``cKDTree`` makes,
 and the median is the middle height or the mean of the two middle ones, as ``np.median``
 gives.
@@ -23,37 +24,91 @@ from .._numba import numba
 __all__ = ["PlanGrid", "ball_medians", "plan_grid"]
 
 
+#: Most cells of a grid: beyond, its cells grow (a regional extent, not a tile); what is
+#: found does not depend on the cell size, only how many points are read for it
+MAX_CELLS = 1 << 24
+
+
 @dataclass(frozen=True)
 class PlanGrid:
     """Points bucketed in square plan-view cells of ``cell_m`` metres.
 
-    ``xy`` (N, 2) and ``z`` (N,) are the points sorted by their cell's key
-    ``row * columns + column`` (``keys`` (N,) int64, ascending), cells counted from the
-    corner ``low`` (2,), metres, over ``rows`` × ``columns`` cells.
+    ``xy`` (N, 2) and ``z`` (N,) are the finite points in cell order (row-major over
+    ``rows`` × ``columns`` cells counted from the corner ``low`` (2,), metres), in input
+    order within a cell; ``order`` (N,) int64 their rows in the input; the points of cell
+    ``row * columns + column`` are ``cell_start[c]:cell_start[c + 1]`` (``cell_start``
+    (rows · columns + 1,) int64).  Points with a NaN or infinite coordinate are left out.
     """
 
     xy: np.ndarray
     z: np.ndarray
-    keys: np.ndarray
+    cell_start: np.ndarray
     low: np.ndarray
     cell_m: float
     rows: int
     columns: int
+    order: np.ndarray
 
 
-def plan_grid(xyz: np.ndarray, cell_m: float) -> PlanGrid:
-    """The grid of (N, 3) points (projected CRS, metres) in cells of ``cell_m``."""
+def plan_grid(xyz: np.ndarray, cell_m: float, rows: np.ndarray | None = None) -> PlanGrid:
+    """The grid of (N, 3) points (projected CRS, metres), or of their ``rows``, in cells
+    of ``cell_m`` (larger when more than :data:`MAX_CELLS` would be needed); ``order``
+    then indexes ``xyz``.  A counting sort (compiled): no comparison sort of the keys."""
     xyz = np.asarray(xyz, dtype=np.float64)
-    if len(xyz) == 0:
-        return PlanGrid(np.zeros((0, 2)), np.zeros(0), np.zeros(0, np.int64), np.zeros(2),
-                        float(cell_m), 0, 0)
-    low = xyz[:, :2].min(axis=0)
-    ij = np.floor((xyz[:, :2] - low) / cell_m).astype(np.int64)
-    columns = int(ij[:, 0].max()) + 1
-    keys = ij[:, 1] * columns + ij[:, 0]
-    order = np.argsort(keys, kind="stable")
+    rows = np.arange(len(xyz), dtype=np.int64) if rows is None else np.asarray(rows, np.int64)
+    low, high = _plan_extent(xyz, rows)
+    if not np.isfinite([*low, *high]).all():  # no finite point
+        return PlanGrid(np.zeros((0, 2)), np.zeros(0), np.zeros(1, np.int64), np.zeros(2),
+                        float(cell_m), 0, 0, np.zeros(0, np.int64))
+    cell = float(cell_m)
+    while ((high[0] - low[0]) / cell + 1) * ((high[1] - low[1]) / cell + 1) > MAX_CELLS:
+        cell *= 2.0
+    columns = int(math.floor((high[0] - low[0]) / cell)) + 1
+    n_rows = int(math.floor((high[1] - low[1]) / cell)) + 1
+    order, cell_start = _cell_sort(xyz, rows, low, cell, columns, n_rows)
+    order = rows[order]
     return PlanGrid(np.ascontiguousarray(xyz[order, :2]), np.ascontiguousarray(xyz[order, 2]),
-                    keys[order], low, float(cell_m), int(ij[:, 1].max()) + 1, columns)
+                    cell_start, low, cell, n_rows, columns, order)
+
+
+@numba.njit(cache=True, nogil=True)
+def _plan_extent(xyz, rows):
+    """(2,) lowest and (2,) highest x, y of the finite points among ``rows`` of ``xyz``
+    (infinities when there is none)."""
+    low = np.full(2, np.inf)
+    high = np.full(2, -np.inf)
+    for r in rows:
+        x, y, z = xyz[r, 0], xyz[r, 1], xyz[r, 2]
+        if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
+            low[0], low[1] = min(low[0], x), min(low[1], y)
+            high[0], high[1] = max(high[0], x), max(high[1], y)
+    return low, high
+
+
+@numba.njit(cache=True, nogil=True)
+def _cell_sort(xyz, rows, low, cell_m, columns, n_rows):
+    """The positions in ``rows`` of their finite points in cell order, ascending within
+    a cell, and (C + 1,) the start of each cell among them."""
+    key = np.empty(len(rows), dtype=np.int64)
+    count = np.zeros(columns * n_rows + 1, dtype=np.int64)
+    for k in range(len(rows)):
+        x, y, z = xyz[rows[k], 0], xyz[rows[k], 1], xyz[rows[k], 2]
+        if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
+            column = min(int(math.floor((x - low[0]) / cell_m)), columns - 1)
+            row = min(int(math.floor((y - low[1]) / cell_m)), n_rows - 1)
+            key[k] = row * columns + column
+            count[key[k] + 1] += 1
+        else:
+            key[k] = -1
+    for c in range(len(count) - 1):
+        count[c + 1] += count[c]
+    cell_start = count.copy()
+    order = np.empty(count[-1], dtype=np.int64)
+    for k in range(len(rows)):
+        if key[k] >= 0:
+            order[count[key[k]]] = k
+            count[key[k]] += 1
+    return order, cell_start
 
 
 def ball_medians(grid: PlanGrid, probes: np.ndarray, radius_m: float
@@ -63,12 +118,12 @@ def ball_medians(grid: PlanGrid, probes: np.ndarray, radius_m: float
     probes = np.ascontiguousarray(probes, dtype=np.float64).reshape(-1, 2)
     if grid.rows == 0:
         return np.full(len(probes), np.nan), np.zeros(len(probes), dtype=np.int64)
-    return _ball_medians(grid.xy, grid.z, grid.keys, grid.low, grid.cell_m, grid.rows,
+    return _ball_medians(grid.xy, grid.z, grid.cell_start, grid.low, grid.cell_m, grid.rows,
                          grid.columns, probes, float(radius_m))
 
 
 @numba.njit(cache=True, nogil=True)
-def _ball_medians(xy: np.ndarray, z: np.ndarray, keys: np.ndarray, low: np.ndarray,
+def _ball_medians(xy: np.ndarray, z: np.ndarray, cell_start: np.ndarray, low: np.ndarray,
                   cell_m: float, rows: int, columns: int, probes: np.ndarray,
                   radius_m: float) -> tuple[np.ndarray, np.ndarray]:
     median = np.full(len(probes), np.nan)
@@ -85,9 +140,8 @@ def _ball_medians(xy: np.ndarray, z: np.ndarray, keys: np.ndarray, low: np.ndarr
         for row in range(row0, row1 + 1):
             if column0 > column1:
                 break
-            start = np.searchsorted(keys, row * columns + column0)
-            stop = np.searchsorted(keys, row * columns + column1, side="right")
-            for p in range(start, stop):
+            for p in range(cell_start[row * columns + column0],
+                           cell_start[row * columns + column1 + 1]):
                 dx, dy = xy[p, 0] - x, xy[p, 1] - y
                 if dx * dx + dy * dy <= r2:
                     if n == len(found):

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from pcassoc.association import foot_band
+from pcassoc.facets import plan_grid
 
 
 def pairs_by_brute_force(xyz, segments, outward, band_m):
@@ -27,7 +28,7 @@ def pairs_by_brute_force(xyz, segments, outward, band_m):
 def test_the_pairs_near_the_feet_are_every_pair_within_the_band(monkeypatch, max_cells):
     # a few walls' feet over points scattered around them (most far from every foot), on
     # a grid of band-wide cells, of coarser ones, and of a few; sloping feet
-    monkeypatch.setattr(foot_band, "_MAX_CELLS", max_cells)
+    monkeypatch.setattr(plan_grid, "MAX_CELLS", max_cells)
     rng = np.random.default_rng(7)
     start = rng.uniform(0, 60, (12, 2))
     end = start + rng.uniform(-8, 8, (12, 2))
