@@ -201,8 +201,9 @@ class SharedWork:
             return future.result()
         except BrokenProcessPool:
             _POOL = None
-            raise PcassocError("a worker process died (out of memory, or killed); run with "
-                               "one process to see its error") from None
+            raise PcassocError("a worker process died (out of memory, killed, or a script "
+                               "that calls pcassoc without an `if __name__ == \"__main__\":` "
+                               "guard); run with one process to see its error") from None
 
     def _steal(self, below: int) -> bool:
         """Compute the last item before ``below`` that no child has started; False when
