@@ -18,6 +18,7 @@ import numpy as np
 from .._numba import numba
 from ..errors import InputError
 from ..extent import column_max, column_min
+from ..sorting import counting_order, take_rows
 from ..types import Candidates
 from .symmetric3 import det6
 
@@ -73,15 +74,15 @@ def build_grid(xyz: np.ndarray, cov6: np.ndarray, cell_m: float = 1.0) -> Candid
     nx = int(math.floor(extent[0] / cell)) + 1
     ny = int(math.floor(extent[1] / cell)) + 1
     column = _columns(xyz, origin, cell, nx, ny)
-    # a stable integer sort by column, then each column by height (stable: ties keep the
+    # a stable counting sort by column, then each column by height (stable: ties keep the
     # input order) — the same order as lexsort((z, column)), several times faster
-    order = np.argsort(column, kind="stable")
+    order = counting_order(column, nx * ny)
     column_start = np.zeros(nx * ny + 1, dtype=np.int64)
     np.cumsum(np.bincount(column, minlength=nx * ny), out=column_start[1:])
     del column  # each temporary goes before the next: 18 M candidates take 0.14 GiB a column
     sort_columns_by_height(order, np.ascontiguousarray(xyz[:, 2]), column_start)
-    sorted_cov = np.ascontiguousarray(cov6[order])
-    sorted_xyz = np.ascontiguousarray(xyz[order])
+    sorted_cov = take_rows(cov6, order)
+    sorted_xyz = take_rows(xyz, order)
     logdet = np.empty(len(order))
     row_sum = np.empty(len(order))
     bad = np.zeros(len(order), dtype=np.bool_)

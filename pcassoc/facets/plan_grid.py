@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._numba import numba
+from ..sorting import counting_order, take_rows
 
 __all__ = ["PlanGrid", "ball_medians", "plan_grid"]
 
@@ -65,9 +66,14 @@ def plan_grid(xyz: np.ndarray, cell_m: float, rows: np.ndarray | None = None) ->
         cell *= 2.0
     columns = int(math.floor((high[0] - low[0]) / cell)) + 1
     n_rows = int(math.floor((high[1] - low[1]) / cell)) + 1
-    order, cell_start = _cell_sort(xyz, rows, low, cell, columns, n_rows)
-    order = rows[order]
-    return PlanGrid(np.ascontiguousarray(xyz[order, :2]), np.ascontiguousarray(xyz[order, 2]),
+    key = _cell_keys(xyz, rows, low, cell, columns, n_rows)
+    finite = np.flatnonzero(key >= 0)
+    key = key[finite]
+    order = rows[finite[counting_order(key, columns * n_rows)]]
+    cell_start = np.zeros(columns * n_rows + 1, dtype=np.int64)
+    np.cumsum(np.bincount(key, minlength=columns * n_rows), out=cell_start[1:])
+    ordered = take_rows(xyz, order)
+    return PlanGrid(np.ascontiguousarray(ordered[:, :2]), np.ascontiguousarray(ordered[:, 2]),
                     cell_start, low, cell, n_rows, columns, order)
 
 
@@ -86,29 +92,19 @@ def _plan_extent(xyz, rows):
 
 
 @numba.njit(cache=True, nogil=True)
-def _cell_sort(xyz, rows, low, cell_m, columns, n_rows):
-    """The positions in ``rows`` of their finite points in cell order, ascending within
-    a cell, and (C + 1,) the start of each cell among them."""
+def _cell_keys(xyz, rows, low, cell_m, columns, n_rows):
+    """(R,) the cell ``row * columns + column`` of each of ``rows`` of ``xyz``, −1 for a
+    point with a NaN or infinite coordinate."""
     key = np.empty(len(rows), dtype=np.int64)
-    count = np.zeros(columns * n_rows + 1, dtype=np.int64)
     for k in range(len(rows)):
         x, y, z = xyz[rows[k], 0], xyz[rows[k], 1], xyz[rows[k], 2]
         if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
             column = min(int(math.floor((x - low[0]) / cell_m)), columns - 1)
             row = min(int(math.floor((y - low[1]) / cell_m)), n_rows - 1)
             key[k] = row * columns + column
-            count[key[k] + 1] += 1
         else:
             key[k] = -1
-    for c in range(len(count) - 1):
-        count[c + 1] += count[c]
-    cell_start = count.copy()
-    order = np.empty(count[-1], dtype=np.int64)
-    for k in range(len(rows)):
-        if key[k] >= 0:
-            order[count[key[k]]] = k
-            count[key[k]] += 1
-    return order, cell_start
+    return key
 
 
 def ball_medians(grid: PlanGrid, probes: np.ndarray, radius_m: float

@@ -50,6 +50,7 @@ from .._numba import numba
 from ..compile_notice import announce
 from ..constants import DEFAULT_LIDAR_SIGMA_M
 from ..errors import InputError, LidarFileError
+from ..sorting import ranked_counting_order
 from ..types import Points
 from .tile_index import READ_ERRORS, Tile, check_bbox, inspect_all, laz_backend
 
@@ -257,7 +258,7 @@ def _block_order(xy: np.ndarray, block: float = SORT_BLOCK) -> np.ndarray:
     morton = _spread_bits(gx) | (_spread_bits(gy) << np.uint64(1))
     table = np.empty(slots[-1] + 1, dtype=np.int64)
     table[slots[np.argsort(morton, kind="stable")]] = np.arange(len(occupied))
-    return _counting_order(cell, table, len(occupied))
+    return ranked_counting_order(cell, table, len(occupied))
 
 
 @numba.njit(cache=True, nogil=True, parallel=True)
@@ -286,38 +287,6 @@ def _block_cells(xy, block):
     for p in numba.prange(n):
         cell[p] = (row[p] - j0) * width + (cell[p] - i0)
     return cell, i0, j0, width, j1 - j0 + 1
-
-
-#: Fixed slices of the points counted apart by the parallel counting sort (a constant,
-#: not the thread count: the same permutation on any machine, and it is stable anyway)
-_COUNT_SLICES = 16
-
-
-@numba.njit(cache=True, nogil=True, parallel=True)
-def _counting_order(cell, table, n_ranks):
-    """The stable permutation (N,) sorting points by ``table[cell]`` (ranks < n_ranks):
-    a counting sort over fixed slices of the points, in parallel."""
-    n = len(cell)
-    slices = _COUNT_SLICES if n_ranks * _COUNT_SLICES <= n else 1  # bounded table
-    size = (n + slices - 1) // slices
-    count = np.zeros((slices, n_ranks), dtype=np.int64)
-    for c in numba.prange(slices):
-        for i in range(c * size, min(n, (c + 1) * size)):
-            count[c, table[cell[i]]] += 1
-    # where each (rank, slice) run starts: ranks in order, slices in order within a rank
-    total = 0
-    for r in range(n_ranks):
-        for c in range(slices):
-            run = count[c, r]
-            count[c, r] = total
-            total += run
-    order = np.empty(n, dtype=np.int64)
-    for c in numba.prange(slices):
-        for i in range(c * size, min(n, (c + 1) * size)):
-            r = table[cell[i]]
-            order[count[c, r]] = i
-            count[c, r] += 1
-    return order
 
 
 @numba.njit(cache=True, nogil=True, parallel=True)

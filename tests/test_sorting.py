@@ -1,0 +1,33 @@
+"""The compiled counting sorts and gathers against NumPy's stable argsort and fancy index."""
+
+import numpy as np
+import pytest
+
+from pcassoc.sorting import counting_order, ranked_counting_order, take_rows
+
+
+@pytest.mark.parametrize("n, n_keys", [(0, 1), (1, 1), (15, 4), (1000, 3), (100_000, 70_000),
+                                       (200_000, 50)])
+def test_the_counting_order_is_numpys_stable_argsort(n, n_keys):
+    # few keys (long runs of equal ones: their input order kept), as many keys as rows,
+    # fewer rows than the sort's slices
+    keys = np.random.default_rng(n).integers(0, n_keys, n)
+    np.testing.assert_array_equal(counting_order(keys, n_keys), np.argsort(keys, kind="stable"))
+
+
+def test_ranks_from_a_table():
+    rng = np.random.default_rng(2)
+    cell = rng.integers(0, 30, 5000)
+    table = rng.permutation(30)
+    np.testing.assert_array_equal(ranked_counting_order(cell, table, 30),
+                                  np.argsort(table[cell], kind="stable"))
+
+
+@pytest.mark.parametrize("shape", [(0, 6), (1000, 6), (1000, 3), (1000,)])
+def test_take_rows_is_the_fancy_index(shape):
+    rng = np.random.default_rng(3)
+    values = rng.normal(size=shape)
+    order = rng.permutation(shape[0])
+    out = take_rows(values, order)
+    assert out.shape == values.shape and out.flags.c_contiguous
+    np.testing.assert_array_equal(out, values[order])
