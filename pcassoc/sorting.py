@@ -54,9 +54,10 @@ def ranked_counting_order(cell, table, n_ranks):
 
 
 def take_rows(values: np.ndarray, order: np.ndarray) -> np.ndarray:
-    """``values[order]`` of an (N, k) or (N,) float64 array, C-contiguous, gathered in
-    parallel (the new array's pages are touched on every core too)."""
-    values = np.ascontiguousarray(values, dtype=np.float64)
+    """``values[order]`` of an (N, k) or (N,) float64 array (a view of some columns of a
+    wider one is read in place, not copied), C-contiguous, gathered in parallel (the new
+    array's pages are touched on every core too)."""
+    values = np.asarray(values, dtype=np.float64)
     order = np.ascontiguousarray(order, dtype=np.int64)
     flat = values.reshape(len(values), int(np.prod(values.shape[1:], dtype=np.int64)))
     return _take_rows(flat, order).reshape((len(order),) + values.shape[1:])

@@ -31,3 +31,11 @@ def test_take_rows_is_the_fancy_index(shape):
     out = take_rows(values, order)
     assert out.shape == values.shape and out.flags.c_contiguous
     np.testing.assert_array_equal(out, values[order])
+
+
+def test_take_rows_of_some_columns_of_a_wider_array():
+    values = np.random.default_rng(4).normal(size=(500, 3))
+    order = np.arange(500)[::-1]
+    np.testing.assert_array_equal(take_rows(values[:, :2], order), values[order, :2])
+    np.testing.assert_array_equal(take_rows(values[:, 2], order), values[order, 2])
+    assert take_rows(values[:, 2], order).flags.c_contiguous

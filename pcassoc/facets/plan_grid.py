@@ -72,8 +72,7 @@ def plan_grid(xyz: np.ndarray, cell_m: float, rows: np.ndarray | None = None) ->
     order = rows[finite[counting_order(key, columns * n_rows)]]
     cell_start = np.zeros(columns * n_rows + 1, dtype=np.int64)
     np.cumsum(np.bincount(key, minlength=columns * n_rows), out=cell_start[1:])
-    ordered = take_rows(xyz, order)
-    return PlanGrid(np.ascontiguousarray(ordered[:, :2]), np.ascontiguousarray(ordered[:, 2]),
+    return PlanGrid(take_rows(xyz[:, :2], order), take_rows(xyz[:, 2], order),
                     cell_start, low, cell, n_rows, columns, order)
 
 
