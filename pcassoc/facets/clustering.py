@@ -76,14 +76,30 @@ def first_cells(cells: np.ndarray, labels: np.ndarray, n_labels: int) -> np.ndar
     >>> first_cells(cells, np.array([0, 0, 0, 1]), 2).tolist()
     [[2, 4], [7, 0]]
     """
-    keep = labels >= 0
-    cells, labels = cells[keep], labels[keep]
-    order = np.lexsort((cells[:, 1], cells[:, 0], labels))
-    _, first = np.unique(labels[order], return_index=True)
-    if len(first) != n_labels:
+    best, seen = _first_cells(np.asarray(cells, dtype=np.int64),
+                              np.asarray(labels, dtype=np.int64), int(n_labels))
+    if seen != n_labels:
         raise InputError(f"labels: expected each of 0 … {n_labels - 1} to occur, found "
-                         f"{len(first)} distinct labels")
-    return cells[order[first]]
+                         f"{seen} distinct labels")
+    return best
+
+
+@numba.njit(cache=True, nogil=True)
+def _first_cells(cells, labels, n_labels):
+    """(L, 2) lexicographic minimum cell of each label and the number of labels seen: one
+    pass, no sort (a label out of 0 … L − 1 other than −1 counts as not seen)."""
+    best = np.zeros((n_labels, 2), dtype=np.int64)
+    found = np.zeros(n_labels, dtype=np.bool_)
+    for p in range(len(labels)):
+        label = labels[p]
+        if label < 0 or label >= n_labels:
+            continue
+        i, j = cells[p, 0], cells[p, 1]
+        if not found[label] or i < best[label, 0] or (i == best[label, 0]
+                                                       and j < best[label, 1]):
+            best[label, 0], best[label, 1] = i, j
+            found[label] = True
+    return best, int(found.sum())
 
 
 def connected_parts(xy: np.ndarray, cell_m: float) -> np.ndarray:

@@ -73,3 +73,14 @@ def test_connected_parts_equal_scipy_components_numbered_by_first_cell():
         rank[np.argsort(first)] = np.arange(len(first))
         expected = rank[parts][inverse.ravel()]
         np.testing.assert_array_equal(connected_parts(xy, cell_m), expected)
+
+
+def test_first_cells_are_each_labels_lexicographic_minimum():
+    # against a sort of (label, i, j): ties in i broken by j, unlabelled points left out
+    rng = np.random.default_rng(6)
+    cells = rng.integers(-50, 50, (20_000, 2))
+    labels = rng.integers(-1, 300, 20_000)
+    keep = labels >= 0
+    order = np.lexsort((cells[keep, 1], cells[keep, 0], labels[keep]))
+    _, first = np.unique(labels[keep][order], return_index=True)
+    np.testing.assert_array_equal(first_cells(cells, labels, 300), cells[keep][order[first]])
