@@ -38,10 +38,18 @@ def _free_point_area_m2(xyz: np.ndarray, own: np.ndarray, free_xy: np.ndarray) -
     """
     if not len(free_xy):
         return np.zeros(0)
-    counted = _cell_counts(xyz, own) if np.isfinite(free_xy).all() else None
-    if counted is None:  # a NaN position, or a regional extent
-        return _area_of_points(xyz[own, :2], free_xy)
-    return _area_in_window(*counted, free_xy)
+    # a NaN position: the search refuses it, naming the candidate; 1 m² meanwhile
+    area = np.ones(len(free_xy))
+    good = np.isfinite(free_xy).all(axis=1)
+    own = own & np.isfinite(xyz[:, :2]).all(axis=1)
+    if not (good.any() and own.any()):
+        return area
+    counted = _cell_counts(xyz, own)
+    if counted is not None:
+        area[good] = _area_in_window(*counted, free_xy[good])
+    else:  # a regional extent: sparse counts
+        area[good] = _sparse_area(xyz[own, :2], free_xy[good])
+    return area
 
 
 #: candidate rows whose cells are counted at a time
@@ -49,17 +57,12 @@ _COUNT_CHUNK = 1 << 20
 
 
 def _cell_counts(xyz: np.ndarray, own: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """The number of the candidates ``xyz`` (P, 3) m where ``own`` (P,) bool in each cell
-    of :data:`_AREA_CELL_M`: (rows, columns) counts of a grid one cell beyond them and
-    its (2,) lowest cell; None for a non-finite position or more than 2²⁶ cells."""
+    """The number of the candidates ``xyz`` (P, 3) m where ``own`` (P,) bool (at least one,
+    all finite) in each cell of :data:`_AREA_CELL_M`: (rows, columns) counts of a grid one
+    cell beyond them and its (2,) lowest cell; None for more than 2²⁶ cells."""
     n_own = int(np.count_nonzero(own))
-    if not n_own:
-        return None
-    # a NaN or an infinity among them is a NaN or an infinity here
     low_xy = np.array([np.min(xyz[:, k], where=own, initial=np.inf) for k in (0, 1)])
     high_xy = np.array([np.max(xyz[:, k], where=own, initial=-np.inf) for k in (0, 1)])
-    if not (np.isfinite(low_xy).all() and np.isfinite(high_xy).all()):
-        return None
     # the floor is monotonic: the cells' extent is that of the lowest and highest point
     low = np.floor(low_xy / _AREA_CELL_M).astype(np.int64) - 1
     shape = np.floor(high_xy / _AREA_CELL_M).astype(np.int64) - low + 2
@@ -87,30 +90,16 @@ def _area_in_window(grid: np.ndarray, low: np.ndarray, free_xy: np.ndarray) -> n
     return 9.0 * _AREA_CELL_M**2 / np.maximum(total, 1.0)
 
 
-def _area_of_points(all_xy: np.ndarray, free_xy: np.ndarray) -> np.ndarray:
-    """:func:`_free_point_area_m2` from the LiDAR's points ``all_xy`` (P, 2) m, where some
-    position is not finite or the extent is regional."""
-    finite = np.isfinite(all_xy).all(axis=1)
-    if not finite.all() or not np.isfinite(free_xy).all():
-        # a NaN position: the search refuses it, naming the candidate; 1 m² meanwhile
-        out = np.ones(len(free_xy))
-        good = np.isfinite(free_xy).all(axis=1)
-        if finite.any() and good.any():
-            out[good] = _area_of_points(all_xy[finite], free_xy[good])
-        return out
-    cells = np.floor(all_xy / _AREA_CELL_M).astype(np.int64)
-    low = cells.min(axis=0) - 1
-    shape = cells.max(axis=0) - low + 2
-    if int(shape[0]) * int(shape[1]) > 1 << 26:  # a regional extent: sparse counts
-        keys, counts = np.unique(cells, axis=0, return_counts=True)
-        lookup = {tuple(k): int(c) for k, c in zip(keys.tolist(), counts.tolist())}
-        mine = np.floor(free_xy / _AREA_CELL_M).astype(np.int64)
-        total = np.array([sum(lookup.get((x + dx, y + dy), 0) for dx in (-1, 0, 1)
-                              for dy in (-1, 0, 1)) for x, y in mine.tolist()], dtype=float)
-        return 9.0 * _AREA_CELL_M**2 / np.maximum(total, 1.0)
-    grid = np.bincount((cells[:, 1] - low[1]) * shape[0] + (cells[:, 0] - low[0]),
-                       minlength=int(shape[0] * shape[1])).reshape(shape[1], shape[0])
-    return _area_in_window(grid, low, free_xy)
+def _sparse_area(all_xy: np.ndarray, free_xy: np.ndarray) -> np.ndarray:
+    """:func:`_free_point_area_m2` from the LiDAR's points ``all_xy`` (P, 2) m of a
+    regional extent, by a lookup of their occupied cells (all positions finite)."""
+    keys, counts = np.unique(np.floor(all_xy / _AREA_CELL_M).astype(np.int64), axis=0,
+                             return_counts=True)
+    lookup = {tuple(k): int(c) for k, c in zip(keys.tolist(), counts.tolist())}
+    mine = np.floor(free_xy / _AREA_CELL_M).astype(np.int64)
+    total = np.array([sum(lookup.get((x + dx, y + dy), 0) for dx in (-1, 0, 1)
+                          for dy in (-1, 0, 1)) for x, y in mine.tolist()], dtype=float)
+    return 9.0 * _AREA_CELL_M**2 / np.maximum(total, 1.0)
 
 
 def candidates_from(points: Points | None = None, facets: Facets | None = None, *,

@@ -107,8 +107,9 @@ def segment_ground(xyz: np.ndarray, seed: int, params: FacetParams) -> list[Segm
     first points (:func:`segment_points`); then every point joins the plane of its
     voxel's representative when it lies within ``params.distance_m`` of it, and each
     plane is refitted by least squares on all its members (those off the refitted
-    plane's band leave), which carry the candidates at full density.  The outline and area come from the representatives, on the final
-    plane.  ``ground_voxel_m`` = 0 segments every point.
+    plane's band leave), which carry the candidates at full density, and its outline and
+    area come from all its members, on the final plane.  ``ground_voxel_m`` = 0 segments
+    every point.
     """
     if params.ground_voxel_m <= 0:
         return segment_points(xyz, seed, params)

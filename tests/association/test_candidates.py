@@ -42,3 +42,13 @@ def test_free_point_areas_leave_out_other_rows_and_take_one_metre_for_a_nan():
     xyz[1, 0] = np.nan
     area = candidates_module._free_point_area_m2(xyz, own, np.array([[0.5, 0.5], [np.nan, 0]]))
     assert area.tolist() == [4.5, 1.0]
+
+
+def test_free_point_areas_over_a_regional_extent_from_the_occupied_cells():
+    # two clumps 12 km apart in both axes: a dense grid of 1 m cells would be 1.4e8 cells
+    rng = np.random.default_rng(4)
+    xyz = np.column_stack([rng.uniform(0, 6, (300, 2)), np.zeros(300)])
+    xyz[150:, :2] += 12_000.0
+    own = np.ones(300, dtype=bool)
+    area = candidates_module._free_point_area_m2(xyz, own, xyz[::10, :2])
+    np.testing.assert_array_equal(area, counted_area(xyz[:, :2], xyz[::10, :2]))
