@@ -1,13 +1,13 @@
 """Outline polygons of planar point sets (alpha shapes).
 
-A Delaunay triangulation (scipy/Qhull) of the points in the plane, minus triangles with an
-edge longer than ``alpha_m``, covers the point set; the edges of exactly one kept triangle
-are its outline, which shapely polygonizes.  shapely's own ``concave_hull`` takes only a
-relative ratio, which cannot be tied to the point spacing in metres.  Qhull's Delaunay
-(~3.5 µs a point, measured here; matplotlib's and GEOS's triangulations took as long) is
-most of the time; the steps around it are compiled loops, since every facet of a tile
-(~10⁴) is outlined and NumPy's temporaries cost as much as the arithmetic.
-"""
+A Delaunay triangulation of the points in the plane, minus triangles with an edge longer
+than ``alpha_m``, covers the point set; the edges of exactly one kept triangle are its
+outline, which shapely polygonizes.  shapely's own ``concave_hull`` takes only a relative
+ratio, which cannot be tied to the point spacing in metres.  The triangulation is the
+compiled sweep of :mod:`pcassoc.facets.delaunay` (~10x Qhull's ~3 µs a point on these
+sets; matplotlib's and GEOS's triangulations took as long as Qhull), with scipy's Qhull
+for the sets it cannot verify; the steps around it are compiled loops too, since every
+facet of a tile (~10⁴) is outlined and NumPy's temporaries cost as much as the arithmetic."""
 
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ import shapely
 from scipy.spatial import Delaunay, QhullError
 
 from .._numba import numba
+from .delaunay import delaunay
 
 __all__ = ["alpha_outline"]
 
@@ -125,6 +126,19 @@ def _kept_triangles(uv: np.ndarray, simplices: np.ndarray, alpha_m: float, depth
     return kept
 
 
+def _qhull_delaunay(uv: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """(simplices, neighbors) of Qhull's Delaunay, joggled (``QJ``) where the plain one
+    fails; None where both fail.  For the sets the compiled sweep cannot verify."""
+    try:
+        triangulation = Delaunay(uv)
+    except QhullError:
+        try:
+            triangulation = Delaunay(uv, qhull_options="QJ")
+        except QhullError:
+            return None
+    return triangulation.simplices, triangulation.neighbors
+
+
 def alpha_outline(
     uv: np.ndarray, alpha_m: float, simplify_m: float = 0.0
 ) -> shapely.Polygon | None:
@@ -156,21 +170,16 @@ def alpha_outline(
         return None
     cell_m = alpha_m / 3.0
     uv, depth, low = _thinned(uv, cell_m)
-    try:
-        triangulation = Delaunay(uv)
-    except QhullError:
-        try:
-            triangulation = Delaunay(uv, qhull_options="QJ")
-        except QhullError:
-            return None
-    simplices = triangulation.simplices
+    triangulation = delaunay(uv) or _qhull_delaunay(uv)
+    if triangulation is None:
+        return None
+    simplices, neighbours = triangulation
     kept = _kept_triangles(uv, simplices, float(alpha_m), depth, low, cell_m, INSIDE_CELLS)
     if not kept.any():
         return None
     # the outline is made of the edges of exactly one kept triangle: those of a kept
-    # triangle whose neighbour across them (Qhull's, -1: none) is not kept; polygonizing
-    # those few segments is ~2x faster than a union of all triangles
-    neighbours = triangulation.neighbors
+    # triangle whose neighbour across them (-1: none) is not kept; polygonizing those few
+    # segments is ~2x faster than a union of all triangles
     across_kept = np.where(neighbours >= 0, kept[neighbours], False)
     triangle, corner = np.nonzero(kept[:, None] & ~across_kept)
     # the edge opposite each corner, as (lower, higher) vertex, in the order of those keys
