@@ -75,11 +75,14 @@ def estimate_normals(xyz: np.ndarray, k: int = 16) -> np.ndarray:
 
 def plane_basis(normal: np.ndarray) -> np.ndarray:
     """(2, 3) orthonormal in-plane axes (u, v); for vertical planes u is horizontal."""
-    reference = np.array([0.0, 0.0, 1.0]) if abs(normal[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    u = np.cross(reference, normal)
+    # the cross products written out: np.cross costs ~60 µs a call on 3-vectors, and the
+    # facet step asks for ~10⁵ bases; the same products and differences, so the same bits
+    n0, n1, n2 = np.asarray(normal, dtype=np.float64).tolist()
+    r0, r1, r2 = (0.0, 0.0, 1.0) if abs(n2) < 0.9 else (1.0, 0.0, 0.0)
+    u = np.array([r1 * n2 - r2 * n1, r2 * n0 - r0 * n2, r0 * n1 - r1 * n0])
     u /= np.linalg.norm(u)
-    v = np.cross(normal, u)
-    return np.vstack([u, v])
+    u0, u1, u2 = u.tolist()
+    return np.array([[u0, u1, u2], [n1 * u2 - n2 * u1, n2 * u0 - n0 * u2, n0 * u1 - n1 * u0]])
 
 
 def horizontal_azimuth(normal: np.ndarray, min_tilt_deg: float = 5.0) -> float | None:
