@@ -18,6 +18,7 @@ import shapely
 from scipy.spatial import Delaunay, QhullError
 
 from .._numba import numba
+from ..extent import column_min
 from .delaunay import delaunay
 
 __all__ = ["alpha_outline"]
@@ -56,10 +57,21 @@ def _thinned(uv: np.ndarray, cell_m: float) -> tuple[np.ndarray, np.ndarray, np.
     grid's lower-left corner (2,), metres.
     """
     # from 1: a row and column of empty cells around the points
-    ij = np.floor((uv - uv.min(axis=0)) / cell_m).astype(np.int64) + 1
-    low = uv.min(axis=0) - cell_m  # the corner of cell (0, 0), near enough for a centre
+    corner = column_min(uv)
+    ij = _cells_from_one(uv, corner, cell_m)
+    low = corner - cell_m  # the corner of cell (0, 0), near enough for a centre
     keep, depth = _thin_mask(ij, DEEP_CELLS)
     return uv[keep], depth, low
+
+
+@numba.njit(cache=True, nogil=True)
+def _cells_from_one(uv: np.ndarray, corner: np.ndarray, cell_m: float) -> np.ndarray:
+    """(N, 2) int64 ``floor((uv - corner) / cell_m) + 1``, without NumPy's temporaries."""
+    ij = np.empty(uv.shape, dtype=np.int64)
+    for p in range(len(uv)):
+        for k in range(2):
+            ij[p, k] = np.int64(math.floor((uv[p, k] - corner[k]) / cell_m)) + 1
+    return ij
 
 
 @numba.njit(cache=True, nogil=True)
