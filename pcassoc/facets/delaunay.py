@@ -242,55 +242,70 @@ def _sweep(uv):
                 continue
             return triangles, halfedges, n_triangles, False
 
-        nxt = hull_next[e]
-        if 3 * n_triangles + 3 > size:
-            return triangles, halfedges, n_triangles, False
-        t = 3 * n_triangles
-        _add(triangles, halfedges, t, e, p, nxt, -1, -1, hull_tri[e])
-        n_triangles += 1
-        hull_tri[e], hull_tri[p] = t, t + 1
-        flips_left = _legalize(uv, triangles, halfedges, hull_tri, stack, t + 2, flips_left)
+        n_triangles, flips_left = _attach(uv, p, e, start, triangles, halfedges, hull_next,
+                                          hull_prev, hull_tri, stack, n_triangles, flips_left)
         if flips_left < 0:
             return triangles, halfedges, n_triangles, False
-
-        n_ = nxt
-        while True:  # forward along the hull while p sees the edge
-            q = hull_next[n_]
-            if _orient(uv, n_, q, p) >= 0:
-                break
-            if 3 * n_triangles + 3 > size:
-                return triangles, halfedges, n_triangles, False
-            t = 3 * n_triangles
-            _add(triangles, halfedges, t, n_, p, q, hull_tri[p], -1, hull_tri[n_])
-            n_triangles += 1
-            hull_tri[p] = t + 1
-            flips_left = _legalize(uv, triangles, halfedges, hull_tri, stack, t + 2, flips_left)
-            if flips_left < 0:
-                return triangles, halfedges, n_triangles, False
-            hull_next[n_] = n_  # removed from the hull
-            n_ = q
-        if e == start:
-            while True:  # and backward
-                z = hull_prev[e]
-                if _orient(uv, z, e, p) >= 0:
-                    break
-                if 3 * n_triangles + 3 > size:
-                    return triangles, halfedges, n_triangles, False
-                t = 3 * n_triangles
-                _add(triangles, halfedges, t, z, p, e, -1, hull_tri[e], hull_tri[z])
-                n_triangles += 1
-                hull_tri[z] = t
-                flips_left = _legalize(uv, triangles, halfedges, hull_tri, stack, t + 2,
-                                       flips_left)
-                if flips_left < 0:
-                    return triangles, halfedges, n_triangles, False
-                hull_next[e] = e
-                e = z
-        hull_prev[p], hull_next[e] = e, p
-        hull_prev[n_], hull_next[p] = p, n_
+        e = hull_prev[p]
         hull_hash[int(_pseudo_angle(uv[p, 0] - ox, uv[p, 1] - oy) * hash_size) % hash_size] = p
         hull_hash[int(_pseudo_angle(uv[e, 0] - ox, uv[e, 1] - oy) * hash_size) % hash_size] = e
     return triangles, halfedges, n_triangles, True
+
+
+@numba.njit(cache=True, nogil=True)
+def _attach(uv, p, e, start, triangles, halfedges, hull_next, hull_prev, hull_tri, stack,
+            n_triangles, flips_left):
+    """Join the outside point ``p`` to the hull edges it sees, from the edge at ``e``
+    (``start``: where the search for it began), each new triangle made Delaunay, and ``p``
+    put on the hull.  Returns (triangles made so far, flips left; -1: failed)."""
+    size = len(triangles)
+    nxt = hull_next[e]
+    if 3 * n_triangles + 3 > size:
+        return n_triangles, -1
+    t = 3 * n_triangles
+    _add(triangles, halfedges, t, e, p, nxt, -1, -1, hull_tri[e])
+    n_triangles += 1
+    hull_tri[e], hull_tri[p] = t, t + 1
+    flips_left = _legalize(uv, triangles, halfedges, hull_tri, stack, t + 2, flips_left)
+    if flips_left < 0:
+        return n_triangles, -1
+
+    n_ = nxt
+    while True:  # forward along the hull while p sees the edge
+        q = hull_next[n_]
+        if _orient(uv, n_, q, p) >= 0:
+            break
+        if 3 * n_triangles + 3 > size:
+            return n_triangles, -1
+        t = 3 * n_triangles
+        _add(triangles, halfedges, t, n_, p, q, hull_tri[p], -1, hull_tri[n_])
+        n_triangles += 1
+        hull_tri[p] = t + 1
+        flips_left = _legalize(uv, triangles, halfedges, hull_tri, stack, t + 2, flips_left)
+        if flips_left < 0:
+            return n_triangles, -1
+        hull_next[n_] = n_  # removed from the hull
+        n_ = q
+    if e == start:
+        while True:  # and backward
+            z = hull_prev[e]
+            if _orient(uv, z, e, p) >= 0:
+                break
+            if 3 * n_triangles + 3 > size:
+                return n_triangles, -1
+            t = 3 * n_triangles
+            _add(triangles, halfedges, t, z, p, e, -1, hull_tri[e], hull_tri[z])
+            n_triangles += 1
+            hull_tri[z] = t
+            flips_left = _legalize(uv, triangles, halfedges, hull_tri, stack, t + 2,
+                                   flips_left)
+            if flips_left < 0:
+                return n_triangles, -1
+            hull_next[e] = e
+            e = z
+    hull_prev[p], hull_next[e] = e, p
+    hull_prev[n_], hull_next[p] = p, n_
+    return n_triangles, flips_left
 
 
 @numba.njit(cache=True, nogil=True)
