@@ -16,6 +16,7 @@ from typing import Annotated, Optional
 
 import typer
 
+from .cli_argv import spread_tile_lists
 from .cli_link_options import (FOOTPRINT_OPTIONS, LINK_OPTIONS, TILE_OPTIONS, PlotFormat,
     footprint_source, look_angles, ps_reader_options, tiled)
 from .cli_run_options import with_declared_options, with_run_options
@@ -101,8 +102,9 @@ def _announce_compiles(lidar: bool, facets: bool, linking: bool) -> None:
 
 
 # options shared by the LiDAR commands, beside the declared ones (pcassoc.option_specs)
-LidarTiles = Annotated[list[Path], typer.Option("--lidar", help="LAS/LAZ tile(s); repeat for "
-                                                "several tiles.", show_default=False)]
+LidarTiles = Annotated[list[Path], typer.Option(
+    "--lidar", help="LAS/LAZ tiles: files, folders or quoted glob patterns; repeat the "
+    "option or give several files after it.", show_default=False)]
 # a FacetParams field: declared there ([facets] seed in pipelines)
 Seed = Annotated[int, typer.Option("--seed", help="RANSAC seed of the facet step.")]
 _OUT, _LIDAR_CRS = flag_spec("--out"), flag_spec("--lidar-crs")
@@ -150,12 +152,14 @@ def facets(
 ) -> None:
     """Extract building and ground facets from LiDAR tiles.
 
-    Writes OUT/facets.csv, OUT/facets.geojson (RFC 7946) and OUT/facet_points.ply.
+    Writes OUT/facets.csv, OUT/facets.geojson (RFC 7946), OUT/facet_points.ply and
+    OUT/facets.ply.
     """
     from .export import write_facets
     from .facets import FacetParams, extract_facets, voxel_downsample
     from .facets.extract import start_processes
     from .io import lidar_crs as _lidar_crs, lidar_point_count, read_lidar
+    from .io.tile_index import expand_sources
     from .report import facets_summary, footprints_summary
 
     progress = not _state["quiet"]
@@ -166,6 +170,7 @@ def facets(
     for field, value in run_options.items():
         spec(field).check(value)
     voxel, sigma_lidar = run_options["voxel_m"], run_options["sigma_lidar_m"]
+    lidar = expand_sources(lidar)  # folders and quoted glob patterns, as link takes them
     _announce_compiles(lidar=True, facets=True, linking=False)
     shapes = source.read(_lidar_crs(lidar, lidar_crs)) if source is not None else None
     start_processes(lidar_point_count(lidar, lidar_crs))  # they start while reading
@@ -511,7 +516,7 @@ def run(
 def main() -> None:
     """Entry point of the ``pcassoc`` console script."""
     try:
-        app()
+        app(args=spread_tile_lists(sys.argv[1:]))
     except (PcassocError, OSError) as error:
         if _state["debug"]:
             raise

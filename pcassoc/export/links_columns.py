@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import logging
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -27,7 +28,7 @@ from ..types import COV6_COLUMNS, COV6_TERMS, Links
 
 __all__ = ["EXTRA_COLUMN_PREFIX", "LINKS_CSV_COLUMNS", "PS_COV_COLUMNS", "Column",
            "GeoPositions", "csv_chunks", "extra_column_names", "feature_chunks",
-           "link_columns", "row_chunks"]
+           "link_columns", "number_kinds", "row_chunks"]
 
 logger = logging.getLogger(__name__)
 
@@ -68,6 +69,10 @@ class Column:
     kind: str
     values: np.ndarray
     empty: np.ndarray
+    #: For an extra input column of number texts (:func:`number_kinds`): ``"int"`` or
+    #: ``"float"``, the type GeoJSON, GeoParquet and GeoPackage give it; ``empty`` then
+    #: also marks its missing values.  The CSV keeps the texts as they came.
+    number: str | None = None
 
 
 @dataclass(frozen=True)
@@ -139,10 +144,48 @@ def _evidence(links: Links, rows: slice, n: int) -> dict[str, np.ndarray]:
             "object_ambiguous": np.where(known, evidence.ambiguous[rows].astype(np.int64), -2)}
 
 
-def link_columns(links: Links, linked: np.ndarray, rows: slice) -> dict[str, Column]:
+_INT_TEXT = re.compile(r"-?(?:0|[1-9][0-9]*)")
+_FLOAT_TEXT = re.compile(r"-?(?:0|[1-9][0-9]*)(?:\.[0-9]+)?(?:[eE][+-]?[0-9]+)?")
+#: Texts of a number column that stand for no value.
+_MISSING_TEXT = frozenset({"", "nan", "-nan", "NaN", "inf", "-inf", "Infinity", "-Infinity"})
+
+
+def _text(values: np.ndarray) -> np.ndarray:
+    return values if values.dtype.kind == "U" else np.array([str(v) for v in values],
+                                                            dtype=object)
+
+
+def number_kinds(extra: dict[str, np.ndarray]) -> dict[str, str]:
+    """``{name: "int" | "float"}`` of the extra input columns whose every value, as text,
+    is a JSON number or missing (:data:`_MISSING_TEXT`), with at least one number.
+
+    Read from a CSV, every carried-along column is text; these are numbers to a reader
+    (``scr_db``, ``pnt_enscoh``, ``sigma_r_m``, ``visibility_decided``), so GeoJSON,
+    GeoParquet and GeoPackage store them as numbers.  Texts such as ``007`` or ``+1``
+    are no JSON numbers: identifiers with leading zeros stay text.
+
+    >>> number_kinds({"a": np.array(["1", "-2"]), "b": np.array(["0.5", "nan"]),
+    ...               "c": np.array(["007", "8"]), "d": np.array(["", ""])})
+    {'a': 'int', 'b': 'float'}
+    """
+    kinds = {}
+    for name, values in extra.items():
+        texts = {str(v) for v in np.unique(_text(np.asarray(values)).astype(str))}
+        numbers = texts - _MISSING_TEXT
+        if numbers and all(_FLOAT_TEXT.fullmatch(t) for t in numbers):
+            # int64 holds 18 digits whatever they are
+            integers = all(_INT_TEXT.fullmatch(t) and len(t.lstrip("-")) <= 18 for t in numbers)
+            kinds[name] = "int" if integers else "float"
+    return kinds
+
+
+def link_columns(links: Links, linked: np.ndarray, rows: slice,
+                 numbers: dict[str, str] | None = None) -> dict[str, Column]:
     """Every column of :data:`LINKS_CSV_COLUMNS`, then the extra input columns (under
     their output names, :func:`extra_column_names`), for links ``rows`` (``linked``: the
-    (N,) linked flags of all links)."""
+    (N,) linked flags of all links).  ``numbers``: :func:`number_kinds` of all the links'
+    extra columns (decided on every row, so that each chunk gives a column one type);
+    None: every extra column is text."""
     linked = linked[rows]
     n = len(linked)
     unlinked, never = ~linked, np.zeros(n, dtype=bool)
@@ -190,10 +233,11 @@ def link_columns(links: Links, linked: np.ndarray, rows: slice) -> dict[str, Col
         if renamed[name] != name and rows.start == 0:
             logger.info("%s: extra column %r is written as %r (%r is a links column)",
                         links.scatterers.source, name, renamed[name], name)
-        values = np.asarray(values)[rows]
-        text = values if values.dtype.kind == "U" else np.array([str(v) for v in values],
-                                                                dtype=object)
-        columns[renamed[name]] = Column("str", text, np.zeros(n, dtype=bool))
+        text = _text(np.asarray(values)[rows])
+        number = (numbers or {}).get(name)
+        empty = (np.isin(text.astype(str), list(_MISSING_TEXT)) if number
+                 else np.zeros(n, dtype=bool))
+        columns[renamed[name]] = Column("str", text, empty, number)
     return columns
 
 
@@ -202,7 +246,9 @@ def link_columns(links: Links, linked: np.ndarray, rows: slice) -> dict[str, Col
 
 def _csv_cells(column: Column) -> np.ndarray:
     if column.kind == "str":
-        return tc.csv_string_cells(column.values, column.empty)
+        # a number column's missing values keep their text ("nan") in the CSV
+        return tc.csv_string_cells(column.values,
+                                   None if column.number else column.empty)
     if column.kind == "int":
         return tc.int_cells(column.values, column.empty)
     if column.kind == "float":
@@ -233,6 +279,12 @@ def csv_chunks(links: Links, linked: np.ndarray) -> Iterator[str | bytes]:
 
 
 def _json_cells(column: Column) -> np.ndarray:
+    if column.number:
+        # integers as they are written; other numbers as the json module writes a float
+        texts = column.values.astype(str).tolist()
+        return tc.text_cells([
+            "null" if missing else text if column.number == "int" else repr(float(text))
+            for text, missing in zip(texts, column.empty.tolist())])
     if column.kind == "str":
         return tc.json_string_cells(column.values, column.empty)
     if column.kind == "int":
@@ -254,12 +306,13 @@ def feature_chunks(links: Links, linked: np.ndarray, geo: GeoPositions) -> Itera
     """The Point Features of links.geojson, formatted :data:`ROWS_PER_CHUNK` at a time and
     given a few thousand at a time, each item the bytes of its Features joined by commas
     (the text ``json.dumps`` writes)."""
+    numbers = number_kinds(links.scatterers.extra)
     for rows in row_chunks(len(linked)):
         k = rows.stop - rows.start
         if not k:
             continue
         lit = lambda text: tc.literal_cells(text, k)  # noqa: E731
-        columns = link_columns(links, linked, rows)
+        columns = link_columns(links, linked, rows, numbers)
         position = geo.geometry[rows]
         cells = [lit('{"type":"Feature","id":'), _ids(links.scatterers.ids, rows),
                  lit(',"geometry":{"type":"Point","coordinates":['),

@@ -27,7 +27,7 @@ from ..formats.geopackage import write_geopackage
 from ..formats.geoparquet import point_wkb, write_geoparquet
 from ..types import Links
 from .link_checks import check_links, require_crs
-from .links_columns import link_columns
+from .links_columns import link_columns, number_kinds
 
 __all__ = ["GEOMETRY_COLUMN", "LINKS_LAYER", "ROWS_PER_BATCH", "links_arrow_batches",
            "links_arrow_table", "write_links_gpkg_file", "write_links_parquet_file"]
@@ -40,14 +40,20 @@ LINKS_LAYER = "links"
 ROWS_PER_BATCH = 131_072
 
 
-def _arrow_table(links: Links, linked: np.ndarray, rows: slice) -> pa.Table:
-    """Links ``rows`` as an Arrow table (``linked``: the (N,) linked flags of all)."""
-    columns = link_columns(links, linked, rows)
+def _arrow_table(links: Links, linked: np.ndarray, rows: slice,
+                 numbers: dict[str, str]) -> pa.Table:
+    """Links ``rows`` as an Arrow table (``linked``: the (N,) linked flags of all;
+    ``numbers``: :func:`~pcassoc.export.links_columns.number_kinds` of the extra columns)."""
+    columns = link_columns(links, linked, rows, numbers)
     arrays = {}
     for name in list(columns):
         column = columns.pop(name)  # each NumPy column let go of once it is in Arrow
         mask = column.empty if column.empty.any() else None
-        if column.kind == "str":
+        if column.number:
+            kind = pa.int64() if column.number == "int" else pa.float64()
+            texts = np.where(column.empty, "0", column.values.astype(str))
+            arrays[name] = pa.array(texts.astype(kind.to_pandas_dtype()), type=kind, mask=mask)
+        elif column.kind == "str":
             values = column.values.tolist()
             arrays[name] = pa.array(values, type=pa.string(), mask=mask)
         elif name == "object_ambiguous":
@@ -64,7 +70,8 @@ def links_arrow_table(links: Links, linked: np.ndarray | None = None) -> pa.Tabl
     """The N links as an Arrow table: the typed columns of links.csv and ``geometry``
     (WKB Point Z of each scatterer, metres in ``links.crs``)."""
     linked = check_links(links) if linked is None else linked
-    return _arrow_table(links, linked, slice(0, len(linked)))
+    return _arrow_table(links, linked, slice(0, len(linked)),
+                        number_kinds(links.scatterers.extra))
 
 
 def links_arrow_batches(links: Links, linked: np.ndarray | None = None
@@ -73,8 +80,10 @@ def links_arrow_batches(links: Links, linked: np.ndarray | None = None
     empty table for no links): tables of one schema, each made when it is asked for."""
     linked = check_links(links) if linked is None else linked
     n = len(linked)
+    numbers = number_kinds(links.scatterers.extra)
     for start in range(0, max(n, 1), ROWS_PER_BATCH):
-        yield _arrow_table(links, linked, slice(start, min(start + ROWS_PER_BATCH, n)))
+        yield _arrow_table(links, linked, slice(start, min(start + ROWS_PER_BATCH, n)),
+                           numbers)
 
 
 def write_links_parquet_file(links: Links, path: str | os.PathLike[str]) -> Path:

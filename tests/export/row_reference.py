@@ -103,10 +103,38 @@ def csv_text(links) -> str:
     return buffer.getvalue()
 
 
+_NO_VALUE = {"", "nan", "-nan", "NaN", "inf", "-inf", "Infinity", "-Infinity"}
+
+
+def json_numbers(texts: list[str]) -> list:
+    """An extra column's texts as the numbers the json module reads from them (None where
+    a text stands for no value), when each one is a JSON number; else the texts."""
+    values = []
+    for text in texts:
+        if text in _NO_VALUE:
+            values.append(None)
+            continue
+        try:
+            value = json.loads(text)
+        except ValueError:
+            return texts
+        if text != text.strip() or type(value) not in (int, float):
+            return texts
+        values.append(value)
+    if all(v is None for v in values):
+        return texts
+    if any(type(v) is float for v in values):
+        values = [None if v is None else float(v) for v in values]
+    return values
+
+
 def geojson_features(links, geometry, ps_lonlat, ps_h) -> list[dict]:
     """The Features as dicts: ``geometry`` (N, 2|3) rounded positions, ``ps_lonlat``
     (N, 2) rounded, ``ps_h`` (N,) heights (NaN: none)."""
     columns = table(links)
+    renamed = extra_column_names(links.scatterers.extra)
+    for name in links.scatterers.extra:
+        columns[renamed[name]] = json_numbers(columns[renamed[name]])
     ps_h = _cells(ps_h, np.zeros(len(ps_h), bool), 4)
     features = []
     for row, position in enumerate(np.asarray(geometry).tolist()):

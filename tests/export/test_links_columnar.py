@@ -18,7 +18,7 @@ import pyogrio.raw
 import pyproj
 import pytest
 import shapely
-from row_reference import csv_text, features_text, geojson_features
+from row_reference import json_numbers, csv_text, features_text, geojson_features
 from test_links_export import CASES, make_links, replace
 
 from pcassoc.export import links as links_module
@@ -119,11 +119,14 @@ def _check_row_by_row(table: pa.Table, rows: list[dict[str, str]]) -> None:
     assert table.num_rows == len(rows)
     for name in rows[0] if rows else ():
         values = table.column(name).to_pylist()
+        if name not in LINKS_CSV_COLUMNS:  # carried along: numbers where all are numbers
+            assert values == json_numbers([row[name] for row in rows]), name
+            continue
         for row, cell in zip(rows, values):
             text = row[name]
             if name in STR_COLUMNS and text == "" and name != "ps_id":
                 assert cell is None, name
-            elif name in STR_COLUMNS or name not in LINKS_CSV_COLUMNS:
+            elif name in STR_COLUMNS:
                 assert cell == text, name
             elif text == "":
                 assert cell is None, name

@@ -357,7 +357,11 @@ def test_geojson_properties(tmp_path, rd_links):
     assert roof["reason"] is None and roof["surface"] == "roof" and roof["object_id"] == 5
     assert roof["margin"] == 0.25 and roof["z"] == pytest.approx(20.0)
     assert properties[1]["runner_up_bhattacharyya"] is None and properties[1]["margin"] is None
-    assert properties[4]["note"] == 'say "z"' and properties[3]["velocity_mm_yr"] == ""
+    assert properties[4]["note"] == 'say "z"' and properties[1]["note"] == ""
+    # a carried-along column of numbers stays numbers (an empty cell: null); "3" among
+    # decimals is the number 3.0
+    assert [p["velocity_mm_yr"] for p in properties] == [-1.5, 0.2, 3.0, None, -0.7, 12.25]
+    assert all(type(p["velocity_mm_yr"]) in (float, type(None)) for p in properties)
 
 
 def test_geojson_without_crs_is_a_crs_error(tmp_path):
@@ -614,3 +618,15 @@ def test_bad_covariance_is_raised_before_any_file(tmp_path, rd_links):
     with pytest.raises(InputError, match="scatterer 'PS002' is not positive semi-definite"):
         write_links(replace(rd_links, scatterers=bad), tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+def test_geojson_numbers_are_numbers_to_gdal(tmp_path, rd_links):
+    # GDAL's GeoJSON driver types each property from the JSON values it reads: strings
+    # would make the carried-along velocity (and any number column) text in QGIS
+    import pyogrio
+
+    path = write_links_geojson(rd_links, tmp_path / "l.geojson")
+    types = dict(zip(*(pyogrio.read_info(path)[k] for k in ("fields", "dtypes"))))
+    assert types["velocity_mm_yr"] == "float64" and types["note"] == "object"
+    assert types["facet_id"] == "int32" or types["facet_id"] == "int64"
+    assert types["bhattacharyya"] == types["ps_cxx"] == "float64"
