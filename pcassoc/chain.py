@@ -125,7 +125,7 @@ def scene_targets(points: Points | None, scatterers: Scatterers, options: Associ
         facets = extract_facets(points, options.facets, progress=progress,
                                 processes=processes, footprints=footprints)
         _release_free_heap()
-        report.append(facets_summary(facets))
+        report.append(facets_summary(facets, points.classification))
         if footprints is not None:
             check = footprint_check(facets, footprints)
             report.append(footprints_summary(check))

@@ -17,6 +17,7 @@ from typing import Annotated, Optional
 import typer
 
 from .cli_argv import spread_tile_lists
+from .cli_help import set_metavars
 from .cli_link_options import (FOOTPRINT_OPTIONS, LINK_OPTIONS, TILE_OPTIONS, PlotFormat,
     footprint_source, look_angles, ps_reader_options, tiled)
 from .cli_run_options import with_declared_options, with_run_options
@@ -162,8 +163,11 @@ def facets(
     from .io.tile_index import expand_sources
     from .report import facets_summary, footprints_summary
 
+    from .export.atomic import check_output_dir
+
     progress = not _state["quiet"]
     # options first: a bad value fails before any tile is read
+    check_output_dir(out)
     params = FacetParams(covariance=covariance.value, reconstruct_facades=not no_reconstruct,
                          seed=seed)
     source = footprint_source(footprints, footprints_layer, footprints_crs, footprints_id)
@@ -182,7 +186,7 @@ def facets(
         shapes = footprints_meeting(shapes, points)
     result = extract_facets(points, params, progress=progress, footprints=shapes)
     outputs = write_facets(result, out)
-    _say(facets_summary(result))
+    _say(facets_summary(result, points.classification))
     if shapes is not None:
         from .export.footprint_check import write_footprint_check
         from .facets.footprint_walls import footprint_check
@@ -249,6 +253,9 @@ def position(
     from .sar.positioning import Corrections
     from .sar.products import open_product
 
+    from .export.atomic import check_output_file
+
+    check_output_file(out)
     target = crs_from_user_input(crs, "--crs")
     corrections = Corrections(
         lo_drift=not no_lo_drift, bistatic=not no_bistatic,
@@ -281,8 +288,9 @@ def calibrate(
     stack_id: Annotated[Optional[str], typer.Option(
         "--stack", help="The stack of the station log (its id, e.g. s1_asc175), when it "
         "holds several.")] = None,
-    frame: Annotated[str, typer.Option("--frame", help="Frame of the surveyed coordinates.")] =
-        "ETRF2000",
+    frame: Annotated[str, typer.Option(
+        "--survey-frame", help="Frame of the surveyed coordinates: ETRF2000, ITRF2014, … or "
+        "EPSG:nnnn of a geocentric CRS.")] = "ETRF2000",
     no_tide: Annotated[bool, typer.Option("--no-tide", help="No solid-earth tide.")] = False,
     tide_model: TideModelOption = TideModel.pytmd,
     zenith_delays: ZenithDelaysOption = None,
@@ -300,6 +308,11 @@ def calibrate(
     from .sar.calibration import correction_epoch_table, estimate_calibration
     from .sar.positioning import Corrections
 
+    from .export.atomic import check_output_file
+
+    check_output_file(out)
+    if epoch_table is not None:
+        check_output_file(epoch_table)
     if station is not None:
         if reflectors is not None or peaks is not None:
             raise InputError("--station: give a station log or --reflectors with --peaks, "
@@ -427,26 +440,24 @@ def link_command(
 RunDir = Annotated[Path, typer.Argument(help="Output folder of a run (links.csv, and "
                                         "facets.ply / facet_points.ply when written).")]
 BackgroundLidar = Annotated[Optional[list[Path]], typer.Option(
-    "--lidar", help="LAS/LAZ tile(s) to draw as background points and candidates.",
+    "--lidar", help="LAS/LAZ tiles to draw as background points and candidates: files, "
+    "folders or quoted glob patterns; repeat the option or give several files after it.",
     show_default=False)]
 
 
 @app.command()
-@with_declared_options(_LIDAR_CRS)
+@with_declared_options(_LIDAR_CRS, flag_spec("--plot"), flag_spec("--plot-ps"),
+                       flag_spec("--ellipsoid-sigma"))
 def plot(
     *,
     run_dir: RunDir,
     lidar: BackgroundLidar = None,
     lidar_crs,
-    ps: Annotated[Optional[list[str]], typer.Option(
-        "--ps", help="Scatterer id to draw an ellipsoid view of; repeat (default: the most "
-        "ambiguous links).")] = None,
-    fmt: Annotated[Optional[list[PlotFormat]], typer.Option(
-        "--format", help="Picture format; repeat for both (default png).")] = None,
+    plot,
+    plot_ps,
     out: Annotated[Optional[Path], typer.Option(
         "--out", help="Folder of the pictures (default RUN_DIR/plots).")] = None,
-    ellipsoid_sigma: Annotated[float, typer.Option(
-        "--ellipsoid-sigma", help="k of the k-sigma ellipses.")] = 2.0,
+    ellipsoid_sigma,
 ) -> None:
     """Draw a run's pictures: the link map(s), ellipsoid views in plan and side views, and
     the per-object time series when the run had displacement series."""
@@ -456,14 +467,15 @@ def plot(
     scene = Scene.from_output_dir(run_dir, lidar or None, lidar_crs=lidar_crs)
     # the per-object time series figure needs the fitted series, which the run's tables
     # summarise but do not hold: `pcassoc link --plot` draws it (docs/limitations.md)
-    written = write_plots(scene, out or run_dir / "plots", ps,
-                          [f.value for f in fmt or [PlotFormat.png]], sigma=ellipsoid_sigma)
+    spec("ellipsoid_sigma").check(ellipsoid_sigma)
+    written = write_plots(scene, out or run_dir / "plots", plot_ps or None,
+                          list(plot or [PlotFormat.png.value]), sigma=ellipsoid_sigma)
     for path in written:
         _say(f"wrote {path}")
 
 
 @app.command()
-@with_declared_options(_LIDAR_CRS)
+@with_declared_options(_LIDAR_CRS, flag_spec("--ellipsoid-sigma"))
 def view(
     *,
     run_dir: RunDir,
@@ -471,8 +483,7 @@ def view(
     lidar_crs,
     out: Annotated[Optional[Path], typer.Option(
         "--out", help="The HTML file (default RUN_DIR/view.html).")] = None,
-    ellipsoid_sigma: Annotated[float, typer.Option(
-        "--ellipsoid-sigma", help="k of the k-sigma ellipsoids.")] = 2.0,
+    ellipsoid_sigma,
 ) -> None:
     """Write one self-contained HTML page with the run in 3-D: points, facets, error
     ellipsoids and links; click a scatterer for its link, score and series."""
@@ -480,6 +491,7 @@ def view(
     from .plot.scene import Scene
 
     scene = Scene.from_output_dir(run_dir, lidar or None, lidar_crs=lidar_crs)
+    spec("ellipsoid_sigma").check(ellipsoid_sigma)
     path = write_view(scene, out or run_dir / "view.html", sigma=ellipsoid_sigma)
     _say(f"wrote {path}")
 
@@ -516,7 +528,8 @@ def run(
 def main() -> None:
     """Entry point of the ``pcassoc`` console script."""
     try:
-        app(args=spread_tile_lists(sys.argv[1:]))
+        command = set_metavars(typer.main.get_command(app))
+        command.main(args=spread_tile_lists(sys.argv[1:]), prog_name="pcassoc")
     except (PcassocError, OSError) as error:
         if _state["debug"]:
             raise

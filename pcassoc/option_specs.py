@@ -168,7 +168,8 @@ OPTION_SPECS: tuple[OptionSpec, ...] = (
     OptionSpec("seasonal", bool, True, "Fit linear models only (no annual term).",
                "--no-seasonal", "deformation", "seasonal", negated=True),
     OptionSpec("ellipsoid_sigma", float, 2.0,
-               "Scale k of the k-sigma ellipsoids in ellipsoids.ply.", "--ellipsoid-sigma",
+               "Scale k of the k-sigma ellipsoids (ellipsoids.ply, the pictures' ellipses, "
+               "the 3-D page).", "--ellipsoid-sigma",
                "link", "ellipsoid_sigma", minimum=0.0, open_low=True,
                expected="a scale > 0"),
     OptionSpec("ellipsoids", bool, True,
@@ -237,14 +238,14 @@ LINK_SPECS: tuple[OptionSpec, ...] = (
                "--look-side", "ps", "look_side", choices=("right", "left"),
                owner="read_ps_product"),
     OptionSpec("sensor", str, None, "Sensor of the precision model of products without "
-               "covariances: sentinel-1, envisat, ers.", "--sensor", "ps", "sensor",
-               owner="read_ps_product"),
-    OptionSpec("quality", str, None, "Which quality column models the sigmas: coherence or "
-               "amplitude_dispersion.", "--ps-quality", "ps", "quality",
-               owner="read_ps_product"),
+               "covariances.", "--sensor", "ps", "sensor",
+               choices=("sentinel-1", "envisat", "ers"), owner="read_ps_product"),
+    OptionSpec("quality", str, None, "Which quality column of a DePSI or EGMS table models "
+               "the sigmas.", "--ps-quality", "ps", "quality",
+               choices=("coherence", "amplitude_dispersion"), owner="read_ps_product"),
     OptionSpec("height", str, None, "EGMS height column: height_wgs84 (default, ellipsoidal) "
                "or height (EGM2008; needs the EGM2008 grid).", "--egms-height", "ps",
-               "height", owner="read_ps_product"),
+               "height", choices=("height_wgs84", "height"), owner="read_ps_product"),
     OptionSpec("keep_ds", bool, False, "EGMS: keep distributed scatterers (mp_type > 0).",
                "--keep-ds", "ps", "keep_ds", owner="read_ps_product"),
     # a TOML table; on the command line repeated KEY=COLUMN strings (cli_link_options)
@@ -255,8 +256,9 @@ LINK_SPECS: tuple[OptionSpec, ...] = (
     OptionSpec("pattern", str, None, r"Mapped tables: regular expression of the displacement "
                r"columns whose first group is the YYYYMMDD date, e.g. 'D(\d{8})'.",
                "--ps-series", "ps", "series", owner="SeriesColumns"),
-    OptionSpec("unit", str, "mm", "Mapped tables: unit of the displacement columns, mm or m.",
-               "--ps-series-unit", "ps", "series_unit", owner="SeriesColumns"),
+    OptionSpec("unit", str, "mm", "Mapped tables: unit of the displacement columns.",
+               "--ps-series-unit", "ps", "series_unit", choices=("mm", "m"),
+               owner="SeriesColumns"),
     # [citymodel]: a city model as targets
     OptionSpec("path", Path, None, "City model as targets, beside or instead of the LiDAR: "
                "CityJSON 1.0-2.0, or a mesh (OBJ, PLY, glTF/GLB, OFF, STL).", "--citymodel",
@@ -281,8 +283,8 @@ LINK_SPECS: tuple[OptionSpec, ...] = (
                "the displacement series with.", "--temperature", "deformation",
                "temperature"),
     # [plots], [view]: pictures (a section given has defaults of its own: pcassoc.pipeline)
-    OptionSpec("plots", str, (), "Also write the pictures (OUT/plots/) in this format; repeat "
-               "for both.", "--plot", "plots", "formats",
+    OptionSpec("plots", str, (), "Picture format (png or svg); repeat for both. link: also "
+               "draw the pictures, into OUT/plots/; plot: png when not given.", "--plot", "plots", "formats",
                choices=PLOT_FORMATS, expected="png or svg",
                multiple=True),
     OptionSpec("plot_ps", str, None, "Scatterer id to draw an ellipsoid view of; repeat "

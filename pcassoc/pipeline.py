@@ -449,7 +449,8 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
         if footprints is not None:
             footprints = footprints_meeting(footprints, cloud)
         facets = extract_facets(cloud, params, progress=progress, footprints=footprints)
-        summary, written = facets_summary(facets), write_facets(facets, out_dir)
+        summary = facets_summary(facets, cloud.classification)
+        written = write_facets(facets, out_dir)
         if footprints is not None:
             from .export.footprint_check import write_footprint_check
             from .facets.footprint_walls import footprint_check

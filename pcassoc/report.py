@@ -6,19 +6,42 @@ from collections import Counter
 
 import numpy as np
 
-from .constants import Surface
+from .constants import LAS_CLASS_BUILDING, LAS_CLASS_GROUND, Surface
 from .facets.footprint_walls import NO_FOOTPRINT, NO_LIDAR, WALLS, FootprintCheck
 from .types import Facets, Links
 
 __all__ = ["deformation_summary", "facets_summary", "kind_summary", "links_summary",
-           "truth_summary"]
+           "missing_classes_note", "truth_summary"]
 
 
-def facets_summary(facets: Facets) -> str:
-    """A few lines: facet counts per surface kind, reconstructed facades, objects, points."""
+def missing_classes_note(classification: np.ndarray, facets: Facets) -> str | None:
+    """Why there are no building or no ground facets, when the points say why: no
+    building (class 6) or no ground (class 2) points among ``classification`` (N,) LAS
+    classes; None when both kinds of facet are there, or the points hold both classes
+    (then the segmentation found no plane large enough)."""
+    counts = np.bincount(np.asarray(classification, dtype=np.int64), minlength=256)
+    present = ", ".join(f"{c}: {counts[c]:,}" for c in np.flatnonzero(counts)[:8])
+    notes = []
+    for surfaces, code, word in (((Surface.ROOF, Surface.FACADE), LAS_CLASS_BUILDING,
+                                  "building"), ((Surface.GROUND,), LAS_CLASS_GROUND, "ground")):
+        if not np.isin(facets.surface, surfaces).any() and counts[code] == 0:
+            notes.append(f"no {word} facets: the points read hold no class-{code} ({word}) "
+                         "points")
+    if not notes:
+        return None
+    return "; ".join(notes) + f" (their classes and point counts: {present or 'none'})"
+
+
+def facets_summary(facets: Facets, classification: np.ndarray | None = None) -> str:
+    """A few lines: facet counts per surface kind, reconstructed facades, objects, points;
+    with the points' (N,) LAS ``classification``, a line on why building or ground facets
+    are missing (:func:`missing_classes_note`)."""
     lines = []
     n_objects = len(np.unique(facets.object_id[facets.object_id >= 0]))
     lines.append(f"{len(facets)} facets on {n_objects} buildings, {len(facets.point_xyz)} member points")
+    note = None if classification is None else missing_classes_note(classification, facets)
+    if note:
+        lines.append(f"  {note}")
     for surface in Surface:
         mask = facets.surface == surface
         if not mask.any():

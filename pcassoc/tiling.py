@@ -59,6 +59,7 @@ from typing import Sequence
 import numpy as np
 
 from .association.link import AMBIGUOUS_MARGIN, gate_chi2
+from .association.reach import check_targets_reach
 from .chain import baseline_links, link_scene, shifted_objects
 from .constants import Surface
 from .errors import InputError, PcassocError
@@ -285,6 +286,10 @@ def associate_tiles(sources: Sequence[str | os.PathLike[str]] | str,
         model = read_city_model(options.citymodel)
         check_model_crs(model, index.crs)
     scatterers = read_scatterers(ps, options, index.crs)
+    bounds = index.bounds
+    check_targets_reach(scatterers, options.gate_probability,
+                        (*bounds[:, :2].min(axis=0), *bounds[:, 2:].max(axis=0)),
+                        model.facets.point_xyz if model is not None else None, index.crs.name)
     footprints = (options.footprints.read(index.crs)
                   if options.footprints is not None and options.facets is not None else None)
     halo = halo_m(scatterers, options, halo_extra_m)

@@ -22,6 +22,7 @@ from typing import Sequence
 import numpy as np
 
 from .association.link import AMBIGUOUS_MARGIN
+from .association.reach import check_targets_reach
 from .chain import (baseline_links, footprints_meeting, link_candidates, link_scene,
                     linked_visibly, resolution_cell_m, with_visibility_decided)
 from .errors import CrsError, InputError
@@ -34,6 +35,7 @@ from .export.footprint_check import write_footprint_check
 from .facets.surfaces import ModelTargets
 from .export.atomic import check_output_dir
 from .io import lidar_crs, lidar_point_count, read_lidar
+from .io.lidar import lidar_plan_extent
 from .report import deformation_summary, kind_summary, links_summary, truth_summary
 from .run_options import AssociationOptions, CityModel, FootprintSource, Truth
 from .sar.ps_products import read_ps_product
@@ -254,6 +256,9 @@ def associate(lidar: Sequence[str | os.PathLike[str]] | None, ps: str | os.PathL
     if model is not None:
         check_model_crs(model, crs)
     scatterers = read_scatterers(ps, options, crs)
+    check_targets_reach(scatterers, options.gate_probability,
+                        lidar_plan_extent(lidar, options.lidar_crs) if lidar else None,
+                        model.facets.point_xyz if model is not None else None, crs.name)
     footprints = (options.footprints.read(crs)
                   if lidar and options.footprints is not None else None)
     points = None

@@ -103,3 +103,67 @@ def test_pipeline_with_a_negative_sigma_names_the_file_and_key(corner, tmp_path)
     result = _run("run", pipeline)
     assert_one_line_error(result, pipeline.name, "sigma_m")
     assert not (tmp_path / "out").exists()
+
+
+def test_an_output_that_cannot_be_written_fails_before_any_work(corner, tmp_path):
+    # a regular file where the output folder's parent should be: nothing can be made there
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    ps = tmp_path / "ps.csv"
+    ps.write_text("id,x,y,z,cxx,cxy,cxz,cyy,cyz,czz\nP1,84430,447380,5,1,0,0,1,0,4\n")
+    asar = REPO / "samples" / "asar_delft"
+    runs = {
+        "facets": ["facets", "--lidar", corner, "--out", blocker / "out"],
+        "link": ["link", "--lidar", corner, "--ps", ps, "--ps-crs", "EPSG:7415",
+                 "--out", blocker / "out"],
+        "position": ["position", "--product", asar / "products" / "asar_20070221.toml",
+                     "--ps", asar / "ps_master_radar.csv", "--crs", "EPSG:7415",
+                     "--out", blocker / "ps.csv"],
+        "calibrate": ["calibrate", "--reflectors", asar / "corner_reflectors.csv",
+                      "--peaks", asar / "cr_peaks.csv", "--out", blocker / "cal.csv"],
+    }
+    for name, args in runs.items():
+        result = _run(*args)
+        line = assert_one_line_error(result, "--out", str(blocker))
+        assert "not a folder" in line or "cannot be written" in line, (name, line)
+        assert result.stdout == "", name  # refused before any step reported
+    assert blocker.read_text() == "not a folder"
+
+
+def test_no_building_facets_says_there_are_no_building_points(corner, tmp_path):
+    las = laspy.read(str(corner))
+    classes = np.asarray(las.classification)
+    cut = laspy.LasData(las.header)
+    cut.points = las.points[classes != 6]
+    tile = tmp_path / "no_buildings.las"
+    cut.write(str(tile))
+    result = _run("facets", "--lidar", tile, "--out", tmp_path / "out")
+    assert result.returncode == 0, result.stderr
+    assert "0 buildings" in result.stdout
+    counts = ", ".join(f"{c}: {n:,}" for c, n in zip(*np.unique(classes[classes != 6],
+                                                                 return_counts=True)))
+    assert (f"no building facets: the points read hold no class-6 (building) points (their "
+            f"classes and point counts: {counts})") in result.stdout
+    # with the buildings there, no such line
+    whole = _run("facets", "--lidar", corner, "--out", tmp_path / "whole")
+    assert whole.returncode == 0 and "no building facets" not in whole.stdout
+
+
+@pytest.mark.parametrize("tiled", [False, True])
+def test_scatterers_far_from_the_tiles_fail_before_any_work_with_the_distance(corner, tmp_path,
+                                                                               tiled):
+    # lon/lat degrees given as RD metres: the classic wrong CRS, ~450 km from the tile
+    ps = tmp_path / "ps.csv"
+    ps.write_text("id,x,y,z,cxx,cxy,cxz,cyy,cyz,czz\n"
+                  "P1,4.3701,52.0102,5,1,0,0,1,0,4\nP2,4.3712,52.0109,6,1,0,0,1,0,4\n")
+    header = laspy.open(str(corner)).header
+    args = ["link", "--lidar", corner, "--lidar-crs", "EPSG:7415", "--ps", ps,
+            "--ps-crs", "EPSG:7415", "--out", tmp_path / "out"]
+    result = _run(*args, *(["--workers", "1"] if tiled else []))
+    line = assert_one_line_error(result, str(ps), "no scatterer reaches the LiDAR tiles",
+                                 "--ps-crs")
+    nearest = np.hypot(header.mins[0] - 4.3712, header.mins[1] - 52.0109)
+    assert f"the nearest lies {nearest:,.0f} m from their extent" in line
+    assert f"x {header.mins[0]:.1f} … {header.maxs[0]:.1f}" in line
+    assert "the scatterers span x 4.4 … 4.4, y 52.0 … 52.0" in line
+    assert result.stdout == "" and not (tmp_path / "out").exists()

@@ -102,7 +102,7 @@ def test_the_page_holds_the_links(pictured):
 def test_plot_and_view_redraw_the_output_folder(pictured):
     _, out = pictured
     svg = out / "svg"
-    result = run_pcassoc("plot", out, "--format", "svg", "--out", svg, "--ps", "t12")
+    result = run_pcassoc("plot", out, "--plot", "svg", "--out", svg, "--plot-ps", "t12")
     assert result.returncode == 0, result.stderr
     assert sorted(p.name for p in svg.iterdir()) == ["ellipsoid_t12.svg", "map_objects.svg"]
     for path in svg.iterdir():

@@ -19,7 +19,8 @@ from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["atomic_path", "atomic_write_text", "check_output_dir", "temp_path_for"]
+__all__ = ["atomic_path", "atomic_write_text", "check_output_dir", "check_output_file",
+           "temp_path_for"]
 
 logger = logging.getLogger(__name__)
 
@@ -152,9 +153,40 @@ def atomic_write_text(
     return final
 
 
+def _nearest_existing(path: Path) -> Path:
+    for candidate in (path, *path.absolute().parents):
+        if candidate.exists():
+            return candidate
+    return Path("/")
+
+
 def check_output_dir(path: str | os.PathLike[str]) -> Path:
-    """Refuse an output folder path that exists but is not a folder (before any work)."""
+    """Refuse, before any work, an output folder that could not be written: a path that
+    exists and is not a folder, a folder this process may not write in, or a new folder
+    under one it may not create it in (nothing is created here: a run refused later
+    leaves no empty folder behind)."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise InputError(f"{path}: the output folder (--out) exists and is not a folder")
+    base = _nearest_existing(path)
+    if not base.is_dir():
+        raise InputError(f"{path}: the output folder (--out) cannot be made: {base} is "
+                         "not a folder")
+    if not os.access(base, os.W_OK | os.X_OK):
+        what = "folder" if base == path else f"folder cannot be made in {base}, which"
+        raise InputError(f"{path}: the output {what} is not writable (--out)")
+    return path
+
+
+def check_output_file(path: str | os.PathLike[str]) -> Path:
+    """Refuse, before any work, an output file (--out) that could not be written: a
+    folder, or a file in a folder that cannot be written or made."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: the output file (--out) is a folder")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise InputError(f"{path}: the output file (--out) is not writable")
+    base = _nearest_existing(path.parent if str(path.parent) else Path("."))
+    if not base.is_dir() or not os.access(base, os.W_OK | os.X_OK):
+        raise InputError(f"{path}: the output file (--out) cannot be written in {base}")
     return path

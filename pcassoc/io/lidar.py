@@ -54,7 +54,7 @@ from ..sorting import ranked_counting_order
 from ..types import Points
 from .tile_index import READ_ERRORS, Tile, check_bbox, inspect_all, laz_backend
 
-__all__ = ["SORT_BLOCK", "lidar_crs", "lidar_point_count", "read_lidar"]
+__all__ = ["SORT_BLOCK", "lidar_crs", "lidar_plan_extent", "lidar_point_count", "read_lidar"]
 
 log = logging.getLogger(__name__)
 
@@ -428,6 +428,16 @@ def lidar_crs(paths: str | os.PathLike | Sequence[str | os.PathLike],
     """
     _, tiles = inspect_all(paths, crs, laz_backend())
     return tiles[0].crs
+
+
+def lidar_plan_extent(paths: str | os.PathLike | Sequence[str | os.PathLike],
+                      crs: object | None = None) -> tuple[float, float, float, float]:
+    """(xmin, ymin, xmax, ymax) of the tiles together, from their headers alone (CRS
+    units; the same header checks as :func:`lidar_crs`)."""
+    _, tiles = inspect_all(paths, crs, laz_backend())
+    low = np.min([tile.mins[:2] for tile in tiles], axis=0)
+    high = np.max([tile.maxs[:2] for tile in tiles], axis=0)
+    return float(low[0]), float(low[1]), float(high[0]), float(high[1])
 
 
 def lidar_point_count(paths: str | os.PathLike | Sequence[str | os.PathLike],
