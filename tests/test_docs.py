@@ -79,3 +79,13 @@ def test_no_file_of_the_project_carries_development_history():
              for f in files for n, line in enumerate(f.read_text(errors="replace").splitlines(), 1)
              if _HISTORY.search(line)]
     assert not found, "\n".join(found)
+
+
+def test_the_cli_reference_is_what_the_commands_say():
+    # the file is generated: this guards against its drifting from the code, and says how
+    # to bring it back
+    from pcassoc.cli_reference import reference_markdown
+
+    assert (ROOT / "docs" / "cli-reference.md").read_text() == reference_markdown(), (
+        "docs/cli-reference.md is stale: python -m pcassoc.cli_reference > "
+        "docs/cli-reference.md")

@@ -290,7 +290,7 @@ def _check_depsi_ids(table: Table) -> None:
     if unmatched.any():
         row = int(np.flatnonzero(unmatched)[0])
         raise InputError(f"{table.where(row, 'pnt_id')}: expected an id L<line>P<pixel> "
-                         f"(e.g. L00003234P00006283), got {table.texts('pnt_id')[row]!r}")
+                         f"(e.g. L00003234P00006283), got {str(table.texts('pnt_id')[row])!r}")
     for name in ("line", "pixel"):
         from_id = pc.cast(pc.struct_field(parts, name), pa.int64()).to_numpy(
             zero_copy_only=False)
@@ -299,7 +299,7 @@ def _check_depsi_ids(table: Table) -> None:
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
             raise InputError(f"{table.where(row, f'pnt_id, pnt_{name}')}: id "
-                             f"{table.texts('pnt_id')[row]!r} says {name} {from_id[row]}, "
+                             f"{str(table.texts('pnt_id')[row])!r} says {name} {from_id[row]}, "
                              f"but pnt_{name} is {given[row]:g}")
 
 

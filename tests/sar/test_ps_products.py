@@ -138,11 +138,12 @@ def test_depsi_id_that_disagrees_with_its_line_is_refused(tmp_path):
     path = _depsi_csv(tmp_path / "depsi.csv", [{}, {"pnt_line": 4000}])
     with pytest.raises(InputError) as err:
         read_depsi(path, **LOOK)
-    one_line(err, "depsi.csv", "row 3", "pnt_line", "L00003235P00006283", "4000")
+    one_line(err, "depsi.csv", "row 3", "pnt_line", "id 'L00003235P00006283' says", "4000")
+    assert "np.str_" not in str(err.value)
 
 
 @pytest.mark.parametrize("change, parts", [
-    ({"pnt_id": "PS17"}, ("row 2", "pnt_id", "L<line>P<pixel>")),
+    ({"pnt_id": "PS17"}, ("row 2", "pnt_id", "L<line>P<pixel>", "got 'PS17'")),
     ({"pnt_enscoh": "nan"}, ("row 2", "pnt_enscoh", "finite")),
     ({"pnt_lat": ""}, ("row 2", "pnt_lat", "expected a number")),
 ])
