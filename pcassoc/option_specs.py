@@ -279,7 +279,7 @@ LINK_SPECS: tuple[OptionSpec, ...] = (
     OptionSpec("compare", str, (), "Baseline rankings, also linked and scored against the "
                "truth.", None, "link", "compare", choices=LINK_METHODS, multiple=True),
     # [deformation]
-    OptionSpec("temperature", Path, None, "Temperature series (CSV date,value) to correlate "
+    OptionSpec("temperature", Path, None, "Temperature series (CSV date,value; °C) to correlate "
                "the displacement series with.", "--temperature", "deformation",
                "temperature"),
     # [plots], [view]: pictures (a section given has defaults of its own: pcassoc.pipeline)

@@ -26,7 +26,8 @@ from matplotlib.patches import Patch
 
 from ..constants import Surface
 from ..errors import InputError
-from ..export.palette import link_colours
+from ..export.palette import (GROUND_COLOUR, OBJECT_PALETTE, OTHER_COLOUR,
+                              link_colours)
 from .ellipsoid import ellipsoid_figure
 from .figures import SURFACE_COLOURS, check_format, new_figure, save_figure
 from .scene import Scene
@@ -47,6 +48,10 @@ _MM_PER_M = 1000.0
 #: Facet fill order, bottom to top, and fill opacity.
 _FILL_ORDER = ("ground", "other", "roof")
 _FILL_ALPHA = 0.25
+
+
+#: Objects named one by one in the map's key; the others by their ids on the map.
+KEY_OBJECTS = 12
 
 
 def _surface_codes(labels: np.ndarray) -> np.ndarray:
@@ -113,7 +118,7 @@ def link_map(scene: Scene, *, colour_by: str = "object") -> Figure:
     position = np.where(linked[:, None], scene.link_xyz, scene.ps_xyz)[:, :2]
     low, high = _frame(scene)
     inside = ((position >= low) & (position <= high)).all(axis=1)
-    figure = new_figure(9.0, 8.0)
+    figure = new_figure(11.0, 8.0)
     ax = figure.add_subplot()
     _draw_facets(ax, scene)
     moved = linked & inside
@@ -172,8 +177,45 @@ def link_map(scene: Scene, *, colour_by: str = "object") -> Figure:
                 Line2D([], [], marker="o", mfc="none", mec="0.3", ls="none",
                        label="unlinked scatterer"),
                 Line2D([], [], color="0.35", lw=0.5, label="scatterer → linked point")]
-    ax.legend(handles=handles, loc="upper left", fontsize=7, framealpha=0.85)
+    if colour_by == "object":
+        handles += _object_key(ax, scene, position, linked & inside)
+    # beside the map, not over it: no scatterer hides behind the key
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+              borderaxespad=0.0, fontsize=7, framealpha=0.85)
     return figure
+
+
+def _object_key(ax, scene: Scene, position: np.ndarray, shown: np.ndarray) -> list:
+    """The key of the object colours: a legend entry for each of the first
+    :data:`KEY_OBJECTS` objects (then a count of the others), the ground and other linked
+    points; and each object's id written on the map at the median of its scatterers."""
+    object_id = np.asarray(scene.object_id, dtype=np.int64)
+    ids = np.unique(object_id[shown & (object_id >= 0)])
+    handles = []
+    for k, oid in enumerate(ids):
+        rows = shown & (object_id == oid)
+        x, y = np.median(position[rows], axis=0)
+        ax.annotate(str(int(oid)), (x, y), fontsize=6, ha="center", va="center", zorder=9,
+                    xytext=(0, 9), textcoords="offset points",
+                    bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.8))
+        if k < KEY_OBJECTS:
+            handles.append(_key_marker(OBJECT_PALETTE[oid % len(OBJECT_PALETTE)],
+                                       f"object {int(oid)}"))
+    if len(ids) > KEY_OBJECTS:
+        handles.append(Line2D([], [], ls="none",
+                              label=f"… {len(ids) - KEY_OBJECTS} more objects (ids on the map)"))
+    surface = _surface_codes(scene.surface)
+    no_object = shown & (object_id < 0)
+    if (no_object & (surface == Surface.GROUND)).any():
+        handles.append(_key_marker(GROUND_COLOUR, "ground (no object)"))
+    if (no_object & (surface != Surface.GROUND)).any():
+        handles.append(_key_marker(OTHER_COLOUR, "other, no object (trees, cars, street)"))
+    return handles
+
+
+def _key_marker(rgb: np.ndarray, label: str) -> Line2D:
+    return Line2D([], [], marker="o", mfc=np.asarray(rgb) / 255.0, mec="black", mew=0.5,
+                  ls="none", label=label)
 
 
 def write_link_map(scene: Scene, path: str | os.PathLike[str], *,

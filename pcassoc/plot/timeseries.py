@@ -107,7 +107,7 @@ def object_timeseries_figure(
             line = twin.plot(result.temperature.dates[within],
                              result.temperature.value[within], color=_TEMPERATURE_COLOUR,
                              linewidth=0.7, alpha=0.8, label="temperature")
-            twin.set_ylabel("temperature", color=_TEMPERATURE_COLOUR)
+            twin.set_ylabel("temperature (°C)", color=_TEMPERATURE_COLOUR)
             # the displacements over the temperature curve, not under it
             ax.set_zorder(twin.get_zorder() + 1)
             ax.patch.set_visible(False)

@@ -102,3 +102,22 @@ def test_write_plots_refuses_bad_requests_before_writing(scene, tmp_path):
         write_plots(scene, tmp_path / "p", formats=("pdf",))
     one_line(caught, "'pdf'")
     assert not (tmp_path / "p").exists()
+
+
+def test_the_object_map_has_a_key_beside_the_map(run, scene):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    figure = link_map(scene)
+    canvas = FigureCanvasAgg(figure)
+    canvas.draw()  # the layout places the legend
+    ax = figure.axes[0]
+    legend = ax.get_legend()
+    renderer = canvas.get_renderer()
+    assert not legend.get_window_extent(renderer).overlaps(ax.get_window_extent(renderer))
+    labels = [t.get_text() for t in legend.get_texts()]
+    linked = scene.linked
+    objects = sorted({int(o) for o in np.asarray(run.links.object_id)[linked] if o >= 0})
+    assert objects and all(f"object {o}" in labels for o in objects)
+    # each object's id is written on the map too
+    written = {t.get_text() for t in ax.texts}
+    assert {str(o) for o in objects} <= written

@@ -46,7 +46,7 @@ def test_svg_is_valid_and_reproducible(tmp_path, result):
 def test_panels_curves_and_member_cap(result):
     figure = object_timeseries_figure(result, max_objects=1, max_members=5)
     axes = [ax for ax in figure.axes if ax.get_ylabel().startswith("LOS")]
-    twins = [ax for ax in figure.axes if ax.get_ylabel() == "temperature"]
+    twins = [ax for ax in figure.axes if ax.get_ylabel() == "temperature (°C)"]
     assert len(axes) == 1 and len(twins) == 1
     ax = axes[0]
     # the object with most members is the church (20): 5 members, the legend proxy,
