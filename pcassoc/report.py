@@ -97,7 +97,7 @@ def links_summary(links: Links, ambiguous_margin: float) -> str:
     if per_object:
         lines.append("  links per object and surface:")
     for obj in sorted(per_object, key=lambda o: (o < 0, o)):
-        name = f"building {obj}" if obj >= 0 else "no building"
+        name = f"object {obj}" if obj >= 0 else "no object"
         counts = ", ".join(f"{k} {v}" for k, v in sorted(per_object[obj].items()))
         lines.append(f"    {name:<13} {counts}")
     ambiguous = linked & (links.margin < ambiguous_margin)
@@ -184,7 +184,7 @@ def deformation_summary(result) -> str:
                      "first:")
         for g in shown:
             obj = int(result.object_id[g])
-            name = f"building {obj}" if obj >= 0 else "no building"
+            name = f"object {obj}" if obj >= 0 else "no object"
             text = (f"    {name:<13} {int(result.n_scatterers[g]):>4} PS, "
                     f"{1000 * result.mean_fit.velocity_m_per_yr[g]:+.1f} mm/yr")
             amplitude_m = result.mean_fit.amplitude_m[g]

@@ -89,3 +89,23 @@ def test_the_cli_reference_is_what_the_commands_say():
     assert (ROOT / "docs" / "cli-reference.md").read_text() == reference_markdown(), (
         "docs/cli-reference.md is stale: python -m pcassoc.cli_reference > "
         "docs/cli-reference.md")
+
+
+@pytest.mark.slow
+def test_the_readmes_demo_output_is_what_the_demo_prints(tmp_path):
+    import subprocess
+    import sys
+
+    text = (ROOT / "README.md").read_text()
+    block = text[text.index("```text\n$ make demo\n"):]
+    block = block[:block.index("```\n", 8)].splitlines()[3:]  # after the two command lines
+    done = subprocess.run([sys.executable, "-m", "pcassoc", "run",
+                           str(ROOT / "pipelines" / "delft_sample.toml")],
+                          capture_output=True, text=True, cwd=ROOT, check=True)
+
+    def normal(lines):
+        # where the outputs went and how long the rays took differ from run to run
+        return [re.sub(r"rays in [0-9.]+ s", "rays in T s",
+                       re.sub(r"\S*/out/delft_sample", "OUT", line)) for line in lines]
+
+    assert normal(done.stdout.splitlines()) == normal(block)

@@ -53,7 +53,7 @@ def _select(result: ObjectDeformation, object_ids, max_objects: int, surface: st
 
 
 def _title(result: ObjectDeformation, g: int, shown: int) -> str:
-    name = ("ground / no building" if result.object_id[g] < 0
+    name = ("ground / no object" if result.object_id[g] < 0
             else f"object {result.object_id[g]}")
     members = (f"{result.n_scatterers[g]} scatterers" if shown == result.n_scatterers[g]
                else f"{shown} of {result.n_scatterers[g]} scatterers shown")

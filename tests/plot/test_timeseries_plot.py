@@ -64,7 +64,7 @@ def test_panels_curves_and_member_cap(result):
     no_temperature = object_timeseries_figure(result, object_ids=[-1, 7], temperature=False,
                                               surface="all")
     assert len(no_temperature.axes) == 2
-    assert no_temperature.axes[0].get_title(loc="left").startswith("ground / no building")
+    assert no_temperature.axes[0].get_title(loc="left").startswith("ground / no object")
 
 
 def test_surface_rows_and_errors(tmp_path, result):
