@@ -19,6 +19,7 @@ import pytest
 
 from cli_run import csv_rows, run_pcassoc
 from conftest import REPO, assert_one_line_error
+from pcassoc.plot.scene import Scene
 
 SAMPLE = REPO / "samples" / "delft" / "delft_lidar.laz"
 #: (id, x, y, z) a few decimetres off facets of samples/delft/truth.json (RD New + NAP),
@@ -117,6 +118,25 @@ def test_plot_and_view_redraw_the_output_folder(pictured):
     assert redrawn["ids"] == first["ids"]
     for key in ("object_id", "facet_id", "linked"):
         assert _typed(redrawn[key]).tolist() == _typed(first[key]).tolist(), key
+
+
+def test_plot_and_view_draw_a_facets_only_run_and_a_redraw_keeps_the_crs(pictured, tmp_path):
+    _, out = pictured
+    facets_only = tmp_path / "facets_run"
+    result = run_pcassoc("-q", "facets", "--lidar", SAMPLE, "--out", facets_only)
+    assert result.returncode == 0, result.stderr
+    drawn = run_pcassoc("plot", facets_only)
+    assert drawn.returncode == 0, drawn.stderr
+    _assert_png(facets_only / "plots" / "map_objects.png")
+    viewed = run_pcassoc("view", facets_only)
+    assert viewed.returncode == 0 and (facets_only / "view.html").stat().st_size > 0
+    # links.csv and links.ply alone (no facets written): the CRS comes from links.ply
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    for name in ("links.csv", "links.ply"):
+        (bare / name).write_bytes((out / name).read_bytes())
+    scene = Scene.from_output_dir(bare)
+    assert scene.crs is not None and scene.crs.to_epsg() == 7415
 
 
 def test_plot_of_a_folder_without_a_run_is_one_line(tmp_path):

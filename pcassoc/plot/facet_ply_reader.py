@@ -21,7 +21,7 @@ from ..errors import InputError
 from ..formats.ply import header_comment, read_ply
 from .point_labels import SURFACE_LABELS
 
-__all__ = ["read_facet_points_ply", "read_facets_ply"]
+__all__ = ["ply_header_crs", "read_facet_points_ply", "read_facets_ply"]
 
 
 def _ply_crs(header: list[str]) -> pyproj.CRS | None:
@@ -33,6 +33,17 @@ def _ply_crs(header: list[str]) -> pyproj.CRS | None:
         return pyproj.CRS.from_user_input(text)
     except pyproj.exceptions.CRSError:
         return None
+
+
+def ply_header_crs(path: str | os.PathLike[str]) -> pyproj.CRS | None:
+    """The ``comment crs`` of any PLY file pcassoc wrote (``links.ply`` too), from its
+    header alone; None when the file has none or it is no CRS."""
+    with open(path, "rb") as handle:
+        head = handle.read(65536)
+    end = head.find(b"end_header")
+    if end < 0:
+        return None
+    return _ply_crs(head[:end].decode("ascii", "replace").splitlines())
 
 
 def _read_records(path: Path, expected: list[tuple[str, np.dtype]]

@@ -152,8 +152,9 @@ def view_html(scene: Scene, title: str | None = None, *, sigma: float = 2.0,
     import plotly.offline  # imported here: ~0.2 s, and only this page needs it
 
     n = len(scene.ps_id)
-    if n == 0:
-        raise InputError(f"{scene.source}: the scene has no scatterers: nothing to view")
+    if n == 0 and not len(scene.facet_outline):
+        raise InputError(f"{scene.source}: the scene has no scatterers and no facets: "
+                         "nothing to view")
     for name, value in (("max_ellipsoids", max_ellipsoids), ("max_scatterers", max_scatterers),
                         ("max_series_values", max_series_values)):
         if not isinstance(value, (int, np.integer)) or value < (1 if name == "max_scatterers"

@@ -19,7 +19,8 @@ from ..formats.csv_table import read_csv_records
 from ..types import COV6_TERMS
 from .point_labels import SURFACE_LABELS
 
-__all__ = ["DEFORMATION_CSV", "deformation_velocity", "links_velocity", "read_links_csv"]
+__all__ = ["DEFORMATION_CSV", "deformation_velocity", "links_velocity", "no_links_table",
+           "read_links_csv"]
 
 #: Per-scatterer deformation table another stage of a run may write.
 DEFORMATION_CSV = "scatterers_deformation.csv"
@@ -68,6 +69,16 @@ def _read_table(path: Path) -> tuple[list[str], list[list[str]]]:
             raise InputError(f"{path}: row {k + 2}: {len(row)} cells; the header has "
                              f"{len(header)}")
     return header, body
+
+
+def no_links_table() -> dict[str, np.ndarray]:
+    """:func:`read_links_csv`'s columns for a run without links (``pcassoc facets``)."""
+    text = np.zeros(0, dtype=str)
+    return {"ps_id": text, "status": text, "reason": text, "surface": text,
+            "link_xyz": np.zeros((0, 3)), "ps_xyz": np.zeros((0, 3)),
+            "ps_cov": np.zeros((0, 3, 3)), "facet_id": np.zeros(0, np.int64),
+            "object_id": np.zeros(0, np.int64), "bhattacharyya": np.zeros(0),
+            "margin": np.zeros(0), "header": list(_LINK_COLUMNS), "rows": []}
 
 
 def read_links_csv(path: Path) -> dict[str, np.ndarray]:

@@ -30,9 +30,10 @@ from ..constants import DEFAULT_GATE_PROBABILITY
 from ..errors import InputError
 from ..types import Facets, Links, Points
 from .background_points import background_from_files, background_from_results, thin
-from .facet_ply_reader import read_facet_points_ply, read_facets_ply
+from .facet_ply_reader import ply_header_crs, read_facet_points_ply, read_facets_ply
 from .point_labels import LAS_CLASS_NAMES, SURFACE_LABELS
-from .run_tables import DEFORMATION_CSV, deformation_velocity, links_velocity, read_links_csv
+from .run_tables import (DEFORMATION_CSV, deformation_velocity, links_velocity, no_links_table,
+                         read_links_csv)
 
 __all__ = ["LAS_CLASS_NAMES", "MAX_POINTS", "Scene", "read_facets_ply",
            "read_facet_points_ply"]
@@ -272,7 +273,9 @@ class Scene:
         velocities of ``scatterers_deformation.csv`` (columns ``ps_id`` and
         ``velocity_m_per_yr`` or ``velocity_mm_per_yr``) or of a velocity column of
         ``links.csv``, when present.  Time series are not read back (``series_m`` is
-        None).  The CRS comes from the PLY headers, else from the LiDAR.
+        None).  The CRS comes from the PLY headers (the facets', else ``links.ply``'s),
+        else from the LiDAR.  A folder of ``pcassoc facets`` (facets.ply, no links.csv)
+        gives a scene of its facets without scatterers.
 
         Raises
         ------
@@ -284,8 +287,12 @@ class Scene:
         if not folder.is_dir():
             raise InputError(f"{folder}: not a folder (expected a pcassoc run's output "
                              "folder with links.csv)")
-        table = read_links_csv(folder / "links.csv")
         outline_file, members_file = folder / "facets.ply", folder / "facet_points.ply"
+        links_file = folder / "links.csv"
+        # a facets-only run (pcassoc facets: facets.ply, no links.* at all) draws its
+        # facets without scatterers; a link run's folder needs its links.csv
+        facets_only = outline_file.exists() and not any(folder.glob("links.*"))
+        table = no_links_table() if facets_only else read_links_csv(links_file)
         outline = read_facets_ply(outline_file) if outline_file.exists() else None
         members = read_facet_points_ply(members_file) if members_file.exists() else None
         points = None
@@ -293,8 +300,13 @@ class Scene:
             from ..io import read_lidar  # here: the reader (laspy, numba) is heavy
 
             points = read_lidar(lidar if isinstance(lidar, list) else [lidar], crs=lidar_crs)
+        links_ply = folder / "links.ply"
         crs = next((part["crs"] for part in (outline, members) if part and part["crs"]),
-                   points.crs if points is not None else None)
+                   None)
+        if crs is None and links_ply.exists():
+            crs = ply_header_crs(links_ply)
+        if crs is None and points is not None:
+            crs = points.crs
         velocity = _read_velocity(folder, table)
         xyz, label = background_from_files(points, members)
         keep = thin(xyz, table["ps_xyz"], table["ps_cov"], gate_probability, max_points)

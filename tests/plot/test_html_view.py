@@ -172,9 +172,13 @@ def test_empty_scene_is_a_one_line_error(tmp_path):
         "ps_id", "ps_xyz", "ps_cov", "status", "link_xyz", "facet_id", "object_id", "surface",
         "bhattacharyya", "margin", "reason", "runner_up_xyz")}, velocity_m_per_yr=None,
         series_m=None, series_dates=None)
+    # the facets alone (a pcassoc facets run) are a page
+    assert write_view(empty, tmp_path / "facets.html").stat().st_size > 0
+    nothing = dataclasses.replace(empty, facet_outline=(), facet_id_of_outline=np.zeros(0, int),
+                                  facet_surface=np.zeros(0, str), facet_object=np.zeros(0, int))
     with pytest.raises(InputError) as err:
-        write_view(empty, tmp_path / "view.html")
-    one_line(err, "in memory", "no scatterers")
+        write_view(nothing, tmp_path / "view.html")
+    one_line(err, "in memory", "no scatterers and no facets")
     assert not (tmp_path / "view.html").exists()
 
 
