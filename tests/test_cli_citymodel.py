@@ -247,3 +247,26 @@ def test_link_with_a_city_model_and_lidar_runs_on_workers(house, tmp_path):
         assert (tmp_path / "tiled" / name).read_bytes() == \
             (tmp_path / "single" / name).read_bytes(), name
     assert list(_model_names(tmp_path / "tiled").values()) == ["house-1"]
+
+
+def test_a_city_model_of_another_country_is_refused_before_linking(tmp_path):
+    """A Zürich model (LV95) with scatterers of the Delft sample (RD New + NAP): the
+    scatterers, moved into LV95, lie hundreds of kilometres from the model."""
+    document = city_json("2.0", house_geometry("Solid", "2.2"), transform=False)
+    document["vertices"] = (HOUSE + np.array([2683000.0, 1248000.0, 400.0])).tolist()
+    document["metadata"] = {"referenceSystem": "https://www.opengis.net/def/crs/EPSG/0/2056"}
+    model = tmp_path / "zurich.city.json"
+    model.write_text(json.dumps(document))
+    table = _house_table(tmp_path / "ps.csv", with_lidar_buildings=False)
+    out = tmp_path / "out"
+    # without --ps-crs the table is read in the model's CRS: RD numbers taken as LV95
+    result = run_pcassoc("link", "--citymodel", model, "--ps", table, "--out", out)
+    line = assert_one_line_error(result, "no scatterer reaches the city model", "--ps-crs",
+                                 "CH1903+ / LV95")
+    assert "m from their extent (x 2683000.0" in line
+    assert not out.exists()
+    # with it, the missing offline route between the two CRSs is said at once
+    result = run_pcassoc("link", "--citymodel", model, "--ps", table, "--ps-crs", "EPSG:7415",
+                         "--out", out)
+    assert_one_line_error(result, "no accurate transformation", "LV95")
+    assert not out.exists()
