@@ -134,12 +134,13 @@ IonexOption = Annotated[Optional[list[Path]], typer.Option(
 
 @app.command()
 @with_run_options("voxel_m", "sigma_lidar_m")
-@with_declared_options(_OUT, _LIDAR_CRS, *FOOTPRINT_OPTIONS)
+@with_declared_options(_OUT, _LIDAR_CRS, flag_spec("--target-crs"), *FOOTPRINT_OPTIONS)
 def facets(
     *,
     lidar: LidarTiles,
     out,
     lidar_crs,
+    target_crs,
     covariance: Annotated[Covariance, typer.Option("--covariance", help="Member covariance "
                                                    "model.")] = Covariance.anisotropic,
     no_reconstruct: Annotated[bool, typer.Option("--no-reconstruct", help="Do not build "
@@ -160,6 +161,7 @@ def facets(
     from .facets import FacetParams, extract_facets, voxel_downsample
     from .facets.extract import start_processes
     from .io import lidar_crs as _lidar_crs, lidar_point_count, read_lidar
+    from .geodesy.crs import require_metric
     from .io.tile_index import expand_sources
     from .report import facets_summary, footprints_summary
 
@@ -176,10 +178,12 @@ def facets(
     voxel, sigma_lidar = run_options["voxel_m"], run_options["sigma_lidar_m"]
     lidar = expand_sources(lidar)  # folders and quoted glob patterns, as link takes them
     _announce_compiles(lidar=True, facets=True, linking=False)
-    shapes = source.read(_lidar_crs(lidar, lidar_crs)) if source is not None else None
+    crs = _lidar_crs(lidar, lidar_crs, target_crs)  # the header checks, and the CRS
+    require_metric(crs)
+    shapes = source.read(crs) if source is not None else None
     start_processes(lidar_point_count(lidar, lidar_crs))  # they start while reading
     points = voxel_downsample(read_lidar(lidar, crs=lidar_crs, sigma_m=sigma_lidar,
-                                         progress=progress), voxel)
+                                         progress=progress, target_crs=target_crs), voxel)
     if shapes is not None:
         from .workflow import footprints_meeting
 
@@ -359,6 +363,7 @@ def link_command(
     model_spacing,
     model_sigma,
     lidar_crs,
+    target_crs,
     ps_crs,
     ps_format,
     look_incidence,
@@ -397,7 +402,7 @@ def link_command(
 
     lidar = lidar or []
     options = AssociationOptions(
-        lidar_crs=lidar_crs, ps_crs=ps_crs,
+        lidar_crs=lidar_crs, target_crs=target_crs, ps_crs=ps_crs,
         facets=None if no_facets else FacetParams(seed=seed),
         ps_format=ps_format,
         ps_options=ps_reader_options(

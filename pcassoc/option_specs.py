@@ -202,6 +202,10 @@ LINK_SPECS: tuple[OptionSpec, ...] = (
                required_key=True),
     OptionSpec("lidar_crs", str, None, "CRS of the tiles, overriding theirs (e.g. EPSG:7415 "
                "for AHN, whose tiles carry none).", "--lidar-crs", "lidar", "crs"),
+    OptionSpec("target_crs", str, None, "Metric projected CRS the tiles are reprojected to "
+               "as they are read (tiles in feet or another non-metric CRS; e.g. EPSG:26910): "
+               "the run, its scatterers and outputs are in it.", "--target-crs", "lidar",
+               "target_crs"),
     OptionSpec("classes", int, None, "ASPRS class codes of the points to read (default: "
                "all).", None, "lidar", "classes", owner="read_lidar", multiple=True),
     OptionSpec("path", Path, None, "Building footprints (BAG, BGT, OSM): GeoPackage, GeoJSON, "

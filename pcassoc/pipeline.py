@@ -61,6 +61,7 @@ from .facets import FacetParams, WallParams, extract_facets, voxel_downsample
 from .facets.options import FootprintParams
 from .facets.extract import start_processes
 from .export.atomic import check_output_dir
+from .geodesy.crs import require_metric
 from .io import lidar_crs, lidar_point_count, read_lidar
 from .report import facets_summary, footprints_summary
 
@@ -440,10 +441,12 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
         if options.facets is not None:  # the facet step's processes start while reading
             start_processes(lidar_point_count(lidar["paths"], lidar.get("crs")))
         return read_lidar(lidar["paths"], crs=lidar.get("crs"), classes=lidar.get("classes"),
-                          sigma_m=options.sigma_lidar_m, progress=progress)
+                          sigma_m=options.sigma_lidar_m, progress=progress,
+                          target_crs=lidar.get("target_crs"))
 
     if "radar" not in config and "ps" not in config:
-        footprints = (options.footprints.read(lidar_crs(lidar["paths"], lidar.get("crs")))
+        footprints = (options.footprints.read(lidar_crs(lidar["paths"], lidar.get("crs"),
+                                                        lidar.get("target_crs")))
                       if options.footprints is not None else None)
         cloud = voxel_downsample(points(), options.voxel_m)
         if footprints is not None:
@@ -468,7 +471,10 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
                           "without [lidar] is linked in one run: leave them out")
     # headers and the city model first: bad inputs fail before tiles are decoded
     model = read_city_model(options.citymodel) if options.citymodel is not None else None
-    crs = lidar_crs(lidar["paths"], lidar.get("crs")) if lidar else model.facets.crs
+    crs = (lidar_crs(lidar["paths"], lidar.get("crs"), lidar.get("target_crs")) if lidar
+           else model.facets.crs)
+    if lidar and not tiled:  # a tiled run refuses its own way (pcassoc.tiling)
+        require_metric(crs)
     # tiled runs read them once, in pcassoc.tiling
     footprints = (options.footprints.read(crs)
                   if lidar and not tiled and options.footprints is not None else None)
@@ -485,7 +491,8 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
         from .tiling import associate_tiles
 
         result = associate_tiles(lidar["paths"], scatterers, out_dir,
-                                 dataclasses.replace(options, lidar_crs=lidar.get("crs")),
+                                 dataclasses.replace(options, lidar_crs=lidar.get("crs"),
+                                                     target_crs=lidar.get("target_crs")),
                                  workers=workers, scheduler=scheduler, keep_going=keep_going,
                                  progress=progress)
     else:

@@ -101,6 +101,7 @@ class AssociationOptions:
     """
 
     lidar_crs: object = DEFAULTS["lidar_crs"]
+    target_crs: object = DEFAULTS["target_crs"]
     ps_crs: object = DEFAULTS["ps_crs"]
     voxel_m: float = DEFAULTS["voxel_m"]
     sigma_lidar_m: float = DEFAULTS["sigma_lidar_m"]

@@ -245,6 +245,18 @@ def _client(workers: int | None, scheduler: str | None):
     return Client(cluster), cluster
 
 
+def _check_tiled_options(options: AssociationOptions) -> None:
+    """Refuse what a tiled run cannot do, and say what it leaves out."""
+    if options.write_facets:
+        log.warning("the facets of a tiled run are not kept (each tile's job drops them); "
+                    "no facets.csv is written: run `pcassoc facets` on the tiles for them")
+    if options.target_crs is not None:
+        # the tile index, halos and jobs are in the tiles' CRS units
+        raise InputError("--target-crs: tiled runs (several tiles, --workers, --scheduler) "
+                         "need tiles in a metric CRS; reproject them first (e.g. with PDAL) "
+                         "or link one tile at a time")
+
+
 def associate_tiles(sources: Sequence[str | os.PathLike[str]] | str,
                     ps: str | os.PathLike[str] | Scatterers, out_dir: str | os.PathLike[str],
                     options: AssociationOptions = AssociationOptions(), *,
@@ -276,9 +288,7 @@ def associate_tiles(sources: Sequence[str | os.PathLike[str]] | str,
     >>> tiled.outputs["csv"].read_bytes() == single.outputs["csv"].read_bytes()
     True
     """
-    if options.write_facets:
-        log.warning("the facets of a tiled run are not kept (each tile's job drops them); "
-                    "no facets.csv is written: run `pcassoc facets` on the tiles for them")
+    _check_tiled_options(options)
     out_dir = check_output_dir(out_dir)
     index, unreadable = _index(sources, options, keep_going)
     model = None

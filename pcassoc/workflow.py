@@ -35,6 +35,7 @@ from .export.footprint_check import write_footprint_check
 from .facets.surfaces import ModelTargets
 from .export.atomic import check_output_dir
 from .io import lidar_crs, lidar_point_count, read_lidar
+from .geodesy.crs import require_metric
 from .io.lidar import lidar_plan_extent
 from .report import deformation_summary, kind_summary, links_summary, truth_summary
 from .run_options import AssociationOptions, CityModel, FootprintSource, Truth
@@ -252,12 +253,15 @@ def associate(lidar: Sequence[str | os.PathLike[str]] | None, ps: str | os.PathL
     check_output_dir(out_dir)
     # headers, the model and the PS table first: a bad input fails before tiles are decoded
     model = read_city_model(options.citymodel) if options.citymodel is not None else None
-    crs = lidar_crs(lidar, options.lidar_crs) if lidar else model.facets.crs
+    crs = lidar_crs(lidar, options.lidar_crs, options.target_crs) if lidar else model.facets.crs
+    if lidar:
+        require_metric(crs)
     if model is not None:
         check_model_crs(model, crs)
     scatterers = read_scatterers(ps, options, crs)
     check_targets_reach(scatterers, options.gate_probability,
-                        lidar_plan_extent(lidar, options.lidar_crs) if lidar else None,
+                        lidar_plan_extent(lidar, options.lidar_crs, options.target_crs)
+                        if lidar else None,
                         model.facets.point_xyz if model is not None else None, crs.name)
     footprints = (options.footprints.read(crs)
                   if lidar and options.footprints is not None else None)
@@ -267,7 +271,8 @@ def associate(lidar: Sequence[str | os.PathLike[str]] | None, ps: str | os.PathL
             start_processes(lidar_point_count(lidar, options.lidar_crs))
         # the full-density cloud is a temporary: only the downsampled one stays in memory
         points = voxel_downsample(read_lidar(lidar, crs=options.lidar_crs,
-                                             sigma_m=options.sigma_lidar_m, progress=progress),
+                                             sigma_m=options.sigma_lidar_m, progress=progress,
+                                             target_crs=options.target_crs),
                                   options.voxel_m)
     return _associate_downsampled(points, scatterers, out_dir, options, progress, model,
                                   footprints)

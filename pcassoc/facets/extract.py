@@ -26,7 +26,7 @@ from tqdm import tqdm
 
 from ..constants import LAS_CLASS_BUILDING, LAS_CLASS_GROUND, Surface
 from ..errors import InputError
-from ..geodesy import horizontal_unit_m, vertical_unit_m
+from ..geodesy.crs import require_metric
 from .._open3d import open3d
 from ..parallel import SharedWork, batches, resolve_processes, warm_up
 from ..types import Facets, Footprints, Points
@@ -87,14 +87,7 @@ def _segment_work(xyz: np.ndarray, groups: list[tuple[np.ndarray, int]], n_first
 
 
 def _require_metric(points: Points) -> None:
-    if points.crs is None:
-        return
-    vertical = vertical_unit_m(points.crs)
-    if horizontal_unit_m(points.crs) != 1.0 or (vertical is not None and vertical != 1.0):
-        raise InputError(
-            f"the points are in {points.crs.name!r}, whose units are not metres; facets "
-            "need metres: reproject first (pcassoc.geodesy.reproject_points)"
-        )
+    require_metric(points.crs, "the points")
 
 
 def _classified(points: Points) -> tuple[np.ndarray, np.ndarray]:

@@ -23,6 +23,8 @@ __all__ = [
     "crs_from_user_input",
     "horizontal_crs",
     "horizontal_unit_m",
+    "metric_target",
+    "require_metric",
     "require_projected",
     "to_wgs84",
     "transformer",
@@ -147,3 +149,26 @@ def to_wgs84(xyz: np.ndarray, crs: pyproj.CRS) -> tuple[np.ndarray, np.ndarray |
     t2 = transformer(horizontal, pyproj.CRS.from_user_input("EPSG:4326"))
     lon, lat = t2.transform(xyz[:, 0], xyz[:, 1])
     return np.column_stack([lon, lat]), None
+
+
+def require_metric(crs: pyproj.CRS | None, what: str = "the tiles") -> None:
+    """Refuse a CRS whose horizontal or vertical unit is not the metre (facets and links
+    are made in metres), naming ``--target-crs``, which reprojects the tiles."""
+    if crs is None:
+        return
+    vertical = vertical_unit_m(crs)
+    if horizontal_unit_m(crs) != 1.0 or (vertical is not None and vertical != 1.0):
+        raise CrsError(f"{what} are in {crs.name!r}, whose units are not metres; facets and "
+                       "links need metres: give a metric CRS to reproject them to "
+                       "(--target-crs, [lidar] target_crs; e.g. the UTM zone)")
+
+
+def metric_target(target_crs: object) -> pyproj.CRS:
+    """``target_crs`` (``--target-crs``) as a CRS, refused unless projected and in metres."""
+    target = crs_from_user_input(target_crs, "--target-crs")
+    require_projected(target, "--target-crs")
+    vertical = vertical_unit_m(target)
+    if horizontal_unit_m(target) != 1.0 or (vertical is not None and vertical != 1.0):
+        raise CrsError(f"--target-crs: {target.name!r} is not in metres; expected a metric "
+                       "projected CRS (e.g. the UTM zone)")
+    return target

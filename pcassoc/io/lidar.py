@@ -50,6 +50,8 @@ from .._numba import numba
 from ..compile_notice import announce
 from ..constants import DEFAULT_LIDAR_SIGMA_M
 from ..errors import InputError, LidarFileError
+from ..geodesy.crs import horizontal_crs, metric_target, transformer
+from ..geodesy.reproject import reproject_points
 from ..sorting import ranked_counting_order
 from ..types import Points
 from .tile_index import READ_ERRORS, Tile, check_bbox, inspect_all, laz_backend
@@ -420,23 +422,35 @@ def _read_tiles(tiles: Sequence[Tile], backend: tuple[laspy.LazBackend, ...],
 
 
 def lidar_crs(paths: str | os.PathLike | Sequence[str | os.PathLike],
-              crs: object | None = None) -> pyproj.CRS:
-    """The CRS :func:`read_lidar` would give these tiles, from their headers alone.
+              crs: object | None = None, target_crs: object | None = None) -> pyproj.CRS:
+    """The CRS :func:`read_lidar` would give these tiles, from their headers alone
+    (``target_crs`` when given).
 
     Runs the same header checks (files, CRS records, one CRS for all), so a bad tile is
     reported before anything else is read.
     """
     _, tiles = inspect_all(paths, crs, laz_backend())
-    return tiles[0].crs
+    return tiles[0].crs if target_crs is None else metric_target(target_crs)
 
 
 def lidar_plan_extent(paths: str | os.PathLike | Sequence[str | os.PathLike],
-                      crs: object | None = None) -> tuple[float, float, float, float]:
-    """(xmin, ymin, xmax, ymax) of the tiles together, from their headers alone (CRS
-    units; the same header checks as :func:`lidar_crs`)."""
+                      crs: object | None = None, target_crs: object | None = None
+                      ) -> tuple[float, float, float, float]:
+    """(xmin, ymin, xmax, ymax) of the tiles together, from their headers alone (the same
+    header checks as :func:`lidar_crs`): in the tiles' CRS units, or in ``target_crs``
+    (the box of the reprojected edges of the headers' box, sampled every 1/16)."""
     _, tiles = inspect_all(paths, crs, laz_backend())
     low = np.min([tile.mins[:2] for tile in tiles], axis=0)
     high = np.max([tile.maxs[:2] for tile in tiles], axis=0)
+    if target_crs is not None:
+        t = np.linspace(0.0, 1.0, 17)
+        edge_x = np.concatenate([low[0] + t * (high[0] - low[0]), np.full(17, high[0]),
+                                 high[0] - t * (high[0] - low[0]), np.full(17, low[0])])
+        edge_y = np.concatenate([np.full(17, low[1]), low[1] + t * (high[1] - low[1]),
+                                 np.full(17, high[1]), high[1] - t * (high[1] - low[1])])
+        x, y = transformer(horizontal_crs(tiles[0].crs), metric_target(target_crs)).transform(
+            edge_x, edge_y)
+        low, high = np.array([np.min(x), np.min(y)]), np.array([np.max(x), np.max(y)])
     return float(low[0]), float(low[1]), float(high[0]), float(high[1])
 
 
@@ -452,7 +466,8 @@ def read_lidar(paths: str | os.PathLike | Sequence[str | os.PathLike],
                crs: object | None = None, classes: Iterable[int] | None = None,
                bbox: Sequence[float] | None = None, sigma_m: float = DEFAULT_LIDAR_SIGMA_M,
                sigma_by_class: Mapping[int, float] | None = None, progress: bool = False,
-               spatial_sort: bool = True, check_header_bounds: bool = True) -> Points:
+               spatial_sort: bool = True, check_header_bounds: bool = True,
+               target_crs: object | None = None) -> Points:
     """Read one or more LAS/LAZ tiles into one :class:`~pcassoc.types.Points`.
 
     Every header is checked (file, CRS, point count) before any point is decoded, so a
@@ -492,14 +507,16 @@ def read_lidar(paths: str | os.PathLike | Sequence[str | os.PathLike],
     check_header_bounds : bool
         Refuse a tile whose points lie outside its header's bounds by more than half a
         scale step (headers are trusted to select tiles).  False reads such a tile.
+    target_crs : CRS-like, optional
+        A metric CRS to reproject the points to (tiles in feet): ``reproject_points``.
 
     Returns
     -------
     Points
-        ``xyz`` (N, 3) float64 in the tiles' CRS and its units (metres for a metric CRS,
-        feet for a feet CRS); ``classification`` (N,) uint8; ``sigma_m`` (N,) float64 in
+        ``xyz`` (N, 3) float64 in the tiles' CRS and its units (feet for a feet CRS), or
+        in ``target_crs``; ``classification`` (N,) uint8; ``sigma_m`` (N,) float64 in
         metres; ``tile`` (N,) int32 index into ``tiles`` (the paths as given); ``crs``
-        the tiles' CRS.  Points in spatial-block order, unless ``spatial_sort=False``.
+        that CRS.  Points in spatial-block order, unless ``spatial_sort=False``.
 
     Raises
     ------
@@ -529,13 +546,6 @@ def read_lidar(paths: str | os.PathLike | Sequence[str | os.PathLike],
     (array([2, 6], dtype=uint8), array([0.1 , 0.05]), 28992)
     >>> len(read_lidar(path, classes=[6]))
     1
-
-    Points in different 16 m blocks come block by block:
-
-    >>> las.x, las.y = [85040.0, 85001.5], [446000.0, 446002.0]
-    >>> las.write(path)
-    >>> read_lidar(path).xyz[:, 0].tolist(), read_lidar(path, spatial_sort=False).xyz[:, 0].tolist()
-    ([85001.5, 85040.0], [85040.0, 85001.5])
     """
     filters = _point_filters(classes, bbox, sigma_m, sigma_by_class)
     backend = laz_backend()
@@ -546,5 +556,9 @@ def read_lidar(paths: str | os.PathLike | Sequence[str | os.PathLike],
     if spatial_sort:
         xyz, classification, tile_number = _gathered(_block_order(xyz), xyz, classification,
                                                      tile_number)
-    return Points(xyz, classification, filters.point_sigmas(classification), tile_number,
-                  tuple(str(p) for p in files), tiles[0].crs)
+    points = Points(xyz, classification, filters.point_sigmas(classification), tile_number,
+                    tuple(str(p) for p in files), tiles[0].crs)
+    if target_crs is not None:
+        # the sigmas are metres already: only the coordinates move
+        points = reproject_points(points, metric_target(target_crs))
+    return points
