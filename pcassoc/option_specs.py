@@ -86,7 +86,7 @@ class OptionSpec:
     @property
     def label(self) -> str:
         """The name errors use for a value from the command line or Python: the flag
-        without dashes (``gate``, ``sigma-lidar``; ``ellipsoids`` for ``--no-ellipsoids``),
+        without dashes (``gate``, ``lidar-sigma``; ``ellipsoids`` for ``--no-ellipsoids``),
         or the field of a pipeline-only option (``compare``)."""
         if self.flag is None:
             return self.field
@@ -137,7 +137,7 @@ OPTION_SPECS: tuple[OptionSpec, ...] = (
                "--voxel", "downsample", "voxel_m", minimum=0.0,
                expected="a voxel size >= 0 m", unit="m"),
     OptionSpec("sigma_lidar_m", float, DEFAULT_LIDAR_SIGMA_M,
-               "1-sigma LiDAR point precision, metres.", "--sigma-lidar", "lidar", "sigma_m",
+               "1-sigma LiDAR point precision, metres.", "--lidar-sigma", "lidar", "sigma_m",
                minimum=0.0, open_low=True, expected="a precision > 0 m", unit="m"),
     OptionSpec("gate_probability", float, DEFAULT_GATE_PROBABILITY,
                "Chi-squared (3 dof) probability of the Mahalanobis gate.", "--gate", "link",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import email
+import shutil
 import subprocess
 import sys
 import tomllib
@@ -67,12 +68,18 @@ def test_licence_and_citation():
 
 @pytest.mark.slow
 def test_a_wheel_builds_without_warnings_and_carries_the_metadata(tmp_path):
-    # pip's own build (an isolated environment with the build-system's setuptools)
+    # pip's own build (an isolated environment with the build-system's setuptools), of a
+    # copy: setuptools writes build/ into the tree it builds
+    source = tmp_path / "source"
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
+        ".venv", ".git", "out", "build", "dist", "*.egg-info", "__pycache__", ".cache",
+        ".pytest_cache"))
+    wheels = tmp_path / "wheels"
     done = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-w", str(tmp_path), str(ROOT)],
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-w", str(wheels), str(source)],
         capture_output=True, text=True, check=True)
     assert "deprecat" not in (done.stdout + done.stderr).lower()
-    (wheel,) = tmp_path.glob("pcassoc-*.whl")
+    (wheel,) = wheels.glob("pcassoc-*.whl")
     with zipfile.ZipFile(wheel) as archive:
         names = archive.namelist()
         metadata = email.message_from_bytes(
