@@ -60,3 +60,25 @@ def test_facets_take_tiles_after_one_option_repeated_options_and_a_quoted_glob(t
     assert len(expected.splitlines()) > 50
     for name in ("spread", "glob"):
         assert (tmp_path / name / "facets.csv").read_bytes() == expected, name
+
+
+def test_link_takes_tiles_after_one_option_as_it_takes_repeated_options(tmp_path):
+    paths = _split_tile(tmp_path / "tiles")
+    las = laspy.read(SAMPLE)
+    ground = np.flatnonzero(np.asarray(las.classification) == 2)[::20000][:12]
+    x, y, z = (np.asarray(getattr(las, c))[ground] for c in "xyz")
+    table = tmp_path / "ps.csv"
+    rows = ["id,x,y,z,cxx,cxy,cxz,cyy,cyz,czz"] + [
+        f"g{k},{x[k]:.3f},{y[k]:.3f},{z[k] + 0.3:.3f},0.25,0,0,0.25,0,1"
+        for k in range(len(ground))]
+    table.write_text("\n".join(rows) + "\n")
+    common = ["--ps", table, "--ps-crs", "EPSG:7415", "--lidar-crs", "EPSG:7415",
+              "--no-facets", "--formats", "csv"]
+    spread = run_pcassoc("-q", "link", "--lidar", *paths, *common, "--out", tmp_path / "a")
+    assert spread.returncode == 0, spread.stderr
+    repeated = run_pcassoc("-q", "link", *[a for p in paths for a in ("--lidar", p)], *common,
+                           "--out", tmp_path / "b")
+    assert repeated.returncode == 0, repeated.stderr
+    links = (tmp_path / "a" / "links.csv").read_bytes()
+    assert links == (tmp_path / "b" / "links.csv").read_bytes()
+    assert links.count(b",linked,") == len(ground)
