@@ -45,6 +45,8 @@ app = typer.Typer(
     help="Link radar persistent scatterers to the LiDAR points and building facets they "
     "come from.",
     add_completion=False,
+    # plain help, as Unix tools print it: rich's boxes cost ~0.12 s of every --help
+    rich_markup_mode=None,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     context_settings={"help_option_names": ["-h", "--help"]},

@@ -12,8 +12,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import get_args, get_origin
 
-import click
-
 __all__ = ["metavar_of", "set_metavars"]
 
 #: Metavars by the option's name, where the type alone says too little.
@@ -37,24 +35,27 @@ def _kind(param) -> tuple[str, tuple]:
         if descriptor.is_path or element is Path:
             return "path", ()
         return {float: "float", int: "int"}.get(element, "text"), ()
+    # click's own types, told apart by name (importing click would cost every start-up)
     kind = param.type
-    if isinstance(kind, click.Choice):
+    if getattr(kind, "choices", None) is not None:
         return "choice", tuple(kind.choices)
-    if isinstance(kind, click.Path):
+    if type(kind).__name__ == "Path":
         return "path", ()
-    return {"float": "float", "integer": "int"}.get(kind.name, "text"), ()
+    return {"float": "float", "integer": "int"}.get(getattr(kind, "name", ""), "text"), ()
 
 
 def metavar_of(param) -> str:
     """The metavar of ``param`` ('' for a flag): its name's (:data:`_BY_NAME`), else one
     from its type and name.
 
-    >>> metavar_of(click.Option(["--lidar-crs"], type=str))
-    'CRS'
-    >>> metavar_of(click.Option(["--method"], type=click.Choice(["a", "b"])))
-    '[a|b]'
-    >>> metavar_of(click.Option(["--no-facets"], is_flag=True))
-    ''
+    >>> import typer
+    >>> from pcassoc.cli import app
+    >>> link = typer.main.get_command(app).commands["link"]
+    >>> sorted((p.opts[0], metavar_of(p)) for p in link.params
+    ...        if p.opts[0] in ("--lidar-crs", "--no-facets", "--gate", "--decide"))
+    ... # doctest: +NORMALIZE_WHITESPACE
+    [('--decide', '[object|candidate]'), ('--gate', 'FLOAT'), ('--lidar-crs', 'CRS'),
+     ('--no-facets', '')]
     """
     kind, choices = _kind(param)
     if kind == "flag":
