@@ -160,14 +160,13 @@ def facets(
     OUT/facets.ply.
     """
     from .export import write_facets
+    from .export.atomic import check_output_dir
     from .facets import FacetParams, extract_facets, voxel_downsample
     from .facets.extract import start_processes
-    from .io import lidar_crs as _lidar_crs, lidar_point_count, read_lidar
     from .geodesy.crs import require_metric
+    from .io import lidar_crs as _lidar_crs, lidar_point_count, read_lidar
     from .io.tile_index import expand_sources
     from .report import facets_summary, footprints_summary
-
-    from .export.atomic import check_output_dir
 
     progress = not _state["quiet"]
     # options first: a bad value fails before any tile is read
@@ -251,6 +250,7 @@ def position(
     Applies the timing corrections of the sensor profile, geocodes with cross range,
     propagates the radar precision to a covariance and writes it in the output CRS.
     """
+    from .export.atomic import check_output_file
     from .export.scatterers import write_scatterers_csv
     from .geodesy import crs_from_user_input
     from .io.radar_ps import read_radar_ps
@@ -258,8 +258,6 @@ def position(
     from .sar.position_table import position_scatterers
     from .sar.positioning import Corrections
     from .sar.products import open_product
-
-    from .export.atomic import check_output_file
 
     check_output_file(out)
     target = crs_from_user_input(crs, "--crs")
@@ -308,13 +306,12 @@ def calibrate(
         "summary; about seven times the work.")] = None,
 ) -> None:
     """Estimate the calibration offsets a_cal, r_cal from corner reflectors (eqs. 3-6)."""
+    from .export.atomic import check_output_file
     from .export.calibration import write_calibration_differences, write_epoch_table
     from .sar.corner_reflector_stack import load_cr_stack
     from .sar.corrections.atmosphere_inputs import atmosphere_inputs
     from .sar.calibration import correction_epoch_table, estimate_calibration
     from .sar.positioning import Corrections
-
-    from .export.atomic import check_output_file
 
     check_output_file(out)
     if epoch_table is not None:

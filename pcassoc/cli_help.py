@@ -77,7 +77,7 @@ def metavar_of(param) -> str:
     return "TEXT"
 
 
-def set_metavars(command: click.Command) -> click.Command:
+def set_metavars(command):
     """``command`` (and its subcommands) with a metavar on every option that has none."""
     for param in command.params:
         if param.metavar is not None:

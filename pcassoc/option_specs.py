@@ -198,7 +198,8 @@ OPTION_SPECS: tuple[OptionSpec, ...] = (
 LINK_SPECS: tuple[OptionSpec, ...] = (
     # [lidar]: the tiles and the building footprints their walls stand on
     OptionSpec("lidar", Path, None, "LAS/LAZ tiles: files, folders or quoted glob patterns; "
-               "repeat the option or give several files after it. Optional with --citymodel.", "--lidar", "lidar", "paths", owner="associate", multiple=True,
+               "repeat the option or give several files after it. Optional with --citymodel.",
+               "--lidar", "lidar", "paths", owner="associate", multiple=True,
                required_key=True),
     OptionSpec("lidar_crs", str, None, "CRS of the tiles, overriding theirs (e.g. EPSG:7415 "
                "for AHN, whose tiles carry none).", "--lidar-crs", "lidar", "crs"),

@@ -473,7 +473,9 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
     model = read_city_model(options.citymodel) if options.citymodel is not None else None
     crs = (lidar_crs(lidar["paths"], lidar.get("crs"), lidar.get("target_crs")) if lidar
            else model.facets.crs)
-    if lidar and not tiled:  # a tiled run refuses its own way (pcassoc.tiling)
+    # a tiled run refuses --target-crs (pcassoc.tiling), and its tile jobs refuse tiles
+    # not in metres in the facet step
+    if lidar and not tiled:
         require_metric(crs)
     # tiled runs read them once, in pcassoc.tiling
     footprints = (options.footprints.read(crs)

@@ -34,8 +34,8 @@ from .facets.extract import start_processes
 from .export.footprint_check import write_footprint_check
 from .facets.surfaces import ModelTargets
 from .export.atomic import check_output_dir
-from .io import lidar_crs, lidar_point_count, read_lidar
 from .geodesy.crs import require_metric
+from .io import lidar_crs, lidar_point_count, read_lidar
 from .io.lidar import lidar_plan_extent
 from .report import deformation_summary, kind_summary, links_summary, truth_summary
 from .run_options import AssociationOptions, CityModel, FootprintSource, Truth

@@ -86,10 +86,6 @@ def _segment_work(xyz: np.ndarray, groups: list[tuple[np.ndarray, int]], n_first
     return SharedWork(segment_batch, tasks, processes, on_result), len(first)
 
 
-def _require_metric(points: Points) -> None:
-    require_metric(points.crs, "the points")
-
-
 def _classified(points: Points) -> tuple[np.ndarray, np.ndarray]:
     """Rows of the building (class 6) and ground (class 2) points of ``points``.
 
@@ -205,7 +201,7 @@ def extract_facets(
     >>> bool(facets.reconstructed[facets.surface == 3].all())
     True
     """
-    _require_metric(points)
+    require_metric(points.crs, "the points")
     building, ground = _classified(points)
     # canonical key of each building: its first raster cell, or its footprint's (objects
     # are numbered in that order, so building facets come out sorted by it)

@@ -151,13 +151,16 @@ def to_wgs84(xyz: np.ndarray, crs: pyproj.CRS) -> tuple[np.ndarray, np.ndarray |
     return np.column_stack([lon, lat]), None
 
 
+def _in_metres(crs: pyproj.CRS) -> bool:
+    """Whether the horizontal axes, and the vertical one if any, are in metres."""
+    vertical = vertical_unit_m(crs)
+    return horizontal_unit_m(crs) == 1.0 and vertical in (None, 1.0)
+
+
 def require_metric(crs: pyproj.CRS | None, what: str = "the tiles") -> None:
     """Refuse a CRS whose horizontal or vertical unit is not the metre (facets and links
     are made in metres), naming ``--target-crs``, which reprojects the tiles."""
-    if crs is None:
-        return
-    vertical = vertical_unit_m(crs)
-    if horizontal_unit_m(crs) != 1.0 or (vertical is not None and vertical != 1.0):
+    if crs is not None and not _in_metres(crs):
         raise CrsError(f"{what} are in {crs.name!r}, whose units are not metres; facets and "
                        "links need metres: give a metric CRS to reproject them to "
                        "(--target-crs, [lidar] target_crs; e.g. the UTM zone)")
@@ -167,8 +170,7 @@ def metric_target(target_crs: object) -> pyproj.CRS:
     """``target_crs`` (``--target-crs``) as a CRS, refused unless projected and in metres."""
     target = crs_from_user_input(target_crs, "--target-crs")
     require_projected(target, "--target-crs")
-    vertical = vertical_unit_m(target)
-    if horizontal_unit_m(target) != 1.0 or (vertical is not None and vertical != 1.0):
+    if not _in_metres(target):
         raise CrsError(f"--target-crs: {target.name!r} is not in metres; expected a metric "
                        "projected CRS (e.g. the UTM zone)")
     return target
