@@ -85,6 +85,7 @@ from .links_columns import (
     csv_chunks,
     extra_column_names,
     feature_chunks,
+    number_kinds,
 )
 from .links_tables import write_links_gpkg_file, write_links_parquet_file
 from .palette import (
@@ -176,8 +177,8 @@ def _geo_positions(links: Links, linked: np.ndarray) -> GeoPositions:
     return GeoPositions(geometry, coordinates[:n, :2], ps_h, height is not None)
 
 
-def _geojson_chunks(links: Links, linked: np.ndarray, geo: GeoPositions
-                    ) -> Iterator[str | bytes]:
+def _geojson_chunks(links: Links, linked: np.ndarray, geo: GeoPositions,
+                    numbers: dict[str, str] | None = None) -> Iterator[str | bytes]:
     """links.geojson as text: the collection's members, then the Features
     ``ROWS_PER_CHUNK`` at a time, then the closing brackets (the same bytes as one
     ``json.dumps`` of the whole collection)."""
@@ -192,7 +193,7 @@ def _geojson_chunks(links: Links, linked: np.ndarray, geo: GeoPositions
         logger.info("GeoJSON without heights: no accurate offline route from %s to WGS84 "
                     "ellipsoidal heights; z and ps_z keep the source datum",
                     height_info["height_datum"])
-    yield from feature_collection_text(members, feature_chunks(links, linked, geo))
+    yield from feature_collection_text(members, feature_chunks(links, linked, geo, numbers))
 
 
 # --------------------------------------------------------------------------- PLY
@@ -414,11 +415,15 @@ def write_links(
                        folder / ELLIPSOIDS_PLY)
     for path in paths.values():
         _check_target(path)
+    # which carried-along columns are numbers: found once for every format that types them
+    numbers = (number_kinds(links.scatterers.extra)
+               if {"geojson", "parquet", "gpkg"} & set(chosen) else None)
     writers = {
         "csv": lambda tmp: write_text_chunks(csv_chunks(links, linked), tmp),
-        "geojson": lambda tmp: write_text_chunks(_geojson_chunks(links, linked, geo), tmp),
-        "parquet": lambda tmp: write_links_parquet_file(links, tmp),
-        "gpkg": lambda tmp: write_links_gpkg_file(links, tmp),
+        "geojson": lambda tmp: write_text_chunks(_geojson_chunks(links, linked, geo, numbers),
+                                                 tmp),
+        "parquet": lambda tmp: write_links_parquet_file(links, tmp, numbers),
+        "gpkg": lambda tmp: write_links_gpkg_file(links, tmp, numbers),
         "ply": lambda tmp: _write_links_ply_file(links, tmp),
         "ellipsoids": lambda tmp: stream_ellipsoids_ply(
             links, tmp, ellipsoid_sigma, ellipsoid_subdivisions, ellipsoid_limit),

@@ -302,11 +302,13 @@ def _ids(ids: tuple, rows: slice) -> np.ndarray:
     return tc.text_cells([json.dumps(i) for i in chosen])
 
 
-def feature_chunks(links: Links, linked: np.ndarray, geo: GeoPositions) -> Iterator[bytes]:
+def feature_chunks(links: Links, linked: np.ndarray, geo: GeoPositions,
+                   numbers: dict[str, str] | None = None) -> Iterator[bytes]:
     """The Point Features of links.geojson, formatted :data:`ROWS_PER_CHUNK` at a time and
     given a few thousand at a time, each item the bytes of its Features joined by commas
-    (the text ``json.dumps`` writes)."""
-    numbers = number_kinds(links.scatterers.extra)
+    (the text ``json.dumps`` writes).  ``numbers``: :func:`number_kinds` of the extra
+    columns, when the caller has them already (None: found here)."""
+    numbers = number_kinds(links.scatterers.extra) if numbers is None else numbers
     for rows in row_chunks(len(linked)):
         k = rows.stop - rows.start
         if not k:

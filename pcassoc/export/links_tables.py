@@ -74,25 +74,30 @@ def links_arrow_table(links: Links, linked: np.ndarray | None = None) -> pa.Tabl
                         number_kinds(links.scatterers.extra))
 
 
-def links_arrow_batches(links: Links, linked: np.ndarray | None = None
-                        ) -> Iterator[pa.Table]:
+def links_arrow_batches(links: Links, linked: np.ndarray | None = None,
+                        numbers: dict[str, str] | None = None) -> Iterator[pa.Table]:
     """:func:`links_arrow_table`'s rows, :data:`ROWS_PER_BATCH` at a time, in order (one
-    empty table for no links): tables of one schema, each made when it is asked for."""
+    empty table for no links): tables of one schema, each made when it is asked for.
+    ``numbers``: :func:`~pcassoc.export.links_columns.number_kinds` of the extra columns,
+    when the caller has them already (None: found here)."""
     linked = check_links(links) if linked is None else linked
     n = len(linked)
-    numbers = number_kinds(links.scatterers.extra)
+    numbers = number_kinds(links.scatterers.extra) if numbers is None else numbers
     for start in range(0, max(n, 1), ROWS_PER_BATCH):
         yield _arrow_table(links, linked, slice(start, min(start + ROWS_PER_BATCH, n)),
                            numbers)
 
 
-def write_links_parquet_file(links: Links, path: str | os.PathLike[str]) -> Path:
+def write_links_parquet_file(links: Links, path: str | os.PathLike[str],
+                             numbers: dict[str, str] | None = None) -> Path:
     """Write ``links.parquet`` to ``path`` (not atomically: the caller renames it)."""
-    return write_geoparquet(links_arrow_batches(links), path, GEOMETRY_COLUMN,
+    return write_geoparquet(links_arrow_batches(links, numbers=numbers), path, GEOMETRY_COLUMN,
                             links.scatterers.xyz, require_crs(links))
 
 
-def write_links_gpkg_file(links: Links, path: str | os.PathLike[str]) -> Path:
+def write_links_gpkg_file(links: Links, path: str | os.PathLike[str],
+                          numbers: dict[str, str] | None = None) -> Path:
     """Write ``links.gpkg`` (layer ``links``) to ``path`` (not atomically)."""
-    return write_geopackage(links_arrow_batches(links), path, LINKS_LAYER, GEOMETRY_COLUMN,
+    return write_geopackage(links_arrow_batches(links, numbers=numbers), path, LINKS_LAYER,
+                            GEOMETRY_COLUMN,
                             require_crs(links))
