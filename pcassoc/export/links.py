@@ -415,13 +415,11 @@ def write_links(
                        folder / ELLIPSOIDS_PLY)
     for path in paths.values():
         _check_target(path)
-    # which carried-along columns are numbers: found once for every format that types them
-    numbers = (number_kinds(links.scatterers.extra)
-               if {"geojson", "parquet", "gpkg"} & set(chosen) else None)
+    typed = {"geojson", "parquet", "gpkg"} & set(chosen)  # their carried numbers, found once
+    numbers = number_kinds(links.scatterers.extra) if typed else None
     writers = {
         "csv": lambda tmp: write_text_chunks(csv_chunks(links, linked), tmp),
-        "geojson": lambda tmp: write_text_chunks(_geojson_chunks(links, linked, geo, numbers),
-                                                 tmp),
+        "geojson": lambda tmp: write_text_chunks(_geojson_chunks(links, linked, geo, numbers), tmp),
         "parquet": lambda tmp: write_links_parquet_file(links, tmp, numbers),
         "gpkg": lambda tmp: write_links_gpkg_file(links, tmp, numbers),
         "ply": lambda tmp: _write_links_ply_file(links, tmp),
