@@ -5,8 +5,10 @@ any file is read."""
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from .errors import InputError
 from .facets import FacetParams
@@ -15,7 +17,7 @@ from .io.footprints import read_footprints
 from .option_specs import DEFAULTS, OPTION_SPECS, spec_at, specs_of
 from .types import Footprints
 
-__all__ = ["AssociationOptions", "CityModel", "FootprintSource", "Truth"]
+__all__ = ["AssociationOptions", "CityModel", "FootprintSource", "PsTable", "Truth"]
 
 
 @dataclass(frozen=True)
@@ -74,6 +76,32 @@ class FootprintSource:
         """The footprints, in the horizontal CRS of ``target_crs`` (the LiDAR's)."""
         return read_footprints(self.path, layer=self.layer, crs=self.crs,
                                id_column=self.id_column, target_crs=target_crs)
+
+
+@dataclass(frozen=True)
+class PsTable:
+    """One of several scatterer tables of a run, one per track
+    (:mod:`pcassoc.io.ps_tracks`): its ``path``, its ``track`` name (default: the file's
+    stem) and what it is read with where that differs from the run's options (None: the
+    run's ``ps_format``, ``ps_crs``, ``look_angles_deg``, ``ps_options``)."""
+
+    path: str | os.PathLike[str]
+    track: str | None = None
+    format: str | None = None
+    crs: object = None
+    look_angles_deg: tuple[float, float] | None = None
+    options: dict | None = None
+
+    @property
+    def track_name(self) -> str:
+        return self.track if self.track is not None else Path(self.path).stem
+
+    def read_options(self, options: "AssociationOptions") -> "AssociationOptions":
+        """``options`` with this table's own reading options in place of the run's."""
+        given = {"ps_format": self.format, "ps_crs": self.crs,
+                 "look_angles_deg": self.look_angles_deg, "ps_options": self.options}
+        return dataclasses.replace(options, **{k: v for k, v in given.items()
+                                               if v is not None})
 
 
 @dataclass(frozen=True)

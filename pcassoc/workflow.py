@@ -38,11 +38,12 @@ from .geodesy.crs import require_metric
 from .io import lidar_crs, lidar_point_count, read_lidar
 from .io.lidar import lidar_plan_extent
 from .report import deformation_summary, kind_summary, links_summary, truth_summary
-from .run_options import AssociationOptions, CityModel, FootprintSource, Truth
+from .run_options import AssociationOptions, CityModel, FootprintSource, PsTable, Truth
 from .sar.ps_products import read_ps_product
 from .types import Candidates, Facets, Footprints, Links, Points, Scatterers
 
-__all__ = ["AssociationOptions", "AssociationResult", "CityModel", "FootprintSource", "Truth",
+__all__ = ["AssociationOptions", "AssociationResult", "CityModel", "FootprintSource", "PsTable",
+           "Truth",
            "associate", "associate_points", "check_extras_inputs", "check_model_crs",
            "footprints_meeting",
            "link_candidates", "linked_visibly", "read_city_model", "read_scatterers",
@@ -152,10 +153,42 @@ def check_model_crs(model: ModelTargets, crs) -> None:
                        f"LiDAR in {crs.name}; give both in one CRS")
 
 
-def read_scatterers(ps: str | os.PathLike[str] | Scatterers, options: AssociationOptions,
-                    crs: object) -> Scatterers:
+def read_scatterers(ps: str | os.PathLike[str] | Scatterers | PsTable
+                    | Sequence[str | os.PathLike[str] | Scatterers | PsTable],
+                    options: AssociationOptions, crs: object) -> Scatterers:
     """The scatterers of ``ps`` (a table or product, read as ``options`` say, or
-    Scatterers already read) in ``crs``; refuses a temperature without series."""
+    Scatterers already read) in ``crs``; refuses a temperature without series.
+
+    A sequence of several tables is one table per track, merged with a ``track`` column
+    (:func:`pcassoc.io.ps_tracks.merge_tracks`; a :class:`PsTable` names its track and
+    its own reading options); a sequence of one is that table alone."""
+    if isinstance(ps, (list, tuple)):
+        if not ps:
+            raise InputError("--ps: give at least one scatterer table")
+        tables = [t if isinstance(t, (Scatterers, PsTable)) else PsTable(t) for t in ps]
+        if len(tables) == 1:
+            scatterers = _read_one(tables[0], options, crs)
+        else:
+            from .io.ps_tracks import merge_tracks
+
+            names = [t.track_name if isinstance(t, PsTable) else Path(t.source).stem
+                     for t in tables]
+            if len(set(names)) != len(names):
+                raise InputError(f"--ps: two tables have the track name of their file "
+                                 f"stem ({', '.join(names)}); name each table's track "
+                                 "([[ps]] track)")
+            scatterers = merge_tracks([_read_one(t, options, crs) for t in tables], names)
+    else:
+        scatterers = _read_one(ps, options, crs)
+    check_extras_inputs(scatterers, options)
+    return scatterers
+
+
+def _read_one(ps: str | os.PathLike[str] | Scatterers | PsTable, options: AssociationOptions,
+              crs: object) -> Scatterers:
+    """One table of :func:`read_scatterers`, with its line of sight."""
+    if isinstance(ps, PsTable):
+        options, ps = ps.read_options(options), ps.path
     if isinstance(ps, Scatterers):
         scatterers = ps
         if (scatterers.crs is not None and crs is not None
@@ -174,7 +207,6 @@ def read_scatterers(ps: str | os.PathLike[str] | Scatterers, options: Associatio
         raise InputError(f"{scatterers.source}: visibility needs the line of sight: "
                          "incidence_deg and heading_deg columns, or the track's angles "
                          "(--look-incidence DEG --look-heading DEG)")
-    check_extras_inputs(scatterers, options)
     return scatterers
 
 

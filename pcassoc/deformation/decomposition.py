@@ -27,7 +27,8 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["DEFAULT_MAX_CONDITION", "Decomposition", "decompose_velocity"]
+__all__ = ["DEFAULT_MAX_CONDITION", "Decomposition", "GroupDecompositions",
+           "decompose_groups", "decompose_velocity"]
 
 #: Largest condition number of the whitened design (east, up) accepted: beyond it the two
 #: lines of sight are too alike for east and up to be told apart.
@@ -122,23 +123,84 @@ def decompose_velocity(to_sensor: np.ndarray, los_m_per_yr: np.ndarray, se_m_per
     if not (np.isfinite(north_sigma_m_per_yr) and north_sigma_m_per_yr >= 0):
         raise InputError(f"north_sigma_m_per_yr: expected a value >= 0, got "
                          f"{north_sigma_m_per_yr}")
-    design = a[:, [0, 2]]                      # (T, 2): east, up
-    weight = 1.0 / se                          # whitening
-    whitened = design * weight[:, None]
-    singular = np.linalg.svd(whitened, compute_uv=False)
-    condition = float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
+    batch = decompose_groups(a, v, se, np.array([0, len(a)]),
+                             north_sigma_m_per_yr=north_sigma_m_per_yr)
+    condition = float(batch.condition[0])
     if not condition <= max_condition:
         raise InputError(f"decomposition: the tracks' lines of sight are too alike to tell "
                          f"east from up (condition number {condition:.1f}, more than "
                          f"{max_condition:g})")
-    normal_inv = np.linalg.inv(whitened.T @ whitened)
-    gain = normal_inv @ whitened.T * weight    # (2, T): estimate = gain @ v
-    estimate = gain @ v
-    north_sensitivity = gain @ a[:, 1]
-    cov = normal_inv + north_sigma_m_per_yr ** 2 * np.outer(north_sensitivity,
-                                                             north_sensitivity)
-    dof = len(a) - 2
-    residual = (v - design @ estimate) * weight
-    chi2 = float(residual @ residual) if dof > 0 else float("nan")
-    return Decomposition(float(estimate[0]), float(estimate[1]), cov, condition,
-                         north_sensitivity, chi2, dof)
+    return Decomposition(float(batch.east_m_per_yr[0]), float(batch.up_m_per_yr[0]),
+                         batch.cov[0], condition, batch.north_sensitivity[0],
+                         float(batch.chi2[0]), int(batch.dof[0]))
+
+
+@dataclass(frozen=True)
+class GroupDecompositions:
+    """East and up of P groups of tracks at once (see :func:`decompose_groups`); the
+    fields of :class:`Decomposition` as (P,), (P, 2, 2) and (P, 2) arrays, NaN where a
+    group has fewer than two tracks or a singular design (``condition`` inf)."""
+
+    east_m_per_yr: np.ndarray
+    up_m_per_yr: np.ndarray
+    cov: np.ndarray
+    condition: np.ndarray
+    north_sensitivity: np.ndarray
+    chi2: np.ndarray
+    dof: np.ndarray
+
+
+def decompose_groups(to_sensor: np.ndarray, los_m_per_yr: np.ndarray,
+                     se_m_per_yr: np.ndarray, starts: np.ndarray, *,
+                     north_sigma_m_per_yr: float = 0.0) -> GroupDecompositions:
+    """:func:`decompose_velocity` of P groups at once, without its refusals.
+
+    ``to_sensor`` (R, 3), ``los_m_per_yr`` and ``se_m_per_yr`` (R,) are the tracks of
+    every group, group p's rows ``starts[p]:starts[p + 1]`` (``starts`` (P + 1,),
+    increasing); every value finite, every error > 0.  The normal equations of each
+    group are summed over its rows and solved in closed form (2 × 2): one pass for a
+    city's objects rather than a solve per object.
+    """
+    a = np.asarray(to_sensor, dtype=np.float64)
+    v = np.asarray(los_m_per_yr, dtype=np.float64)
+    w2 = 1.0 / np.asarray(se_m_per_yr, dtype=np.float64) ** 2
+    starts = np.asarray(starts, dtype=np.int64)
+    count = np.diff(starts)
+    p = len(count)
+    e, n, u = a[:, 0], a[:, 1], a[:, 2]
+
+    def total(values: np.ndarray) -> np.ndarray:
+        sums = np.zeros(p)
+        nonempty = count > 0
+        if len(values):
+            sums[nonempty] = np.add.reduceat(values, starts[:-1][nonempty])
+        return sums
+
+    see, seu, suu = total(w2 * e * e), total(w2 * e * u), total(w2 * u * u)
+    sev, suv = total(w2 * e * v), total(w2 * u * v)
+    sen, sun = total(w2 * e * n), total(w2 * u * n)
+    det = see * suu - seu * seu
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # the eigenvalues of the 2 × 2 normal matrix: the squared singular values of the
+        # whitened design
+        half_trace, root = (see + suu) / 2, np.sqrt(((see - suu) / 2) ** 2 + seu ** 2)
+        condition = np.sqrt((half_trace + root) / (half_trace - root))
+        solvable = (count >= 2) & (det > 0) & np.isfinite(condition)
+        inv = np.stack([np.stack([suu, -seu], -1), np.stack([-seu, see], -1)], -2)
+        inv /= det[:, None, None]
+        east = (suu * sev - seu * suv) / det
+        up = (see * suv - seu * sev) / det
+        sensitivity = np.stack([suu * sen - seu * sun, see * sun - seu * sen], -1)
+        sensitivity /= det[:, None]
+        cov = inv + north_sigma_m_per_yr ** 2 * (sensitivity[:, :, None]
+                                                 * sensitivity[:, None, :])
+        group = np.repeat(np.arange(p), count)
+        residual = v - e * east[group] - u * up[group]
+        dof = count - 2
+        chi2 = np.where(dof > 0, total(w2 * residual ** 2), np.nan)
+    condition = np.where(solvable, condition, np.inf)
+    for array in (east, up, chi2):
+        array[~solvable] = np.nan
+    cov[~solvable] = np.nan
+    sensitivity[~solvable] = np.nan
+    return GroupDecompositions(east, up, cov, condition, sensitivity, chi2, dof)

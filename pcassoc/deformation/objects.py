@@ -3,6 +3,7 @@ the model of each group's mean series (see :mod:`pcassoc.deformation`, Per objec
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 from dataclasses import dataclass
@@ -11,11 +12,13 @@ import numpy as np
 
 from ..constants import Surface
 from ..errors import InputError
+from ..io.ps_tracks import track_codes
 from ..types import Links
 from .chunks import row_chunks
 from .correlation import detrended_correlation
 from .fit import fit_displacement, fit_series
 from .model import SeriesFit
+from .object_motion import ObjectMotion, object_motion
 from .temperature import TemperatureSeries, read_temperature_csv, temperature_at_epochs
 
 __all__ = ["SURFACE_ALL", "ObjectDeformation", "group_sums", "groups", "object_deformation",
@@ -72,6 +75,11 @@ class ObjectDeformation:
     temperature : TemperatureSeries or None
     temperature_at_epochs : (T,) float64 or None
         The temperature interpolated at ``dates``.
+    track : (G,) str
+        The track of each group ('' when the scatterers name no track).
+    motion : ObjectMotion or None
+        East and up of each group's (object, surface) from its tracks
+        (:mod:`pcassoc.deformation.object_motion`).
     """
 
     links: Links
@@ -95,29 +103,45 @@ class ObjectDeformation:
     correlation_n: np.ndarray
     temperature: TemperatureSeries | None = None
     temperature_at_epochs: np.ndarray | None = None
+    track: np.ndarray | None = None
+    motion: ObjectMotion | None = None
 
     def __len__(self) -> int:
         return len(self.object_id)
 
 
-def groups(object_id: np.ndarray, surface: np.ndarray, member: np.ndarray
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Group table (object_id (G,), surface code (G,), -1 for 'all') and each
-    scatterer's surface and object group rows (-1 for non-members)."""
+def groups(object_id: np.ndarray, surface: np.ndarray, member: np.ndarray,
+           track: np.ndarray | None = None
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Group table (object_id (G,), surface code (G,), -1 for 'all', track code (G,))
+    and each scatterer's surface and object group rows (-1 for non-members).
+
+    Groups are sorted by object, then surface ('all' first), then track: the rows of one
+    (object, surface) seen from several tracks are next to each other."""
     code = surface.astype(np.int64)
+    track = np.zeros(len(code), dtype=np.int64) if track is None else track.astype(np.int64)
+    n_tracks = int(track.max()) + 1 if len(track) else 1
+    m = int(member.sum())
     keys = np.unique(np.concatenate([
-        np.column_stack([object_id[member], code[member]]),
-        np.column_stack([object_id[member], np.full(int(member.sum()), -1)])]), axis=0)
-    # np.unique sorts rows lexicographically: by object, 'all' (-1) first, then codes
+        np.column_stack([object_id[member], code[member], track[member]]),
+        np.column_stack([object_id[member], np.full(m, -1), track[member]])]), axis=0)
+    keys = keys.reshape(-1, 3)
+    # np.unique sorts rows lexicographically: by object, 'all' (-1) first, then codes,
+    # then tracks; the flat key below keeps that order
     n_surface = len(Surface) + 1
-    flat = keys[:, 0] * n_surface + keys[:, 1] + 1
+
+    def flat(obj: np.ndarray, column: np.ndarray, tracks: np.ndarray) -> np.ndarray:
+        return (obj * n_surface + column + 1) * n_tracks + tracks
+
+    sorted_keys = flat(keys[:, 0], keys[:, 1], keys[:, 2])
 
     def rows(column: np.ndarray) -> np.ndarray:
         out = np.full(len(object_id), -1, dtype=np.int64)
-        out[member] = np.searchsorted(flat, object_id[member] * n_surface + column[member] + 1)
+        out[member] = np.searchsorted(sorted_keys, flat(object_id[member], column[member],
+                                                        track[member]))
         return out
 
-    return keys[:, 0], keys[:, 1], rows(code), rows(np.full(len(code), -1))
+    return keys[:, 0], keys[:, 1], keys[:, 2], rows(code), rows(np.full(len(code), -1))
 
 
 def group_sums(values: np.ndarray, group: np.ndarray, n_groups: int
@@ -155,6 +179,23 @@ def velocity_statistics(velocity: np.ndarray, group: np.ndarray, n_groups: int
         std = np.where(n >= 2, std, np.nan)
         se = std / np.sqrt(n)
     return n.astype(np.int64), np.where(n > 0, mean, np.nan), std, se
+
+
+def _mean_series(values: np.ndarray, surface_group: np.ndarray, code: np.ndarray,
+                 owner_key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(G, T) per-epoch mean of each group's members' finite ``values`` (N, T) and their
+    counts: the surface groups from their members (``surface_group`` (N,)), each 'all'
+    group (``code`` -1) from the surface groups of the same ``owner_key`` (G,) (object
+    and track)."""
+    sums, counts = group_sums(values, surface_group, len(code))
+    # each member is in one surface group
+    is_surface = code >= 0
+    owner = np.flatnonzero(~is_surface)[
+        np.searchsorted(owner_key[~is_surface], owner_key[is_surface])]
+    np.add.at(sums, owner, sums[is_surface])
+    np.add.at(counts, owner, counts[is_surface])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(counts > 0, sums / counts, np.nan), counts
 
 
 def object_deformation(links: Links,
@@ -225,18 +266,13 @@ def object_deformation(links: Links,
         row = int(np.flatnonzero(unknown)[0])
         raise InputError(f"Links.surface: unknown code {int(links.surface[row])} for "
                          f"scatterer {links.scatterers.ids[row]!r}")
-    object_id, code, surface_group, object_group = groups(
-        np.asarray(links.object_id, dtype=np.int64), np.asarray(links.surface), member)
+    track_code, track_names = track_codes(links.scatterers)
+    object_id, code, group_track, surface_group, object_group = groups(
+        np.asarray(links.object_id, dtype=np.int64), np.asarray(links.surface), member,
+        track_code)
     n_groups = len(object_id)
-    sums, counts = group_sums(values, surface_group, n_groups)
-    # the 'all' rows: the sums of their object's surface rows (each member is in one)
-    is_surface = code >= 0
-    owner = np.flatnonzero(~is_surface)[
-        np.searchsorted(object_id[~is_surface], object_id[is_surface])]
-    np.add.at(sums, owner, sums[is_surface])
-    np.add.at(counts, owner, counts[is_surface])
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean_series = np.where(counts > 0, sums / counts, np.nan)
+    mean_series, counts = _mean_series(values, surface_group, code,
+                                       object_id * len(track_names) + group_track)
     n_scatterers = np.bincount(surface_group[member], minlength=n_groups)
     n_scatterers += np.bincount(object_group[member], minlength=n_groups)
     velocity = scatterer_fit.velocity_m_per_yr
@@ -253,7 +289,9 @@ def object_deformation(links: Links,
     labels = np.array([s.label for s in Surface] + [SURFACE_ALL])
     logger.info("deformation of %d scatterers (%d linked members) in %d objects",
                 len(values), int(member.sum()), int((code == -1).sum()))
-    return ObjectDeformation(
+    result = ObjectDeformation(
         links, dates, scatterer_fit, r_ps, n_ps, surface_group, object_group, object_id,
         labels[code], n_scatterers.astype(np.int64), stats[0], stats[1], stats[2], stats[3],
-        mean_series, counts, mean_fit, r, r_n, temperature, temperature_at)
+        mean_series, counts, mean_fit, r, r_n, temperature, temperature_at,
+        np.asarray(track_names, dtype=object)[group_track])
+    return dataclasses.replace(result, motion=object_motion(result))

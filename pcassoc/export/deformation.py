@@ -108,10 +108,16 @@ SCATTERER_COLUMNS = (
     "amplitude_se_m", "phase_deg", "phase_se_deg", "peak_day_of_year", "residual_rms_m",
     "temperature_correlation", "temperature_n_epochs",
 )
+#: The columns of the east and up decomposition (:mod:`pcassoc.deformation.object_motion`).
+MOTION_COLUMNS = (
+    "n_tracks", "up_velocity_m_per_yr", "up_velocity_se_m_per_yr", "east_velocity_m_per_yr",
+    "east_velocity_se_m_per_yr", "motion_condition_number", "north_shift_east",
+    "north_shift_up", "tracks_chi2", "tracks_p_value", "tracks_disagree", "motion_note",
+)
 OBJECTS_CSV_COLUMNS = (
     "object_id", "surface", "n_scatterers", "n_fitted", "x", "y", "z",
     "member_velocity_m_per_yr", "member_velocity_se_m_per_yr",
-    "member_velocity_std_m_per_yr", *SCATTERER_COLUMNS,
+    "member_velocity_std_m_per_yr", *SCATTERER_COLUMNS, *MOTION_COLUMNS,
 )
 TIMESERIES_CSV_COLUMNS = ("object_id", "surface", "ps_id", "date", "n_scatterers",
                           "displacement_m", "model_m", "temperature")
@@ -123,7 +129,12 @@ _DECIMALS = {
     **dict.fromkeys(("member_velocity_m_per_yr", "member_velocity_se_m_per_yr",
                      "member_velocity_std_m_per_yr", "velocity_m_per_yr",
                      "velocity_se_m_per_yr", "amplitude_m", "amplitude_se_m",
-                     "residual_rms_m", "displacement_m", "model_m"), 6),
+                     "residual_rms_m", "displacement_m", "model_m", "up_velocity_m_per_yr",
+                     "up_velocity_se_m_per_yr", "east_velocity_m_per_yr",
+                     "east_velocity_se_m_per_yr"), 6),
+    **dict.fromkeys(("motion_condition_number", "tracks_chi2", "north_shift_east",
+                     "north_shift_up"), 3),
+    "tracks_p_value": 4,
     **dict.fromkeys(("phase_deg", "phase_se_deg", "peak_day_of_year"), 3),
     "temperature_correlation": 4, "temperature": 4,
 }
@@ -218,11 +229,38 @@ def _mean_positions(result: ObjectDeformation) -> np.ndarray:
     return out
 
 
+def _tracks(result: ObjectDeformation) -> dict[str, np.ndarray]:
+    """The ``track`` column of the groups, when the scatterers name their tracks."""
+    named = result.track is not None and any(result.track)
+    return {"track": result.track} if named else {}
+
+
+def _motion_table(result: ObjectDeformation) -> dict[str, np.ndarray]:
+    """The (G,) :data:`MOTION_COLUMNS` of objects.csv."""
+    motion = result.motion
+    if motion is None:
+        nan, empty = np.full(len(result), np.nan), np.full(len(result), "", dtype=object)
+        return {name: np.zeros(len(result), np.int64) if name == "n_tracks"
+                else empty if name in ("tracks_disagree", "motion_note") else nan
+                for name in MOTION_COLUMNS}
+    return {
+        "n_tracks": motion.n_tracks, "up_velocity_m_per_yr": motion.up_m_per_yr,
+        "up_velocity_se_m_per_yr": motion.up_se_m_per_yr,
+        "east_velocity_m_per_yr": motion.east_m_per_yr,
+        "east_velocity_se_m_per_yr": motion.east_se_m_per_yr,
+        "motion_condition_number": motion.condition,
+        "north_shift_east": motion.north_sensitivity[:, 0],
+        "north_shift_up": motion.north_sensitivity[:, 1],
+        "tracks_chi2": motion.chi2, "tracks_p_value": motion.p_value,
+        "tracks_disagree": motion.tracks_disagree, "motion_note": motion.note,
+    }
+
+
 def _objects_table(result: ObjectDeformation) -> dict[str, np.ndarray]:
     """The (G,) columns of objects.csv."""
     xyz = _mean_positions(result)
     return {
-        "object_id": result.object_id, "surface": result.surface,
+        "object_id": result.object_id, "surface": result.surface, **_tracks(result),
         "n_scatterers": result.n_scatterers, "n_fitted": result.n_fitted,
         "x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
         "member_velocity_m_per_yr": result.member_velocity_m_per_yr,
@@ -230,6 +268,7 @@ def _objects_table(result: ObjectDeformation) -> dict[str, np.ndarray]:
         "member_velocity_std_m_per_yr": result.member_velocity_std_m_per_yr,
         **_fit_table(result.mean_fit, slice(None), result.correlation, result.correlation_n,
                      result.temperature is not None),
+        **_motion_table(result),
     }
 
 
@@ -251,15 +290,17 @@ class _Epochs:
                                   else np.full(self.t, np.nan))
         self.mean_model = result.mean_fit.model_m(self.dates)
 
-    def rows(self, object_id: np.ndarray, surface: np.ndarray, ps_id: np.ndarray | None,
-             n_scatterers: np.ndarray | None, displacement: np.ndarray, model: np.ndarray
-             ) -> bytes:
-        """The lines of K series (``object_id surface`` (K,), ``ps_id`` (K,) or None on
-        mean rows, ``n_scatterers`` (K, T) or None on scatterer rows, ``displacement``
-        and ``model`` (K, T) metres), each series' T epochs in date order."""
+    def rows(self, object_id: np.ndarray, surface: np.ndarray, track: np.ndarray | None,
+             ps_id: np.ndarray | None, n_scatterers: np.ndarray | None,
+             displacement: np.ndarray, model: np.ndarray) -> bytes:
+        """The lines of K series (``object_id surface`` (K,), ``track`` (K,) or None
+        without tracks, ``ps_id`` (K,) or None on mean rows, ``n_scatterers`` (K, T) or
+        None on scatterer rows, ``displacement`` and ``model`` (K, T) metres), each
+        series' T epochs in date order."""
         k, t = len(object_id), self.t
         series = np.repeat(np.arange(k), t)
         cells = [tc.int_cells(object_id)[series], _cells("surface", surface)[series],
+                 *([] if track is None else [_cells("track", track)[series]]),
                  tc.literal_cells("", k * t) if ps_id is None else _cells("ps_id", ps_id)[series],
                  np.tile(self.date, (k, 1)),
                  (tc.literal_cells("", k * t) if n_scatterers is None
@@ -278,13 +319,18 @@ def _timeseries_chunks(result: ObjectDeformation, scatterer_rows: bool
     members = np.flatnonzero(result.surface_group >= 0) if scatterer_rows else np.zeros(0, int)
     members = members[np.argsort(result.surface_group[members], kind="stable")]
     starts = np.searchsorted(result.surface_group[members], np.arange(len(result) + 1))
-    yield csv_text([], header=list(TIMESERIES_CSV_COLUMNS))
+    tracks = _tracks(result).get("track")
+    header = list(TIMESERIES_CSV_COLUMNS)
+    if tracks is not None:
+        header.insert(2, "track")
+    yield csv_text([], header=header)
     per_chunk = max(1, _ROWS_PER_CHUNK // max(t, 1))
     # the group means a chunk of groups at a time; each group's members after its means
     step = 1 if scatterer_rows else per_chunk
     for g in range(0, len(result) if t else 0, step):
         groups = slice(g, g + step)
-        yield epochs.rows(result.object_id[groups], result.surface[groups], None,
+        yield epochs.rows(result.object_id[groups], result.surface[groups],
+                          None if tracks is None else tracks[groups], None,
                           result.mean_count[groups], result.mean_series_m[groups],
                           epochs.mean_model[groups])
         rows = members[starts[g]:starts[g + 1]] if scatterer_rows else members[:0]
@@ -292,6 +338,7 @@ def _timeseries_chunks(result: ObjectDeformation, scatterer_rows: bool
             block = rows[start:start + per_chunk]
             k = len(block)
             yield epochs.rows(np.full(k, result.object_id[g]), np.full(k, result.surface[g]),
+                              None if tracks is None else np.full(k, tracks[g]),
                               ids[block], None, series.displacement_m[block],
                               result.scatterer_fit.model_m(epochs.dates, block))
 
