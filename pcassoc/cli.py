@@ -397,9 +397,13 @@ def link_command(
     in this process or on Dask (--workers, --scheduler), with the same outputs.
     """
     from .facets import FacetParams
-    from .workflow import AssociationOptions, CityModel, associate
+    from .workflow import AssociationOptions, CityModel, PsTable, associate
 
     lidar = lidar or []
+    angles = look_angles(look_incidence, look_heading, len(ps))
+    # one table is read as it is; several are one track each (pcassoc.io.ps_tracks)
+    ps = ps[0] if len(ps) == 1 else [PsTable(path, look_angles_deg=a)
+                                     for path, a in zip(ps, angles)]
     options = AssociationOptions(
         lidar_crs=lidar_crs, target_crs=target_crs, ps_crs=ps_crs,
         facets=None if no_facets else FacetParams(seed=seed),
@@ -408,7 +412,7 @@ def link_command(
             look_side=look_side, sensor=sensor, ps_quality=ps_quality, egms_height=egms_height,
             keep_ds=keep_ds, ps_column=ps_column, ps_series=ps_series,
             ps_series_unit=ps_series_unit),
-        look_angles_deg=look_angles(look_incidence, look_heading),
+        look_angles_deg=angles[0] if len(angles) == 1 else None,
         citymodel=None if citymodel is None else CityModel(
             citymodel, citymodel_crs, lod, model_spacing, model_sigma),
         temperature=temperature,

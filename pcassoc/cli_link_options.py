@@ -56,13 +56,22 @@ def column_mapping(pairs: list[str] | None) -> dict[str, str] | None:
     return mapping
 
 
-def look_angles(incidence: float | None, heading: float | None
-                ) -> tuple[float, float] | None:
-    """(incidence, heading) of the track, or None; both or neither."""
-    if (incidence is None) != (heading is None):
+def look_angles(incidence: list[float] | None, heading: list[float] | None, n_tables: int
+                ) -> list[tuple[float, float] | None]:
+    """(incidence, heading) of each of ``n_tables`` tracks (None: not given): both or
+    neither, given once for every table or once per table."""
+    incidence, heading = list(incidence or ()), list(heading or ())
+    if len(incidence) != len(heading):
         raise InputError("--look-incidence and --look-heading: give both (the track's "
-                         "incidence and heading, degrees)")
-    return None if incidence is None else (float(incidence), float(heading))
+                         "incidence and heading, degrees), as many of one as of the other")
+    if not incidence:
+        return [None] * n_tables
+    if len(incidence) == 1:
+        return [(float(incidence[0]), float(heading[0]))] * n_tables
+    if len(incidence) != n_tables:
+        raise InputError(f"--look-incidence/--look-heading: given {len(incidence)} times for "
+                         f"{n_tables} --ps tables; give them once for all, or once per table")
+    return [(float(i), float(h)) for i, h in zip(incidence, heading)]
 
 
 def ps_reader_options(**given: object) -> dict:

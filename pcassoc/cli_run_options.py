@@ -39,6 +39,8 @@ def _parameter(spec: OptionSpec) -> inspect.Parameter:
         default = False if spec.negated else spec.default
     elif spec.required:
         default = inspect.Parameter.empty
+        if spec.multiple:  # repeatable, at least once
+            annotation = list[annotation]
     elif spec.multiple or spec.kind is dict:
         # repeated; a table is repeated KEY=VALUE strings (a TOML table in pipelines)
         annotation = Optional[list[str if spec.kind is dict else annotation]]

@@ -224,7 +224,8 @@ LINK_SPECS: tuple[OptionSpec, ...] = (
     OptionSpec("ps", Path, None, "Scatterers: a pcassoc table (CSV or Parquet: id, x,y,z or "
                "lon,lat,h, and cxx..czz or sigma_r,sigma_a,sigma_c with "
                "incidence_deg,heading_deg; what `pcassoc position` writes), a DePSI export or "
-               "an EGMS L2a/L2b CSV.", "--ps", "ps", "path", owner="associate", required=True),
+               "an EGMS L2a/L2b CSV. Repeat for several tracks, one table each.", "--ps",
+               "ps", "path", owner="associate", required=True, multiple=True),
     OptionSpec("ps_crs", str, None, "CRS of the PS coordinates (default: the LiDAR CRS; "
                "EPSG:4979 for lon,lat,h and DePSI; the EGMS columns' own).", "--ps-crs", "ps",
                "crs"),
@@ -234,11 +235,13 @@ LINK_SPECS: tuple[OptionSpec, ...] = (
     # the two make AssociationOptions.look_angles_deg, both or neither
     OptionSpec("incidence_deg", float, None, "Incidence angle of the track, degrees, for "
                "tables without angles (DePSI; pcassoc tables with cxx..czz, for "
-               "--visibility).", "--look-incidence", "ps", "incidence_deg", unit="deg",
-               owner="AssociationOptions.look_angles_deg"),
+               "--visibility); once for every --ps, or once per --ps in their order.",
+               "--look-incidence", "ps", "incidence_deg", unit="deg",
+               owner="AssociationOptions.look_angles_deg", multiple=True),
     OptionSpec("heading_deg", float, None, "Heading of the track, degrees clockwise from "
-               "north, for tables without angles (right-looking).", "--look-heading", "ps",
-               "heading_deg", unit="deg", owner="AssociationOptions.look_angles_deg"),
+               "north, for tables without angles (right-looking); as --look-incidence.",
+               "--look-heading", "ps", "heading_deg", unit="deg",
+               owner="AssociationOptions.look_angles_deg", multiple=True),
     OptionSpec("look_side", str, None, "right (default) or left-looking sensor (DePSI).",
                "--look-side", "ps", "look_side", choices=("right", "left"),
                owner="read_ps_product"),

@@ -64,6 +64,7 @@ from .export.atomic import check_output_dir
 from .geodesy.crs import require_metric
 from .io import lidar_crs, lidar_point_count, read_lidar
 from .report import facets_summary, footprints_summary
+from .run_options import PsTable
 
 __all__ = ["PipelineResult", "load_pipeline", "run_pipeline"]
 
@@ -107,6 +108,7 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
         "zenith_delays": ((str,), False),
         "tec_table": ((str,), False),
         "ionex": ((list,), False),
+        "track": ((str,), False),
     },
     "ps": {},
     "citymodel": {},
@@ -127,6 +129,12 @@ _DECLARED = tuple(s for s in (*LINK_SPECS, *OPTION_SPECS) if s.section is not No
 for _option in _DECLARED:
     _SCHEMA[_option.section][_option.key] = (_option.toml_types,
                                              _option.required or _option.required_key)
+#: a [ps] table (or each of [[ps]]) is one table of one track: one path and one pair of
+#: angles, which the command line repeats for several tracks
+PS_TABLE_SCALARS = {"path": (str,), "incidence_deg": _NUMBER, "heading_deg": _NUMBER}
+for _key, _types in PS_TABLE_SCALARS.items():
+    _SCHEMA["ps"][_key] = (_types, _SCHEMA["ps"][_key][1])
+_SCHEMA["ps"]["track"] = ((str,), False)
 _REQUIRED_SECTIONS = ("output",)
 #: keys holding a path (or a list of paths) resolved relative to the pipeline file
 _PATH_KEYS = {("calibration", "reflectors"), ("calibration", "peaks"), ("radar", "product"),
@@ -160,24 +168,35 @@ def _check_types(path: Path, config: dict[str, Any]) -> None:
         if section not in config:
             raise ConfigError(f"{path}: missing section [{section}]")
     for section, values in config.items():
+        if section == "ps" and isinstance(values, list) and values \
+                and all(isinstance(v, dict) for v in values):
+            for k, table in enumerate(values):  # [[ps]]: one table per track
+                _check_table(path, f"ps[{k}]", table, _SCHEMA["ps"])
+            continue
         if not isinstance(values, dict):
-            raise ConfigError(f"{path}: {section} must be a [section] table")
-        schema = _SCHEMA[section]
-        for key, value in values.items():
-            if key not in schema:
-                raise ConfigError(
-                    f"{path}: unknown key {section}.{key}; expected one of {', '.join(schema)}"
-                )
-            types, _ = schema[key]
-            if isinstance(value, bool) and bool not in types or not isinstance(value, types):
-                names = " or ".join(t.__name__ for t in types)
-                raise ConfigError(
-                    f"{path}: {section}.{key} must be {names}, got {type(value).__name__} "
-                    f"{value!r}"
-                )
-        for key, (_, required) in schema.items():
-            if required and key not in values:
-                raise ConfigError(f"{path}: missing key {section}.{key}")
+            raise ConfigError(f"{path}: {section} must be a [section] table"
+                              + (" or [[ps]] tables" if section == "ps" else ""))
+        _check_table(path, section, values, _SCHEMA[section])
+
+
+def _check_table(path: Path, section: str, values: dict[str, Any],
+                 schema: dict[str, tuple[tuple[type, ...], bool]]) -> None:
+    """The keys of one section (``section`` names it in errors) against its schema."""
+    for key, value in values.items():
+        if key not in schema:
+            raise ConfigError(
+                f"{path}: unknown key {section}.{key}; expected one of {', '.join(schema)}"
+            )
+        types, _ = schema[key]
+        if isinstance(value, bool) and bool not in types or not isinstance(value, types):
+            names = " or ".join(t.__name__ for t in types)
+            raise ConfigError(
+                f"{path}: {section}.{key} must be {names}, got {type(value).__name__} "
+                f"{value!r}"
+            )
+    for key, (_, required) in schema.items():
+        if required and key not in values:
+            raise ConfigError(f"{path}: missing key {section}.{key}")
 
 
 def _check_declared(path: Path, config: dict[str, Any], specs) -> None:
@@ -211,9 +230,6 @@ def _check_values(path: Path, config: dict[str, Any]) -> None:
     if not all(isinstance(c, int) and not isinstance(c, bool) and 0 <= c <= 255
                for c in classes):
         raise ConfigError(f"{path}: lidar.classes must be ASPRS class codes 0-255, got {classes}")
-    if "radar" in config and "ps" in config:
-        raise ConfigError(f"{path}: give either [radar] (positions PS tables) or [ps] (a "
-                          "positioned table), not both")
     if "radar" in config:
         paths_list("radar", "ps")
         for key, value in config["radar"].get("corrections", {}).items():
@@ -231,6 +247,11 @@ def _check_values(path: Path, config: dict[str, Any]) -> None:
     if "calibration" in config and "radar" not in config:
         raise ConfigError(f"{path}: [calibration] needs a [radar] section to apply it to")
     _check_declared(path, config, _CHECKED_LISTS)
+    for table in _tables(config.get("ps", {})):
+        try:
+            _look_angles(table)
+        except InputError as error:
+            raise ConfigError(f"{path}: {error}") from None
     if not all(isinstance(ps, str) for ps in config.get("plots", {}).get("ps", [])):
         raise ConfigError(f"{path}: plots.ps must be a list of scatterer ids")
     truth = config.get("truth")
@@ -258,11 +279,17 @@ def load_pipeline(path: str | Path) -> dict[str, Any]:
     _check_values(path, config)
     base = path.resolve().parent
     for section, key in _PATH_KEYS:
-        if section in config and key in config[section]:
-            value = config[section][key]
-            config[section][key] = ([str((base / p).resolve()) for p in value]
-                                    if isinstance(value, list) else str((base / value).resolve()))
+        for table in _tables(config.get(section, {})):
+            if key in table:
+                value = table[key]
+                table[key] = ([str((base / p).resolve()) for p in value]
+                              if isinstance(value, list) else str((base / value).resolve()))
     return config
+
+
+def _tables(section: dict[str, Any] | list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The tables of a section: itself, or each of an array of tables ([[ps]])."""
+    return section if isinstance(section, list) else [section]
 
 
 def _atmosphere(section: dict[str, Any]) -> dict:
@@ -282,6 +309,20 @@ def _look_angles(ps: dict[str, Any]) -> tuple[float, float] | None:
         raise InputError(f"[ps] {given[0]} needs its pair: give incidence_deg and "
                          "heading_deg together")
     return (float(ps["incidence_deg"]), float(ps["heading_deg"])) if given else None
+
+
+def _ps_tables(path: Path, config: dict[str, Any]) -> list:
+    """The [ps] table, or the [[ps]] tables each with its own keys, as PsTables."""
+    entries = config.get("ps")
+    if entries is None:
+        return []
+    if isinstance(entries, dict):  # one table: read with the run's options
+        return [PsTable(entries["path"], track=entries.get("track"))]
+    try:
+        return [PsTable(e["path"], e.get("track"), e.get("format"), e.get("crs"),
+                        _look_angles(e), _ps_reader_options(e)) for e in entries]
+    except InputError as error:
+        raise ConfigError(f"{path}: {error}") from None
 
 
 def _ps_reader_options(ps: dict[str, Any]) -> dict[str, Any]:
@@ -390,6 +431,8 @@ def _association_options(path: Path, config: dict[str, Any], params: FacetParams
     from .workflow import AssociationOptions, CityModel, Truth
 
     link, truth, ps = config.get("link", {}), config.get("truth"), config.get("ps", {})
+    if isinstance(ps, list):  # [[ps]]: each table reads with its own keys (_ps_tables)
+        ps = {}
     model_section, plots = config.get("citymodel"), config.get("plots", {})
     try:
         return AssociationOptions(
@@ -483,12 +526,13 @@ def run_pipeline(path: str | Path, *, progress: bool = False, workers: int | Non
     check_output_dir(out_dir)
     report: list[str] = []
     outputs: dict[str, Path] = {}
+    tables = _ps_tables(path, config)
     if "radar" in config:
         out_dir.mkdir(parents=True, exist_ok=True)  # the positioned tables go there first
-        scatterers = read_scatterers(
-            _positioned_scatterers(config, crs, out_dir, report, outputs), options, crs)
-    else:
-        scatterers = read_scatterers(config["ps"]["path"], options, crs)
+        positioned = _positioned_scatterers(config, crs, out_dir, report, outputs)
+        tables.insert(0, PsTable(positioned, track=config["radar"].get(
+            "track", Path(config["radar"]["product"]).stem)))
+    scatterers = read_scatterers(tables, options, crs)
     if tiled:
         from .tiling import associate_tiles
 

@@ -275,9 +275,10 @@ def bad_runs(egms):
     for name, make in BAD.items():
         options, words = make(folder)
         out = folder / f"out_{name}"
-        args = ["-q", "link", "--ps", product, "--lidar", lidar, "--out", out]
-        # a later --ps replaces the product (typer keeps the last value)
-        jobs[name] = ([*args, *options], words, out)
+        # a case with its own --ps reads that table alone (several --ps are tracks)
+        ps = [] if "--ps" in options else ["--ps", product]
+        jobs[name] = (["-q", "link", *ps, "--lidar", lidar, "--out", out, *options], words,
+                      out)
     results = run_many({name: args for name, (args, _, _) in jobs.items()})
     return {name: (results[name], words, out) for name, (_, words, out) in jobs.items()}
 

@@ -17,7 +17,7 @@ from pcassoc.facets.surfaces import DEFAULT_MODEL_SIGMA_M, DEFAULT_SPACING_M
 from pcassoc.io.lidar import read_lidar
 from pcassoc.io.series_columns import SeriesColumns
 from pcassoc.option_specs import LINK_SPECS, OPTION_SPECS, flag_spec, spec_at
-from pcassoc.pipeline import (_PATH_KEYS, _SCHEMA, _check_values, load_pipeline,
+from pcassoc.pipeline import (PS_TABLE_SCALARS, _PATH_KEYS, _SCHEMA, _check_values, load_pipeline,
                               run_option_values, run_pipeline)
 from pcassoc.plot.figures import PLOT_FORMATS
 from pcassoc.run_options import AssociationOptions, CityModel, FootprintSource
@@ -143,7 +143,11 @@ def test_the_other_commands_take_the_same_declared_options(command, flags):
 @pytest.mark.parametrize("option", _KEYED, ids=_name)
 def test_a_pipeline_file_has_its_key_with_the_declared_type(option):
     types, required = _SCHEMA[option.section][option.key]
-    assert types == ((list,) if option.multiple else _TOML[option.kind])
+    if option.section == "ps" and option.key in PS_TABLE_SCALARS:
+        # one per table in [ps] / [[ps]]: the command line repeats them, one per track
+        assert option.multiple and types == _TOML[option.kind]
+    else:
+        assert types == ((list,) if option.multiple else _TOML[option.kind])
     assert required == (option.required or option.required_key)
     assert ((option.section, option.key) in _PATH_KEYS) == (option.kind is Path)
 
