@@ -8,13 +8,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import laspy
 import numpy as np
 import pyproj
 import pytest
 
 from cli_run import csv_rows, run_many, run_pcassoc
 from conftest import assert_one_line_error, shared_file
+from laz_files import write_laz
 from pcassoc.sar.ps_products import read_ps_product
 from tests.sar.test_ps_products import EPOCHS, _egms_rows, _write_egms
 
@@ -50,16 +50,7 @@ def _write_lidar_around(path: Path, xy: np.ndarray, rng: np.random.Generator,
                                         np.full_like(side, z)]))
         parts += box
         classes.append(np.full(sum(len(b) for b in box), 6))
-    xyz = np.vstack(parts)
-    header = laspy.LasHeader(point_format=6, version="1.4")
-    header.scales = np.array([0.001, 0.001, 0.001])
-    header.offsets = np.floor(xyz.min(axis=0))
-    header.add_crs(pyproj.CRS(RD_NAP))
-    las = laspy.LasData(header)
-    las.x, las.y, las.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
-    las.classification = np.concatenate(classes).astype(np.uint8)
-    las.write(path)
-    return path
+    return write_laz(path, np.vstack(parts), np.concatenate(classes), RD_NAP)
 
 
 # --------------------------------------------------------------------------- DePSI (real)

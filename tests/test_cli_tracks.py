@@ -11,12 +11,12 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-import laspy
 import numpy as np
 import pyproj
 import pytest
 
 from cli_run import csv_rows, run_pcassoc
+from laz_files import write_laz
 from pcassoc.geodesy.crs import transformer
 from pcassoc.sar.ps_products import EGMS_COLUMNS
 RD_NAP = "EPSG:7415"
@@ -125,17 +125,9 @@ def _write_lidar(path: Path, rng: np.random.Generator) -> Path:
                 parts.append(np.column_stack([np.full(sx.size, fixed), cy + sx.ravel(),
                                               sz.ravel()]))
     xyz = np.vstack(parts)
-    header = laspy.LasHeader(point_format=6, version="1.4")
-    header.scales = np.array([0.001, 0.001, 0.001])
-    header.offsets = np.floor(xyz.min(axis=0))
-    header.add_crs(pyproj.CRS(RD_NAP))
-    las = laspy.LasData(header)
-    las.x, las.y, las.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
     classes = np.full(len(xyz), 6, np.uint8)
     classes[:n_ground] = 2
-    las.classification = classes
-    las.write(path)
-    return path
+    return write_laz(path, xyz, classes, RD_NAP)
 
 
 @pytest.fixture(scope="module")
