@@ -9,7 +9,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pyproj
 import pytest
 
 from cli_run import csv_rows, run_many, run_pcassoc
