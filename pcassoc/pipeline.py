@@ -31,7 +31,7 @@ Stages, in the order they run (sections in brackets; ``[output]`` and one of
     [deformation]    temperature, seasonal (bool)               with displacement series
     [plots]          formats (list of png, svg), ps (list)      pictures in <dir>/plots
     [view]           enabled (bool)                             <dir>/view.html
-    [truth]          scene, object_column | facet_column, kind_column
+    [truth]          scene, object_column | facet_column, kind_column, motion
                                                                score against planted truth
     [output]         dir, facets (bool: also write the facets of a link run),
                      formats (list of csv, geojson, parquet, gpkg, ply, ellipsoids)
@@ -121,6 +121,7 @@ _SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
         "object_column": ((str,), False),
         "facet_column": ((str,), False),
         "kind_column": ((str,), False),
+        "motion": ((str,), False),
     },
     "output": {},
 }
@@ -138,7 +139,7 @@ _SCHEMA["ps"]["track"] = ((str,), False)
 _REQUIRED_SECTIONS = ("output",)
 #: keys holding a path (or a list of paths) resolved relative to the pipeline file
 _PATH_KEYS = {("calibration", "reflectors"), ("calibration", "peaks"), ("radar", "product"),
-              ("radar", "ps"), ("truth", "scene"),
+              ("radar", "ps"), ("truth", "scene"), ("truth", "motion"),
               *((s.section, s.key) for s in _DECLARED if s.kind is Path),
               *((section, key) for section in ("radar", "calibration")
                 for key in ("zenith_delays", "tec_table", "ionex"))}
@@ -438,7 +439,7 @@ def _association_options(path: Path, config: dict[str, Any], params: FacetParams
         return AssociationOptions(
             facets=params, compare=tuple(link.get("compare", ())),
             truth=Truth(truth["scene"], truth.get("object_column"), truth.get("facet_column"),
-                        truth.get("kind_column"))
+                        truth.get("kind_column"), truth.get("motion"))
             if truth else None,
             ps_crs=ps.get("crs"), ps_format=ps.get("format", DEFAULTS["ps_format"]),
             ps_options=_ps_reader_options(ps),

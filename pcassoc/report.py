@@ -182,10 +182,14 @@ def deformation_summary(result) -> str:
         shown += [g for g in order[4:] if result.object_id[g] < 0]
         lines.append("  per object (mean series; LOS, + towards the sensor), most seasonal "
                      "first:")
+        tracks = result.track if result.track is not None and any(result.track) else None
         for g in shown:
             obj = int(result.object_id[g])
             name = f"object {obj}" if obj >= 0 else "no object"
-            text = (f"    {name:<13} {int(result.n_scatterers[g]):>4} PS, "
+            if tracks is not None:
+                name += f" ({tracks[g]})"
+            text = (f"    {name:<{13 if tracks is None else 24}} "
+                    f"{int(result.n_scatterers[g]):>4} PS, "
                     f"{1000 * result.mean_fit.velocity_m_per_yr[g]:+.1f} mm/yr")
             amplitude_m = result.mean_fit.amplitude_m[g]
             if np.isfinite(amplitude_m):
@@ -194,4 +198,26 @@ def deformation_summary(result) -> str:
             if np.isfinite(result.correlation[g]):
                 text += f", r(temperature) {result.correlation[g]:+.2f}"
             lines.append(text)
+    if result.motion is not None:
+        lines.append(motion_summary(result))
     return "\n".join(lines)
+
+
+def motion_summary(result) -> str:
+    """One line on the east/up decomposition of an ObjectDeformation's objects."""
+    whole = result.surface == "all"
+    first = whole & np.r_[True, result.object_id[1:] != result.object_id[:-1]]
+    motion = result.motion
+    done = first & np.isfinite(motion.up_m_per_yr)
+    if not done.any():
+        notes = Counter(str(n) for n in motion.note[first] if n)
+        why = "; ".join(f"{n} ({k})" for n, k in notes.most_common(2)) or "no members"
+        return f"  east and up: none ({why})"
+    tracks = int(motion.n_tracks[done].max())
+    flagged = int((motion.tracks_disagree[first] == "yes").sum())
+    text = (f"  east and up (north taken as zero) of {int(done.sum())} of {int(first.sum())} "
+            f"objects from {tracks if tracks > 2 else 'two'} tracks: objects.csv "
+            "up_velocity_m_per_yr, east_velocity_m_per_yr")
+    if (motion.n_tracks[done] >= 3).any():
+        text += f"; tracks disagree on {flagged}"
+    return text

@@ -25,12 +25,15 @@ class Truth:
     """Planted truth for scoring: a truth scene JSON and the PS table column holding each
     scatterer's true object id (``object_column``) or true facet id (``facet_column``);
     optionally the column naming each one's kind of phase centre (``kind_column``, e.g.
-    dihedral, facade, curb), for shares per kind."""
+    dihedral, facade, curb), for shares per kind, and a table of the true objects' known
+    motion (``motion``, :mod:`pcassoc.motion_truth`) to compare each object's east and up
+    with."""
 
     scene: str | os.PathLike[str]
     object_column: str | None = None
     facet_column: str | None = None
     kind_column: str | None = None
+    motion: str | os.PathLike[str] | None = None
 
     def __post_init__(self) -> None:
         if (self.object_column is None) == (self.facet_column is None):

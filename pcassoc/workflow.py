@@ -130,6 +130,14 @@ def _truth_kinds(truth: Truth, links: Links) -> np.ndarray:
     return np.asarray([str(v) for v in extra[truth.kind_column]], dtype=object)
 
 
+def _motion_against_truth(truth: Truth, deformation) -> str:
+    """The report of each object's east and up against ``truth.motion``."""
+    from .motion_truth import motion_truth_report, read_motion_truth
+
+    true_object, _ = _true_objects(truth, load_truth_scene(truth.scene), deformation.links)
+    return motion_truth_report(deformation, true_object, read_motion_truth(truth.motion))
+
+
 def read_city_model(model: CityModel) -> ModelTargets:
     """The targets of a city model file (CityJSON, or a mesh by its suffix)."""
     if Path(model.path).suffix.lower() in MESH_SUFFIXES:
@@ -246,6 +254,10 @@ def check_extras_inputs(scatterers: Scatterers, options: AssociationOptions) -> 
                              f"displacement series have {len(series.dates)} epoch(s); a fit "
                              f"needs at least {MIN_EPOCHS}")
         temperature_at_epochs(read_temperature_csv(options.temperature), series.dates)
+    if options.truth is not None and options.truth.motion is not None:
+        from .motion_truth import read_motion_truth
+
+        read_motion_truth(options.truth.motion)  # a bad table fails before any work
     if options.plot_ps:
         known = set(scatterers.ids)
         unknown = [ps_id for ps_id in options.plot_ps if ps_id not in known]
@@ -397,6 +409,8 @@ def write_results_extras(links: Links, out_dir: str | os.PathLike[str],
                                              seasonal=options.seasonal)
             outputs.update(write_deformation(deformation, out_dir))
             report.append(deformation_summary(deformation))
+            if options.truth is not None and options.truth.motion is not None:
+                report.append(_motion_against_truth(options.truth, deformation))
     if options.plots or options.view:
         from .plot.scene import Scene
 

@@ -175,6 +175,7 @@ from typing import Any, Sequence
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # its sibling generators
+import ascending_track  # noqa: E402
 import make_delft  # noqa: E402
 import radar_shadow  # noqa: E402
 
@@ -299,6 +300,11 @@ class Experiment:
     temperature_rows: list[dict[str, Any]] = field(default_factory=list)
     #: the ``d_YYYYMMDD`` columns of both PS tables, in epoch order
     series_columns: tuple[str, ...] = ()
+    #: rows of ps_ascending.csv and its ``d_YYYYMMDD`` columns (:mod:`ascending_track`)
+    ascending_rows: list[dict[str, Any]] = field(default_factory=list)
+    ascending_columns: tuple[str, ...] = ()
+    #: rows of object_motion.csv: the planted velocity of every true object
+    motion_rows: list[dict[str, Any]] = field(default_factory=list)
     truth: dict[str, Any] = field(default_factory=dict)
 
 
@@ -794,14 +800,15 @@ def _delft_parts(truth: dict[str, Any]) -> list[Any]:
     return [part for building in scene.buildings for part in building.parts]
 
 
-def _scene_points(master: Any, rng: np.random.Generator) -> ScenePoints:
-    """~180 PS over the sample scene: on visible roofs, facades (also those without LiDAR
-    points) and the ground, away from facet edges and out of radar shadow."""
+def _scene_points(toward: np.ndarray, rng: np.random.Generator, prefix: str = "S"
+                  ) -> ScenePoints:
+    """~180 PS over the sample scene seen from the sensor in direction ``toward`` (3,):
+    on visible roofs, facades (also those without LiDAR points) and the ground, away from
+    facet edges and out of radar shadow; ids ``prefix`` + 001…"""
     import shapely
 
     truth = json.loads(_DELFT_TRUTH.read_text())
     parts = _delft_parts(truth)
-    toward = toward_sensor_rd(master)
     facets = {f["facet_id"]: f for f in truth["facets"]}
     visible = {fid: float(np.asarray(f["normal"]) @ toward) for fid, f in facets.items()}
     chosen: list[tuple[int, np.ndarray]] = []
@@ -859,7 +866,7 @@ def _scene_points(master: Any, rng: np.random.Generator) -> ScenePoints:
         "facades_without_lidar_points": no_lidar,
     }
     return ScenePoints(
-        ids=[f"S{k + 1:03d}" for k in range(len(chosen))], facet_ids=facet_ids,
+        ids=[f"{prefix}{k + 1:03d}" for k in range(len(chosen))], facet_ids=facet_ids,
         object_ids=[int(facets[fid]["object_id"]) for fid in facet_ids],
         surfaces=[facets[fid]["surface"] for fid in facet_ids],
         rd_nap=np.array([p for _, p in chosen]), design=design)
@@ -1047,7 +1054,7 @@ def simulate_experiment(seed: int = DEFAULT_SEED, *, peak_noise_px: float = CR_P
     ps_rows, ps_truth, speed_master = _master_ps(
         master, ps_ids, ps_facets, ps_rd, rng_ps, PS_SCR_DB_RANGE, reference_height,
         float(zenith_dev[master_index]), stack_epochs)
-    scene = _scene_points(master, rng_scene)
+    scene = _scene_points(toward_sensor_rd(master), rng_scene)
     scene_rows, scene_truth, _ = _master_ps(
         master, scene.ids, scene.facet_ids, scene.rd_nap, rng_scene, SCENE_PS_SCR_DB_RANGE,
         reference_height, float(zenith_dev[master_index]), stack_epochs)
@@ -1143,20 +1150,24 @@ def simulate_experiment(seed: int = DEFAULT_SEED, *, peak_noise_px: float = CR_P
     }
     epochs = [e["date"] for e in epoch_info]
     master = next(e["date"] for e in epoch_info if e["master"])
-    temperature_rows, columns, truth["deformation"] = _simulate_deformation(
-        seed, epochs, master, ps_rows, scene_rows)
+    geometry = truth["geometry"]
+    deformation = _simulate_deformation(
+        seed, epochs, master, toward_sensor_rd(products[master_index]),
+        (geometry["range_pixel_m"], geometry["azimuth_pixel_m"]), ps_rows, scene_rows)
+    truth["deformation"] = deformation.pop("truth")
     return Experiment(seed=seed, products=texts, sar_products=products,
                       epochs=epochs, reflectors=reflectors,
                       cr_peaks=cr_rows, ps_rows=ps_rows, scene_ps_rows=scene_rows, truth=truth,
-                      temperature_rows=temperature_rows, series_columns=columns)
+                      **deformation)
 
 
-def _simulate_deformation(seed: int, epochs: list[str], master: str,
-                          ps_rows: list[dict[str, Any]], scene_rows: list[dict[str, Any]]
-                          ) -> tuple[list[dict[str, Any]], tuple[str, ...], dict[str, Any]]:
-    """The daily temperature, and the ``d_YYYYMMDD`` columns added to every PS row in
-    place (see "Displacement series" in the module doc); returns the temperature rows,
-    the column names and the truth."""
+def _simulate_deformation(seed: int, epochs: list[str], master: str, toward: np.ndarray,
+                          pixel_m: tuple[float, float], ps_rows: list[dict[str, Any]],
+                          scene_rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The daily temperature, the planted motion, the ``d_YYYYMMDD`` columns added to
+    every PS row in place (see "Displacement series" in the module doc) and the ascending
+    track (:mod:`ascending_track`; ``pixel_m`` the ASAR range and azimuth pixel);
+    returns them by name, with the truth."""
     rng = np.random.default_rng([seed, 6])
     days = np.arange(np.datetime64(epochs[0]) - np.timedelta64(30, "D"),
                      np.datetime64(epochs[-1]) + np.timedelta64(31, "D"))
@@ -1165,23 +1176,37 @@ def _simulate_deformation(seed: int, epochs: list[str], master: str,
                    * np.cos(2 * np.pi * (day_of_year - TEMPERATURE_PEAK_DAY) / 365.25)
                    + rng.normal(0.0, TEMPERATURE_NOISE_DEGC, len(days)))
     temperature = np.round(temperature, 1)
-    epoch_days = np.array(epochs, dtype="datetime64[D]")
-    at_epochs = temperature[np.searchsorted(days, epoch_days)]
-    years = (epoch_days - np.datetime64(master)).astype(np.float64) / 365.25
-    columns = tuple(f"d_{day.replace('-', '')}" for day in epochs)
     objects = {o["object_id"]: o["kind"] for o in json.loads(_DELFT_TRUTH.read_text())["objects"]}
-    for row in [*ps_rows, *scene_rows]:
-        obj = int(row.get("truth_object", 0))  # the master table holds church PS only
+    motion = ascending_track.planted_motion(seed, objects)
+
+    def thermal(obj: int) -> float:
         kind = "ground" if obj < 0 else "church" if objects.get(obj) == "church" else "building"
-        model = DEFORMATION_BY_KIND[kind]
-        d = (model["velocity_m_per_yr"] * years
-             + model["thermal_m_per_degc"] * (at_epochs - at_epochs.mean())
-             + rng.normal(0.0, DEFORMATION_NOISE_M, len(epochs)))
-        d -= d[epochs.index(master)]  # relative to the master, as PSI delivers it
-        for column, value in zip(columns, d):
-            row[column] = round(float(value), 6)
-    truth = {"rng": "numpy.random.default_rng([seed, 6])", "by_kind": DEFORMATION_BY_KIND,
+        return DEFORMATION_BY_KIND[kind]["thermal_m_per_degc"]
+
+    def at(dates: list[str]) -> np.ndarray:
+        return temperature[np.searchsorted(days, np.array(dates, dtype="datetime64[D]"))]
+
+    # the master table holds church PS only
+    columns = ascending_track.los_series(
+        [*ps_rows, *scene_rows], lambda row: int(row.get("truth_object", 0)), toward, motion,
+        thermal, epochs, master, at(epochs), DEFORMATION_NOISE_M, rng)
+    asc_rows, asc_design = ascending_track.ascending_rows(
+        seed, _scene_points, pixel_m, WAVELENGTH_M, PS_BASELINE_M, PS_BASELINE_SIGMA_M, PS_REFERENCE_HEIGHT_SIGMA_M,
+        SCENE_PS_SCR_DB_RANGE, _ground_nap)
+    asc_epochs = ascending_track.ascending_epochs(seed, epochs[0], epochs[-1])
+    asc_columns = ascending_track.los_series(
+        asc_rows, lambda row: int(row["truth_object"]),
+        ascending_track.to_sensor(ascending_track.ASCENDING_INCIDENCE_DEG,
+                                  ascending_track.ASCENDING_HEADING_DEG),
+        motion, thermal, asc_epochs, asc_epochs[0], at(asc_epochs), DEFORMATION_NOISE_M,
+        np.random.default_rng([seed, 10]))
+    truth = {"rng": "numpy.random.default_rng([seed, 6]); ascending series [seed, 10]",
+             "thermal_by_kind": {k: v["thermal_m_per_degc"]
+                                 for k, v in DEFORMATION_BY_KIND.items()},
+             "motion_m_per_yr": {str(k): list(v) for k, v in motion.items()},
+             "descending_toward_sensor_rd": [round(float(v), 6) for v in toward],
              "noise_m": DEFORMATION_NOISE_M, "reference_epoch": master,
+             "ascending": {**asc_design, "epochs": asc_epochs, "reference_epoch": asc_epochs[0]},
              "temperature_model_degc": {"mean": TEMPERATURE_MEAN_DEGC,
                                         "amplitude": TEMPERATURE_AMPLITUDE_DEGC,
                                         "peak_day_of_year": TEMPERATURE_PEAK_DAY,
@@ -1189,8 +1214,11 @@ def _simulate_deformation(seed: int, epochs: list[str], master: str,
              "church_annual_amplitude_m": round(
                  DEFORMATION_BY_KIND["church"]["thermal_m_per_degc"]
                  * TEMPERATURE_AMPLITUDE_DEGC, 6)}
-    rows = [{"date": str(day), "value": float(value)} for day, value in zip(days, temperature)]
-    return rows, columns, truth
+    return {"temperature_rows": [{"date": str(day), "value": float(value)}
+                                 for day, value in zip(days, temperature)],
+            "series_columns": columns, "ascending_rows": asc_rows,
+            "ascending_columns": asc_columns,
+            "motion_rows": ascending_track.motion_rows(motion, objects), "truth": truth}
 
 
 # --------------------------------------------------------------------------- output
@@ -1223,6 +1251,10 @@ def experiment_files(exp: Experiment) -> dict[str, str]:
     files["ps_scene_radar.csv"] = _csv_text(
         exp.scene_ps_rows, PS_COLUMNS + ("truth_object", "truth_surface") + exp.series_columns)
     files["temperature.csv"] = _csv_text(exp.temperature_rows, ("date", "value"))
+    files["ps_ascending.csv"] = _csv_text(
+        exp.ascending_rows, ascending_track.ASCENDING_COLUMNS + exp.ascending_columns)
+    files["object_motion.csv"] = _csv_text(exp.motion_rows, (
+        "object_id", "kind", "east_m_per_yr", "north_m_per_yr", "up_m_per_yr"))
     files["truth.json"] = json.dumps(exp.truth, indent=1) + "\n"
     return files
 

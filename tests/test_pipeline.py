@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from conftest import REPO
@@ -117,7 +119,9 @@ def test_the_sample_pipeline_end_to_end(sample_run):
     # [link] visibility = true: a scatterer whose gate holds only hidden candidates stays
     # unlinked with its reason (one, low in a 2 m alley whose walls are reconstructed at
     # the eaves); the tests decide a few links
-    assert len(rows) == 194
+    # the descending track's 194 (positioned here) and the ascending track's 191
+    assert len(rows) == 385
+    assert sum(r["track"] == "descending" for r in rows) == 194
     unlinked = [r for r in rows if r["status"] != "linked"]
     assert len(unlinked) <= 2
     assert all(r["reason"] == "no_visible_candidate_in_gate" for r in unlinked)
@@ -143,6 +147,41 @@ def test_the_sample_pipeline_end_to_end(sample_run):
     ground = objects[("-1", "all")]
     assert float(ground["velocity_m_per_yr"]) == pytest.approx(-0.002, abs=0.0003)
     assert abs(float(ground["temperature_correlation"])) < 0.3
+
+
+def test_the_sample_recovers_each_building_s_planted_up_and_east(sample_run):
+    """Two tracks (descending in radar coordinates, ascending positioned): every object's
+    up and east in objects.csv within 3 of its standard errors of the motion planted in
+    samples/asar_delft/object_motion.csv.  Each object found is matched here to the true
+    object most of its scatterers' truth_facet belong to (samples/delft/truth.json)."""
+    import csv
+    from collections import Counter
+
+    result, out = sample_run
+    assert "east and up" in result.report and "within 3 standard errors" in result.report
+    facet_object = {f["facet_id"]: f["object_id"] for f in json.loads(
+        (REPO / "samples" / "delft" / "truth.json").read_text())["facets"]}
+    links = list(csv.DictReader(open(out / "links.csv")))
+    assert {r["track"] for r in links} == {"descending", "ascending"}
+    votes: dict[str, Counter] = {}
+    for r in links:
+        if r["status"] == "linked":
+            votes.setdefault(r["object_id"], Counter())[facet_object[int(r["truth_facet"])]] += 1
+    planted = {int(r["object_id"]): (float(r["east_m_per_yr"]), float(r["up_m_per_yr"]))
+               for r in csv.DictReader(open(REPO / "samples" / "asar_delft" /
+                                            "object_motion.csv"))}
+    rows = {r["object_id"]: r for r in csv.DictReader(open(out / "objects.csv"))
+            if r["surface"] == "all"}
+    assert len(rows) == 9  # eight buildings and the ground
+    for object_id, row in rows.items():
+        true = votes[object_id].most_common(1)[0][0]
+        east, up = planted[true]
+        assert row["n_tracks"] == "2" and row["motion_note"] == ""
+        for value, se, known in ((row["up_velocity_m_per_yr"], row["up_velocity_se_m_per_yr"],
+                                  up), (row["east_velocity_m_per_yr"],
+                                        row["east_velocity_se_m_per_yr"], east)):
+            assert 0 < float(se) < 0.0005, row
+            assert abs(float(value) - known) <= 3 * float(se), (object_id, true, row)
 
 
 def test_the_sample_compares_all_four_methods_on_the_same_candidates(sample_run):

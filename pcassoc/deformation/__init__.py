@@ -55,6 +55,11 @@ the Pearson correlation of that mean series — detrended by subtracting the lin
 of its fitted model; the temperature is not detrended — with the temperature linearly
 interpolated at the epochs (epochs outside the temperature's dates are left out).
 
+With several tracks (the scatterers' ``track`` column, :mod:`pcassoc.io.ps_tracks`) the
+groups are (object_id, surface, track): each track's line-of-sight statistics are its
+own, and :mod:`.object_motion` combines the tracks of every (object, surface) into its up
+and east velocities (:mod:`.decomposition`; north set to zero, its effect stated).
+
 Modules
 -------
 - :mod:`.model` — the model: its constants, time axes, design matrix and :class:`SeriesFit`;
@@ -62,7 +67,9 @@ Modules
 - :mod:`.fit` — the batched least-squares fit, :func:`fit_displacement`;
 - :mod:`.temperature` — :class:`TemperatureSeries` and its reader;
 - :mod:`.correlation` — :func:`pearson_correlation` and the detrended correlation;
-- :mod:`.objects` — the per-object aggregation, :func:`object_deformation`.
+- :mod:`.objects` — the per-object aggregation, :func:`object_deformation`;
+- :mod:`.decomposition` — east and up from several lines of sight;
+- :mod:`.object_motion` — that decomposition for every object and surface.
 """
 
 from __future__ import annotations

@@ -5,8 +5,8 @@ sight: ``los_t = a_t · v``, with ``a_t`` the unit vector target → sensor in l
 north, up) axes (+ towards the sensor, the convention of the deformation tables).  From
 two or more tracks whose lines of sight differ, weighted least squares gives east and up.
 
-North is nearly unobservable: near-polar orbits look almost east or west, so ``a_t``'s
-north component is small (|a_n| ≈ 0.1 for Sentinel-1) and the same sign on ascending and
+North is nearly unobservable (docs/method.md section 5): near-polar orbits look almost
+east or west, so ``a_t``'s north component is small (|a_n| ≈ 0.1 for Sentinel-1) and the same sign on ascending and
 descending tracks.  It is set to zero.  Its effect is stated, not hidden: a north velocity
 ``n`` shifts the estimate by ``n · sensitivity`` (:attr:`Decomposition.north_sensitivity`),
 and a prior ``north_sigma_m_per_yr`` on it (the north motion the user allows) enters the

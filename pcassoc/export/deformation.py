@@ -39,9 +39,26 @@ the line of sight, positive towards the sensor; the model is the one of
     ``temperature_correlation``         Pearson r of the detrended mean series with the
                                         temperature (empty without a temperature)
     ``temperature_n_epochs``            epochs used for it
+    ``n_tracks``                        tracks seeing the object and surface (with a fitted
+                                        velocity and a line of sight)
+    ``up_velocity_m_per_yr``,           up and east velocity of the object and surface from
+    ``east_velocity_m_per_yr``          its tracks (north taken as zero), m/yr, and
+    ``*_se_m_per_yr``                   their standard errors (empty: fewer than 2 tracks)
+    ``motion_condition_number``         of the whitened (east, up) design
+    ``north_shift_east``, ``_up``       shift of east and up per 1 m/yr of north motion
+    ``tracks_chi2``, ``tracks_p_value`` the tracks' residual chi² and its upper tail (3+
+                                        tracks)
+    ``tracks_disagree``                 ``yes`` / ``no`` (empty: not testable)
+    ``motion_note``                     why there is no east and up (empty: there is)
     ==================================  ======================================================
 
-``timeseries.csv`` — long format (:data:`TIMESERIES_CSV_COLUMNS`)
+    With several tracks (a ``track`` column in the scatterers: :mod:`pcassoc.io.ps_tracks`)
+    a ``track`` column follows ``surface``, and every object and surface has one row per
+    track; the motion columns are the same on the rows of one object and surface
+    (:mod:`pcassoc.deformation.object_motion`).
+
+``timeseries.csv`` — long format (:data:`TIMESERIES_CSV_COLUMNS`, and ``track`` after
+``surface`` with several tracks)
     One row per group of ``objects.csv`` and epoch (its mean series), in the order of
     ``objects.csv`` and then by date; with ``scatterer_rows=True`` the members' own
     series follow their (object, surface) group's rows, one scatterer after the other
