@@ -448,3 +448,45 @@ def test_every_option_combination_tiled_2x2_gives_the_merged_bytes(
         assert truth == _truth_lines(merged.report)
         assert sum(method in line for line in truth
                    for method in ("mahalanobis", "euclidean")) == (4 if visibility else 2)
+
+
+def test_two_tracks_tiled_give_the_merged_bytes(tiles, tmp_path):
+    """The sample's ascending table and a copy of it seen from a descending track (other
+    angles, dates six days later, the same ids): tiled and merged runs write the same
+    links, objects and series, with their track columns."""
+    from pcassoc.tiling import associate_tiles
+    from pcassoc.workflow import PsTable
+
+    source = REPO / "samples" / "asar_delft" / "ps_ascending.csv"
+    with open(source, newline="") as handle:
+        header, *rows = list(csv.reader(handle))
+    shifted = [("d_" + str(np.datetime64(f"{h[2:6]}-{h[6:8]}-{h[8:10]}") + 6).replace("-", "")
+                if h.startswith("d_") else h) for h in header]
+    angles = {header.index("incidence_deg"): "24.2", header.index("heading_deg"): "196.2"}
+    descending = tmp_path / "descending.csv"
+    with open(descending, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(shifted)
+        writer.writerows([[angles.get(k, v) for k, v in enumerate(row)] for row in rows])
+    tables = [PsTable(source, track="ascending"), PsTable(descending, track="descending")]
+    options = AssociationOptions()
+    merged = associate(tiles, tables, tmp_path / "merged", options)
+    tiled = associate_tiles(tiles, tables, tmp_path / "tiled", options)
+    objects = list(csv.DictReader(open(merged.outputs["objects"])))
+    assert {r["track"] for r in objects} == {"ascending", "descending"}
+    assert any(r["n_tracks"] == "2" and r["up_velocity_m_per_yr"] for r in objects)
+    for name in ("csv", "geojson", "ply", "objects", "timeseries", "scatterers"):
+        assert tiled.outputs[name].read_bytes() == merged.outputs[name].read_bytes(), name
+    # GeoParquet keeps the object probabilities at full precision: their sums over the
+    # gate's candidates run in another order in a tile, so the last bits may differ
+    # (docs/tiles.md); every other column is the same
+    import pyarrow.parquet as pq
+
+    ours, theirs = (pq.read_table(r.outputs["parquet"]) for r in (tiled, merged))
+    assert ours.schema == theirs.schema
+    for name in ours.column_names:
+        if name.endswith("object_probability"):
+            np.testing.assert_allclose(ours[name].to_numpy(), theirs[name].to_numpy(),
+                                       rtol=1e-12)
+        else:
+            assert ours[name].equals(theirs[name]), name
