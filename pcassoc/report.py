@@ -211,8 +211,11 @@ def motion_summary(result) -> str:
     done = first & np.isfinite(motion.up_m_per_yr)
     if not done.any():
         notes = Counter(str(n) for n in motion.note[first] if n)
-        why = "; ".join(f"{n} ({k})" for n, k in notes.most_common(2)) or "no members"
-        return f"  east and up: none ({why})"
+        if set(notes) == {"one track"}:
+            return ("  east and up: none: every object is seen by one track (give a table "
+                    "per track, --ps A.csv --ps D.csv, to combine them)")
+        why = "; ".join(f"{n} on {k} objects" for n, k in notes.most_common(2))
+        return f"  east and up: none ({why or 'no members'})"
     tracks = int(motion.n_tracks[done].max())
     flagged = int((motion.tracks_disagree[first] == "yes").sum())
     text = (f"  east and up (north taken as zero) of {int(done.sum())} of {int(first.sum())} "

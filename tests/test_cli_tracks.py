@@ -199,3 +199,36 @@ def test_angles_given_neither_once_nor_per_table_are_refused(scene):
     assert "given 2 times for 3 --ps tables" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
     assert not (folder / "never").exists()
+
+
+def test_one_track_gives_no_decomposition_and_says_why(scene):
+    folder, lidar = scene
+    table = _pcassoc_table(folder, "asc", np.random.default_rng(10))
+    out = folder / "out_one"
+    result = run_pcassoc("link", "--ps", table, "--look-incidence", "39", "--look-heading",
+                         "348", "--lidar", lidar, "--out", out)
+    assert result.returncode == 0, result.stderr
+    assert "east and up: none: every object is seen by one track" in result.stdout
+    rows = csv_rows(out / "objects.csv")
+    assert "track" not in rows[0] and {r["motion_note"] for r in rows} == {"one track"}
+    assert {r["up_velocity_m_per_yr"] for r in rows} == {""}
+
+
+def test_two_tracks_alike_are_refused_with_the_condition_number(scene):
+    folder, lidar = scene
+    rng = np.random.default_rng(12)
+    one, two = folder / "one", folder / "two"
+    one.mkdir(), two.mkdir()
+    tables = [_pcassoc_table(one, "asc", rng), _pcassoc_table(two, "asc", rng)]
+    tables = [tables[0].rename(one / "asc_a.csv"), tables[1].rename(two / "asc_b.csv")]
+    out = folder / "out_alike"
+    result = run_pcassoc("link", "--ps", tables[0], "--ps", tables[1],
+                         "--look-incidence", "39", "--look-heading", "348",
+                         "--look-incidence", "40", "--look-heading", "349",
+                         "--lidar", lidar, "--out", out)
+    assert result.returncode == 0, result.stderr
+    assert "lines of sight too alike (condition number" in result.stdout
+    rows = [r for r in csv_rows(out / "objects.csv") if r["object_id"] != "-1"]
+    assert all(r["motion_note"].startswith("lines of sight too alike (condition number ")
+               and float(r["motion_condition_number"]) > 10 and r["up_velocity_m_per_yr"] == ""
+               for r in rows)
