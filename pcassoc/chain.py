@@ -22,6 +22,7 @@ from .association.vertical import check_vertical
 from .constants import DEFAULT_LIDAR_SIGMA_M
 from .facets import extract_facets
 from .facets.footprint_walls import FootprintCheck, footprint_check
+from .facets.object_footprints import ObjectFootprints, object_footprints
 from .facets.surfaces import ModelTargets
 from .report import facets_summary, footprints_summary
 from .run_options import AssociationOptions
@@ -53,6 +54,9 @@ class SceneLinks:
     footprint_check: FootprintCheck | None
     visibility: object | None
     report: list[str] = field(default_factory=list)
+    #: each object's footprint (:mod:`pcassoc.facets.object_footprints`), when the
+    #: scatterers have displacement series (for ``objects.gpkg``), else None
+    object_footprints: ObjectFootprints | None = None
 
 
 def link_scene(points: Points | None, scatterers: Scatterers, options: AssociationOptions,
@@ -80,6 +84,8 @@ def link_scene(points: Points | None, scatterers: Scatterers, options: Associati
     # no reference to the facets may outlive this unless they are kept: their members
     # (1.9 GiB on a 1 km² tile) would otherwise stay beside the link's search grid
     del targets
+    outlines = (object_footprints(facets)
+                if facets is not None and scatterers.series is not None else None)
     if not (keep_facets or options.visibility):
         facets = None
     seen = None
@@ -91,7 +97,7 @@ def link_scene(points: Points | None, scatterers: Scatterers, options: Associati
         links = link(scatterers, candidates, method=options.method,
                      gate_probability=options.gate_probability, progress=progress,
                      decide=options.decide)
-    return SceneLinks(links, candidates, facets, model, check, seen, report)
+    return SceneLinks(links, candidates, facets, model, check, seen, report, outlines)
 
 
 @dataclass(frozen=True)

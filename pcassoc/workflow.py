@@ -130,6 +130,25 @@ def _truth_kinds(truth: Truth, links: Links) -> np.ndarray:
     return np.asarray([str(v) for v in extra[truth.kind_column]], dtype=object)
 
 
+def _object_results(deformation, out_dir: Path, options: AssociationOptions,
+                    footprints, model: ModelTargets | None) -> dict[str, Path]:
+    """objects.gpkg (objects with a footprint) and objects.city.json (a CityJSON model)."""
+    from .export.object_results import (OBJECTS_CITYJSON, OBJECTS_GPKG,
+                                        write_cityjson_attributes, write_object_layer)
+
+    outputs: dict[str, Path] = {}
+    if footprints is not None:
+        written = write_object_layer(deformation, footprints, out_dir / OBJECTS_GPKG)
+        if written is not None:
+            outputs["objects_gpkg"] = written
+    if (model is not None and options.citymodel is not None
+            and Path(options.citymodel.path).suffix.lower() not in MESH_SUFFIXES):
+        outputs["objects_cityjson"] = write_cityjson_attributes(
+            deformation, model.object_names, options.citymodel.path,
+            out_dir / OBJECTS_CITYJSON)
+    return outputs
+
+
 def _motion_against_truth(truth: Truth, deformation) -> str:
     """The report of each object's east and up against ``truth.motion``."""
     from .motion_truth import motion_truth_report, read_motion_truth
@@ -384,16 +403,20 @@ def _associate_downsampled(points: Points | None, scatterers: Scatterers,
             facets, [(c["u_to_sensor"], f) for c, f in zip(seen.counts, seen.facets)],
             Path(out_dir))
     outputs.update(write_results_extras(links, out_dir, options, report, facets, points,
-                                        candidates))
+                                        candidates, object_footprints=scene.object_footprints,
+                                        model=model))
     return AssociationResult(links, outputs, "\n".join(report))
 
 
 def write_results_extras(links: Links, out_dir: str | os.PathLike[str],
                          options: AssociationOptions, report: list[str],
                          facets: Facets | None = None, points: Points | None = None,
-                         candidates: Candidates | None = None) -> dict[str, Path]:
-    """After the links: the deformation tables (when the scatterers have series), the
-    pictures and the 3-D page (as ``options`` ask); a line each into ``report``."""
+                         candidates: Candidates | None = None, *, object_footprints=None,
+                         model: ModelTargets | None = None) -> dict[str, Path]:
+    """After the links: the deformation tables (when the scatterers have series) and the
+    per-object results on the objects (``objects.gpkg`` of the ``object_footprints``,
+    ``objects.city.json`` of a CityJSON ``model``), the pictures and the 3-D page (as
+    ``options`` ask); a line each into ``report``."""
     outputs: dict[str, Path] = {}
     deformation = None
     series = links.scatterers.series
@@ -411,6 +434,8 @@ def write_results_extras(links: Links, out_dir: str | os.PathLike[str],
             report.append(deformation_summary(deformation))
             if options.truth is not None and options.truth.motion is not None:
                 report.append(_motion_against_truth(options.truth, deformation))
+            outputs.update(_object_results(deformation, Path(out_dir), options,
+                                           object_footprints, model))
     if options.plots or options.view:
         from .plot.scene import Scene
 

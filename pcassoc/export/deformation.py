@@ -99,11 +99,13 @@ from .formats import write_text_chunks
 
 __all__ = [
     "OBJECTS_CSV",
+    "MOTION_COLUMNS",
     "OBJECTS_CSV_COLUMNS",
     "SCATTERERS_DEFORMATION_CSV",
     "SCATTERER_COLUMNS",
     "TIMESERIES_CSV",
     "TIMESERIES_CSV_COLUMNS",
+    "motion_table",
     "scatterer_columns",
     "write_deformation",
     "write_objects_csv",
@@ -252,7 +254,7 @@ def _tracks(result: ObjectDeformation) -> dict[str, np.ndarray]:
     return {"track": result.track} if named else {}
 
 
-def _motion_table(result: ObjectDeformation) -> dict[str, np.ndarray]:
+def motion_table(result: ObjectDeformation) -> dict[str, np.ndarray]:
     """The (G,) :data:`MOTION_COLUMNS` of objects.csv."""
     motion = result.motion
     if motion is None:
@@ -285,7 +287,7 @@ def _objects_table(result: ObjectDeformation) -> dict[str, np.ndarray]:
         "member_velocity_std_m_per_yr": result.member_velocity_std_m_per_yr,
         **_fit_table(result.mean_fit, slice(None), result.correlation, result.correlation_n,
                      result.temperature is not None),
-        **_motion_table(result),
+        **motion_table(result),
     }
 
 

@@ -1,7 +1,7 @@
-"""GeoPackage layers of 3-D points, written through pyogrio (GDAL's GPKG driver).
+"""GeoPackage layers, written through pyogrio (GDAL's GPKG driver).
 
-:func:`write_geopackage` writes an Arrow table whose geometry column holds WKB
-``Point Z`` (:func:`~pcassoc.formats.geoparquet.point_wkb`) as one layer of a new
+:func:`write_geopackage` writes an Arrow table whose geometry column holds WKB (3-D
+points, :func:`~pcassoc.formats.geoparquet.point_wkb`, or polygons) as one layer of a new
 GeoPackage: the other columns keep their Arrow types (int64 as Integer64, float64 as
 Real, strings as String, booleans as Integer(Boolean), nulls as NULL), the CRS is written
 to ``gpkg_spatial_ref_sys`` (an EPSG code when GDAL finds one, e.g. 7415 for RD New + NAP),
@@ -37,11 +37,12 @@ def _record_batches(held: list[pa.Table], tables: Iterator[pa.Table]
 
 
 def write_geopackage(tables: pa.Table | Iterable[pa.Table], path: str | os.PathLike[str],
-                     layer: str, column: str, crs) -> Path:
-    """Write ``tables`` as the point layer ``layer`` of a new GeoPackage at ``path``
-    (``column``: its WKB Point Z geometry; ``crs``: a :class:`pyproj.CRS`, written as
-    WKT); returns ``path``.  ``tables``: one table, or its rows in order as tables of one
-    schema (the first one's), the same layer either way.
+                     layer: str, column: str, crs, geometry_type: str = "Point Z") -> Path:
+    """Write ``tables`` as the layer ``layer`` of a new GeoPackage at ``path``
+    (``column``: its WKB geometry, of ``geometry_type``, e.g. ``"MultiPolygon"``; ``crs``:
+    a :class:`pyproj.CRS`, written as WKT); returns ``path``.  ``tables``: one table, or
+    its rows in order as tables of one schema (the first one's), the same layer either
+    way.
 
     Examples
     --------
@@ -66,5 +67,6 @@ def write_geopackage(tables: pa.Table | Iterable[pa.Table], path: str | os.PathL
         # a temporary file's name (renamed to *.gpkg once complete) does not end in .gpkg
         warnings.filterwarnings("ignore", message="The filename extension should be")
         pyogrio.write_arrow(stream, str(path), layer=layer, driver="GPKG",
-                            geometry_name=column, geometry_type="Point Z", crs=crs.to_wkt())
+                            geometry_name=column, geometry_type=geometry_type,
+                            crs=crs.to_wkt())
     return Path(path)
