@@ -345,14 +345,28 @@ def associate_tiles(sources: Sequence[str | os.PathLike[str]] | str,
     outputs = write_links(links, out_dir, ellipsoid_sigma=options.ellipsoid_sigma,
                           ellipsoids=options.ellipsoids, formats=options.formats,
                           ellipsoid_limit=options.ellipsoid_limit)
+    outputs.update(_model_and_extras(links, out_dir, options, report, model, lidar_objects))
+    return AssociationResult(links, outputs, "\n".join(report))
+
+
+def _model_and_extras(links: Links, out_dir: Path, options: AssociationOptions,
+                      report: list[str], model, lidar_objects: int) -> dict[str, Path]:
+    """model_objects.csv (with a city model), then the deformation, the per-object results
+    (on the model's objects: the tiles' facets are not kept), the pictures and the page."""
+    outputs: dict[str, Path] = {}
+    footprints = None
     if model is not None:
         from .export.model_objects import write_model_objects
 
-        outputs["model_objects"] = write_model_objects(
-            shifted_objects(model, lidar_objects), out_dir)
-    # deformation, pictures (of the links: the tiles' facets are not kept) and the page
-    outputs.update(write_results_extras(links, out_dir, options, report))
-    return AssociationResult(links, outputs, "\n".join(report))
+        model = shifted_objects(model, lidar_objects)
+        outputs["model_objects"] = write_model_objects(model, out_dir)
+        if links.scatterers.series is not None:
+            from .facets.object_footprints import object_footprints
+
+            footprints = object_footprints(model.facets)
+    outputs.update(write_results_extras(links, out_dir, options, report,
+                                        object_footprints=footprints, model=model))
+    return outputs
 
 
 def _report(index: TileIndex, jobs: list[TileJob], halo: float, unreadable, failed,

@@ -448,7 +448,7 @@ def write_results_extras(links: Links, out_dir: str | os.PathLike[str],
 
             written = write_plots(scene, Path(out_dir) / "plots", options.plot_ps,
                                   options.plots, sigma=options.ellipsoid_sigma,
-                                  deformation=deformation)
+                                  deformation=deformation, footprints=object_footprints)
             outputs.update({f"plot_{path.stem}_{path.suffix[1:]}": path for path in written})
             report.append(f"pictures: {len(written)} files in {Path(out_dir) / 'plots'}")
         if options.view:

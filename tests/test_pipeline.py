@@ -132,10 +132,13 @@ def test_the_sample_pipeline_end_to_end(sample_run):
     assert int(church[0]["object_id"]) >= 0
     # [plots] and [view]: the pictures and the page, named among the outputs
     for name in ("plots/map_objects.png", "plots/ellipsoid_PS1.png", "view.html",
-                 "facets.ply"):
+                 "facets.ply", "plots/map_motion.png", "objects.gpkg"):
         assert (out / name).is_file(), name
         assert out / name in result.outputs.values(), name
     assert (out / "plots" / "map_objects.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the 3-D page tells the two tracks apart: a marker symbol each, named in its legend
+    page = (out / "view.html").read_text()
+    assert '"name":"track descending"' in page and '"name":"track ascending"' in page
     # [deformation]: the planted finding — the church (its object) moves with the seasons,
     # in step with the temperature; the ground subsides without a seasonal term
     objects = {(r["object_id"], r["surface"]): r

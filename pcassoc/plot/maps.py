@@ -231,7 +231,8 @@ def _file_name(ps_id: str) -> str:
 
 
 def write_plots(scene: Scene, out_dir: str | os.PathLike[str], ps_ids=None,
-                formats=("png",), *, sigma: float = 2.0, deformation=None) -> list[Path]:
+                formats=("png",), *, sigma: float = 2.0, deformation=None,
+                footprints=None) -> list[Path]:
     """Write the pictures of a run into ``out_dir`` (created when missing).
 
     ``map_objects.<fmt>`` (:func:`link_map` by object); ``map_velocity.<fmt>`` when the
@@ -239,7 +240,9 @@ def write_plots(scene: Scene, out_dir: str | os.PathLike[str], ps_ids=None,
     of ``ps_ids``, by default the :data:`DEFAULT_ELLIPSOID_VIEWS` most ambiguous linked
     scatterers (:meth:`Scene.most_ambiguous`); and ``timeseries.<fmt>``
     (:func:`pcassoc.plot.timeseries.plot_object_timeseries`) when ``deformation`` (an
-    :class:`~pcassoc.deformation.ObjectDeformation`) is given.
+    :class:`~pcassoc.deformation.ObjectDeformation`) is given; ``map_motion.<fmt>``
+    (:func:`pcassoc.plot.motion_map.motion_map`) when it has an object seen by two or
+    more tracks and the objects' ``footprints`` are given.
 
     Parameters
     ----------
@@ -251,6 +254,7 @@ def write_plots(scene: Scene, out_dir: str | os.PathLike[str], ps_ids=None,
     sigma : float
         k of the k-sigma ellipses.
     deformation : ObjectDeformation, optional
+    footprints : ObjectFootprints, optional
 
     Returns
     -------
@@ -304,5 +308,12 @@ def write_plots(scene: Scene, out_dir: str | os.PathLike[str], ps_ids=None,
 
         written += [plot_object_timeseries(deformation, folder / f"timeseries.{fmt}")
                     for fmt in formats]
+        motion = deformation.motion
+        if footprints is not None and motion is not None \
+                and np.isfinite(motion.up_m_per_yr).any():
+            from .motion_map import motion_map
+
+            figure = motion_map(deformation, footprints)
+            written += [save_figure(figure, folder / f"map_motion.{fmt}") for fmt in formats]
     logger.info("wrote %d pictures to %s", len(written), folder)
     return written

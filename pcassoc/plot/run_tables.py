@@ -91,7 +91,8 @@ def read_links_csv(path: Path) -> dict[str, np.ndarray]:
         unlinked), ``ps_xyz``, ``link_xyz`` ((N, 3) float64, m; ``link_xyz`` NaN when
         unlinked), ``ps_cov`` ((N, 3, 3) float64, m²), ``facet_id``, ``object_id``
         ((N,) int64, -1 when unlinked), ``bhattacharyya``, ``margin`` ((N,) float64,
-        NaN when none), and the table itself as ``header`` and ``rows``.
+        NaN when none), ``track`` ((N,) str, or None without a track column), and the
+        table itself as ``header`` and ``rows``.
     """
     header, rows = _read_table(path)
     missing = [c for c in _LINK_COLUMNS if c not in header]
@@ -136,6 +137,7 @@ def read_links_csv(path: Path) -> dict[str, np.ndarray]:
         "surface": np.where(linked, surface, ""),
         "bhattacharyya": _numbers(path, header, rows, "bhattacharyya", unlinked),
         "margin": _numbers(path, header, rows, "margin", np.ones(len(rows), bool)),
+        "track": text("track") if "track" in header else None,
         "header": header, "rows": rows,
     }
 

@@ -132,6 +132,8 @@ class Scene:
     reason: np.ndarray | None = None
     runner_up_xyz: np.ndarray | None = None
     gate_probability: float = DEFAULT_GATE_PROBABILITY
+    #: (N,) each scatterer's track, or None for a run of one table
+    track: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = len(self.ps_id)
@@ -153,6 +155,8 @@ class Scene:
         if self.runner_up_xyz is None:
             object.__setattr__(self, "runner_up_xyz", np.full((n, 3), np.nan))
         shapes.update({"reason": (n,), "runner_up_xyz": (n, 3)})
+        if self.track is not None:
+            shapes["track"] = (n,)
         for name, shape in shapes.items():
             got = np.shape(getattr(self, name))
             if got != shape:
@@ -256,6 +260,8 @@ class Scene:
             points_xyz=xyz[keep], points_label=label[keep], source=source,
             reason=np.asarray(links.reason).astype(str), runner_up_xyz=runner_up_xyz,
             gate_probability=float(links.gate_probability),
+            track=(np.asarray(ps.extra["track"]).astype(str) if "track" in ps.extra
+                   else None),
         )
 
     @classmethod
@@ -323,6 +329,7 @@ class Scene:
             facet_surface=outline["surface"], facet_object=outline["object_id"],
             points_xyz=xyz[keep], points_label=label[keep], source=str(folder),
             reason=table["reason"], gate_probability=float(gate_probability),
+            track=table.get("track"),
         )
 
 

@@ -136,6 +136,20 @@ def _outline_traces(scene: Scene, origin: np.ndarray) -> list[dict[str, Any]]:
     return traces
 
 
+#: marker symbols of the tracks, in order of first appearance (plotly's 3-D symbols)
+_TRACK_SYMBOLS = ("circle", "diamond", "square", "cross", "x", "circle-open",
+                  "diamond-open", "square-open")
+
+
+def _track_symbols(scene: Scene) -> dict[str, str]:
+    """Track name → marker symbol (empty for a run of one table; symbols repeat past
+    eight tracks)."""
+    if scene.track is None:
+        return {}
+    names = list(dict.fromkeys(np.asarray(scene.track).tolist()))
+    return {name: _TRACK_SYMBOLS[k % len(_TRACK_SYMBOLS)] for k, name in enumerate(names)}
+
+
 def page_figure(scene: Scene, rows: np.ndarray, origin: np.ndarray,
                 ellipsoid_rows: np.ndarray, sigma: float, title: str
                 ) -> tuple[dict[str, Any], dict[str, int], np.ndarray]:
@@ -185,12 +199,18 @@ def page_figure(scene: Scene, rows: np.ndarray, origin: np.ndarray,
         })
 
     traces["ps"] = len(data)
+    text = np.asarray(scene.ps_id)[rows].astype(object)
+    marker = {"size": 4, "line": {"width": 0}, **_coloured_by_index(colour)}
+    tracks = _track_symbols(scene)
+    if tracks:  # one marker symbol per track, named in the legend below
+        track = np.asarray(scene.track)[rows]
+        marker["symbol"] = [tracks[t] for t in track.tolist()]
+        text = text + " (" + track.astype(object) + ")"
     data.append({
         "type": "scatter3d", "mode": "markers", "name": "scatterers",
         "x": b64(ps_local[:, 0], "f4"), "y": b64(ps_local[:, 1], "f4"),
-        "z": b64(ps_local[:, 2], "f4"), "text": np.asarray(scene.ps_id)[rows].tolist(),
-        "hovertemplate": "%{text}<extra></extra>",
-        "marker": {"size": 4, "line": {"width": 0}, **_coloured_by_index(colour)},
+        "z": b64(ps_local[:, 2], "f4"), "text": text.tolist(),
+        "hovertemplate": "%{text}<extra></extra>", "marker": marker,
     })
     traces["selected"] = len(data)
     data.append({
@@ -199,6 +219,11 @@ def page_figure(scene: Scene, rows: np.ndarray, origin: np.ndarray,
         "marker": {"size": 14, "symbol": "circle-open", "color": "#000000",
                    "line": {"width": 3, "color": "#000000"}},
     })
+
+    for name, symbol in tracks.items():  # legend entries only: the key of the symbols
+        data.append({"type": "scatter3d", "mode": "markers", "name": f"track {name}",
+                     "x": [None], "y": [None], "z": [None], "hoverinfo": "skip",
+                     "marker": {"size": 6, "symbol": symbol, "color": "#444444"}})
 
     def axis(name: str, value: float, direction: str) -> dict[str, Any]:
         return {"title": {"text": f"{name} − {value:.0f} m ({direction})"}}
