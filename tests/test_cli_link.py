@@ -316,10 +316,11 @@ def test_position_output_links_unchanged(tmp_path):
     result = _run("link", "--lidar", SAMPLE, "--ps", table, "--out", out)
     assert result.returncode == 0, result.stderr
     assert "6 of 6 scatterers linked" in result.stdout
-    # the sample PS carry displacement series (d_YYYYMMDD): the deformation tables follow
+    # the sample PS carry displacement series (d_YYYYMMDD): the deformation tables follow,
+    # and the objects' layer
     names = {p.name for p in out.iterdir()}
     assert names == OUTPUT_FILES | {"objects.csv", "timeseries.csv",
-                                    "scatterers_deformation.csv"}, sorted(names)
+                                    "scatterers_deformation.csv", "objects.gpkg"}, sorted(names)
     assert "deformation: 6 series of 44 epochs" in result.stdout
     with open(table, newline="") as handle:
         given = list(csv.DictReader(handle))
