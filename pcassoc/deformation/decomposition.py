@@ -30,7 +30,8 @@ from ..errors import InputError
 __all__ = ["DEFAULT_MAX_CONDITION", "Decomposition", "GroupDecompositions",
            "decompose_groups", "decompose_velocity"]
 
-#: Largest condition number of the whitened design (east, up) accepted: beyond it the two
+#: Largest condition number of the lines of sight's (east, up) design accepted (the
+#: geometry alone, unweighted: unequal precisions are the weights' business): beyond it the two
 #: lines of sight are too alike for east and up to be told apart.
 DEFAULT_MAX_CONDITION = 10.0
 
@@ -46,7 +47,7 @@ class Decomposition:
     cov : (2, 2) float64
         Their covariance (east, up), (m/yr)², including the north prior's term.
     condition : float
-        Condition number of the whitened (east, up) design.
+        Condition number of the (east, up) design of the unit lines of sight.
     north_sensitivity : (2,) float64
         Shift of (east, up) per 1 m/yr of north velocity, which the model leaves out.
     chi2 : float
@@ -150,6 +151,16 @@ class GroupDecompositions:
     dof: np.ndarray
 
 
+def _condition(see: np.ndarray, seu: np.ndarray, suu: np.ndarray) -> np.ndarray:
+    """(P,) condition numbers of designs whose 2 × 2 normal matrices are [[see, seu],
+    [seu, suu]]: the square root of their eigenvalues' ratio (the design's singular
+    values' ratio); inf when singular."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        half_trace, root = (see + suu) / 2, np.sqrt(((see - suu) / 2) ** 2 + seu ** 2)
+        condition = np.sqrt((half_trace + root) / (half_trace - root))
+    return np.where(np.isfinite(condition), condition, np.inf)
+
+
 def decompose_groups(to_sensor: np.ndarray, los_m_per_yr: np.ndarray,
                      se_m_per_yr: np.ndarray, starts: np.ndarray, *,
                      north_sigma_m_per_yr: float = 0.0) -> GroupDecompositions:
@@ -176,15 +187,13 @@ def decompose_groups(to_sensor: np.ndarray, los_m_per_yr: np.ndarray,
             sums[nonempty] = np.add.reduceat(values, starts[:-1][nonempty])
         return sums
 
+    # the geometry's condition: the unweighted normal matrix of the unit lines of sight
+    condition = _condition(total(e * e), total(e * u), total(u * u))
     see, seu, suu = total(w2 * e * e), total(w2 * e * u), total(w2 * u * u)
     sev, suv = total(w2 * e * v), total(w2 * u * v)
     sen, sun = total(w2 * e * n), total(w2 * u * n)
     det = see * suu - seu * seu
     with np.errstate(invalid="ignore", divide="ignore"):
-        # the eigenvalues of the 2 × 2 normal matrix: the squared singular values of the
-        # whitened design
-        half_trace, root = (see + suu) / 2, np.sqrt(((see - suu) / 2) ** 2 + seu ** 2)
-        condition = np.sqrt((half_trace + root) / (half_trace - root))
         solvable = (count >= 2) & (det > 0) & np.isfinite(condition)
         inv = np.stack([np.stack([suu, -seu], -1), np.stack([-seu, see], -1)], -2)
         inv /= det[:, None, None]

@@ -3,21 +3,23 @@
 The groups of an :class:`~pcassoc.deformation.objects.ObjectDeformation` are
 (object, surface, track).  For each (object, surface) seen by two or more tracks, the
 tracks' line-of-sight velocities are decomposed into east and up
-(:mod:`pcassoc.deformation.decomposition`, north set to zero):
+(:mod:`pcassoc.deformation.decomposition`, north set to zero; docs/method.md section 5):
 
-- a track's velocity is the mean of its members' fitted velocities, with the standard
-  error std / sqrt(n) of that mean (ddof 1: the spread of the members, real differential
-  motion within the object included, not only the noise of the fits); a track with one
-  member uses that member's own least-squares standard error;
+- a track's velocity is the mean of its members' fitted velocities; its standard error
+  is sqrt(max(s², mean σ_i²) / n): the members' spread s (ddof 1: real differential
+  motion within the object included), never below what the members' own least-squares
+  errors σ_i give (a spread of two or three members is itself uncertain, and identical
+  members would give none); a track with one member uses its own error;
 - its line of sight is the mean of its members' unit vectors target → sensor;
-- a geometry whose whitened design has a condition number above ``max_condition`` is
-  refused for that row, with the number in ``note``;
+- a geometry whose (east, up) design of unit lines of sight has a condition number
+  above ``max_condition`` is refused for that row, with the number in ``note``;
 - with three or more tracks the residual chi² tests whether the tracks agree: an
   upper-tail probability below ``1 - disagreement_probability`` (0.99 by default) sets
   ``tracks_disagree``.  Two tracks have no redundancy (two equations, two unknowns): their
   agreement cannot be tested, and the flag is left empty.
 
-Every row of one (object, surface) carries the same values.
+Every row of one (object, surface) carries the same values; a refused row keeps only its
+condition number and note.
 """
 
 from __future__ import annotations
@@ -49,7 +51,7 @@ class ObjectMotion:
     east_se_m_per_yr, up_se_m_per_yr : (G,) float64
         Their standard errors.
     condition : (G,) float64
-        Condition number of the whitened (east, up) design.
+        Condition number of the (east, up) design of the unit lines of sight.
     north_sensitivity : (G, 2) float64
         Shift of (east, up) per 1 m/yr of north velocity.
     chi2, p_value : (G,) float64
@@ -92,9 +94,19 @@ def _to_sensor(result) -> np.ndarray:
 
 def _track_se(result) -> np.ndarray:
     """(G,) standard error of each group's track velocity (see the module doc)."""
-    own = result.mean_fit.velocity_se_m_per_yr  # one member: its own series' fit
-    return np.where(result.n_fitted >= 2, result.member_velocity_se_m_per_yr,
-                    np.where(result.n_fitted == 1, own, np.nan))
+    own = result.scatterer_fit.velocity_se_m_per_yr
+    mean_own = np.full(len(result), np.nan)
+    for group in (result.surface_group, result.object_group):
+        member = (group >= 0) & np.isfinite(own)
+        n = np.bincount(group[member], minlength=len(result))
+        total = np.bincount(group[member], weights=own[member] ** 2, minlength=len(result))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean_own = np.where(n > 0, total / n, mean_own)
+    spread = result.member_velocity_std_m_per_yr ** 2
+    n = result.n_fitted
+    with np.errstate(invalid="ignore", divide="ignore"):
+        variance = np.where(n >= 2, np.fmax(spread, mean_own), mean_own) / n
+    return np.where(n >= 1, np.sqrt(variance), np.nan)
 
 
 def object_motion(result, *, north_sigma_m_per_yr: float = 0.0,
@@ -127,6 +139,7 @@ def object_motion(result, *, north_sigma_m_per_yr: float = 0.0,
     for array in (batch.east_m_per_yr, batch.up_m_per_yr, batch.chi2):
         array[refused] = np.nan
     batch.cov[refused] = np.nan
+    batch.north_sensitivity[refused] = np.nan
     with np.errstate(invalid="ignore"):
         p_value = np.where(batch.dof > 0, chi2_distribution.sf(batch.chi2, batch.dof), np.nan)
     disagree = np.where(~np.isfinite(p_value), "",

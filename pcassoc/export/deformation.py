@@ -44,7 +44,7 @@ the line of sight, positive towards the sensor; the model is the one of
     ``up_velocity_m_per_yr``,           up and east velocity of the object and surface from
     ``east_velocity_m_per_yr``          its tracks (north taken as zero), m/yr, and
     ``*_se_m_per_yr``                   their standard errors (empty: fewer than 2 tracks)
-    ``motion_condition_number``         of the whitened (east, up) design
+    ``motion_condition_number``         of the (east, up) lines-of-sight design
     ``north_shift_east``, ``_up``       shift of east and up per 1 m/yr of north motion
     ``tracks_chi2``, ``tracks_p_value`` the tracks' residual chi² and its upper tail (3+
                                         tracks)

@@ -80,3 +80,13 @@ def test_one_track_and_alike_lines_of_sight_are_refused():
         decompose_velocity(np.array([ASCENDING, twin]), np.zeros(2), np.full(2, 0.0005))
     d = decompose_velocity(np.array([ASCENDING, DESCENDING]), np.zeros(2), np.full(2, 0.0005))
     assert d.condition < 2.0 and np.isnan(d.chi2) and d.dof == 0
+
+
+def test_unequal_precisions_are_weights_not_a_bad_geometry():
+    # ascending and descending: well apart whatever their errors; one track ten times as
+    # precise as the other is weighed so, not refused (the geometry alone decides)
+    a = np.array([ASCENDING, DESCENDING])
+    d = decompose_velocity(a, np.array([0.001, -0.002]), np.array([0.0001, 0.001]))
+    singular = np.linalg.svd(a[:, [0, 2]], compute_uv=False)
+    assert d.condition == pytest.approx(singular[0] / singular[-1], rel=1e-9)
+    assert d.condition < 2.0

@@ -103,27 +103,54 @@ def test_each_building_s_planted_up_and_east_are_recovered_within_three_errors(t
     assert len(rows) == 2 and motion.up_m_per_yr[rows[0]] == motion.up_m_per_yr[rows[1]]
 
 
-def test_the_reported_errors_are_the_spread_over_noise_realisations(tmp_path):
-    # the three buildings have one geometry and one noise: the same expected errors, so
-    # their errors against the planted motion are pooled (600 draws)
-    rng = np.random.default_rng(21)
+def _inflation(dof: int) -> float:
+    """E[max(X / dof, 1)], X ~ χ²(dof): the mean of max(s², σ²) / σ², s² a sample variance
+    of dof degrees of freedom of a variance σ² (the track error's floor, module doc of
+    pcassoc.deformation.object_motion)."""
+    from scipy import integrate, stats
+
+    chi2 = stats.chi2(dof)
+    return float(chi2.cdf(dof) + integrate.quad(lambda x: x / dof * chi2.pdf(x), dof,
+                                                np.inf)[0])
+
+
+def _spread_and_errors(tmp_path, tracks, rng, realisations):
+    """The rms of the east and up errors against the planted motion and the rms of the
+    reported standard errors, pooled over the three buildings (one geometry, one noise:
+    the same expected errors)."""
     errors, variances = [], []
-    for k in range(200):
+    for k in range(realisations):
         folder = tmp_path / str(k)
         folder.mkdir()
-        result = _motion(folder, {"asc": ("2019-01-03", 12), "dsc": ("2019-01-08", 12)}, rng,
-                         seasonal=False)
+        result = _motion(folder, tracks, rng, seasonal=False)
         m = result.motion
         for b, g in _all_rows(result).items():
             errors.append([m.east_m_per_yr[g] - PLANTED[b][0], m.up_m_per_yr[g] - PLANTED[b][2]])
             variances.append([m.east_se_m_per_yr[g] ** 2, m.up_se_m_per_yr[g] ** 2])
     errors, variances = np.array(errors), np.array(variances)
-    spread = np.sqrt((errors ** 2).mean(axis=0))
-    # 600 draws: the spread is known to about ±3 % and the mean reported variance (each
-    # from six members) to about ±3 % (1 sigma): ±12 % is about 3 sigma
-    np.testing.assert_allclose(np.sqrt(variances.mean(axis=0)), spread, rtol=0.12)
-    # unbiased
-    assert (np.abs(errors.mean(axis=0)) < 3 * spread / np.sqrt(len(errors))).all()
+    assert (np.abs(errors.mean(axis=0)) < 3 * np.sqrt((errors ** 2).mean(axis=0)
+                                                     / len(errors))).all()  # unbiased
+    return np.sqrt((errors ** 2).mean(axis=0)), np.sqrt(variances.mean(axis=0))
+
+
+def test_the_reported_errors_are_the_spread_over_noise_realisations(tmp_path):
+    # six members per track differing by noise alone: each track's error, max(s², σ²)/6,
+    # exceeds σ²/6 on average by _inflation(5) (1.244), independent of the weights
+    spread, reported = _spread_and_errors(
+        tmp_path, {"asc": ("2019-01-03", 12), "dsc": ("2019-01-08", 12)},
+        np.random.default_rng(21), 200)
+    # 600 draws: the spread and the mean reported variance each to about ±3 % (1 sigma)
+    np.testing.assert_allclose(reported, spread * np.sqrt(_inflation(PER_BUILDING - 1)),
+                               rtol=0.12)
+
+
+def test_three_tracks_weigh_the_tracks_and_their_errors_are_the_spread(tmp_path):
+    # three tracks: the estimate depends on the weights (two tracks' would not)
+    spread, reported = _spread_and_errors(
+        tmp_path, {"asc": ("2019-01-03", 12), "dsc": ("2019-01-08", 12),
+                   "asc2": ("2019-01-05", 12)}, np.random.default_rng(33), 150)
+    np.testing.assert_allclose(reported, spread * np.sqrt(_inflation(PER_BUILDING - 1)),
+                               rtol=0.15)
 
 
 def test_one_track_gives_no_decomposition_and_says_why(tmp_path):
@@ -157,7 +184,6 @@ def test_three_tracks_test_their_agreement_and_flag_a_track_that_disagrees(tmp_p
     g = _all_rows(result)[1]
     assert result.motion.n_tracks[g] == 3 and result.motion.tracks_disagree[g] == "no"
     # a track whose building 1 moves 5 mm/yr more along its line of sight
-    PLANTED[1] = (-0.0010, 0.0, -0.0005)
     tables = [_table(tmp_path, t, _dates(first, step, 40), rng)
               for t, (first, step) in tracks.items()]
     scatterers = read_scatterers(tables, AssociationOptions(facets=None), None)

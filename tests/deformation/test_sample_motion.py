@@ -1,5 +1,6 @@
 """Monte-Carlo on the sample's two tracks: the per-object east and up standard errors that
-pcassoc reports are the spread of its estimates over noise realisations.
+pcassoc reports are the spread of its estimates over noise realisations (as its
+estimator of a track's error expects when the members differ by noise alone).
 
 The sample's scatterers (samples/asar_delft: the descending scene and church PS, the
 ascending table), each on its true object and surface, with the tracks' lines of sight
@@ -46,6 +47,18 @@ def _tracks():
                                         geometry["scene_centre_heading_deg"]), dates, master),
             "ascending": (ascending, (asc["incidence_deg"], asc["heading_deg"]),
                           asc["epochs"], asc["reference_epoch"])}
+
+
+def _inflation(dof: int) -> float:
+    """E[max(X / dof, 1)], X ~ χ²(dof): the mean of max(s², σ²) / σ² for a sample variance
+    s² of dof degrees of freedom (1 for dof 0: a lone member's own error)."""
+    from scipy import integrate, stats
+
+    if dof == 0:
+        return 1.0
+    chi2 = stats.chi2(dof)
+    tail = integrate.quad(lambda x: x / dof * chi2.pdf(x), dof, np.inf)[0]
+    return float(chi2.cdf(dof) + tail)
 
 
 def _links(tracks, motion, rng) -> Links:
@@ -104,9 +117,21 @@ def test_the_reported_errors_are_the_spread_over_noise_realisations():
                                           m.up_se_m_per_yr[first]]) ** 2)
     errors, variances = np.array(errors), np.array(variances)  # (R, objects, 2)
     ratio = np.sqrt(variances.mean(axis=0)) / np.sqrt((errors ** 2).mean(axis=0))
-    # per object ±9 % (1 sigma) from 120 realisations; pooled over 9 objects ±3 %
-    assert ratio.mean(axis=0) == pytest.approx([1.0, 1.0], abs=0.1)
-    assert ((ratio > 0.7) & (ratio < 1.3)).all(), ratio
+    # the members here differ by noise alone, so a track's error is max(s², σ²)/n of its
+    # n members; its mean exceeds σ²/n by E[max(χ²_(n-1)/(n-1), 1)], computed here from
+    # each object's tracks' member counts: the ratio lies between the smallest and the
+    # largest of those factors' square roots (per object ±9 % from 120 realisations)
+    links = _links(tracks, motion, rng)
+    low, high = [], []
+    for obj in sorted(motion):
+        counts = [int(np.sum((links.object_id == obj) & (links.scatterers.extra["track"] == t)))
+                  for t in tracks]
+        factors = [np.sqrt(_inflation(n - 1)) for n in counts]
+        low.append(min(factors)), high.append(max(factors))
+    low, high = np.array(low)[:, None], np.array(high)[:, None]
+    assert ((ratio > 0.75 * low) & (ratio < 1.25 * high)).all(), (ratio, low, high)
+    # pooled over 9 objects, ±3 %
+    assert (ratio / low).mean() > 0.95 and (ratio / high).mean() < 1.05, (ratio, low, high)
     # and unbiased
     z = errors.mean(axis=0) / (np.sqrt((errors ** 2).mean(axis=0)) / np.sqrt(REALISATIONS))
     assert (np.abs(z) < 4).all(), z
