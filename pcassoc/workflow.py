@@ -188,12 +188,14 @@ def read_scatterers(ps: str | os.PathLike[str] | Scatterers | PsTable
 
     A sequence of several tables is one table per track, merged with a ``track`` column
     (:func:`pcassoc.io.ps_tracks.merge_tracks`; a :class:`PsTable` names its track and
-    its own reading options); a sequence of one is that table alone."""
+    its own reading options); a sequence of one is that table alone (with its track
+    column when its PsTable names a track)."""
     if isinstance(ps, (list, tuple)):
         if not ps:
             raise InputError("--ps: give at least one scatterer table")
         tables = [t if isinstance(t, (Scatterers, PsTable)) else PsTable(t) for t in ps]
-        if len(tables) == 1:
+        named = isinstance(tables[0], PsTable) and tables[0].track is not None
+        if len(tables) == 1 and not named:
             scatterers = _read_one(tables[0], options, crs)
         else:
             from .io.ps_tracks import merge_tracks

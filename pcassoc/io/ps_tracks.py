@@ -42,6 +42,11 @@ def _unique_ids(parts: Sequence[Scatterers], names: Sequence[str]) -> list[tuple
         return [part.ids for part in parts]
     renamed = [tuple(f"{name}:{i}" if i in shared else i for i in part.ids)
                for part, name in zip(parts, names)]
+    clash = next((i for i, n in Counter(i for ids in renamed for i in ids).items() if n > 1),
+                 None)
+    if clash is not None:
+        raise InputError(f"scatterer id {clash!r}: a table holds it, and it is also what an "
+                         "id shared by several tables becomes (TRACK:ID); rename one of them")
     log.warning("%d scatterer id(s) appear in more than one table (e.g. %r); they are "
                 "written as TRACK:ID", len(shared), sorted(shared)[0])
     return renamed
@@ -59,13 +64,15 @@ def _on_dates(part: Scatterers, dates: np.ndarray) -> DisplacementSeries:
 
 def merge_tracks(parts: Sequence[Scatterers], names: Sequence[str]) -> Scatterers:
     """One Scatterers of the tables ``parts``, the tracks ``names`` (one each, distinct),
-    in order (see the module doc).  All parts must be in one CRS.
+    in order (see the module doc).  All parts must be in one CRS and, when there are
+    several, have their line of sight; a table's own track column may not name another
+    table's track.
 
     Examples
     --------
-    >>> cov = np.eye(3)[None]
-    >>> a = Scatterers(("P1",), np.zeros((1, 3)), cov, source="asc.csv")
-    >>> d = Scatterers(("P1",), np.ones((1, 3)), cov, source="desc.csv")
+    >>> cov, down = np.eye(3)[None], np.array([[0.0, 0.0, -1.0]])  # looking straight down
+    >>> a = Scatterers(("P1",), np.zeros((1, 3)), cov, down, source="asc.csv")
+    >>> d = Scatterers(("P1",), np.ones((1, 3)), cov, down, source="desc.csv")
     >>> merged = merge_tracks([a, d], ["asc", "desc"])
     >>> merged.ids, merged.extra["track"].tolist()
     (('asc:P1', 'desc:P1'), ['asc', 'desc'])
@@ -78,6 +85,17 @@ def merge_tracks(parts: Sequence[Scatterers], names: Sequence[str]) -> Scatterer
                          f"{', '.join(map(repr, names))}")
     with_series = [p.series.dates for p in parts if p.series is not None]
     dates = np.unique(np.concatenate(with_series)) if with_series else None
+    for part, name in zip(parts, names):
+        if part.look is None and len(parts) > 1:
+            raise InputError(f"{part.source}: no line of sight, which combining tracks "
+                             "needs: incidence_deg and heading_deg columns (or EGMS los_*), "
+                             "or the track's --look-incidence/--look-heading")
+        own = (set(np.asarray(part.extra[TRACK_COLUMN]).astype(str))
+               if TRACK_COLUMN in part.extra else set())
+        other = own & (set(names) - {name})
+        if other:
+            raise InputError(f"{part.source}: its track column names {sorted(other)[0]!r}, "
+                             "another table's track; rename the track or the table")
     merged = []
     for part, name, ids in zip(parts, names, _unique_ids(parts, names)):
         extra = dict(part.extra)

@@ -228,3 +228,37 @@ def test_two_tables_with_one_stem_need_track_names(tmp_path):
     named = read_scatterers([PsTable(one.path, track="A"), PsTable(two.path, track="B")],
                             AssociationOptions(facets=None), None)
     assert sorted(set(named.extra["track"])) == ["A", "B"]
+
+
+def test_tables_that_cannot_be_told_apart_or_combined_are_refused(tmp_path):
+    from pcassoc.errors import InputError
+
+    rng = np.random.default_rng(6)
+    asc = _table(tmp_path, "asc", _dates("2019-01-03", 12, 5), rng)
+    dsc = _table(tmp_path, "dsc", _dates("2019-01-08", 12, 5), rng)
+    options = AssociationOptions(facets=None)
+    # a table without a line of sight: east and up cannot be told apart with it
+    bare = tmp_path / "bare.csv"
+    head, *rows = [line.split(",") for line in dsc.path.read_text().splitlines()]
+    covariance = ["0.25", "0", "0", "0.25", "0", "0.25"]
+    bare.write_text("\n".join(",".join(r[:4] + c + r[9:]) for r, c in zip(
+        [head, *rows], [["cxx", "cxy", "cxz", "cyy", "cyz", "czz"]] + [covariance] * len(rows)))
+        + "\n")
+    with pytest.raises(InputError, match="bare.csv: no line of sight"):
+        read_scatterers([asc, PsTable(bare)], options, None)
+    # a table whose own track column names the other table's track
+    tracked = tmp_path / "tracked.csv"
+    head, *rows = dsc.path.read_text().splitlines()
+    tracked.write_text("\n".join([head + ",track", *(r + ",asc" for r in rows)]) + "\n")
+    with pytest.raises(InputError, match="tracked.csv: its track column names 'asc'"):
+        read_scatterers([asc, PsTable(tracked)], options, None)
+    # an id of a table that is what another shared id becomes
+    clash = tmp_path / "clash.csv"
+    head, first, *rows = dsc.path.read_text().splitlines()
+    # P0 is in both tables, so the ascending one's becomes asc:P0, which this one holds
+    clash.write_text("\n".join([head, first, *rows, "asc:" + first]) + "\n")
+    with pytest.raises(InputError, match="scatterer id 'asc:P0': a table holds it"):
+        read_scatterers([asc, PsTable(clash, track="dsc")], options, None)
+    # one table named: its track column, nothing else changes
+    one = read_scatterers([PsTable(asc.path, track="A")], options, None)
+    assert set(one.extra["track"]) == {"A"} and one.ids[0] == "P0"
