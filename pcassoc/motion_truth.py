@@ -63,9 +63,7 @@ def motion_truth_report(result, true_object: np.ndarray,
     motion) with ``known`` motion of true objects; ``true_object`` (N,) the true object
     of each scatterer, in link order."""
     motion = result.motion
-    first = (result.surface == "all") & np.r_[True, result.object_id[1:]
-                                              != result.object_id[:-1]]
-    rows = [g for g in np.flatnonzero(first) if np.isfinite(motion.up_m_per_yr[g])]
+    rows = [g for g in result.object_rows() if np.isfinite(motion.up_m_per_yr[g])]
     if not rows:
         return "east and up against the known motion: no object has two tracks"
     true_of = _true_object_of(result, true_object)

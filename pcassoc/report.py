@@ -182,7 +182,7 @@ def deformation_summary(result) -> str:
         shown += [g for g in order[4:] if result.object_id[g] < 0]
         lines.append("  per object (mean series; LOS, + towards the sensor), most seasonal "
                      "first:")
-        tracks = result.track if result.track is not None and any(result.track) else None
+        tracks = result.track if result.has_tracks else None
         for g in shown:
             obj = int(result.object_id[g])
             name = f"object {obj}" if obj >= 0 else "no object"
@@ -205,8 +205,8 @@ def deformation_summary(result) -> str:
 
 def motion_summary(result) -> str:
     """One line on the east/up decomposition of an ObjectDeformation's objects."""
-    whole = result.surface == "all"
-    first = whole & np.r_[True, result.object_id[1:] != result.object_id[:-1]]
+    first = np.zeros(len(result), dtype=bool)
+    first[result.object_rows()] = True
     motion = result.motion
     done = first & np.isfinite(motion.up_m_per_yr)
     if not done.any():
@@ -218,8 +218,11 @@ def motion_summary(result) -> str:
         return f"  east and up: none ({why or 'no members'})"
     tracks = int(motion.n_tracks[done].max())
     flagged = int((motion.tracks_disagree[first] == "yes").sum())
-    text = (f"  east and up (north taken as zero) of {int(done.sum())} of {int(first.sum())} "
-            f"objects from {tracks if tracks > 2 else 'two'} tracks: objects.csv "
+    buildings = first & (result.object_id >= 0)
+    ground = " and the ground" if (done & (result.object_id < 0)).any() else ""
+    text = (f"  east and up (north taken as zero) of {int((done & buildings).sum())} of "
+            f"{int(buildings.sum())} objects{ground} from "
+            f"{tracks if tracks > 2 else 'two'} tracks: objects.csv "
             "up_velocity_m_per_yr, east_velocity_m_per_yr")
     if (motion.n_tracks[done] >= 3).any():
         text += f"; tracks disagree on {flagged}"

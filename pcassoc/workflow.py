@@ -143,9 +143,12 @@ def _object_results(deformation, out_dir: Path, options: AssociationOptions,
             outputs["objects_gpkg"] = written
     if (model is not None and options.citymodel is not None
             and Path(options.citymodel.path).suffix.lower() not in MESH_SUFFIXES):
-        outputs["objects_cityjson"] = write_cityjson_attributes(
-            deformation, model.object_names, options.citymodel.path,
-            out_dir / OBJECTS_CITYJSON)
+        try:
+            outputs["objects_cityjson"] = write_cityjson_attributes(
+                deformation, model.object_names, options.citymodel.path,
+                out_dir / OBJECTS_CITYJSON)
+        except InputError as error:  # the model was read at the start: it changed since
+            log.warning("%s not written: %s", OBJECTS_CITYJSON, error)
     return outputs
 
 

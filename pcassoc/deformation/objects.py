@@ -109,6 +109,18 @@ class ObjectDeformation:
     def __len__(self) -> int:
         return len(self.object_id)
 
+    def object_rows(self) -> np.ndarray:
+        """(K,) the first 'all' row of each of the K objects (and the ground, -1), in
+        object order: one row per object, which carries its motion."""
+        first = np.r_[True, self.object_id[1:] != self.object_id[:-1]] if len(self) else \
+            np.zeros(0, bool)
+        return np.flatnonzero(first & (self.surface == SURFACE_ALL))
+
+    @property
+    def has_tracks(self) -> bool:
+        """Whether the scatterers name their tracks (a ``track`` column)."""
+        return self.track is not None and any(self.track)
+
 
 def groups(object_id: np.ndarray, surface: np.ndarray, member: np.ndarray,
            track: np.ndarray | None = None
@@ -287,8 +299,9 @@ def object_deformation(links: Links,
         r, r_n = detrended_correlation(mean_fit, dates, mean_series, temperature_at)
     # code -1 ('all') indexes the last label
     labels = np.array([s.label for s in Surface] + [SURFACE_ALL])
-    logger.info("deformation of %d scatterers (%d linked members) in %d objects",
-                len(values), int(member.sum()), int((code == -1).sum()))
+    logger.info("deformation of %d scatterers (%d linked members) in %d objects, %d "
+                "track(s)", len(values), int(member.sum()), len(np.unique(object_id)),
+                len(track_names))
     result = ObjectDeformation(
         links, dates, scatterer_fit, r_ps, n_ps, surface_group, object_group, object_id,
         labels[code], n_scatterers.astype(np.int64), stats[0], stats[1], stats[2], stats[3],

@@ -250,8 +250,7 @@ def _mean_positions(result: ObjectDeformation) -> np.ndarray:
 
 def _tracks(result: ObjectDeformation) -> dict[str, np.ndarray]:
     """The ``track`` column of the groups, when the scatterers name their tracks."""
-    named = result.track is not None and any(result.track)
-    return {"track": result.track} if named else {}
+    return {"track": result.track} if result.has_tracks else {}
 
 
 def motion_table(result: ObjectDeformation) -> dict[str, np.ndarray]:

@@ -8,16 +8,17 @@ footprint (:mod:`pcassoc.facets.object_footprints`), a 2-D MultiPolygon in the r
 ``object_id``                           as in ``objects.csv``
 ``n_scatterers``                        members over all tracks
 ``tracks``                              the tracks that see it, comma-separated
-``velocity_m_per_yr``, ``_se_`` …       per track ``TRACK_velocity_m_per_yr`` and its
-                                        ``TRACK_velocity_se_m_per_yr`` (the members'
-                                        line-of-sight mean; without track names
-                                        ``velocity_m_per_yr``)
+``TRACK_member_velocity_m_per_yr``     per track the members' mean line-of-sight
+``TRACK_member_velocity_se_m_per_yr``   velocity and its standard error, as in
+                                        ``objects.csv`` (without track names
+                                        ``member_velocity_m_per_yr`` …)
 ``n_tracks`` … ``motion_note``          the east and up columns of ``objects.csv``
 ======================================  =================================================
 
 ``objects.city.json`` — with a CityJSON city model as targets, a copy of it whose
 linked city objects carry the same values as attributes named ``pcassoc_…`` (numbers as
-numbers, no attribute where there is no value); cjio and 3-D viewers open it.
+numbers, no attribute where there is no value; ``pcassoc_…`` attributes of an earlier
+run are removed first); cjio and 3-D viewers open it.
 
 Both are written atomically.
 """
@@ -32,7 +33,6 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from ..errors import InputError
 from ..facets.object_footprints import ObjectFootprints
 from ..formats.geopackage import write_geopackage
 from .atomic import atomic_path
@@ -50,7 +50,9 @@ def object_values(result) -> dict[str, np.ndarray]:
     order: see the module doc."""
     whole = np.flatnonzero((result.surface == "all") & (result.object_id >= 0))
     object_id = result.object_id[whole]
-    objects, first = np.unique(object_id, return_index=True)
+    first = result.object_rows()
+    first = first[result.object_id[first] >= 0]
+    objects = result.object_id[first]
     at = np.searchsorted(objects, object_id)
     tracks = result.track[whole] if result.track is not None else np.full(len(whole), "")
     columns: dict[str, np.ndarray] = {
@@ -62,14 +64,15 @@ def object_values(result) -> dict[str, np.ndarray]:
     }
     for name in dict.fromkeys(str(t) for t in tracks):
         prefix = f"{name}_" if name else ""
-        for field, values in (("velocity_m_per_yr", result.member_velocity_m_per_yr),
-                              ("velocity_se_m_per_yr", result.member_velocity_se_m_per_yr)):
+        for field, values in (("member_velocity_m_per_yr", result.member_velocity_m_per_yr),
+                              ("member_velocity_se_m_per_yr",
+                               result.member_velocity_se_m_per_yr)):
             column = np.full(len(objects), np.nan)
             mine = tracks == name
             column[at[mine]] = values[whole][mine]
             columns[prefix + field] = column
     motion = motion_table(result)
-    columns.update({name: np.asarray(motion[name])[whole][first] for name in MOTION_COLUMNS})
+    columns.update({name: np.asarray(motion[name])[first] for name in MOTION_COLUMNS})
     return columns
 
 
@@ -111,12 +114,15 @@ def write_cityjson_attributes(result, object_names: dict[int, str],
     """Write ``objects.city.json``: the CityJSON ``source`` with the values of
     :func:`object_values` as ``pcassoc_…`` attributes of the city objects named by
     ``object_names`` (object_id → the model's id); returns ``path``."""
-    try:
-        document = json.loads(Path(source).read_text(encoding="utf-8"))
-        city_objects = document["CityObjects"]
-    except (OSError, ValueError, KeyError, TypeError) as error:
-        raise InputError(f"{source}: cannot read the city model back to write its "
-                         f"attributes ({error})") from None
+    from ..facets.citymodel import load_cityjson  # the reader's own checks
+
+    document = load_cityjson(str(source))
+    city_objects = document["CityObjects"]
+    for city_object in city_objects.values():  # no value of an earlier run stays
+        attributes = city_object.get("attributes") if isinstance(city_object, dict) else None
+        if isinstance(attributes, dict):
+            for key in [k for k in attributes if k.startswith("pcassoc_")]:
+                del attributes[key]
     values = object_values(result)
     for k, obj in enumerate(values["object_id"]):
         name = object_names.get(int(obj))

@@ -63,7 +63,8 @@ from .surfaces import (
     facets_from_surfaces,
 )
 
-__all__ = ["GROUND_OBJECTS", "SEMANTIC_SURFACE", "SUPPORTED_VERSIONS", "read_citymodel"]
+__all__ = ["GROUND_OBJECTS", "SEMANTIC_SURFACE", "SUPPORTED_VERSIONS", "load_cityjson",
+           "read_citymodel"]
 
 # named in the input readers' family (pcassoc.io.*): the name users see and filter on
 log = logging.getLogger("pcassoc.io.citymodel")
@@ -105,7 +106,9 @@ _SOLID_TYPES = ("Solid",)
 _MULTI_SOLID_TYPES = ("MultiSolid", "CompositeSolid")
 
 
-def _load(path: str) -> dict:
+def load_cityjson(path: str) -> dict:
+    """The CityJSON document at ``path``, checked (type, version, CityObjects); an
+    InputError naming the file otherwise."""
     try:
         with open(path, "rb") as handle:
             document = json.load(handle)
@@ -365,7 +368,7 @@ def read_citymodel(
     (['ground', 'roof', 'facade', 'facade', 'facade', 'facade'], {0: 'house'})
     """
     path = os.fspath(path)
-    document = _load(path)
+    document = load_cityjson(path)
     vertices = _vertices(document, path)
     chosen_crs = _crs(document, path, crs)
     if isinstance(first_object_id, bool) or not isinstance(first_object_id, (int, np.integer)):

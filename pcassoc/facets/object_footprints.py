@@ -44,8 +44,11 @@ def object_footprints(facets: Facets) -> ObjectFootprints:
     objects = np.asarray(facets.object_id, dtype=np.int64)
     surface = np.asarray(facets.surface)
     ids, geometries = [], []
-    for obj in np.unique(objects[objects >= 0]):
-        rows = np.flatnonzero(objects == obj)
+    owned = np.flatnonzero(objects >= 0)
+    owned = owned[np.argsort(objects[owned], kind="stable")]
+    starts = np.flatnonzero(np.r_[True, np.diff(objects[owned]) != 0]) if len(owned) else []
+    for rows in np.split(owned, starts[1:]) if len(owned) else []:
+        obj = objects[rows[0]]
         roofs = [facets.outline[r][:, :2] for r in rows if surface[r] == Surface.ROOF
                  and len(facets.outline[r]) >= 3]
         if roofs:
