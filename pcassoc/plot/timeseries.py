@@ -39,12 +39,14 @@ def _select(result: ObjectDeformation, object_ids, max_objects: int, surface: st
     rows = np.flatnonzero(result.surface == surface)
     if object_ids is not None:
         wanted = np.asarray(list(object_ids), dtype=np.int64)
-        found = {int(result.object_id[r]): r for r in rows}
+        found: dict[int, list[int]] = {}  # an object's rows: one per track
+        for r in rows:
+            found.setdefault(int(result.object_id[r]), []).append(int(r))
         missing = [int(i) for i in wanted if int(i) not in found]
         if missing:
             raise InputError(f"plot: object(s) {missing} have no {surface!r} row with linked "
                              f"scatterers; objects with one: {sorted(found)[:20]}")
-        return np.array([found[int(i)] for i in wanted], dtype=np.int64)
+        return np.array([r for i in wanted for r in found[int(i)]], dtype=np.int64)
     if max_objects < 1:
         raise InputError(f"plot: max_objects must be ≥ 1, got {max_objects}")
     # most members first, ties by object id: the same picture on every run
@@ -58,7 +60,8 @@ def _title(result: ObjectDeformation, g: int, shown: int) -> str:
     members = (f"{result.n_scatterers[g]} scatterers" if shown == result.n_scatterers[g]
                else f"{shown} of {result.n_scatterers[g]} scatterers shown")
     fit = result.mean_fit
-    parts = [f"{name} ({result.surface[g]}, {members})",
+    track = f", track {result.track[g]}" if result.has_tracks else ""
+    parts = [f"{name} ({result.surface[g]}{track}, {members})",
              f"v = {fit.velocity_m_per_yr[g] * _MM_PER_M:.2f} mm/yr"]
     if np.isfinite(fit.amplitude_m[g]):
         parts.append(f"A = {fit.amplitude_m[g] * _MM_PER_M:.2f} mm, "
@@ -88,9 +91,11 @@ def object_timeseries_figure(
     draw_temperature = temperature and result.temperature is not None
     for k, (ax, g) in enumerate(zip(axes, rows)):
         members = np.flatnonzero(group == g)[:max(0, max_members)]
-        if len(members):
-            ax.plot(dates, (series[members] * _MM_PER_M).T, color=_MEMBER_COLOUR,
+        for member in members:  # its own epochs: a track's series has no other
+            finite = np.isfinite(series[member])
+            ax.plot(dates[finite], series[member, finite] * _MM_PER_M, color=_MEMBER_COLOUR,
                     linewidth=0.5, alpha=0.5)
+        if len(members):
             ax.plot([], [], color=_MEMBER_COLOUR, linewidth=0.5, label="scatterers")
         ax.plot(dates, result.mean_series_m[g] * _MM_PER_M, "o", color=_MEAN_COLOUR,
                 markersize=2.5, label="object mean")
