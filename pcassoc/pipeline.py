@@ -20,11 +20,12 @@ Stages, in the order they run (sections in brackets; ``[output]`` and one of
                      tec_table, ionex (list)
                                                                 estimate a_cal, r_cal
     [radar]          product, ps (list), reference_height_m, frame, corrections, tide_model,
-                     zenith_delays, tec_table, ionex (list)
+                     zenith_delays, tec_table, ionex (list), track
                      position radar-coordinate PS tables (with the calibration above)
-    [ps]             path, crs, format, incidence_deg, heading_deg, look_side, sensor,
+    [ps]             path, track, crs, format, incidence_deg, heading_deg, look_side, sensor,
                      quality, height, keep_ds, columns (table), series, series_unit
-                                                                or: a table or PS product
+                                                                and/or: a table or PS product
+    [[ps]]           the keys of [ps], one table per track      or several
     [link]           method, gate, compare (list), decide, curbs (bool), surface_prior,
                      ellipsoid_sigma, ellipsoids (bool), ellipsoid_limit,
                      vertical_check (bool), vertical_tolerance_m, visibility (bool)
@@ -37,6 +38,9 @@ Stages, in the order they run (sections in brackets; ``[output]`` and one of
                      formats (list of csv, geojson, parquet, gpkg, ply, ellipsoids)
 
 Without ``[radar]`` or ``[ps]`` the pipeline stops after the facets (and writes them).
+``[radar]`` beside ``[ps]`` or ``[[ps]]``, or several ``[[ps]]`` tables, are one track each
+(:mod:`pcassoc.io.ps_tracks`; ``track`` names it, by default the file's stem); one table
+alone gets a ``track`` column only when its ``track`` is given.
 ``[radar].corrections`` is a table of booleans: ``lo_drift``, ``bistatic``,
 ``doppler_range``, ``fm_rate_mismatch``, ``troposphere``, ``ionosphere``,
 ``solid_earth_tide``, ``calibration``.

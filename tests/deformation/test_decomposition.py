@@ -90,3 +90,19 @@ def test_unequal_precisions_are_weights_not_a_bad_geometry():
     singular = np.linalg.svd(a[:, [0, 2]], compute_uv=False)
     assert d.condition == pytest.approx(singular[0] / singular[-1], rel=1e-9)
     assert d.condition < 2.0
+
+
+def test_groups_with_no_or_one_track_beside_others_are_left_empty():
+    from pcassoc.deformation.decomposition import decompose_groups
+
+    a = np.array([ASCENDING, DESCENDING, ASCENDING, ASCENDING, DESCENDING])
+    truth = np.array([0.001, 0.0, -0.002])
+    v, se = a @ truth, np.full(5, 0.0005)
+    # groups: [] (none), [0, 1], [2] (one), [3, 4]
+    batch = decompose_groups(a, v, se, np.array([0, 0, 2, 3, 5]))
+    assert np.isnan(batch.up_m_per_yr[[0, 2]]).all() and np.isinf(batch.condition[[0, 2]]).all()
+    for k, rows in ((1, [0, 1]), (3, [3, 4])):
+        single = decompose_velocity(a[rows], v[rows], se[rows])
+        assert batch.up_m_per_yr[k] == pytest.approx(single.up_m_per_yr, abs=1e-15)
+        assert batch.east_m_per_yr[k] == pytest.approx(truth[0], abs=1e-12)
+        np.testing.assert_allclose(batch.cov[k], single.cov, rtol=1e-12)
