@@ -475,18 +475,7 @@ def test_two_tracks_tiled_give_the_merged_bytes(tiles, tmp_path):
     objects = list(csv.DictReader(open(merged.outputs["objects"])))
     assert {r["track"] for r in objects} == {"ascending", "descending"}
     assert any(r["n_tracks"] == "2" and r["up_velocity_m_per_yr"] for r in objects)
-    for name in ("csv", "geojson", "ply", "objects", "timeseries", "scatterers"):
+    # GeoParquet too, whose object probabilities keep every bit: their sums over a
+    # gate's candidates, in another order in a tile, do not depend on the order
+    for name in ("csv", "geojson", "parquet", "ply", "objects", "timeseries", "scatterers"):
         assert tiled.outputs[name].read_bytes() == merged.outputs[name].read_bytes(), name
-    # GeoParquet keeps the object probabilities at full precision: their sums over the
-    # gate's candidates run in another order in a tile, so the last bits may differ
-    # (docs/tiles.md); every other column is the same
-    import pyarrow.parquet as pq
-
-    ours, theirs = (pq.read_table(r.outputs["parquet"]) for r in (tiled, merged))
-    assert ours.schema == theirs.schema
-    for name in ours.column_names:
-        if name.endswith("object_probability"):
-            np.testing.assert_allclose(ours[name].to_numpy(), theirs[name].to_numpy(),
-                                       rtol=1e-12)
-        else:
-            assert ours[name].equals(theirs[name]), name

@@ -130,6 +130,7 @@ def _search_kernel(mu, q6, logdet_q, radius, look, method, chi2, lam,
         gkey = np.empty(k_max, dtype=np.int64)
         gobj = np.empty(k_max, dtype=np.int64)
         gw = np.empty(k_max)
+        gl = np.empty(k_max)  # the weights' low parts: their sums do not depend on order
         gs = np.empty(k_max)
         gj = np.empty(k_max, dtype=np.int64)
         gd2 = np.empty(k_max)
@@ -245,6 +246,7 @@ def _search_kernel(mu, q6, logdet_q, radius, look, method, chi2, lam,
                                     slot = ng
                                     gkey[slot], gobj[slot] = g, cobject[j]
                                     gw[slot], gs[slot], gj[slot] = 0.0, np.inf, -1
+                                    gl[slot] = 0.0
                                     ng += 1
                                 if slot < 0:
                                     overflow = True
@@ -252,7 +254,9 @@ def _search_kernel(mu, q6, logdet_q, radius, look, method, chi2, lam,
                                     # PDA weight: the Gaussian density of d given
                                     # N(0, S) (without the constant (2π)^-3/2) times
                                     # the surface the candidate stands for
-                                    gw[slot] += carea[j] * math.exp(-0.5 * d2) / math.sqrt(sdet)
+                                    gw[slot], gl[slot] = _add(
+                                        gw[slot], gl[slot],
+                                        carea[j] * math.exp(-0.5 * d2) / math.sqrt(sdet))
                         if method == 0:
                             # B needs ln|S|, the costliest step; ln|S| ≥ max(ln|Q|, ln|Q_i|)
                             # (S = Q + Q_i ⪰ both) bounds B from below, and a candidate whose
@@ -323,7 +327,7 @@ def _search_kernel(mu, q6, logdet_q, radius, look, method, chi2, lam,
                 o_win = NO_OBJECT
                 if j1 >= 0:
                     o_win = cobject[j1]
-                _decide_object(cxyz, gobj, gw, gs, gj, gd2, gb, ng, overflow, o_win,
+                _decide_object(cxyz, gobj, gw, gl, gs, gj, gd2, gb, ng, overflow, o_win,
                                evidence_int[i], evidence_float[i])
 
 
@@ -352,8 +356,19 @@ def _best_group(cxyz, gs, gj, ng, want_object, gobj, exclude):
     return best
 
 
+@numba.njit(cache=True, inline="always")
+def _add(high, low, value):
+    # (high, low) + value as a double-double (Knuth's TwoSum): high + low holds the sum to
+    # about 2⁻¹⁰⁶ of its size, so its rounding is the exact sum's whatever the order of
+    # the terms, and a tile's object probabilities are the merged scene's to the bit
+    total = high + value
+    back = total - high
+    return total, low + ((high - (total - back)) + (value - back))
+
+
 @numba.njit(cache=True)
-def _decide_object(cxyz, gobj, gw, gs, gj, gd2, gb, ng, overflow, o_win, out_int, out_float):
+def _decide_object(cxyz, gobj, gw, gl, gs, gj, gd2, gb, ng, overflow, o_win, out_int,
+                   out_float):
     # out_int: the most probable object, the next one, the most probable object's
     # best-ranked slot, the best slot of another group than that one's; out_float: their
     # two probabilities, d² and B of that slot, B of the other group's, and the
@@ -364,12 +379,13 @@ def _decide_object(cxyz, gobj, gw, gs, gj, gd2, gb, ng, overflow, o_win, out_int
         out_float[k] = np.nan
     if ng == 0 or overflow:
         return
-    total = 0.0
-    w_win = 0.0
+    total, total_low, w_win, w_win_low = 0.0, 0.0, 0.0, 0.0
     for k in range(ng):
-        total += gw[k]
+        total, total_low = _add(total, total_low + gl[k], gw[k])
         if gobj[k] == o_win:
-            w_win += gw[k]
+            w_win, w_win_low = _add(w_win, w_win_low + gl[k], gw[k])
+    total += total_low
+    w_win += w_win_low
     # per object: the sum of its groups' weights (objects in order of first appearance)
     w1 = -1.0
     w2 = -1.0
@@ -383,10 +399,11 @@ def _decide_object(cxyz, gobj, gw, gs, gj, gd2, gb, ng, overflow, o_win, out_int
                 break
         if not first:
             continue
-        w = 0.0
+        w, w_low = 0.0, 0.0
         for q in range(k, ng):
             if gobj[q] == gobj[k]:
-                w += gw[q]
+                w, w_low = _add(w, w_low + gl[q], gw[q])
+        w += w_low
         # ties: the smaller object id (-1, the street, before any building)
         if w > w1 or (w == w1 and gobj[k] < o1):
             w2, o2 = w1, o1
