@@ -226,4 +226,13 @@ def motion_summary(result) -> str:
             "up_velocity_m_per_yr, east_velocity_m_per_yr")
     if (motion.n_tracks[done] >= 3).any():
         text += f"; tracks disagree on {flagged}"
+    annual = motion.up_annual
+    if annual is not None and np.isfinite(annual.amplitude_m[done]).any():
+        rows = np.flatnonzero(done)
+        g = rows[np.nanargmax(annual.amplitude_m[rows])]
+        name = f"object {result.object_id[g]}" if result.object_id[g] >= 0 else "the ground"
+        text += (f"\n  most seasonal up: {name}, annual amplitude "
+                 f"{1000 * annual.amplitude_m[g]:.2f} ± {1000 * annual.amplitude_se_m[g]:.2f}"
+                 f" mm peaking on day {annual.peak_day_of_year[g]:.0f} (east "
+                 f"{1000 * motion.east_annual.amplitude_m[g]:.2f} mm)")
     return text

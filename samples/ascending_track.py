@@ -29,7 +29,9 @@ facets facing this sensor and out of its radar shadow), ids ``A001…``; SCR uni
 12–22 dB; σ_r, σ_a from the peak precision at that SCR and the ASAR pixel, σ_c from the
 cross-range model (B⊥ 450 m) at 850 km slant range; each position is the true point plus
 Gaussian noise of that covariance.  Its displacement series follows the descending
-model: ``d = v_los · t + α (T − T̄) + N(0, σ²)``, relative to its first epoch.
+model: ``d = v_los · t + a_up α (T − T̄) + N(0, σ²)``, relative to its first epoch (the
+thermal dilation α is vertical, ``a_up`` the up component of the track's unit vector
+target → sensor).
 """
 
 from __future__ import annotations
@@ -94,15 +96,17 @@ def los_series(rows: list[dict[str, Any]], object_of: Callable[[dict[str, Any]],
                temperature_at: np.ndarray, noise_m: float, rng: np.random.Generator
                ) -> tuple[str, ...]:
     """Add the ``d_YYYYMMDD`` columns (m) to ``rows`` in place: each row's object's
-    motion along ``toward``, its thermal term ``thermal(object) · (T − T̄)`` and noise,
+    motion along ``toward``, its vertical thermal term ``thermal(object) · (T − T̄)`` seen
+    along ``toward`` and noise,
     relative to the ``reference`` epoch; returns the column names."""
     epoch_days = np.array(epochs, dtype="datetime64[D]")
     years = (epoch_days - np.datetime64(reference)).astype(np.float64) / 365.25
     columns = tuple(f"d_{day.replace('-', '')}" for day in epochs)
     for row in rows:
         obj = object_of(row)
+        # the thermal dilation is vertical: each track sees its up component
         d = (float(toward @ np.asarray(motion[obj])) * years
-             + thermal(obj) * (temperature_at - temperature_at.mean())
+             + toward[2] * thermal(obj) * (temperature_at - temperature_at.mean())
              + rng.normal(0.0, noise_m, len(epochs)))
         d -= d[list(epochs).index(reference)]  # relative to the reference, as PSI gives it
         for column, value in zip(columns, d):

@@ -148,12 +148,14 @@ a De Bilt-like daily temperature ``T = 10.4 + 7.6 cos(2π (doy − 201) / 365.25
 2²)`` °C, and for every PS a line-of-sight displacement (m, positive towards the sensor)
 at each epoch, relative to the master::
 
-    d = v · t + α (T(epoch) − T̄) + N(0, σ²)
+    d = a · v_obj t + a_up α (T(epoch) − T̄) + N(0, σ²)
 
-with v and α by the kind of the PS's true object (:data:`DEFORMATION_BY_KIND`): the
+with a the unit vector target → sensor (a_up its up component), v_obj the planted motion
+(east, north, up) of the PS's true object (:mod:`ascending_track`) and α the vertical
+thermal dilation by the kind of that object (:data:`DEFORMATION_BY_KIND`): the
 church expands with the temperature (thermal dilation of a tall masonry structure, α =
 0.25 mm/°C, ≈ 1.9 mm annual amplitude, peak around 20 July) and hardly subsides; houses
-and the block less; the ground subsides (−2 mm/yr, the soft Holocene soil of Delft)
+and the block less; the ground subsides (−2.2 mm/yr, the soft Holocene soil of Delft)
 without a seasonal term.  σ = 1 mm (atmospheric residuals).  The paper's finding, that
 the church moves with the seasons and the ground less, is then what ``objects.csv``
 shows.
@@ -249,12 +251,13 @@ CHURCH_PS = (
 
 _DELFT_TRUTH = Path(__file__).resolve().parent / "delft" / "truth.json"
 
-#: Simulated deformation per kind of true object: LOS velocity (m/yr), thermal
-#: coefficient α (m/°C) and noise σ (m).  The church is object 0 of samples/delft.
+#: Simulated vertical thermal dilation α (m/°C) per kind of true object (the motion per
+#: object is planted by ascending_track.planted_motion).  The church is object 0 of
+#: samples/delft.
 DEFORMATION_BY_KIND = {
-    "church": {"velocity_m_per_yr": -0.0005, "thermal_m_per_degc": 0.00025},
-    "building": {"velocity_m_per_yr": -0.001, "thermal_m_per_degc": 0.00008},
-    "ground": {"velocity_m_per_yr": -0.002, "thermal_m_per_degc": 0.0},
+    "church": {"thermal_m_per_degc": 0.00025},
+    "building": {"thermal_m_per_degc": 0.00008},
+    "ground": {"thermal_m_per_degc": 0.0},
 }
 DEFORMATION_NOISE_M = 0.001
 #: The daily temperature model (°C): mean, annual amplitude, day of year of the maximum,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from conftest import REPO
@@ -185,6 +186,33 @@ def test_the_sample_recovers_each_building_s_planted_up_and_east(sample_run):
                                         row["east_velocity_se_m_per_yr"], east)):
             assert 0 < float(se) < 0.0005, row
             assert abs(float(value) - known) <= 3 * float(se), (object_id, true, row)
+
+
+def test_the_sample_s_church_dilates_upwards_with_the_seasons(sample_run):
+    """The planted thermal dilation is vertical (0.25 mm/°C on the church): the tracks'
+    annual terms combined give an up amplitude of 0.25 mm/°C times the temperature's
+    annual amplitude at the epochs (fitted here by least squares), peaking in July, and
+    hardly any east."""
+    import csv
+
+    _, out = sample_run
+    temperature = list(csv.DictReader(open(REPO / "samples" / "asar_delft" /
+                                           "temperature.csv")))
+    day = np.array([np.datetime64(r["date"]) for r in temperature])
+    value = np.array([float(r["value"]) for r in temperature])
+    tau = (day - np.datetime64("2000-01-01")) / np.timedelta64(1, "D") / 365.25
+    design = np.column_stack([np.ones(len(tau)), np.sin(2 * np.pi * tau),
+                              np.cos(2 * np.pi * tau)])
+    _, a_s, a_c = np.linalg.lstsq(design, value, rcond=None)[0]
+    expected = 0.00025 * np.hypot(a_s, a_c)
+    links = list(csv.DictReader(open(out / "links.csv")))
+    church = next(r["object_id"] for r in links if r["ps_id"] == "PS1")
+    row = next(r for r in csv.DictReader(open(out / "objects.csv"))
+               if r["object_id"] == church and r["surface"] == "all")
+    assert abs(float(row["up_amplitude_m"]) - expected) < 3 * float(row["up_amplitude_se_m"]) \
+        + 0.00005, (row["up_amplitude_m"], expected)
+    assert 190 <= float(row["up_peak_day_of_year"]) <= 215
+    assert float(row["east_amplitude_m"]) < 0.15 * float(row["up_amplitude_m"])
 
 
 def test_the_sample_compares_all_four_methods_on_the_same_candidates(sample_run):

@@ -18,6 +18,11 @@ tracks' line-of-sight velocities are decomposed into east and up
   ``tracks_disagree``.  Two tracks have no redundancy (two equations, two unknowns): their
   agreement cannot be tested, and the flag is left empty.
 
+The annual term is decomposed the same way (the stated model: a 3-D annual oscillation,
+north zero): the members' mean sine and cosine coefficients of each track, with their
+errors as above, give the sine and cosine terms of up and of east, and from them the
+amplitudes and peak days (:attr:`ObjectMotion.up_annual`, ``east_annual``).
+
 Every row of one (object, surface) carries the same values; a refused row keeps only its
 condition number and note.
 """
@@ -31,6 +36,8 @@ from scipy.stats import chi2 as chi2_distribution
 
 from ..errors import InputError
 from .decomposition import DEFAULT_MAX_CONDITION, decompose_groups
+from .member_statistics import SURFACE_ALL, velocity_statistics
+from .model import MODEL_NONE, MODEL_SEASONAL, SeriesFit
 
 __all__ = ["DEFAULT_DISAGREEMENT_PROBABILITY", "ObjectMotion", "object_motion"]
 
@@ -60,6 +67,9 @@ class ObjectMotion:
         ``"yes"``, ``"no"``, or ``""`` where it cannot be tested.
     note : (G,) object
         Why a row has no decomposition (``""`` where it has one).
+    up_annual, east_annual : SeriesFit
+        The annual term of up and of east (G rows: ``amplitude_m``, ``amplitude_se_m``,
+        ``peak_day_of_year``, …; model ``none`` where not decomposed).
     """
 
     n_tracks: np.ndarray
@@ -73,6 +83,8 @@ class ObjectMotion:
     p_value: np.ndarray
     tracks_disagree: np.ndarray
     note: np.ndarray
+    up_annual: SeriesFit | None = None
+    east_annual: SeriesFit | None = None
 
 
 def _to_sensor(result) -> np.ndarray:
@@ -92,21 +104,25 @@ def _to_sensor(result) -> np.ndarray:
         return out / np.linalg.norm(out, axis=1, keepdims=True)
 
 
-def _track_se(result) -> np.ndarray:
-    """(G,) standard error of each group's track velocity (see the module doc)."""
-    own = result.scatterer_fit.velocity_se_m_per_yr
-    mean_own = np.full(len(result), np.nan)
-    for group in (result.surface_group, result.object_group):
-        member = (group >= 0) & np.isfinite(own)
-        n = np.bincount(group[member], minlength=len(result))
-        total = np.bincount(group[member], weights=own[member] ** 2, minlength=len(result))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            mean_own = np.where(n > 0, total / n, mean_own)
-    spread = result.member_velocity_std_m_per_yr ** 2
-    n = result.n_fitted
+def _per_group(result, values: np.ndarray, reduce) -> list[np.ndarray]:
+    """``reduce(values, group, G)`` over the surface groups for the surface rows and over
+    the object groups for the 'all' rows."""
+    surface_rows = result.surface != SURFACE_ALL
+    return [np.where(surface_rows, a, b) for a, b in zip(
+        reduce(values, result.surface_group, len(result)),
+        reduce(values, result.object_group, len(result)))]
+
+
+def _track_values(result, values: np.ndarray, own_se: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """(G,) each group's mean of its members' finite ``values`` (N,) and its standard
+    error sqrt(max(s², mean own_se²) / n) (see the module doc)."""
+    n, mean, std, _ = _per_group(result, values, velocity_statistics)
+    own = np.where(np.isfinite(values), own_se ** 2, np.nan)
+    _, mean_own, _, _ = _per_group(result, own, velocity_statistics)
     with np.errstate(invalid="ignore", divide="ignore"):
-        variance = np.where(n >= 2, np.fmax(spread, mean_own), mean_own) / n
-    return np.where(n >= 1, np.sqrt(variance), np.nan)
+        variance = np.where(n >= 2, np.fmax(std ** 2, mean_own), mean_own) / n
+    return mean, np.where(n >= 1, np.sqrt(variance), np.nan)
 
 
 def object_motion(result, *, north_sigma_m_per_yr: float = 0.0,
@@ -121,25 +137,32 @@ def object_motion(result, *, north_sigma_m_per_yr: float = 0.0,
                          f"{disagreement_probability}")
     g = len(result)
     a = _to_sensor(result)
-    v = result.member_velocity_m_per_yr
-    se = _track_se(result)
-    usable = np.isfinite(a).all(axis=1) & np.isfinite(v) & np.isfinite(se) & (se > 0)
+    fit = result.scatterer_fit
     # the rows of one (object, surface) are consecutive (groups are sorted so)
     pair = np.r_[True, (np.diff(result.object_id) != 0)
                  | (result.surface[1:] != result.surface[:-1])] if g else np.zeros(0, bool)
     pair_of_row = np.cumsum(pair) - 1
-    rows = np.flatnonzero(usable)
-    rows = rows[np.argsort(pair_of_row[rows], kind="stable")]
     n_pairs = int(pair.sum())
-    count = np.bincount(pair_of_row[rows], minlength=n_pairs)
-    starts = np.r_[0, np.cumsum(count)]
-    batch = decompose_groups(a[rows], v[rows], se[rows], starts,
-                             north_sigma_m_per_yr=north_sigma_m_per_yr)
-    refused = (count >= 2) & ~(batch.condition <= max_condition)
-    for array in (batch.east_m_per_yr, batch.up_m_per_yr, batch.chi2):
-        array[refused] = np.nan
-    batch.cov[refused] = np.nan
-    batch.north_sensitivity[refused] = np.nan
+
+    def solve(values: np.ndarray, own_se: np.ndarray):
+        """The decomposition of each pair's tracks' mean ``values`` and its count."""
+        mean, se = _track_values(result, values, own_se)
+        usable = np.isfinite(a).all(axis=1) & np.isfinite(mean) & np.isfinite(se) & (se > 0)
+        rows = np.flatnonzero(usable)
+        rows = rows[np.argsort(pair_of_row[rows], kind="stable")]
+        count = np.bincount(pair_of_row[rows], minlength=n_pairs)
+        found = decompose_groups(a[rows], mean[rows], se[rows], np.r_[0, np.cumsum(count)],
+                                 north_sigma_m_per_yr=north_sigma_m_per_yr)
+        refused = (count >= 2) & ~(found.condition <= max_condition)
+        for array in (found.east_m_per_yr, found.up_m_per_yr, found.chi2):
+            array[refused] = np.nan
+        found.cov[refused] = np.nan
+        found.north_sensitivity[refused] = np.nan
+        return found, count, refused
+
+    batch, count, refused = solve(fit.velocity_m_per_yr, fit.velocity_se_m_per_yr)
+    # the annual term's sine and cosine coefficients, decomposed as the velocities are
+    annual = [solve(fit.params[:, k], np.sqrt(fit.cov[:, k, k]))[0] for k in (2, 3)]
     with np.errstate(invalid="ignore"):
         p_value = np.where(batch.dof > 0, chi2_distribution.sf(batch.chi2, batch.dof), np.nan)
     disagree = np.where(~np.isfinite(p_value), "",
@@ -157,4 +180,22 @@ def object_motion(result, *, north_sigma_m_per_yr: float = 0.0,
         count[at].astype(np.int64), batch.east_m_per_yr[at], batch.up_m_per_yr[at],
         np.sqrt(batch.cov[at, 0, 0]), np.sqrt(batch.cov[at, 1, 1]),
         np.where(count >= 2, batch.condition, np.nan)[at], batch.north_sensitivity[at],
-        batch.chi2[at], p_value[at], disagree.astype(object)[at], note[at])
+        batch.chi2[at], p_value[at], disagree.astype(object)[at], note[at],
+        *(_annual(result, annual, axis, at) for axis in (1, 0)))
+
+
+def _annual(result, annual, axis: int, at: np.ndarray) -> SeriesFit:
+    """The annual term of the component ``axis`` (0 east, 1 up) of each row as a
+    SeriesFit (its amplitude, phase and peak day as the fits' own; no offset, no
+    velocity) from the decompositions of the sine and cosine coefficients."""
+    sine, cosine = annual
+    values = [sine.east_m_per_yr, sine.up_m_per_yr][axis], \
+        [cosine.east_m_per_yr, cosine.up_m_per_yr][axis]
+    params = np.full((len(at), 4), np.nan)
+    cov = np.full((len(at), 4, 4), np.nan)
+    params[:, 2], params[:, 3] = values[0][at], values[1][at]
+    cov[:, 2, 2], cov[:, 3, 3] = sine.cov[at, axis, axis], cosine.cov[at, axis, axis]
+    cov[:, 2, 3] = cov[:, 3, 2] = 0.0  # the members' sine and cosine: taken independent
+    model = np.where(np.isfinite(params[:, 2:]).all(axis=1), MODEL_SEASONAL, MODEL_NONE)
+    return SeriesFit(result.dates[0], model, np.zeros(len(at), np.int64), params, cov,
+                     np.full(len(at), np.nan))

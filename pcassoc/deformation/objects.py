@@ -17,6 +17,7 @@ from ..types import Links
 from .chunks import row_chunks
 from .correlation import detrended_correlation
 from .fit import fit_displacement, fit_series
+from .member_statistics import SURFACE_ALL, velocity_statistics
 from .model import SeriesFit
 from .object_motion import ObjectMotion, object_motion
 from .temperature import TemperatureSeries, read_temperature_csv, temperature_at_epochs
@@ -27,8 +28,6 @@ __all__ = ["SURFACE_ALL", "ObjectDeformation", "group_sums", "groups", "object_d
 # the package's logger, not this module's: every log line of the step keeps one name
 logger = logging.getLogger(__package__)
 
-#: Surface label of the per-object rows (all surfaces of an object together).
-SURFACE_ALL = "all"
 
 
 @dataclass(frozen=True)
@@ -175,22 +174,6 @@ def group_sums(values: np.ndarray, group: np.ndarray, n_groups: int
         sums[targets] += np.add.reduceat(np.where(finite, block, 0.0), starts, axis=0)
         counts[targets] += np.add.reduceat(finite.astype(np.int64), starts, axis=0)
     return sums, counts
-
-
-def velocity_statistics(velocity: np.ndarray, group: np.ndarray, n_groups: int
-                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Per group: n, mean, std (ddof 1) and standard error of the finite velocities."""
-    use = (group >= 0) & np.isfinite(velocity)
-    g, v = group[use], velocity[use]
-    n = np.bincount(g, minlength=n_groups)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = np.bincount(g, weights=v, minlength=n_groups) / n
-        # two passes: the deviations, not the raw squares, keep small spreads exact
-        std = np.sqrt(np.bincount(g, weights=(v - mean[g]) ** 2, minlength=n_groups)
-                      / (n - 1))
-        std = np.where(n >= 2, std, np.nan)
-        se = std / np.sqrt(n)
-    return n.astype(np.int64), np.where(n > 0, mean, np.nan), std, se
 
 
 def _mean_series(values: np.ndarray, surface_group: np.ndarray, code: np.ndarray,

@@ -44,6 +44,9 @@ the line of sight, positive towards the sensor; the model is the one of
     ``up_velocity_m_per_yr``,           up and east velocity of the object and surface from
     ``east_velocity_m_per_yr``          its tracks (north taken as zero), m/yr, and
     ``*_se_m_per_yr``                   their standard errors (empty: fewer than 2 tracks)
+    ``up_amplitude_m``, ``_se_m``,      the annual term of up and of east (amplitude, m,
+    ``up_peak_day_of_year``, ``east_…`` its error and the day of its maximum): the
+                                        tracks' annual terms decomposed as the velocities
     ``motion_condition_number``         of the (east, up) lines-of-sight design
     ``north_shift_east``, ``_up``       shift of east and up per 1 m/yr of north motion
     ``tracks_chi2``, ``tracks_p_value`` the tracks' residual chi² and its upper tail (3+
@@ -130,8 +133,10 @@ SCATTERER_COLUMNS = (
 #: The columns of the east and up decomposition (:mod:`pcassoc.deformation.object_motion`).
 MOTION_COLUMNS = (
     "n_tracks", "up_velocity_m_per_yr", "up_velocity_se_m_per_yr", "east_velocity_m_per_yr",
-    "east_velocity_se_m_per_yr", "motion_condition_number", "north_shift_east",
-    "north_shift_up", "tracks_chi2", "tracks_p_value", "tracks_disagree", "motion_note",
+    "east_velocity_se_m_per_yr", "up_amplitude_m", "up_amplitude_se_m",
+    "up_peak_day_of_year", "east_amplitude_m", "east_amplitude_se_m", "east_peak_day_of_year",
+    "motion_condition_number", "north_shift_east", "north_shift_up", "tracks_chi2",
+    "tracks_p_value", "tracks_disagree", "motion_note",
 )
 OBJECTS_CSV_COLUMNS = (
     "object_id", "surface", "n_scatterers", "n_fitted", "x", "y", "z",
@@ -150,7 +155,9 @@ _DECIMALS = {
                      "velocity_se_m_per_yr", "amplitude_m", "amplitude_se_m",
                      "residual_rms_m", "displacement_m", "model_m", "up_velocity_m_per_yr",
                      "up_velocity_se_m_per_yr", "east_velocity_m_per_yr",
-                     "east_velocity_se_m_per_yr"), 6),
+                     "east_velocity_se_m_per_yr", "up_amplitude_m", "up_amplitude_se_m",
+                     "east_amplitude_m", "east_amplitude_se_m"), 6),
+    **dict.fromkeys(("up_peak_day_of_year", "east_peak_day_of_year"), 3),
     **dict.fromkeys(("motion_condition_number", "tracks_chi2", "north_shift_east",
                      "north_shift_up"), 3),
     "tracks_p_value": 4,
@@ -266,6 +273,9 @@ def motion_table(result: ObjectDeformation) -> dict[str, np.ndarray]:
         "up_velocity_se_m_per_yr": motion.up_se_m_per_yr,
         "east_velocity_m_per_yr": motion.east_m_per_yr,
         "east_velocity_se_m_per_yr": motion.east_se_m_per_yr,
+        **{f"{axis}_{name}": getattr(getattr(motion, f"{axis}_annual"), name)
+           for axis in ("up", "east")
+           for name in ("amplitude_m", "amplitude_se_m", "peak_day_of_year")},
         "motion_condition_number": motion.condition,
         "north_shift_east": motion.north_sensitivity[:, 0],
         "north_shift_up": motion.north_sensitivity[:, 1],
