@@ -167,6 +167,11 @@ OPTION_SPECS: tuple[OptionSpec, ...] = (
                minimum=0.0, open_low=True, expected="a length > 0 m", unit="m"),
     OptionSpec("seasonal", bool, True, "Fit linear models only (no annual term).",
                "--no-seasonal", "deformation", "seasonal", negated=True),
+    OptionSpec("north_sigma_m_per_yr", float, 0.0,
+               "With several tracks: 1-sigma of the north motion allowed for in each "
+               "object's east and up errors, m/yr (0: north taken as zero; its shift is "
+               "reported either way).", "--north-sigma", "deformation",
+               "north_sigma_m_per_yr", minimum=0.0, expected="a velocity >= 0 m/yr"),
     OptionSpec("ellipsoid_sigma", float, 2.0,
                "Scale k of the k-sigma ellipsoids (ellipsoids.ply, the pictures' ellipses, "
                "the 3-D page).", "--ellipsoid-sigma",

@@ -29,7 +29,8 @@ Stages, in the order they run (sections in brackets; ``[output]`` and one of
     [link]           method, gate, compare (list), decide, curbs (bool), surface_prior,
                      ellipsoid_sigma, ellipsoids (bool), ellipsoid_limit,
                      vertical_check (bool), vertical_tolerance_m, visibility (bool)
-    [deformation]    temperature, seasonal (bool)               with displacement series
+    [deformation]    temperature, seasonal (bool), north_sigma_m_per_yr
+                                                                with displacement series
     [plots]          formats (list of png, svg), ps (list)      pictures in <dir>/plots
     [view]           enabled (bool)                             <dir>/view.html
     [truth]          scene, object_column | facet_column, kind_column, motion

@@ -158,6 +158,9 @@ class AssociationOptions:
     footprints: FootprintSource | None = None
     temperature: str | os.PathLike[str] | None = DEFAULTS["temperature"]
     seasonal: bool = DEFAULTS["seasonal"]
+    #: 1-sigma of the north motion in the east/up errors of several tracks, m/yr
+    #: (pcassoc.deformation.object_motion)
+    north_sigma_m_per_yr: float = DEFAULTS["north_sigma_m_per_yr"]
     plots: tuple[str, ...] = DEFAULTS["plots"]
     plot_ps: tuple[str, ...] | None = DEFAULTS["plot_ps"]
     view: bool = DEFAULTS["view"]

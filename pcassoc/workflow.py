@@ -433,8 +433,9 @@ def write_results_extras(links: Links, out_dir: str | os.PathLike[str],
             report.append(f"deformation: {len(series.dates)} epoch(s); no models fitted "
                           f"(at least {MIN_EPOCHS} needed)")
         else:
-            deformation = object_deformation(links, options.temperature,
-                                             seasonal=options.seasonal)
+            deformation = object_deformation(
+                links, options.temperature, seasonal=options.seasonal,
+                north_sigma_m_per_yr=options.north_sigma_m_per_yr)
             outputs.update(write_deformation(deformation, out_dir))
             report.append(deformation_summary(deformation))
             if options.truth is not None and options.truth.motion is not None:

@@ -232,3 +232,29 @@ def test_two_tracks_alike_are_refused_with_the_condition_number(scene):
     assert all(r["motion_note"].startswith("lines of sight too alike (condition number ")
                and float(r["motion_condition_number"]) > 10 and r["up_velocity_m_per_yr"] == ""
                for r in rows)
+
+
+def test_a_north_prior_widens_the_errors_by_its_stated_shift(scene):
+    """--north-sigma σ_n adds σ_n² (shift)² to each variance, the shift being what a
+    north motion of 1 m/yr moves the estimate by (north_shift_*): checked on the file."""
+    folder, lidar = scene
+    rng = np.random.default_rng(13)
+    asc, dsc = _pcassoc_table(folder, "asc", rng), _pcassoc_table(folder, "dsc", rng)
+    angles = ["--look-incidence", "39", "--look-heading", "348",
+              "--look-incidence", "41", "--look-heading", "192"]
+    runs = {}
+    for sigma in ("0", "0.002"):
+        out = folder / f"out_north_{sigma}"
+        result = run_pcassoc("-q", "link", "--ps", asc, "--ps", dsc, *angles, "--lidar", lidar,
+                             "--out", out, "--north-sigma", sigma)
+        assert result.returncode == 0, result.stderr
+        runs[sigma] = [r for r in csv_rows(out / "objects.csv") if r["surface"] == "all"]
+    for plain, prior in zip(runs["0"], runs["0.002"]):
+        assert plain["up_velocity_m_per_yr"] == prior["up_velocity_m_per_yr"]
+        for axis in ("up", "east"):
+            se0 = float(plain[f"{axis}_velocity_se_m_per_yr"])
+            shift = float(plain[f"north_shift_{axis}"])
+            expected = np.sqrt(se0 ** 2 + (0.002 * shift) ** 2)
+            assert float(prior[f"{axis}_velocity_se_m_per_yr"]) == pytest.approx(expected,
+                                                                                  abs=2e-6)
+    assert any(abs(float(r["north_shift_up"])) > 0.05 for r in runs["0"])

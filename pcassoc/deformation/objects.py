@@ -176,6 +176,15 @@ def group_sums(values: np.ndarray, group: np.ndarray, n_groups: int
     return sums, counts
 
 
+def _correlation(fit: SeriesFit, dates: np.ndarray, values: np.ndarray,
+                 temperature_at: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """(K,) the detrended series' correlation with the temperature and the epochs used
+    (NaN and 0 without a temperature)."""
+    if temperature_at is None:
+        return np.full(len(values), np.nan), np.zeros(len(values), dtype=np.int64)
+    return detrended_correlation(fit, dates, values, temperature_at)
+
+
 def _mean_series(values: np.ndarray, surface_group: np.ndarray, code: np.ndarray,
                  owner_key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(G, T) per-epoch mean of each group's members' finite ``values`` (N, T) and their
@@ -195,7 +204,8 @@ def _mean_series(values: np.ndarray, surface_group: np.ndarray, code: np.ndarray
 
 def object_deformation(links: Links,
                        temperature: TemperatureSeries | str | os.PathLike[str] | None = None,
-                       *, seasonal: bool = True) -> ObjectDeformation:
+                       *, seasonal: bool = True,
+                       north_sigma_m_per_yr: float = 0.0) -> ObjectDeformation:
     """Fit every scatterer's series and each linked object's (and surface's) mean series.
 
     Parameters
@@ -207,6 +217,9 @@ def object_deformation(links: Links,
         correlate the detrended series with.
     seasonal : bool
         False: linear models only.
+    north_sigma_m_per_yr : float
+        With several tracks, the north motion allowed for in each object's east and up
+        errors (:func:`~pcassoc.deformation.object_motion.object_motion`).
 
     Returns
     -------
@@ -249,12 +262,9 @@ def object_deformation(links: Links,
         temperature = read_temperature_csv(temperature)
     dates, values = series.dates, series.displacement_m
     scatterer_fit = fit_series(series, seasonal=seasonal)
-    temperature_at = None
-    r_ps = np.full(len(values), np.nan)
-    n_ps = np.zeros(len(values), dtype=np.int64)
-    if temperature is not None:
-        temperature_at = temperature_at_epochs(temperature, dates)
-        r_ps, n_ps = detrended_correlation(scatterer_fit, dates, values, temperature_at)
+    temperature_at = (temperature_at_epochs(temperature, dates) if temperature is not None
+                      else None)
+    r_ps, n_ps = _correlation(scatterer_fit, dates, values, temperature_at)
     member = (np.asarray(links.status).astype(str) == "linked") & (scatterer_fit.n_epochs > 0)
     unknown = member & ~np.isin(links.surface, [int(s) for s in Surface])
     if unknown.any():
@@ -276,10 +286,7 @@ def object_deformation(links: Links,
         velocity_statistics(velocity, object_group, n_groups))]
     mean_fit = fit_displacement(dates, mean_series, seasonal=seasonal,
                                 source=f"{series.source}: object mean series")
-    r = np.full(n_groups, np.nan)
-    r_n = np.zeros(n_groups, dtype=np.int64)
-    if temperature_at is not None:
-        r, r_n = detrended_correlation(mean_fit, dates, mean_series, temperature_at)
+    r, r_n = _correlation(mean_fit, dates, mean_series, temperature_at)
     # code -1 ('all') indexes the last label
     labels = np.array([s.label for s in Surface] + [SURFACE_ALL])
     logger.info("deformation of %d scatterers (%d linked members) in %d objects, %d "
@@ -290,4 +297,5 @@ def object_deformation(links: Links,
         labels[code], n_scatterers.astype(np.int64), stats[0], stats[1], stats[2], stats[3],
         mean_series, counts, mean_fit, r, r_n, temperature, temperature_at,
         np.asarray(track_names, dtype=object)[group_track])
-    return dataclasses.replace(result, motion=object_motion(result))
+    return dataclasses.replace(result, motion=object_motion(
+        result, north_sigma_m_per_yr=north_sigma_m_per_yr))
