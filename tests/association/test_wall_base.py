@@ -125,3 +125,19 @@ def test_a_gate_that_reaches_a_wall_but_none_of_its_points_says_so():
     links = link(ps, candidates)
     assert links.status.tolist() == ["unlinked", "unlinked"]
     assert links.reason.tolist() == ["wall_in_gate_without_candidates", "no_candidate_in_gate"]
+
+
+def test_the_nearest_of_each_piece_is_the_first_of_a_stable_sort(monkeypatch):
+    # the reference: a plain stable sort by (key, distance), first row of each key;
+    # distances drawn from a few values, so that ties are many
+    from pcassoc.association import wall_base
+
+    rng = np.random.default_rng(4)
+    key = rng.integers(0, 500, 20_000)
+    distance = rng.integers(0, 6, 20_000) * 0.25
+    order = sorted(range(len(key)), key=lambda r: (key[r], distance[r]))
+    expected = [r for k, r in enumerate(order) if k == 0 or key[r] != key[order[k - 1]]]
+    assert wall_base._nearest_of_each(key, distance).tolist() == expected
+    monkeypatch.setattr(wall_base, "_MAX_KEYS", 100)  # the sorted path of sparse keys
+    assert wall_base._nearest_of_each(key, distance).tolist() == expected
+    assert wall_base._nearest_of_each(key[:0], distance[:0]).tolist() == []
