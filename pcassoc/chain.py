@@ -62,6 +62,7 @@ class SceneLinks:
 def link_scene(points: Points | None, scatterers: Scatterers, options: AssociationOptions,
                *, model: ModelTargets | None = None, footprints: Footprints | None = None,
                keep_facets: bool = True, facet_visibility: bool = True,
+               object_outlines: bool = True,
                processes: int | None = None, progress: bool = False,
                surface_density: np.ndarray | None = None) -> SceneLinks:
     """Link ``scatterers`` to the candidates of ``points`` (downsampled already, in the
@@ -72,7 +73,9 @@ def link_scene(points: Points | None, scatterers: Scatterers, options: Associati
     their members, and the link's search grid needs the memory: gigabytes on a 20 M-point
     tile); runs with the visibility tests keep them (they are the occluders).
     ``facet_visibility``: with the visibility tests, also each facet's shadow and layover
-    per track (for ``facet_visibility.csv``).  ``processes``: the facet step's (None: every
+    per track (for ``facet_visibility.csv``).  ``object_outlines``: the objects'
+    footprints too, when the scatterers have series (for ``objects.gpkg``; a tile's job,
+    whose facets are not kept, has no use for them).  ``processes``: the facet step's (None: every
     core).  ``surface_density``: (K,) the estimated surface prior's densities, given (a
     tiled run's, for the whole scene) rather than estimated from ``scatterers``.
     """
@@ -84,8 +87,8 @@ def link_scene(points: Points | None, scatterers: Scatterers, options: Associati
     # no reference to the facets may outlive this unless they are kept: their members
     # (1.9 GiB on a 1 km² tile) would otherwise stay beside the link's search grid
     del targets
-    outlines = (object_footprints(facets)
-                if facets is not None and scatterers.series is not None else None)
+    outlines = (object_footprints(facets) if object_outlines and facets is not None
+                and scatterers.series is not None else None)
     if not (keep_facets or options.visibility):
         facets = None
     seen = None

@@ -187,7 +187,7 @@ def _run_tile_job(job: TileJob, scatterers: Scatterers, options: AssociationOpti
     # tile with the height check's one-line reason
     points = voxel_downsample(points, options.voxel_m)
     scene = link_scene(points, scatterers, options, model=model, footprints=footprints,
-                       facet_visibility=False, processes=processes,
+                       facet_visibility=False, object_outlines=False, processes=processes,
                        surface_density=surface_density)
     links, facets = scene.links, scene.facets
     owner = facet_owners(facets, index, index_cell_m)

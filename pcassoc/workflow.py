@@ -205,10 +205,6 @@ def read_scatterers(ps: str | os.PathLike[str] | Scatterers | PsTable
 
             names = [t.track_name if isinstance(t, PsTable) else Path(t.source).stem
                      for t in tables]
-            if len(set(names)) != len(names):
-                raise InputError(f"--ps: two tables have the track name of their file "
-                                 f"stem ({', '.join(names)}); name each table's track "
-                                 "([[ps]] track)")
             scatterers = merge_tracks([_read_one(t, options, crs) for t in tables], names)
     else:
         scatterers = _read_one(ps, options, crs)

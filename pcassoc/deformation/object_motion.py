@@ -90,18 +90,12 @@ class ObjectMotion:
 def _to_sensor(result) -> np.ndarray:
     """(G, 3) unit mean of each group's members' vectors target → sensor (NaN: none)."""
     look = result.links.scatterers.look
-    out = np.full((len(result), 3), np.nan)
     if look is None:
-        return out
-    for group in (result.surface_group, result.object_group):
-        member = group >= 0
-        for axis in range(3):
-            total = np.bincount(group[member], weights=-look[member, axis],
-                                minlength=len(result))
-            used = np.bincount(group[member], minlength=len(result)) > 0
-            out[used, axis] = total[used]
+        return np.full((len(result), 3), np.nan)
+    mean = np.column_stack([_per_group(result, -look[:, axis], velocity_statistics)[1]
+                            for axis in range(3)])
     with np.errstate(invalid="ignore", divide="ignore"):
-        return out / np.linalg.norm(out, axis=1, keepdims=True)
+        return mean / np.linalg.norm(mean, axis=1, keepdims=True)
 
 
 def _per_group(result, values: np.ndarray, reduce) -> list[np.ndarray]:

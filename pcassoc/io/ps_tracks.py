@@ -81,7 +81,8 @@ def merge_tracks(parts: Sequence[Scatterers], names: Sequence[str]) -> Scatterer
         raise InputError(f"merge_tracks: {len(parts)} tables but {len(names)} track names")
     names = [str(name) for name in names]
     if any(not name for name in names) or len(set(names)) != len(names):
-        raise InputError(f"track names: expected one distinct, non-empty name per table, got "
+        raise InputError(f"track names: expected one distinct, non-empty name per table (by "
+                         f"default its file's stem; name each with [[ps]] track), got "
                          f"{', '.join(map(repr, names))}")
     with_series = [p.series.dates for p in parts if p.series is not None]
     dates = np.unique(np.concatenate(with_series)) if with_series else None
