@@ -13,10 +13,14 @@ import numpy as np
 
 from ._numba import numba
 
-__all__ = ["counting_order", "ranked_counting_order", "take_rows"]
+__all__ = ["counting_order", "ranked_counting_order", "stable_order", "take_rows"]
 
 #: Fixed slices of the rows counted apart by the parallel counting sort
 _COUNT_SLICES = 16
+#: Widest digit of :func:`stable_order`'s passes, bits (a 16 × 2¹⁶ table of counts)
+_DIGIT_BITS = 16
+#: Fewer keys than this are sorted by NumPy: the passes' tables would dominate
+_RADIX_MIN_KEYS = 1 << 16
 
 
 def counting_order(keys: np.ndarray, n_keys: int) -> np.ndarray:
@@ -51,6 +55,65 @@ def ranked_counting_order(cell, table, n_ranks):
             order[count[c, r]] = i
             count[c, r] += 1
     return order
+
+
+def stable_order(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.argsort(keys, kind="stable")`` of the (N,) int64 ``keys`` of any range, and
+    the keys in that order: (N,) int64 each.
+
+    A least-significant-digit radix sort, each pass a parallel counting sort over fixed
+    slices (stable, so the passes compose to the one stable order), with as few passes
+    of at most :data:`_DIGIT_BITS` bits as the keys' span needs.  On 24 M keys spanning
+    37 bits (a 1 km² tile's voxels) three passes took a fifth of NumPy's stable sort.
+    """
+    keys = np.ascontiguousarray(keys, dtype=np.int64)
+    if len(keys) < _RADIX_MIN_KEYS:
+        order = np.argsort(keys, kind="stable")
+        return order, keys[order]
+    low, high = int(keys.min()), int(keys.max())
+    if high - low >= 1 << 63:  # the span itself overflows int64
+        order = np.argsort(keys, kind="stable")
+        return order, keys[order]
+    bits = max((high - low).bit_length(), 1)
+    passes = -(-bits // _DIGIT_BITS)
+    return _radix_order(keys, low, passes, -(-bits // passes))
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _radix_order(keys, low, passes, digit_bits):
+    """The stable order of ``keys`` and the sorted keys, by ``passes`` counting sorts of
+    ``digit_bits``-bit digits of ``keys − low``, lowest first."""
+    n = len(keys)
+    size = (n + _COUNT_SLICES - 1) // _COUNT_SLICES
+    mask = (np.int64(1) << digit_bits) - 1
+    order = np.arange(n)
+    shifted = keys - low
+    next_order = np.empty(n, dtype=np.int64)
+    next_shifted = np.empty(n, dtype=np.int64)
+    count = np.zeros((_COUNT_SLICES, mask + 1), dtype=np.int64)
+    for step in range(passes):
+        shift = step * digit_bits
+        count[:] = 0
+        for c in numba.prange(_COUNT_SLICES):
+            for i in range(c * size, min(n, (c + 1) * size)):
+                count[c, (shifted[i] >> shift) & mask] += 1
+        # where each (digit, slice) run starts: digits in order, slices in order within one
+        total = 0
+        for d in range(mask + 1):
+            for c in range(_COUNT_SLICES):
+                run = count[c, d]
+                count[c, d] = total
+                total += run
+        for c in numba.prange(_COUNT_SLICES):
+            for i in range(c * size, min(n, (c + 1) * size)):
+                d = (shifted[i] >> shift) & mask
+                to = count[c, d]
+                count[c, d] = to + 1
+                next_order[to] = order[i]
+                next_shifted[to] = shifted[i]
+        order, next_order = next_order, order
+        shifted, next_shifted = next_shifted, shifted
+    return order, shifted + low
 
 
 def take_rows(values: np.ndarray, order: np.ndarray) -> np.ndarray:

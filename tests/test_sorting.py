@@ -39,3 +39,17 @@ def test_take_rows_of_some_columns_of_a_wider_array():
     np.testing.assert_array_equal(take_rows(values[:, :2], order), values[order, :2])
     np.testing.assert_array_equal(take_rows(values[:, 2], order), values[order, 2])
     assert take_rows(values[:, 2], order).flags.c_contiguous
+
+
+@pytest.mark.parametrize("n, low, high", [(0, 0, 1), (1000, 0, 3), (70_000, 0, 3),
+                                          (200_000, -(1 << 40), 1 << 40),
+                                          (100_000, -(1 << 62), 1 << 62),
+                                          (100_000, 5, 6)])
+def test_the_stable_order_is_numpys_stable_argsort(n, low, high):
+    # long runs of equal keys (their input order kept), keys of 41 and 63 bits' span,
+    # one key only, and fewer keys than the radix passes are worth
+    from pcassoc.sorting import stable_order
+    keys = np.random.default_rng(n).integers(low, high, n)
+    order, ordered = stable_order(keys)
+    np.testing.assert_array_equal(order, np.argsort(keys, kind="stable"))
+    np.testing.assert_array_equal(ordered, keys[order])

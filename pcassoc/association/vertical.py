@@ -23,6 +23,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..extent import column_max, column_min
+from ..sorting import stable_order
 from ..types import Points, Scatterers
 
 __all__ = ["VerticalCheck", "check_vertical", "vertical_offsets"]
@@ -118,8 +119,7 @@ def vertical_offsets(scatterers: Scatterers, points: Points, radius_m: float = 1
     cells = np.floor((xyz[:, :2] - origin) / radius_m).astype(np.int64)
     span = column_max(cells) + 3  # a margin of one cell on each side
     keys = (cells[:, 0] + 1) * span[1] + (cells[:, 1] + 1)
-    order = np.argsort(keys, kind="stable")
-    sorted_keys = keys[order]
+    order, sorted_keys = stable_order(keys)
     starts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
     unique_keys = sorted_keys[starts]
     z_sorted = xyz[order, 2]

@@ -40,14 +40,20 @@ def isotropic_covariance(sigma_m: np.ndarray) -> np.ndarray:
 
 def scanned_member_covariance(
     basis: np.ndarray, rmse_m: float, spacing_m: float, sigma_m: np.ndarray
-) -> np.ndarray:
-    """(N, 3, 3) anisotropic covariances of N scanned members of one facet.
+) -> tuple[np.ndarray, np.ndarray]:
+    """The anisotropic covariances of N scanned members of one facet: (U, 3, 3) m², one
+    per distinct value below, and (N,) int64 which one is each member's.
 
     Across the plane: the fit RMSE.  In the plane: spacing²/12 plus each point's own
-    LiDAR variance ``sigma_m``².
+    LiDAR variance ``sigma_m``² (N,).  As distinct matrices, not (N, 3, 3): the facet
+    table writes them to its members in one pass.
     """
     in_plane = np.sqrt(spacing_m**2 / 12.0 + np.asarray(sigma_m) ** 2)
-    out = np.empty((len(in_plane), 3, 3))
-    for unique_sigma in np.unique(in_plane):
-        out[in_plane == unique_sigma] = plane_covariance(basis, unique_sigma, unique_sigma, rmse_m)
-    return out
+    if len(in_plane) and in_plane.min() == in_plane.max():  # one value: no sort
+        in_plane, which = in_plane[:1], np.zeros(len(in_plane), dtype=np.int64)
+    else:
+        in_plane, which = np.unique(in_plane, return_inverse=True)
+    matrices = np.empty((len(in_plane), 3, 3))
+    for k, sigma in enumerate(in_plane):
+        matrices[k] = plane_covariance(basis, sigma, sigma, rmse_m)
+    return matrices, which

@@ -113,7 +113,7 @@ def _object_rows(points: Points, params: FacetParams, objects: BuildingObjects,
         flat = flat_roof(points, index, found, object_id, footprint, params)
         found += [flat] if flat is not None else []
     # facades point outwards, to the lower side of the wall
-    own_roofs = [r.member_xyz for r in found if r.surface == Surface.ROOF]
+    own_roofs = [r.xyz(points) for r in found if r.surface == Surface.ROOF]
     own_roofs = np.concatenate(own_roofs) if own_roofs else np.zeros((0, 3))
     for number, row in enumerate(found):
         row.order_key = (KIND_BUILDING, int(cell[0]), int(cell[1]), number)

@@ -1,9 +1,12 @@
 """Facet rows: one facet of the LiDAR step with its member points, and the table made
 from them.
 
-A row holds a facet's plane, outline and kind with copies of its member points and their
+A row holds a facet's plane, outline and kind with its member points and their
 covariances; the segmented groups, the flat footprint roofs and the reconstructed walls
 all become rows, which :func:`assemble` stacks into one :class:`~pcassoc.types.Facets`.
+A scanned facet's members are rows of the input cloud: their coordinates and covariances
+are written once, into the table, not copied per row first (on a 1 km² tile that was
+two passes over a gigabyte of covariances, on one core).
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .._numba import numba
 from ..constants import Surface
 from ..types import Facets, Points
 from .covariance import isotropic_covariance, scanned_member_covariance
@@ -19,8 +23,29 @@ from .options import FacetParams
 from .planes import plane_basis
 from .segments import Segment
 
-__all__ = ["FacetRow", "assemble", "member_covariance", "rows_of", "sorted_rows",
-           "surface_of"]
+__all__ = ["FacetRow", "MemberCovariance", "assemble", "member_covariance", "rows_of",
+           "sorted_rows", "surface_of"]
+
+
+@dataclass(frozen=True)
+class MemberCovariance:
+    """The covariances of a scanned facet's members, made from their points' sigmas:
+    anisotropic from the plane's ``basis`` (3, 3; rows u, v and the normal), its
+    ``rmse_m`` and the members' ``spacing_m``
+    (:func:`~pcassoc.facets.covariance.scanned_member_covariance`), or the points'
+    σ² I when ``basis`` is None."""
+
+    basis: np.ndarray | None
+    rmse_m: float
+    spacing_m: float
+
+    def matrices(self, sigma_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The (U, 3, 3) m² covariances of members with the (S,) ``sigma_m``, one per
+        distinct value, and (S,) int64 which one is each member's."""
+        if self.basis is None:
+            values, which = np.unique(sigma_m, return_inverse=True)
+            return isotropic_covariance(values), which
+        return scanned_member_covariance(self.basis, self.rmse_m, self.spacing_m, sigma_m)
 
 
 @dataclass
@@ -31,7 +56,8 @@ class FacetRow:
     area ``centroid`` (3,) on it; ``member_xyz`` (S, 3) and ``member_cov`` (S, 3, 3) m²
     the member points and their covariances, ``member_source`` (S,) their rows in the
     input cloud (-1: sampled on a reconstructed wall); ``order_key`` the facet's
-    ``Facets.order_key``.
+    ``Facets.order_key``.  Scanned members (all sources ≥ 0) may leave ``member_xyz``
+    None (the cloud's rows) and give ``member_cov`` as a :class:`MemberCovariance`.
     """
 
     object_id: int
@@ -43,10 +69,14 @@ class FacetRow:
     area_m2: float
     rmse_m: float
     reconstructed: bool
-    member_xyz: np.ndarray
-    member_cov: np.ndarray
+    member_xyz: np.ndarray | None
+    member_cov: np.ndarray | MemberCovariance
     member_source: np.ndarray
     order_key: tuple[int, int, int, int] = (0, 0, 0, 0)
+
+    def xyz(self, points: Points) -> np.ndarray:
+        """(S, 3) the members' coordinates, metres (``points``: the input cloud)."""
+        return points.xyz[self.member_source] if self.member_xyz is None else self.member_xyz
 
 
 def surface_of(normal: np.ndarray, params: FacetParams) -> Surface:
@@ -59,15 +89,15 @@ def surface_of(normal: np.ndarray, params: FacetParams) -> Surface:
     return Surface.OTHER
 
 
-def member_covariance(points: Points, members: np.ndarray, normal: np.ndarray, rmse: float,
-                      area: float, params: FacetParams) -> np.ndarray:
-    """(S, 3, 3) m² covariances of a facet's members (rows ``members`` of ``points``),
-    from the plane's ``rmse`` (m) and area (m²), or isotropic from the LiDAR precision."""
+def member_covariance(n_members: int, normal: np.ndarray, rmse: float, area: float,
+                      params: FacetParams) -> MemberCovariance:
+    """How the covariances of a facet's ``n_members`` scanned members follow from the
+    plane's ``rmse`` (m) and area (m²), or isotropic from the LiDAR precision."""
     if params.covariance == "isotropic":
-        return isotropic_covariance(points.sigma_m[members])
+        return MemberCovariance(None, 0.0, 0.0)
     basis = np.vstack([plane_basis(normal), normal])
-    spacing = np.sqrt(area / len(members)) if area > 0 else 0.0
-    return scanned_member_covariance(basis, rmse, spacing, points.sigma_m[members])
+    spacing = np.sqrt(area / n_members) if area > 0 else 0.0
+    return MemberCovariance(basis, rmse, spacing)
 
 
 def rows_of(points: Points, index: np.ndarray, object_id: int, segments: list[Segment],
@@ -91,8 +121,8 @@ def rows_of(points: Points, index: np.ndarray, object_id: int, segments: list[Se
                 segment.area_m2,
                 fit.rmse_m,
                 False,
-                points.xyz[members],
-                member_covariance(points, members, fit.normal, fit.rmse_m, segment.area_m2,
+                None,
+                member_covariance(len(members), fit.normal, fit.rmse_m, segment.area_m2,
                                   params),
                 members,
             )
@@ -110,21 +140,43 @@ def assemble(rows: list[FacetRow], points: Points, params: FacetParams,
              object_names: dict[int, str]) -> Facets:
     """The :class:`~pcassoc.types.Facets` of ``rows``, in their order.
 
-    Each row's member copies are released as soon as they are in the table.
+    Scanned members' coordinates and covariances are written straight into the table;
+    each row's own copies (sampled walls) are released as soon as they are in it.
     """
     m = len(rows)
-    n_members = np.array([len(r.member_xyz) for r in rows], dtype=np.int64)
+    n_members = np.array([len(r.member_source) for r in rows], dtype=np.int64)
     ends = np.cumsum(n_members)
     point_xyz = np.empty((int(ends[-1]) if m else 0, 3))
     point_cov = np.empty((len(point_xyz), 3, 3))
     point_source = np.empty(len(point_xyz), dtype=np.int64)
-    for row, end, n in zip(rows, ends, n_members):
-        point_xyz[end - n:end] = row.member_xyz
-        point_cov[end - n:end] = row.member_cov
-        point_source[end - n:end] = row.member_source
+    point_facet = np.repeat(np.arange(m, dtype=np.int64), n_members)
+    # the scanned members' coordinates and covariances (one matrix per distinct sigma of
+    # a facet) are written by one parallel pass over the members below
+    from_cloud = np.zeros(m, dtype=bool)
+    member_matrix = np.full(len(point_xyz), -1, dtype=np.int64)
+    matrices = []
+    n_matrices = 0
+    for k, (row, end, n) in enumerate(zip(rows, ends, n_members)):
+        members = slice(end - n, end)
+        point_source[members] = row.member_source
+        if row.member_xyz is None:
+            from_cloud[k] = True
+        else:
+            point_xyz[members] = row.member_xyz
+        if isinstance(row.member_cov, MemberCovariance):
+            table, which = row.member_cov.matrices(points.sigma_m[row.member_source])
+            np.add(which, n_matrices, out=member_matrix[members])
+            matrices.append(table)
+            n_matrices += len(table)
+        else:
+            point_cov[members] = row.member_cov
         # each row's copies go as soon as they are in the arrays: the members are not
         # held twice (at 20 M points that is a gigabyte of covariances)
         row.member_xyz = row.member_cov = row.member_source = None
+    _fill_members(np.ascontiguousarray(points.xyz, dtype=np.float64), point_source,
+                  point_facet, from_cloud, member_matrix,
+                  np.concatenate(matrices) if matrices else np.zeros((0, 3, 3)),
+                  point_xyz, point_cov)
 
     def stack(values, shape):
         return np.array(values, dtype=np.float64).reshape(shape)
@@ -142,7 +194,7 @@ def assemble(rows: list[FacetRow], points: Points, params: FacetParams,
         reconstructed=np.array([r.reconstructed for r in rows], dtype=bool),
         outline=tuple(r.outline for r in rows),
         point_xyz=point_xyz,
-        point_facet=np.repeat(np.arange(m, dtype=np.int64), n_members),
+        point_facet=point_facet,
         point_cov=point_cov,
         point_source=point_source,
         crs=points.crs,
@@ -150,3 +202,19 @@ def assemble(rows: list[FacetRow], points: Points, params: FacetParams,
         order_key=np.array([r.order_key for r in rows], dtype=np.int64).reshape(m, 4),
         object_names=object_names,
     )
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _fill_members(xyz, source, facet, from_cloud, member_matrix, matrices, point_xyz,
+                  point_cov):
+    """Each member's coordinates ``xyz[source]`` where its facet is ``from_cloud``, and
+    its covariance ``matrices[member_matrix]`` (3, 3) where that is ≥ 0, in place."""
+    for i in numba.prange(len(source)):
+        if from_cloud[facet[i]]:
+            for a in range(3):
+                point_xyz[i, a] = xyz[source[i], a]
+        k = member_matrix[i]
+        if k >= 0:
+            for a in range(3):
+                for b in range(3):
+                    point_cov[i, a, b] = matrices[k, a, b]

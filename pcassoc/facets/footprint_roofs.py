@@ -41,8 +41,8 @@ def flat_roof(points: Points, index: np.ndarray, found: list[FacetRow], object_i
     return FacetRow(object_id, Surface.ROOF, normal, -height,
                     np.column_stack([xy, np.full(len(xy), height)]),
                     np.array([part.centroid.x, part.centroid.y, height]), float(part.area),
-                    rmse, False, points.xyz[members],
-                    member_covariance(points, members, normal, rmse, float(part.area), params),
+                    rmse, False, None,
+                    member_covariance(len(members), normal, rmse, float(part.area), params),
                     members)
 
 

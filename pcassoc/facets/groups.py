@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..extent import column_min
+from ..sorting import stable_order
 from .clustering import raster_cells
 
 __all__ = ["KIND_BUILDING", "KIND_GROUND", "KIND_MODEL", "KIND_WALL", "building_groups", "ground_groups",
@@ -45,8 +46,8 @@ def building_groups(building: np.ndarray, labels: np.ndarray, object_cell: np.nd
     cell.  A group's points keep their input order.
     """
     n_objects = len(object_cell)
-    order = np.argsort(labels, kind="stable")
-    bounds = np.searchsorted(labels[order], np.arange(n_objects + 1))
+    order, sorted_labels = stable_order(labels)
+    bounds = np.searchsorted(sorted_labels, np.arange(n_objects + 1))
     return [(building[order[bounds[k]:bounds[k + 1]]],
              group_seed(seed, KIND_BUILDING, object_cell[k])) for k in range(n_objects)]
 
@@ -65,8 +66,8 @@ def ground_groups(xyz: np.ndarray, ground: np.ndarray, cell_m: float, seed: int
     cells = raster_cells(xyz[ground, :2], cell_m)
     shifted = cells - column_min(cells)
     key = shifted[:, 0] * (shifted[:, 1].max() + 1) + shifted[:, 1]
-    g_order = np.argsort(key, kind="stable")  # input order within a cell
-    _, starts = np.unique(key[g_order], return_index=True)
+    g_order, sorted_key = stable_order(key)  # input order within a cell
+    starts = np.flatnonzero(np.r_[True, sorted_key[1:] != sorted_key[:-1]])
     ground_cells = cells[g_order[starts]]
     groups = [(ground[g_order[lo:hi]], group_seed(seed, KIND_GROUND, cell))
               for lo, hi, cell in zip(starts, list(starts[1:]) + [len(ground)], ground_cells)]

@@ -53,7 +53,7 @@ def object_walls(points: Points, building_rows: list[FacetRow], ground: np.ndarr
         return []
     scanned = [ScannedFacade(r.object_id, r.normal, r.offset_m, r.outline)
                for r in building_rows if r.surface == Surface.FACADE]
-    roofs = [RoofFacet(r.object_id, r.normal, r.offset_m, r.member_xyz,
+    roofs = [RoofFacet(r.object_id, r.normal, r.offset_m, r.xyz(points),
                        points.sigma_m[r.member_source], r.outline)
              for r in building_rows if r.surface == Surface.ROOF]
     walls = reconstruct_facades(

@@ -1,6 +1,7 @@
 """Voxel-grid downsampling of LiDAR points.
 
-Done with integer grid keys (a compiled pass, a stable sort, a compiled reduction) rather
+Done with integer grid keys (a compiled pass, a parallel stable radix sort, a parallel
+compiled reduction) rather
 than open3d's ``voxel_down_sample``: it keeps per-point attributes (class, sigma, tile)
 without a round trip through open3d, is deterministic, anchors the voxels at the CRS
 origin (tiles give the voxels of the merged scene) and measured faster here on AHN-like
@@ -15,7 +16,8 @@ import numpy as np
 
 from .._numba import numba
 from ..errors import InputError
-from ..extent import column_min
+from ..extent import column_max, column_min
+from ..sorting import stable_order
 from ..types import Points
 
 __all__ = ["voxel_downsample"]
@@ -65,72 +67,102 @@ def voxel_downsample(points: Points, voxel_m: float) -> Points:
     # cells anchored at the CRS origin (multiples of voxel_m), so a tile read with a halo
     # gets the same voxels, and the same means, as the merged scene
     low = np.floor(column_min(xyz) / voxel_m).astype(np.int64)
+    # the floor is monotonic: the highest cell is the highest point's
+    span = np.floor(column_max(xyz) / voxel_m).astype(np.int64) - low + 1
     keys = np.empty(len(xyz), dtype=np.int64)
-    if not _voxel_keys(xyz, points.classification, float(voxel_m), low, keys):
+    if np.any(span > 1 << _AXIS_BITS) or not _voxel_keys(
+            xyz, points.classification, float(voxel_m), low, span, keys):
         raise InputError(
             f"voxel size {voxel_m} m: the cloud spans more than {1 << _AXIS_BITS} voxels "
             "along an axis; use a larger voxel or split the tiles"
         )
     # stable: the points of a voxel are summed in input order, which a tile and the
     # merged scene share (read_lidar's block order)
-    order = np.argsort(keys, kind="stable")
-    mean = np.empty((len(xyz), 3))
-    sigma = np.empty(len(xyz))
-    first = np.empty(len(xyz), dtype=np.int64)
-    n = _voxel_means(order, keys, xyz, np.ascontiguousarray(points.sigma_m, dtype=np.float64),
-                     mean, sigma, first)
-    first = first[:n]
+    order, sorted_keys = stable_order(keys)
+    del keys
+    start = _run_starts(sorted_keys)
+    del sorted_keys
+    mean, sigma, first = _voxel_means(order, start, xyz,
+                                      np.ascontiguousarray(points.sigma_m, dtype=np.float64))
     return Points(
-        mean[:n].copy(),
+        mean,
         points.classification[first],
-        sigma[:n].copy(),
+        sigma,
         points.tile[first],
         points.tiles,
         points.crs,
     )
 
 
-@numba.njit(cache=True)
-def _voxel_keys(xyz, classification, voxel_m, low, keys) -> bool:
-    """(class, i, j, k) of each point's voxel packed into ``keys`` (N,) int64, the cell
-    indices relative to ``low`` (3,); False when one needs more than 18 bits.
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _voxel_keys(xyz, classification, voxel_m, low, span, keys) -> bool:
+    """The (class, i, j, k) of each point's voxel as one int64 in ``keys`` (N,), in the
+    order of the tuples: ``((class · span₀ + i) · span₁ + j) · span₂ + k`` with the cell
+    indices relative to ``low`` (3,) and below ``span`` (3,) (at most 2¹⁸ each, so the
+    key fits 62 bits); False when a point falls outside (a NaN coordinate).
 
-    Compiled: one pass instead of NumPy's floor, cast, subtract and three shifts over
-    (N, 3) temporaries (2.8 s → ~0.2 s on 24 M points).
+    Compiled: one pass instead of NumPy's floor, cast, subtract and shifts over (N, 3)
+    temporaries (2.8 s → ~0.2 s on 24 M points); compact, so the sort has fewer bits.
     """
-    limit = 1 << _AXIS_BITS
-    for p in range(len(keys)):
+    bad = 0
+    for p in numba.prange(len(keys)):
         key = np.int64(classification[p])
         for axis in range(3):
-            cell = np.int64(math.floor(xyz[p, axis] / voxel_m)) - low[axis]
-            if cell < 0 or cell >= limit:
-                return False
-            key = (key << _AXIS_BITS) | cell
+            value = xyz[p, axis] / voxel_m
+            cell = np.int64(math.floor(value)) - low[axis] if math.isfinite(value) else -1
+            if cell < 0 or cell >= span[axis]:
+                bad += 1
+                cell = 0
+            key = key * span[axis] + cell
         keys[p] = key
-    return True
+    return bad == 0
 
 
-@numba.njit(cache=True)
-def _voxel_means(order, keys, xyz, sigma, mean, mean_sigma, first) -> int:
-    """Mean position and sigma of each run of equal keys in ``order``; returns the number
-    of voxels, whose first point (in ``order``) goes to ``first``."""
-    n = 0
-    p = 0
-    while p < len(order):
-        q = p
-        key = keys[order[p]]
+#: Fixed slices of the sorted keys whose run starts are found apart
+_RUN_SLICES = 16
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _run_starts(sorted_keys):
+    """(V + 1,) int64: where each run of equal ``sorted_keys`` (N,) starts, then N."""
+    n = len(sorted_keys)
+    size = (n + _RUN_SLICES - 1) // _RUN_SLICES
+    count = np.zeros(_RUN_SLICES + 1, dtype=np.int64)
+    for c in numba.prange(_RUN_SLICES):
+        for i in range(c * size, min(n, (c + 1) * size)):
+            if i == 0 or sorted_keys[i] != sorted_keys[i - 1]:
+                count[c + 1] += 1
+    for c in range(_RUN_SLICES):
+        count[c + 1] += count[c]
+    start = np.empty(count[_RUN_SLICES] + 1, dtype=np.int64)
+    start[-1] = n
+    for c in numba.prange(_RUN_SLICES):
+        k = count[c]
+        for i in range(c * size, min(n, (c + 1) * size)):
+            if i == 0 or sorted_keys[i] != sorted_keys[i - 1]:
+                start[k] = i
+                k += 1
+    return start
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _voxel_means(order, start, xyz, sigma):
+    """Mean position (V, 3) and sigma (V,) of the points ``order[start[v]:start[v + 1]]``
+    of each voxel v, summed in that order, and its first point (V,)."""
+    n = len(start) - 1
+    mean = np.empty((n, 3))
+    mean_sigma = np.empty(n)
+    first = np.empty(n, dtype=np.int64)
+    for v in numba.prange(n):
         sx = sy = sz = ss = 0.0
-        while q < len(order) and keys[order[q]] == key:
+        for q in range(start[v], start[v + 1]):
             r = order[q]
             sx += xyz[r, 0]
             sy += xyz[r, 1]
             sz += xyz[r, 2]
             ss += sigma[r]
-            q += 1
-        count = q - p
-        mean[n, 0], mean[n, 1], mean[n, 2] = sx / count, sy / count, sz / count
-        mean_sigma[n] = ss / count
-        first[n] = order[p]
-        n += 1
-        p = q
-    return n
+        count = start[v + 1] - start[v]
+        mean[v, 0], mean[v, 1], mean[v, 2] = sx / count, sy / count, sz / count
+        mean_sigma[v] = ss / count
+        first[v] = order[start[v]]
+    return mean, mean_sigma, first
