@@ -67,23 +67,15 @@ def start_processes(n_points: int, processes: int | None = None) -> None:
         warm_up(processes, _load_open3d)
 
 
-def _segment_work(xyz: np.ndarray, groups: list[tuple[np.ndarray, int]], n_first: int,
-                  params: FacetParams, processes: int, on_result) -> tuple[SharedWork, int]:
-    """Start the segmentation of every group (indices into ``xyz``, seed).
-
-    Returns the work, whose results are lists of groups' segments in group order, and
-    the number of its tasks that hold the first ``n_first`` groups (the buildings: their
-    results are needed first, and no task mixes them with the rest).
-    """
-    if sum(len(index) for index, _ in groups) < PARALLEL_MIN_POINTS:
-        processes = 1
+def _segment_work(xyz: np.ndarray, groups: list[tuple[np.ndarray, int]], ground: bool,
+                  params: FacetParams, processes: int, on_result) -> SharedWork:
+    """Start the segmentation of every group (indices into ``xyz``, seed), all buildings
+    or all ``ground`` cells; the work's results are lists of groups' segments in group
+    order.  Work started later is taken up by the children after this one."""
     target = POINTS_PER_TASK if processes > 1 else 1
-    sizes = [len(index) for index, _ in groups]
-    first = batches(sizes[:n_first], target)
-    rest = [slice(span.start + n_first, span.stop + n_first)
-            for span in batches(sizes[n_first:], target)]
-    tasks = GroupTasks(xyz, groups, first + rest, params, processes > 1, n_first)
-    return SharedWork(segment_batch, tasks, processes, on_result), len(first)
+    spans = batches([len(index) for index, _ in groups], target)
+    tasks = GroupTasks(xyz, groups, spans, params, processes > 1, 0 if ground else len(groups))
+    return SharedWork(segment_batch, tasks, processes, on_result)
 
 
 def _classified(points: Points) -> tuple[np.ndarray, np.ndarray]:
@@ -208,29 +200,34 @@ def extract_facets(
     objects = objects_of(points, building, footprints, params)
     n_objects = len(objects.cell)
     # the groups segmented independently: buildings (their points in input order), then
-    # ground cells (ground is planar only locally) in raster order
+    # ground cells in raster order
     groups = building_groups(building, objects.labels, objects.cell, params.seed)
-    ground_part, ground_cells = ground_groups(points.xyz, ground, params.ground_cell_m,
-                                              params.seed)
-    groups += ground_part
+    processes = resolve_processes(processes)
+    if sum(len(index) for index, _ in groups) + len(ground) < PARALLEL_MIN_POINTS:
+        processes = 1
     rows: list[FacetRow] = []
     with tqdm(total=len(groups), desc="buildings and ground cells", unit="group",
               disable=not progress) as bar, threadpool_limits(1, user_api="blas"):
-        work, n_building_tasks = _segment_work(
-            points.xyz, groups, n_objects, params, resolve_processes(processes),
-            on_result=lambda result: bar.update(len(result)))
+        def done(result):
+            bar.update(len(result))
+
         # the buildings first: the walls need their roofs and facades, and are built here
-        # while the other processes go on with the ground cells
-        segmented = [segments for batch in work.wait_for(range(n_building_tasks))
-                     for segments in batch]
+        # while the other processes go on with the ground cells, which (ground is planar
+        # only locally) are cut in raster order while the children start on the buildings
+        buildings = _segment_work(points.xyz, groups, False, params, processes, done)
+        ground_part, ground_cells = ground_groups(points.xyz, ground, params.ground_cell_m,
+                                                  params.seed)
+        bar.total = len(groups) + len(ground_part)
+        bar.refresh()
+        ground_work = _segment_work(points.xyz, ground_part, True, params, processes, done)
+        segmented = [segments for batch in buildings.results() for segments in batch]
         for object_id in range(n_objects):
             rows.extend(_object_rows(points, params, objects, object_id,
                                      groups[object_id][0], segmented[object_id]))
         walls = object_walls(points, rows, ground, building, objects.labels, params,
                              objects.footprint_of)
-        segmented = [segments for batch in work.results()[n_building_tasks:]
-                     for segments in batch]
-    rows.extend(_ground_rows(points, groups[n_objects:], ground_cells, segmented, params))
+        segmented = [segments for batch in ground_work.results() for segments in batch]
+    rows.extend(_ground_rows(points, ground_part, ground_cells, segmented, params))
     rows.extend(wall_rows(walls, objects.cell, params))
     # already in this order by construction (objects and cells are numbered in raster
     # order); sorting keeps the promise explicit
