@@ -13,7 +13,8 @@ import numpy as np
 
 from ._numba import numba
 
-__all__ = ["counting_order", "ranked_counting_order", "stable_order", "take_rows"]
+__all__ = ["bucket_order", "counting_order", "ranked_counting_order", "stable_order",
+           "take_rows"]
 
 #: Fixed slices of the rows counted apart by the parallel counting sort
 _COUNT_SLICES = 16
@@ -26,35 +27,55 @@ _RADIX_MIN_KEYS = 1 << 16
 def counting_order(keys: np.ndarray, n_keys: int) -> np.ndarray:
     """(N,) int64 ``np.argsort(keys, kind="stable")`` of the (N,) integer ``keys``, each
     in ``0 … n_keys − 1``."""
-    keys = np.ascontiguousarray(keys, dtype=np.int64)
-    return ranked_counting_order(keys, np.arange(n_keys, dtype=np.int64), n_keys)
+    return bucket_order(keys, n_keys)[0]
+
+
+def ranked_counting_order(cell: np.ndarray, table: np.ndarray, n_ranks: int) -> np.ndarray:
+    """The stable permutation (N,) sorting rows by ``table[cell]`` (ranks < n_ranks)."""
+    return _ranked_buckets(np.ascontiguousarray(cell, dtype=np.int64),
+                           np.ascontiguousarray(table, dtype=np.int64), n_ranks, True)[0]
+
+
+def bucket_order(keys: np.ndarray, n_buckets: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of the (N,) int64 ``keys`` in ``0 … n_buckets − 1``, stably sorted by key
+    (rows with a negative key left out), and (n_buckets + 1,) int64 where each bucket's
+    rows start in that order."""
+    return _ranked_buckets(np.ascontiguousarray(keys, dtype=np.int64),
+                           np.zeros(0, dtype=np.int64), n_buckets, False)
 
 
 @numba.njit(cache=True, nogil=True, parallel=True)
-def ranked_counting_order(cell, table, n_ranks):
-    """The stable permutation (N,) sorting rows by ``table[cell]`` (ranks < n_ranks):
-    a counting sort over fixed slices of the rows, in parallel."""
+def _ranked_buckets(cell, table, n_ranks, ranked):
+    """The rows stably sorted by rank (``table[cell]`` if ``ranked``, else ``cell``;
+    a negative rank: left out) and where each rank's rows start: a counting sort over
+    fixed slices of the rows, in parallel."""
     n = len(cell)
     slices = _COUNT_SLICES if n_ranks * _COUNT_SLICES <= n else 1  # bounded table
     size = (n + slices - 1) // slices
     count = np.zeros((slices, n_ranks), dtype=np.int64)
     for c in numba.prange(slices):
         for i in range(c * size, min(n, (c + 1) * size)):
-            count[c, table[cell[i]]] += 1
+            r = table[cell[i]] if ranked else cell[i]
+            if r >= 0:
+                count[c, r] += 1
     # where each (rank, slice) run starts: ranks in order, slices in order within a rank
+    start = np.empty(n_ranks + 1, dtype=np.int64)
     total = 0
     for r in range(n_ranks):
+        start[r] = total
         for c in range(slices):
             run = count[c, r]
             count[c, r] = total
             total += run
-    order = np.empty(n, dtype=np.int64)
+    start[n_ranks] = total
+    order = np.empty(total, dtype=np.int64)
     for c in numba.prange(slices):
         for i in range(c * size, min(n, (c + 1) * size)):
-            r = table[cell[i]]
-            order[count[c, r]] = i
-            count[c, r] += 1
-    return order
+            r = table[cell[i]] if ranked else cell[i]
+            if r >= 0:
+                order[count[c, r]] = i
+                count[c, r] += 1
+    return order, start
 
 
 def stable_order(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -53,3 +53,14 @@ def test_the_stable_order_is_numpys_stable_argsort(n, low, high):
     order, ordered = stable_order(keys)
     np.testing.assert_array_equal(order, np.argsort(keys, kind="stable"))
     np.testing.assert_array_equal(ordered, keys[order])
+
+
+@pytest.mark.parametrize("n, n_buckets", [(0, 1), (10, 4), (100_000, 300), (50_000, 40_000)])
+def test_the_bucket_order_leaves_out_negative_keys_and_says_where_buckets_start(n, n_buckets):
+    from pcassoc.sorting import bucket_order
+    keys = np.random.default_rng(n).integers(-1, n_buckets, n)  # -1: left out
+    order, start = bucket_order(keys, n_buckets)
+    kept = np.flatnonzero(keys >= 0)
+    np.testing.assert_array_equal(order, kept[np.argsort(keys[kept], kind="stable")])
+    expected = np.r_[0, np.cumsum(np.bincount(keys[kept], minlength=n_buckets))]
+    np.testing.assert_array_equal(start, expected)

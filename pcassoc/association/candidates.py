@@ -10,11 +10,15 @@ Each LiDAR point is a candidate once.  With facets, the wall–ground junctions 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from ..constants import LAS_CLASS_GROUND, Surface
+from .._numba import numba
+from ..constants import Surface
 from ..errors import CrsError, InputError
-from ..types import COV6_TERMS, Candidates, Facets, Points
+from ..types import Candidates, Facets, Points
+from .candidate_columns import fill_member_rows, fill_point_rows
 from .curbs import mark_curbs
 from .wall_base import DEFAULT_DIHEDRAL_BAND_M, mark_wall_bases, walls_of
 
@@ -33,61 +37,83 @@ def _free_point_area_m2(xyz: np.ndarray, own: np.ndarray, free_xy: np.ndarray) -
     points sampled on reconstructed walls) — the local density of the whole cloud, so a
     tree's points share its crown, and a lone ground point between facets is one of many.
 
-    The LiDAR's points are counted a chunk of rows at a time: their coordinates' copy, cells
-    and temporaries, all at once, took 0.5 GiB on a 1 km² tile.
+    Counted by compiled passes over the rows: NumPy's floors, casts and masks over
+    copies of the coordinates took 1.5 s and 0.5 GiB on a 1 km² tile.
     """
     if not len(free_xy):
         return np.zeros(0)
     # a NaN position: the search refuses it, naming the candidate; 1 m² meanwhile
     area = np.ones(len(free_xy))
-    good = np.isfinite(free_xy).all(axis=1)
-    own = own & np.isfinite(xyz[:, :2]).all(axis=1)
-    if not (good.any() and own.any()):
+    good = np.flatnonzero(_finite_rows(free_xy))
+    low, high, n_own = _own_extent(xyz, own)
+    if not (len(good) and n_own):
         return area
-    counted = _cell_counts(xyz, own)
-    if counted is not None:
-        area[good] = _area_in_window(*counted, free_xy[good])
-    else:  # a regional extent: sparse counts
-        area[good] = _sparse_area(xyz[own, :2], free_xy[good])
+    # the floor is monotonic: the cells' extent is that of the lowest and highest point;
+    # one cell beyond them all round
+    low = np.floor(low / _AREA_CELL_M).astype(np.int64) - 1
+    shape = np.floor(high / _AREA_CELL_M).astype(np.int64) - low + 2
+    if int(shape[0]) * int(shape[1]) > 1 << 26:  # a regional extent: sparse counts
+        rows = np.flatnonzero(own & _finite_rows(xyz[:, :2]))
+        area[good] = _sparse_area(xyz[rows, :2], free_xy[good])
+        return area
+    grid = _cell_counts(xyz, own, low, int(shape[0]), int(shape[1]), _AREA_CELL_M)
+    area[good] = _area_in_window(grid, low, np.ascontiguousarray(free_xy[good]), _AREA_CELL_M,
+                                 9.0 * _AREA_CELL_M**2)
     return area
 
 
-#: candidate rows whose cells are counted at a time
-_COUNT_CHUNK = 1 << 20
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _finite_rows(xy):
+    """(N,) bool: both of each row's (N, 2) coordinates finite."""
+    good = np.empty(len(xy), dtype=np.bool_)
+    for i in numba.prange(len(xy)):
+        good[i] = math.isfinite(xy[i, 0]) and math.isfinite(xy[i, 1])
+    return good
 
 
-def _cell_counts(xyz: np.ndarray, own: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """The number of the candidates ``xyz`` (P, 3) m where ``own`` (P,) bool (at least one,
-    all finite) in each cell of :data:`_AREA_CELL_M`: (rows, columns) counts of a grid one
-    cell beyond them and its (2,) lowest cell; None for more than 2²⁶ cells."""
-    n_own = int(np.count_nonzero(own))
-    low_xy = np.array([np.min(xyz[:, k], where=own, initial=np.inf) for k in (0, 1)])
-    high_xy = np.array([np.max(xyz[:, k], where=own, initial=-np.inf) for k in (0, 1)])
-    # the floor is monotonic: the cells' extent is that of the lowest and highest point
-    low = np.floor(low_xy / _AREA_CELL_M).astype(np.int64) - 1
-    shape = np.floor(high_xy / _AREA_CELL_M).astype(np.int64) - low + 2
-    if int(shape[0]) * int(shape[1]) > 1 << 26:
-        return None
-    key, done = np.empty(n_own, dtype=np.int64), 0
-    for start in range(0, len(xyz), _COUNT_CHUNK):
-        xy = xyz[start:start + _COUNT_CHUNK, :2][own[start:start + _COUNT_CHUNK]]
-        cells = np.floor(xy / _AREA_CELL_M).astype(np.int64)
-        key[done:done + len(xy)] = (cells[:, 1] - low[1]) * shape[0] + (cells[:, 0] - low[0])
-        done += len(xy)
-    grid = np.bincount(key, minlength=int(shape[0] * shape[1])).reshape(shape[1], shape[0])
-    return grid, low
+@numba.njit(cache=True, nogil=True)
+def _own_extent(xyz, own):
+    """(2,) lowest and (2,) highest x, y of the rows of ``xyz`` where ``own`` with finite
+    x and y, and how many there are."""
+    low = np.full(2, np.inf)
+    high = np.full(2, -np.inf)
+    n = 0
+    for i in range(len(own)):
+        x, y = xyz[i, 0], xyz[i, 1]
+        if own[i] and math.isfinite(x) and math.isfinite(y):
+            low[0], low[1] = min(low[0], x), min(low[1], y)
+            high[0], high[1] = max(high[0], x), max(high[1], y)
+            n += 1
+    return low, high, n
 
 
-def _area_in_window(grid: np.ndarray, low: np.ndarray, free_xy: np.ndarray) -> np.ndarray:
-    """(K,) the area of each of free_xy (K, 2) m, m², from the (rows, columns) ``grid``
-    of counts whose lowest cell is ``low`` (2,) (see :func:`_free_point_area_m2`)."""
-    # 3 × 3 sums by padded shifts
-    padded = np.pad(grid, 1)
-    window = sum(padded[1 + dy:1 + dy + grid.shape[0], 1 + dx:1 + dx + grid.shape[1]]
-                 for dx in (-1, 0, 1) for dy in (-1, 0, 1))
-    mine = np.floor(free_xy / _AREA_CELL_M).astype(np.int64) - low
-    total = window[mine[:, 1], mine[:, 0]].astype(float)
-    return 9.0 * _AREA_CELL_M**2 / np.maximum(total, 1.0)
+@numba.njit(cache=True, nogil=True)
+def _cell_counts(xyz, own, low, columns, rows, cell_m):
+    """(rows, columns) int64: the rows of ``xyz`` where ``own`` (x, y finite) in each
+    cell of ``cell_m``, the lowest cell ``low`` (2,)."""
+    grid = np.zeros((rows, columns), dtype=np.int64)
+    for i in range(len(own)):
+        x, y = xyz[i, 0], xyz[i, 1]
+        if own[i] and math.isfinite(x) and math.isfinite(y):
+            grid[np.int64(math.floor(y / cell_m)) - low[1],
+                 np.int64(math.floor(x / cell_m)) - low[0]] += 1
+    return grid
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _area_in_window(grid, low, free_xy, cell_m, window_m2):
+    """(K,) the area of each of free_xy (K, 2) m (inside the grid), m²: ``window_m2``, the
+    3 × 3 cells', over the counts of ``grid`` (lowest cell ``low`` (2,)) in them."""
+    area = np.empty(len(free_xy))
+    for k in numba.prange(len(free_xy)):
+        column = np.int64(math.floor(free_xy[k, 0] / cell_m)) - low[0]
+        row = np.int64(math.floor(free_xy[k, 1] / cell_m)) - low[1]
+        total = 0
+        for dy in range(-1, 2):
+            for dx in range(-1, 2):
+                total += grid[row + dy, column + dx]
+        area[k] = window_m2 / max(float(total), 1.0)
+    return area
 
 
 def _sparse_area(all_xy: np.ndarray, free_xy: np.ndarray) -> np.ndarray:
@@ -168,27 +194,11 @@ def candidates_from(points: Points | None = None, facets: Facets | None = None, 
     xyz, cov6 = np.empty((n, 3)), np.zeros((n, 6))
     facet_id, object_id = np.full(n, -1, dtype=np.int64), np.full(n, -1, dtype=np.int64)
     surface, source = np.empty(n, dtype=np.uint8), np.empty(n, dtype=np.int64)
-    if members:
-        rows = facets.point_facet
-        xyz[:n_members] = facets.point_xyz
-        for k, (i, j) in enumerate(COV6_TERMS):
-            cov6[:n_members, k] = facets.point_cov[:, i, j]
-        np.take(facets.facet_id, rows, out=facet_id[:n_members])
-        np.take(facets.object_id, rows, out=object_id[:n_members])
-        np.take(facets.surface, rows, out=surface[:n_members])
-        source[:n_members] = facets.point_source
-    if points is not None:
-        sigma = points.sigma_m[index] if sigma_m is None else np.full(len(index), sigma_m)
-        for k in (0, 3, 5):  # the diagonal of σ² I
-            cov6[n_members:, k] = sigma**2
-        np.take(points.xyz, index, axis=0, out=xyz[n_members:])
-        surface[n_members:] = np.where(points.classification[index] == LAS_CLASS_GROUND,
-                                       Surface.GROUND, Surface.OTHER)
-        source[n_members:] = index
     area = np.empty(n)
     if members:
-        per_member = facets.area_m2 / np.maximum(facets.n_points, 1)
-        np.take(per_member, facets.point_facet, out=area[:n_members])
+        fill_member_rows(facets, xyz, cov6, facet_id, object_id, surface, source, area)
+    if points is not None:
+        fill_point_rows(points, index, sigma_m, n_members, xyz, cov6, surface, source)
     if len(index):
         # the density of the sensor's own points: not of the points sampled on walls
         area[n_members:] = _free_point_area_m2(xyz, source >= 0, xyz[n_members:, :2])

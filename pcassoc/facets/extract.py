@@ -78,6 +78,13 @@ def _segment_work(xyz: np.ndarray, groups: list[tuple[np.ndarray, int]], ground:
     return SharedWork(segment_batch, tasks, processes, on_result)
 
 
+def _processes(processes: int | None, n_points: int) -> int:
+    """The processes segmenting ``n_points`` building and ground points: one below
+    :data:`PARALLEL_MIN_POINTS`."""
+    resolved = resolve_processes(processes)  # checked whatever the size
+    return resolved if n_points >= PARALLEL_MIN_POINTS else 1
+
+
 def _classified(points: Points) -> tuple[np.ndarray, np.ndarray]:
     """Rows of the building (class 6) and ground (class 2) points of ``points``.
 
@@ -202,15 +209,12 @@ def extract_facets(
     # the groups segmented independently: buildings (their points in input order), then
     # ground cells in raster order
     groups = building_groups(building, objects.labels, objects.cell, params.seed)
-    processes = resolve_processes(processes)
-    if sum(len(index) for index, _ in groups) + len(ground) < PARALLEL_MIN_POINTS:
-        processes = 1
+    processes = _processes(processes, sum(len(index) for index, _ in groups) + len(ground))
     rows: list[FacetRow] = []
     with tqdm(total=len(groups), desc="buildings and ground cells", unit="group",
               disable=not progress) as bar, threadpool_limits(1, user_api="blas"):
         def done(result):
             bar.update(len(result))
-
         # the buildings first: the walls need their roofs and facades, and are built here
         # while the other processes go on with the ground cells, which (ground is planar
         # only locally) are cut in raster order while the children start on the buildings

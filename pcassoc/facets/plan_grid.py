@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._numba import numba
-from ..sorting import counting_order, take_rows
+from ..sorting import bucket_order, take_rows
 
 __all__ = ["PlanGrid", "ball_medians", "plan_grid"]
 
@@ -54,7 +54,8 @@ class PlanGrid:
 def plan_grid(xyz: np.ndarray, cell_m: float, rows: np.ndarray | None = None) -> PlanGrid:
     """The grid of (N, 3) points (projected CRS, metres), or of their ``rows``, in cells
     of ``cell_m`` (larger when more than :data:`MAX_CELLS` would be needed); ``order``
-    then indexes ``xyz``.  A counting sort (compiled): no comparison sort of the keys."""
+    then indexes ``xyz``.  A counting sort (compiled, parallel): no comparison sort of
+    the keys."""
     xyz = np.asarray(xyz, dtype=np.float64)
     rows = np.arange(len(xyz), dtype=np.int64) if rows is None else np.asarray(rows, np.int64)
     low, high = _plan_extent(xyz, rows)
@@ -67,11 +68,8 @@ def plan_grid(xyz: np.ndarray, cell_m: float, rows: np.ndarray | None = None) ->
     columns = int(math.floor((high[0] - low[0]) / cell)) + 1
     n_rows = int(math.floor((high[1] - low[1]) / cell)) + 1
     key = _cell_keys(xyz, rows, low, cell, columns, n_rows)
-    finite = np.flatnonzero(key >= 0)
-    key = key[finite]
-    order = rows[finite[counting_order(key, columns * n_rows)]]
-    cell_start = np.zeros(columns * n_rows + 1, dtype=np.int64)
-    np.cumsum(np.bincount(key, minlength=columns * n_rows), out=cell_start[1:])
+    slots, cell_start = bucket_order(key, columns * n_rows)
+    order = rows[slots]
     return PlanGrid(take_rows(xyz[:, :2], order), take_rows(xyz[:, 2], order),
                     cell_start, low, cell, n_rows, columns, order)
 
@@ -90,12 +88,12 @@ def _plan_extent(xyz, rows):
     return low, high
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, parallel=True)
 def _cell_keys(xyz, rows, low, cell_m, columns, n_rows):
     """(R,) the cell ``row * columns + column`` of each of ``rows`` of ``xyz``, −1 for a
     point with a NaN or infinite coordinate."""
     key = np.empty(len(rows), dtype=np.int64)
-    for k in range(len(rows)):
+    for k in numba.prange(len(rows)):
         x, y, z = xyz[rows[k], 0], xyz[rows[k], 1], xyz[rows[k], 2]
         if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
             column = min(int(math.floor((x - low[0]) / cell_m)), columns - 1)

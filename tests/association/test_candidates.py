@@ -1,7 +1,6 @@
 """Candidates from points and facets: the area each point on no facet stands for."""
 
 import numpy as np
-import pytest
 
 from pcassoc.association import candidates as candidates_module
 from pcassoc.association import candidates_from
@@ -19,10 +18,8 @@ def counted_area(all_xy, free_xy):
     return np.array(out)
 
 
-@pytest.mark.parametrize("chunk", [1 << 20, 7])
-def test_free_points_stand_for_the_cells_around_them_over_their_count(monkeypatch, chunk):
-    # counted a chunk of rows at a time or all at once, the same areas as point by point
-    monkeypatch.setattr(candidates_module, "_COUNT_CHUNK", chunk)
+def test_free_points_stand_for_the_cells_around_them_over_their_count():
+    # the same areas as counted point by point
     rng = np.random.default_rng(3)
     xyz = np.column_stack([rng.uniform(85000, 85012, (400, 2)), rng.uniform(0, 3, 400)])
     xyz[:150, :2] = rng.uniform(85003, 85005, (150, 2))  # a dense clump
