@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._numba import numba
 from ..errors import InputError
 from ..extent import column_max, column_min
 from ..sorting import stable_order
@@ -90,6 +91,40 @@ class VerticalCheck:
                 f"{self.tolerance_m:.1f} m)")
 
 
+#: Most cells of the dense table of :func:`_cell_extremes` (beyond: a sort of the keys)
+_MAX_DENSE_CELLS = 1 << 24
+
+
+def _cell_extremes(keys: np.ndarray, z: np.ndarray, n_cells: int
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The occupied cells of the (N,) ``keys`` (0 … n_cells − 1) in increasing order, and
+    the highest and lowest of the (N,) heights ``z`` in each (NaN if one is NaN)."""
+    if n_cells <= _MAX_DENSE_CELLS:  # a tile: one compiled pass over a table of cells
+        count, top, bottom = _dense_extremes(keys, np.ascontiguousarray(z), n_cells)
+        occupied = np.flatnonzero(count)
+        return occupied, top[occupied], bottom[occupied]
+    order, sorted_keys = stable_order(keys)  # a regional extent: sorted
+    starts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
+    z_sorted = z[order]
+    return (sorted_keys[starts], np.maximum.reduceat(z_sorted, starts),
+            np.minimum.reduceat(z_sorted, starts))
+
+
+@numba.njit(cache=True, nogil=True)
+def _dense_extremes(keys, z, n_cells):
+    count = np.zeros(n_cells, dtype=np.int64)
+    top = np.full(n_cells, -np.inf)
+    bottom = np.full(n_cells, np.inf)
+    for i in range(len(keys)):
+        k, height = keys[i], z[i]
+        count[k] += 1
+        if height > top[k] or height != height:  # NaN kept, as np.maximum keeps it
+            top[k] = height
+        if height < bottom[k] or height != height:
+            bottom[k] = height
+    return count, top, bottom
+
+
 def vertical_offsets(scatterers: Scatterers, points: Points, radius_m: float = 10.0
                      ) -> tuple[np.ndarray, np.ndarray]:
     """(N,) z − local LiDAR top and (N,) z − local LiDAR bottom, m (NaN without LiDAR).
@@ -119,16 +154,12 @@ def vertical_offsets(scatterers: Scatterers, points: Points, radius_m: float = 1
     cells = np.floor((xyz[:, :2] - origin) / radius_m).astype(np.int64)
     span = column_max(cells) + 3  # a margin of one cell on each side
     keys = (cells[:, 0] + 1) * span[1] + (cells[:, 1] + 1)
-    order, sorted_keys = stable_order(keys)
-    starts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
-    unique_keys = sorted_keys[starts]
-    z_sorted = xyz[order, 2]
-    top = np.maximum.reduceat(z_sorted, starts)
-    bottom = np.minimum.reduceat(z_sorted, starts)
+    unique_keys, top, bottom = _cell_extremes(keys, xyz[:, 2], int(span[0]) * int(span[1]))
     ps_cells = np.floor((scatterers.xyz[:, :2] - origin) / radius_m).astype(np.int64) + 1
     local_top = np.full(n, -np.inf)
     local_bottom = np.full(n, np.inf)
-    inside = ((ps_cells >= 1) & (ps_cells <= span - 2)).all(axis=1)
+    # a scatterer in the margin still sees the points of the cells next to it
+    inside = ((ps_cells >= 0) & (ps_cells <= span - 1)).all(axis=1)
     for dx in (-1, 0, 1):
         for dy in (-1, 0, 1):
             key = (ps_cells[:, 0] + dx) * span[1] + (ps_cells[:, 1] + dy)

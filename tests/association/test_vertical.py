@@ -108,3 +108,30 @@ def test_crs_mismatch_and_bad_parameters():
     with pytest.raises(InputError) as err:
         check_vertical(ps, points, tolerance_m=np.nan)
     one_line(err, "tolerance")
+
+
+def test_the_local_top_and_bottom_are_the_brute_force_ones_on_a_tile_and_a_region(monkeypatch):
+    # every LiDAR point in the 3 × 3 cells of radius_m around a scatterer's cell, found
+    # by a loop here; the dense table of a tile and the sort of a regional extent alike
+    import pcassoc.association.vertical as vertical
+
+    rng = np.random.default_rng(8)
+    xyz = np.column_stack([rng.uniform(0, 95, (3000, 2)), rng.normal(5, 3, 3000)])
+    points = Points(xyz, np.full(3000, 2, np.uint8), np.full(3000, 0.1),
+                    np.zeros(3000, np.int32))
+    ps_xyz = np.column_stack([rng.uniform(-15, 110, (200, 2)), rng.normal(6, 3, 200)])
+    ps = Scatterers(tuple(f"P{k}" for k in range(200)), ps_xyz, np.tile(np.eye(3), (200, 1, 1)))
+    origin = xyz[:, :2].min(axis=0)
+    cell = np.floor((xyz[:, :2] - origin) / 10.0)
+    expected_top, expected_bottom = np.full(200, np.nan), np.full(200, np.nan)
+    for k, own in enumerate(np.floor((ps_xyz[:, :2] - origin) / 10.0)):
+        near = (np.abs(cell - own) <= 1).all(axis=1)
+        if near.any():
+            expected_top[k] = ps_xyz[k, 2] - xyz[near, 2].max()
+            expected_bottom[k] = ps_xyz[k, 2] - xyz[near, 2].min()
+    assert np.isnan(expected_top).sum() > 10 and np.isfinite(expected_top).sum() > 100
+    for dense_cells in (1 << 24, 0):
+        monkeypatch.setattr(vertical, "_MAX_DENSE_CELLS", dense_cells)
+        top, bottom = vertical_offsets(ps, points, radius_m=10.0)
+        np.testing.assert_array_equal(top, expected_top)
+        np.testing.assert_array_equal(bottom, expected_bottom)
