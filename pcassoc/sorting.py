@@ -13,8 +13,7 @@ import numpy as np
 
 from ._numba import numba
 
-__all__ = ["bucket_order", "counting_order", "ranked_counting_order", "stable_order",
-           "take_rows"]
+__all__ = ["bucket_order", "ranked_counting_order", "stable_order", "take_rows"]
 
 #: Fixed slices of the rows counted apart by the parallel counting sort
 _COUNT_SLICES = 16
@@ -22,12 +21,6 @@ _COUNT_SLICES = 16
 _DIGIT_BITS = 16
 #: Fewer keys than this are sorted by NumPy: the passes' tables would dominate
 _RADIX_MIN_KEYS = 1 << 16
-
-
-def counting_order(keys: np.ndarray, n_keys: int) -> np.ndarray:
-    """(N,) int64 ``np.argsort(keys, kind="stable")`` of the (N,) integer ``keys``, each
-    in ``0 … n_keys − 1``."""
-    return bucket_order(keys, n_keys)[0]
 
 
 def ranked_counting_order(cell: np.ndarray, table: np.ndarray, n_ranks: int) -> np.ndarray:
@@ -155,3 +148,4 @@ def _take_rows(values, order):
         for j in range(values.shape[1]):
             out[i, j] = values[k, j]
     return out
+

@@ -3,16 +3,16 @@
 import numpy as np
 import pytest
 
-from pcassoc.sorting import counting_order, ranked_counting_order, take_rows
+from pcassoc.sorting import bucket_order, ranked_counting_order, take_rows
 
 
 @pytest.mark.parametrize("n, n_keys", [(0, 1), (1, 1), (15, 4), (1000, 3), (100_000, 70_000),
                                        (200_000, 50)])
-def test_the_counting_order_is_numpys_stable_argsort(n, n_keys):
+def test_the_bucket_order_is_numpys_stable_argsort(n, n_keys):
     # few keys (long runs of equal ones: their input order kept), as many keys as rows,
     # fewer rows than the sort's slices
     keys = np.random.default_rng(n).integers(0, n_keys, n)
-    np.testing.assert_array_equal(counting_order(keys, n_keys), np.argsort(keys, kind="stable"))
+    np.testing.assert_array_equal(bucket_order(keys, n_keys)[0], np.argsort(keys, kind="stable"))
 
 
 def test_ranks_from_a_table():
@@ -57,7 +57,6 @@ def test_the_stable_order_is_numpys_stable_argsort(n, low, high):
 
 @pytest.mark.parametrize("n, n_buckets", [(0, 1), (10, 4), (100_000, 300), (50_000, 40_000)])
 def test_the_bucket_order_leaves_out_negative_keys_and_says_where_buckets_start(n, n_buckets):
-    from pcassoc.sorting import bucket_order
     keys = np.random.default_rng(n).integers(-1, n_buckets, n)  # -1: left out
     order, start = bucket_order(keys, n_buckets)
     kept = np.flatnonzero(keys >= 0)

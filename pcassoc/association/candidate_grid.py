@@ -18,7 +18,7 @@ import numpy as np
 from .._numba import numba
 from ..errors import InputError
 from ..extent import column_max, column_min
-from ..sorting import counting_order, take_rows
+from ..sorting import bucket_order, take_rows
 from ..types import Candidates
 from .symmetric3 import det6
 
@@ -73,12 +73,10 @@ def build_grid(xyz: np.ndarray, cov6: np.ndarray, cell_m: float = 1.0) -> Candid
         cell *= 2.0
     nx = int(math.floor(extent[0] / cell)) + 1
     ny = int(math.floor(extent[1] / cell)) + 1
-    column = _columns(xyz, origin, cell, nx, ny)
+    column = _columns(np.ascontiguousarray(xyz, dtype=np.float64), origin, cell, nx, ny)
     # a stable counting sort by column, then each column by height (stable: ties keep the
     # input order) — the same order as lexsort((z, column)), several times faster
-    order = counting_order(column, nx * ny)
-    column_start = np.zeros(nx * ny + 1, dtype=np.int64)
-    np.cumsum(np.bincount(column, minlength=nx * ny), out=column_start[1:])
+    order, column_start = bucket_order(column, nx * ny)
     del column  # each temporary goes before the next: 18 M candidates take 0.14 GiB a column
     sort_columns_by_height(order, np.ascontiguousarray(xyz[:, 2]), column_start)
     sorted_cov = take_rows(cov6, order)
@@ -98,21 +96,16 @@ def build_grid(xyz: np.ndarray, cov6: np.ndarray, cell_m: float = 1.0) -> Candid
                          nx, ny, max_eigenvalue, origin.copy(), top)
 
 
-#: rows of the candidates whose columns are computed at a time (bounds the temporaries)
-_COLUMN_CHUNK = 1 << 20
-
-
-def _columns(xyz: np.ndarray, origin: np.ndarray, cell: float, nx: int, ny: int
-             ) -> np.ndarray:
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _columns(xyz, origin, cell, nx, ny):
     """(P,) int64 grid column iy · nx + ix of each candidate (P, 3), m, in the grid of
     ``cell`` m from ``origin`` (3,) m, nx × ny columns (the last row and column take what
-    lies on the far edge); chunk by chunk, so only the result is of the candidates' size."""
+    lies on the far edge)."""
     column = np.empty(len(xyz), dtype=np.int64)
-    for start in range(0, len(xyz), _COLUMN_CHUNK):
-        local = xyz[start:start + _COLUMN_CHUNK, :2] - origin[:2]
-        ix = np.minimum((local[:, 0] / cell).astype(np.int64), nx - 1)
-        iy = np.minimum((local[:, 1] / cell).astype(np.int64), ny - 1)
-        np.add(iy * nx, ix, out=column[start:start + _COLUMN_CHUNK])
+    for k in numba.prange(len(xyz)):
+        ix = min(np.int64((xyz[k, 0] - origin[0]) / cell), nx - 1)
+        iy = min(np.int64((xyz[k, 1] - origin[1]) / cell), ny - 1)
+        column[k] = iy * nx + ix
     return column
 
 

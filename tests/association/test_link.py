@@ -359,13 +359,11 @@ def test_visit_order_is_a_permutation_whatever_the_positions(cell_m):
     np.testing.assert_array_equal(np.sort(order), np.arange(len(xyz)))
 
 
-@pytest.mark.parametrize("chunk", [1 << 20, 7])
-def test_the_grid_sorts_by_column_then_height(monkeypatch, chunk):
-    # its columns computed a chunk of rows at a time or all at once: the order of
-    # np.lexsort by (column, height), ties in input order, and each column's slot range
+def test_the_grid_sorts_by_column_then_height():
+    # the order of np.lexsort by (column, height), ties in input order, and each
+    # column's slot range
     from pcassoc.association import candidate_grid
 
-    monkeypatch.setattr(candidate_grid, "_COLUMN_CHUNK", chunk)
     rng = np.random.default_rng(5)
     xyz = rng.random((300, 3)) * [12.0, 7.0, 4.0] + [84000.0, 447000.0, 0.0]
     xyz[::3, 2] = 1.0  # ties in height
