@@ -229,7 +229,7 @@ def extract_facets(
             rows.extend(_object_rows(points, params, objects, object_id,
                                      groups[object_id][0], segmented[object_id]))
         walls = object_walls(points, rows, ground, building, objects.labels, params,
-                             objects.footprint_of)
+                             objects.footprint_of, objects.buildings.tree)
         segmented = [segments for batch in ground_work.results() for segments in batch]
     rows.extend(_ground_rows(points, ground_part, ground_cells, segmented, params))
     rows.extend(wall_rows(walls, objects.cell, params))

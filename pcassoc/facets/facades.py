@@ -506,10 +506,11 @@ def sampled_wall(object_id: int, origin: np.ndarray, t: np.ndarray, uz: shapely.
 
 
 def surroundings(roofs: list[RoofFacet], ground_xyz: np.ndarray,
-                 building_xyz: np.ndarray | None, building_object: np.ndarray | None
-                 ) -> Surroundings:
+                 building_xyz: np.ndarray | None, building_object: np.ndarray | None,
+                 building_tree: cKDTree | None = None) -> Surroundings:
     """The lookups of what lies outside roof edges: ``roofs``' points, the raw building
-    points (B, 3) with their objects (B,) (or None), the ground points (G, 3), metres."""
+    points (B, 3) with their objects (B,) (or None) and their plan-view tree if built
+    already, the ground points (G, 3), metres."""
     if (building_xyz is None) != (building_object is None) or (
             building_xyz is not None and len(building_xyz) != len(building_object)):
         raise InputError("building_xyz and building_object: expected both (of one length) "
@@ -521,8 +522,9 @@ def surroundings(roofs: list[RoofFacet], ground_xyz: np.ndarray,
         roof_of_point=np.repeat(np.arange(len(roofs)), sizes),
         roof_object=np.repeat(np.array([r.object_id for r in roofs], dtype=np.int64), sizes),
         roof_z=roof_xyz[:, 2],
-        building_tree=(cKDTree(building_xyz[:, :2], **KDTREE_OPTIONS)
-                       if building_xyz is not None else None),
+        building_tree=(None if building_xyz is None else building_tree
+                       if building_tree is not None
+                       else cKDTree(building_xyz[:, :2], **KDTREE_OPTIONS)),
         building_object=(np.asarray(building_object, dtype=np.int64)
                          if building_object is not None else np.zeros(0, np.int64)),
         building_z=building_xyz[:, 2] if building_xyz is not None else np.zeros(0),
@@ -539,6 +541,7 @@ def reconstruct_facades(
     *,
     building_xyz: np.ndarray | None = None,
     building_object: np.ndarray | None = None,
+    building_tree: cKDTree | None = None,
 ) -> list[WallFacet]:
     """Walls under roof edges that have a height drop outside and no scanned facade.
 
@@ -565,6 +568,9 @@ def reconstruct_facades(
         roof of the same object or the raw points of another building; a wall then
         depends only on its own object's roofs and on the input points within
         ``params.context_radius_m`` of the roof edge, whatever else ``roofs`` holds.
+    building_tree : cKDTree, optional
+        The plan-view tree of ``building_xyz``'s x, y, if built already (with
+        :data:`~pcassoc.constants.KDTREE_OPTIONS`).
 
     Returns
     -------
@@ -575,7 +581,7 @@ def reconstruct_facades(
     if len(ground_xyz) == 0:
         # no ground class: walls cannot be footed, except on lower roofs
         log.warning("no ground points: facades are reconstructed only above lower roofs")
-    around = surroundings(roofs, ground_xyz, building_xyz, building_object)
+    around = surroundings(roofs, ground_xyz, building_xyz, building_object, building_tree)
     by_object: dict[int, list[_Piece]] = {}
     for number, roof in enumerate(roofs):
         by_object.setdefault(roof.object_id, []).extend(

@@ -10,6 +10,7 @@ building only through the raw building and ground points.
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..constants import Surface
 from ..types import Points
@@ -44,11 +45,13 @@ def building_axes(rows: list[FacetRow]) -> dict[int, float]:
 
 def object_walls(points: Points, building_rows: list[FacetRow], ground: np.ndarray,
                  building: np.ndarray, labels: np.ndarray, params: FacetParams,
-                 footprint_of: dict) -> list[WallFacet]:
+                 footprint_of: dict, building_tree: cKDTree | None = None
+                 ) -> list[WallFacet]:
     """Facades under the roof edges of ``building_rows`` (none when
     ``params.reconstruct_facades`` is off), on the footprints' edges for the objects in
     ``footprint_of`` (object id → footprint geometry); ``ground`` and ``building``: the
-    rows of those classes in ``points``, ``labels`` the building points' object ids."""
+    rows of those classes in ``points``, ``labels`` the building points' object ids,
+    ``building_tree`` their plan-view tree if built already."""
     if not params.reconstruct_facades:
         return []
     scanned = [ScannedFacade(r.object_id, r.normal, r.offset_m, r.outline)
@@ -64,9 +67,11 @@ def object_walls(points: Points, building_rows: list[FacetRow], ground: np.ndarr
         building_axes(building_rows),
         building_xyz=points.xyz[building],
         building_object=labels,
+        building_tree=building_tree,
     )
     if footprint_of:
-        around = surroundings([], points.xyz[ground], points.xyz[building], labels)
+        around = surroundings([], points.xyz[ground], points.xyz[building], labels,
+                              building_tree)
         roofs_of: dict[int, list] = {}
         scanned_of: dict[int, list] = {}
         for roof in roofs:

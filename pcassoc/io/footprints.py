@@ -34,8 +34,6 @@ import os
 from dataclasses import dataclass
 
 import numpy as np
-import pyogrio
-import pyogrio.raw
 import pyproj
 import shapely
 
@@ -174,6 +172,11 @@ def _gdal_message(error: Exception) -> str:
 
 
 def _read_vector(source: str, layer: str | None) -> _Table:
+    # imported here: pyogrio brings pandas and GDAL (~0.35 s), which a run without
+    # footprints does not need
+    import pyogrio
+    import pyogrio.raw
+
     try:
         layers = pyogrio.list_layers(source)
     except _GDAL_ERRORS as error:
