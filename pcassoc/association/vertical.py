@@ -17,6 +17,7 @@ check reports scatterers outside the LiDAR extent).
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,28 +96,48 @@ class VerticalCheck:
 _MAX_DENSE_CELLS = 1 << 24
 
 
-def _cell_extremes(keys: np.ndarray, z: np.ndarray, n_cells: int
+def _cell_extremes(xyz: np.ndarray, origin: np.ndarray, radius_m: float, span: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The occupied cells of the (N,) ``keys`` (0 … n_cells − 1) in increasing order, and
-    the highest and lowest of the (N,) heights ``z`` in each (NaN if one is NaN)."""
+    """The occupied cells (keys ``(ix + 1) · span₁ + iy + 1`` of the cells of ``radius_m``
+    from ``origin`` (2,)) of the (N, 3) points ``xyz`` in increasing order, and the
+    highest and lowest height in each (NaN if one is NaN)."""
+    xyz = np.ascontiguousarray(xyz, dtype=np.float64)
+    n_cells = int(span[0]) * int(span[1])
     if n_cells <= _MAX_DENSE_CELLS:  # a tile: one compiled pass over a table of cells
-        count, top, bottom = _dense_extremes(keys, np.ascontiguousarray(z), n_cells)
+        count, top, bottom = _dense_extremes(xyz, origin, float(radius_m), int(span[1]),
+                                             n_cells)
         occupied = np.flatnonzero(count)
         return occupied, top[occupied], bottom[occupied]
+    keys = _cell_keys(xyz, origin, float(radius_m), int(span[1]))
     order, sorted_keys = stable_order(keys)  # a regional extent: sorted
     starts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
-    z_sorted = z[order]
+    z_sorted = xyz[order, 2]
     return (sorted_keys[starts], np.maximum.reduceat(z_sorted, starts),
             np.minimum.reduceat(z_sorted, starts))
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _key_of(x, y, origin, radius_m, span_y):
+    return ((np.int64(math.floor((x - origin[0]) / radius_m)) + 1) * span_y
+            + np.int64(math.floor((y - origin[1]) / radius_m)) + 1)
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _cell_keys(xyz, origin, radius_m, span_y):
+    keys = np.empty(len(xyz), dtype=np.int64)
+    for i in numba.prange(len(xyz)):
+        keys[i] = _key_of(xyz[i, 0], xyz[i, 1], origin, radius_m, span_y)
+    return keys
+
+
 @numba.njit(cache=True, nogil=True)
-def _dense_extremes(keys, z, n_cells):
+def _dense_extremes(xyz, origin, radius_m, span_y, n_cells):
     count = np.zeros(n_cells, dtype=np.int64)
     top = np.full(n_cells, -np.inf)
     bottom = np.full(n_cells, np.inf)
-    for i in range(len(keys)):
-        k, height = keys[i], z[i]
+    for i in range(len(xyz)):
+        k = _key_of(xyz[i, 0], xyz[i, 1], origin, radius_m, span_y)
+        height = xyz[i, 2]
         count[k] += 1
         if height > top[k] or height != height:  # NaN kept, as np.maximum keeps it
             top[k] = height
@@ -151,10 +172,10 @@ def vertical_offsets(scatterers: Scatterers, points: Points, radius_m: float = 1
         return above_top, above_bottom
     xyz = points.xyz
     origin = column_min(xyz[:, :2])
-    cells = np.floor((xyz[:, :2] - origin) / radius_m).astype(np.int64)
-    span = column_max(cells) + 3  # a margin of one cell on each side
-    keys = (cells[:, 0] + 1) * span[1] + (cells[:, 1] + 1)
-    unique_keys, top, bottom = _cell_extremes(keys, xyz[:, 2], int(span[0]) * int(span[1]))
+    # the floor is monotonic: the highest cell is the highest point's; a margin of one
+    # cell on each side
+    span = np.floor((column_max(xyz[:, :2]) - origin) / radius_m).astype(np.int64) + 3
+    unique_keys, top, bottom = _cell_extremes(xyz, origin, radius_m, span)
     ps_cells = np.floor((scatterers.xyz[:, :2] - origin) / radius_m).astype(np.int64) + 1
     local_top = np.full(n, -np.inf)
     local_bottom = np.full(n, np.inf)
