@@ -33,6 +33,7 @@ __all__ = [
     "check_ellipsoids",
     "ellipsoid_count",
     "ellipsoid_mesh",
+    "note_ellipsoid_limit",
     "stream_ellipsoids_ply",
     "write_ellipsoids_ply",
 ]
@@ -186,22 +187,30 @@ def ellipsoid_count(n: int, limit: int | None) -> int:
     return n if not limit else min(n, int(limit))
 
 
+def note_ellipsoid_limit(links: Links, limit: int | None) -> int:
+    """How many of the links' scatterers get an ellipsoid (see :func:`ellipsoid_count`),
+    with a WARNING line saying how many of how many when that leaves some out."""
+    n = ellipsoid_count(len(links.scatterers), limit)
+    if n < len(links.scatterers):
+        logger.warning("ellipsoids.ply: the ellipsoids of the first %d of %d scatterers (a "
+                       "viewer shows no more); --ellipsoid-limit 0 ([link] ellipsoid_limit "
+                       "= 0) writes all of them", n, len(links.scatterers))
+    return n
+
+
 def stream_ellipsoids_ply(links: Links, path: Path, sigma: float, subdivisions: int,
-                          limit: int | None = None) -> None:
+                          limit: int | None = None, *, note_limit: bool = True) -> None:
     """Write ``ellipsoids.ply`` straight to ``path``, not atomically, in chunks: the
-    ellipsoids of the first ``limit`` scatterers (0 or None: all; a WARNING line says
-    how many of how many when that leaves some out).
+    ellipsoids of the first ``limit`` scatterers (0 or None: all; with ``note_limit``, a
+    WARNING line says how many of how many when that leaves some out).
 
     For callers that manage the temporary file themselves (as
     :func:`~pcassoc.export.links.write_links` does); otherwise use
     :func:`write_ellipsoids_ply`.
     """
     linked = check_links(links)
-    n = ellipsoid_count(len(links.scatterers), limit)
-    if n < len(links.scatterers):
-        logger.warning("ellipsoids.ply: the ellipsoids of the first %d of %d scatterers (a "
-                       "viewer shows no more); --ellipsoid-limit 0 ([link] ellipsoid_limit "
-                       "= 0) writes all of them", n, len(links.scatterers))
+    n = (note_ellipsoid_limit(links, limit) if note_limit
+         else ellipsoid_count(len(links.scatterers), limit))
     n_vertex, n_face = (len(a) for a in _unit_sphere(int(subdivisions)))
     if n * n_vertex > _INT32_MAX:
         raise InputError(

@@ -56,6 +56,7 @@ import contextlib
 import logging
 import os
 from collections.abc import Iterable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -72,6 +73,7 @@ from .ellipsoids import (
     ELLIPSOID_VERTEX_DTYPE,
     check_ellipsoids,
     ellipsoid_mesh,
+    note_ellipsoid_limit,
     stream_ellipsoids_ply,
     write_ellipsoids_ply,
 )
@@ -335,6 +337,10 @@ def _chosen_formats(formats: Iterable[str] | None, ellipsoids: bool) -> tuple[st
                  if name in chosen and (ellipsoids or name != "ellipsoids"))
 
 
+#: Formats :func:`write_links` writes on a thread of their own
+_BINARY_FORMATS = ("parquet", "gpkg", "ply", "ellipsoids")
+
+
 def write_links(
     links: Links, out_dir: str | os.PathLike[str], *, ellipsoid_sigma: float = 2.0,
     ellipsoid_subdivisions: int = 2, ellipsoids: bool = True,
@@ -424,14 +430,28 @@ def write_links(
         "gpkg": lambda tmp: write_links_gpkg_file(links, tmp, numbers),
         "ply": lambda tmp: _write_links_ply_file(links, tmp),
         "ellipsoids": lambda tmp: stream_ellipsoids_ply(
-            links, tmp, ellipsoid_sigma, ellipsoid_subdivisions, ellipsoid_limit),
+            links, tmp, ellipsoid_sigma, ellipsoid_subdivisions, ellipsoid_limit,
+            note_limit=False),
     }
+    if "ellipsoids" in chosen:  # said here, before the writers run side by side
+        note_ellipsoid_limit(links, ellipsoid_limit)
+    # the binary formats (NumPy, pyarrow, GDAL: mostly without the GIL) are written on a
+    # second thread while this one formats the text ones; each file's bytes are its own
+    beside = [name for name in chosen if name in _BINARY_FORMATS]
+    here = [name for name in chosen if name not in _BINARY_FORMATS]
     with contextlib.ExitStack() as stack:
         # each context renames its file on exit; an error in any writer removes every
         # temporary file and renames none
         tmp = {key: stack.enter_context(atomic_path(path)) for key, path in paths.items()}
-        for name in chosen:
-            writers[name](tmp[name])
+        with ThreadPoolExecutor(1) as pool:
+            binary = pool.submit(lambda: [writers[name](tmp[name]) for name in beside])
+            try:
+                for name in here:
+                    writers[name](tmp[name])
+            finally:
+                error = binary.exception()  # waits for it, whatever happened here
+        if error is not None:
+            raise error
     logger.info("wrote %d links (%d linked) to %s", len(links),
                 int(np.count_nonzero(np.asarray(links.status) == "linked")), folder)
     return paths

@@ -584,7 +584,7 @@ def test_failure_in_last_writer_leaves_no_file(tmp_path, rd_links, monkeypatch):
     out.mkdir()
     (out / "links.csv").write_text("old\n")
 
-    def broken(links, path, sigma, subdivisions, limit):
+    def broken(links, path, sigma, subdivisions, limit, **options):
         path.write_bytes(b"ply\npartial")
         raise OSError("disk full")
 
@@ -593,6 +593,25 @@ def test_failure_in_last_writer_leaves_no_file(tmp_path, rd_links, monkeypatch):
         write_links(rd_links, out)
     assert [p.name for p in out.iterdir()] == ["links.csv"]  # no new or temporary file
     assert (out / "links.csv").read_text() == "old\n"  # the old file is untouched
+
+
+def test_failure_in_a_text_writer_while_the_binary_ones_run_leaves_no_file(
+        tmp_path, rd_links, monkeypatch):
+    # the GeoJSON fails on this thread while the binary formats are written on another:
+    # that one is waited for, and nothing of either is left
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "links.csv").write_text("old\n")
+
+    def broken(*args):
+        yield '{"type": "FeatureCollection", "features": ['
+        raise OSError("disk full")
+
+    monkeypatch.setattr(links_module, "_geojson_chunks", broken)
+    with pytest.raises(OSError, match="disk full"):
+        write_links(rd_links, out)
+    assert [p.name for p in out.iterdir()] == ["links.csv"]
+    assert (out / "links.csv").read_text() == "old\n"
 
 
 def test_folder_in_the_way_leaves_no_file(tmp_path, rd_links):
