@@ -21,6 +21,7 @@ import numpy as np
 from .._numba import numba
 from ..errors import InputError
 from ..extent import column_min
+from ..sorting import stable_order
 
 __all__ = ["cluster_objects", "connected_parts", "first_cells", "raster_cells"]
 
@@ -133,7 +134,8 @@ def connected_parts(xy: np.ndarray, cell_m: float) -> np.ndarray:
     ij -= column_min(ij)  # keys only: a shift keeps the raster order of the cells
     width = int(ij[:, 1].max()) + 3  # room for j - 1 and j + 1 without wrapping
     keys = ij[:, 0] * width + (ij[:, 1] + 1)
-    return _parts_of_keys(keys, _NEIGHBOURS[:, 0] * width + _NEIGHBOURS[:, 1])
+    order, _ = stable_order(keys)  # in parallel for a tile's building points
+    return _parts_of_keys(keys, order, _NEIGHBOURS[:, 0] * width + _NEIGHBOURS[:, 1])
 
 
 @numba.njit(cache=True, nogil=True)
@@ -145,12 +147,11 @@ def _root(parent: np.ndarray, k: int) -> int:
 
 
 @numba.njit(cache=True, nogil=True)
-def _parts_of_keys(keys: np.ndarray, steps: np.ndarray) -> np.ndarray:
-    """Part label (N,) of each point from its cell key (N,) int64; ``steps``: the key
-    offsets of half the neighbourhood.  Parts are numbered in key order of their first
-    cell, which is raster order."""
+def _parts_of_keys(keys: np.ndarray, order: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """Part label (N,) of each point from its cell key (N,) int64 (``order`` (N,): the
+    keys' stable sort); ``steps``: the key offsets of half the neighbourhood.  Parts are
+    numbered in key order of their first cell, which is raster order."""
     n = len(keys)
-    order = np.argsort(keys, kind="mergesort")
     cells = np.empty(n, dtype=np.int64)
     cell_of = np.empty(n, dtype=np.int64)
     m = 0
