@@ -341,6 +341,30 @@ def _chosen_formats(formats: Iterable[str] | None, ellipsoids: bool) -> tuple[st
 _BINARY_FORMATS = ("parquet", "gpkg", "ply", "ellipsoids")
 
 
+def _write_side_by_side(writers: dict, paths: dict[str, Path]) -> None:
+    """Run ``writers[name](temporary path)`` for each of ``paths`` (name → final path),
+    each into a temporary file renamed into place only when all of them are complete.
+
+    The binary formats (NumPy, pyarrow, GDAL: mostly without the GIL) are written on a
+    second thread while this one formats the text ones; each file's bytes are its own.
+    """
+    beside = [name for name in paths if name in _BINARY_FORMATS]
+    here = [name for name in paths if name not in _BINARY_FORMATS]
+    with contextlib.ExitStack() as stack:
+        # each context renames its file on exit; an error in any writer removes every
+        # temporary file and renames none
+        tmp = {key: stack.enter_context(atomic_path(path)) for key, path in paths.items()}
+        with ThreadPoolExecutor(1) as pool:
+            binary = pool.submit(lambda: [writers[name](tmp[name]) for name in beside])
+            try:
+                for name in here:
+                    writers[name](tmp[name])
+            finally:
+                error = binary.exception()  # waits for it, whatever happened here
+        if error is not None:
+            raise error
+
+
 def write_links(
     links: Links, out_dir: str | os.PathLike[str], *, ellipsoid_sigma: float = 2.0,
     ellipsoid_subdivisions: int = 2, ellipsoids: bool = True,
@@ -435,23 +459,7 @@ def write_links(
     }
     if "ellipsoids" in chosen:  # said here, before the writers run side by side
         note_ellipsoid_limit(links, ellipsoid_limit)
-    # the binary formats (NumPy, pyarrow, GDAL: mostly without the GIL) are written on a
-    # second thread while this one formats the text ones; each file's bytes are its own
-    beside = [name for name in chosen if name in _BINARY_FORMATS]
-    here = [name for name in chosen if name not in _BINARY_FORMATS]
-    with contextlib.ExitStack() as stack:
-        # each context renames its file on exit; an error in any writer removes every
-        # temporary file and renames none
-        tmp = {key: stack.enter_context(atomic_path(path)) for key, path in paths.items()}
-        with ThreadPoolExecutor(1) as pool:
-            binary = pool.submit(lambda: [writers[name](tmp[name]) for name in beside])
-            try:
-                for name in here:
-                    writers[name](tmp[name])
-            finally:
-                error = binary.exception()  # waits for it, whatever happened here
-        if error is not None:
-            raise error
+    _write_side_by_side(writers, paths)
     logger.info("wrote %d links (%d linked) to %s", len(links),
                 int(np.count_nonzero(np.asarray(links.status) == "linked")), folder)
     return paths

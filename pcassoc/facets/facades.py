@@ -26,25 +26,18 @@ import numpy as np
 import shapely
 from scipy.spatial import cKDTree
 
-from ..constants import KDTREE_OPTIONS
-from ..errors import InputError
 from .covariance import plane_covariance
 from .options import WallParams
 from .outline import alpha_outline
 from .planes import horizontal_azimuth
-from .plan_grid import plan_grid
-from .roof_surroundings import Surroundings, flat_hits, ground_heights, medians
-
+from .roof_surroundings import Surroundings, flat_hits, ground_heights, medians, surroundings
 
 __all__ = ["RoofFacet", "ScannedFacade", "WallFacet", "covers", "reconstruct_facades",
-           "sampled_wall", "surroundings"]
+           "sampled_wall"]
 
 log = logging.getLogger(__name__)
 
 
-#: Plan-view cell of the ground lookup, metres: half the default ground radius, so a
-#: ball reads 5 x 5 cells.
-GROUND_CELL_M = 2.0
 
 #: Roofs at most this steep take their plan-view outline from their own (in their
 #: plane), degrees.
@@ -505,33 +498,6 @@ def sampled_wall(object_id: int, origin: np.ndarray, t: np.ndarray, uz: shapely.
     )
 
 
-def surroundings(roofs: list[RoofFacet], ground_xyz: np.ndarray,
-                 building_xyz: np.ndarray | None, building_object: np.ndarray | None,
-                 building_tree: cKDTree | None = None) -> Surroundings:
-    """The lookups of what lies outside roof edges: ``roofs``' points, the raw building
-    points (B, 3) with their objects (B,) (or None) and their plan-view tree if built
-    already, the ground points (G, 3), metres."""
-    if (building_xyz is None) != (building_object is None) or (
-            building_xyz is not None and len(building_xyz) != len(building_object)):
-        raise InputError("building_xyz and building_object: expected both (of one length) "
-                         "or neither")
-    roof_xyz = np.concatenate([r.xyz for r in roofs]) if roofs else np.zeros((0, 3))
-    sizes = [len(r.xyz) for r in roofs]
-    return Surroundings(
-        roof_tree=cKDTree(roof_xyz[:, :2], **KDTREE_OPTIONS),
-        roof_of_point=np.repeat(np.arange(len(roofs)), sizes),
-        roof_object=np.repeat(np.array([r.object_id for r in roofs], dtype=np.int64), sizes),
-        roof_z=roof_xyz[:, 2],
-        building_tree=(None if building_xyz is None else building_tree
-                       if building_tree is not None
-                       else cKDTree(building_xyz[:, :2], **KDTREE_OPTIONS)),
-        building_object=(np.asarray(building_object, dtype=np.int64)
-                         if building_object is not None else np.zeros(0, np.int64)),
-        building_z=building_xyz[:, 2] if building_xyz is not None else np.zeros(0),
-        ground=plan_grid(ground_xyz, GROUND_CELL_M),
-    )
-
-
 def reconstruct_facades(
     roofs: list[RoofFacet],
     ground_xyz: np.ndarray,
@@ -568,9 +534,7 @@ def reconstruct_facades(
         roof of the same object or the raw points of another building; a wall then
         depends only on its own object's roofs and on the input points within
         ``params.context_radius_m`` of the roof edge, whatever else ``roofs`` holds.
-    building_tree : cKDTree, optional
-        The plan-view tree of ``building_xyz``'s x, y, if built already (with
-        :data:`~pcassoc.constants.KDTREE_OPTIONS`).
+        ``building_tree``: their plan-view tree, if built already (KDTREE_OPTIONS).
 
     Returns
     -------

@@ -200,8 +200,8 @@ def footprint_walls(geometry, object_id: int, roofs: list[RoofFacet],
         The footprint's building object; its ``roofs`` give the wall tops.
     scanned : list of ScannedFacade
         The building's scanned facades: one covering most of a wall replaces it.
-    around : the lookups of :func:`facades.surroundings` (raw building points with their
-        objects, ground points).
+    around : the lookups of :func:`~pcassoc.facets.roof_surroundings.surroundings` (raw
+        building points with their objects, ground points).
 
     Returns
     -------

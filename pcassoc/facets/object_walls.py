@@ -15,11 +15,12 @@ from scipy.spatial import cKDTree
 from ..constants import Surface
 from ..types import Points
 from .covariance import isotropic_covariance
-from .facades import RoofFacet, ScannedFacade, WallFacet, reconstruct_facades, surroundings
+from .facades import RoofFacet, ScannedFacade, WallFacet, reconstruct_facades
 from .facet_rows import FacetRow
 from .footprint_walls import footprint_walls
 from .groups import KIND_WALL
 from .options import FacetParams
+from .roof_surroundings import surroundings
 from .planes import horizontal_azimuth
 
 __all__ = ["building_axes", "object_walls", "wall_rows"]

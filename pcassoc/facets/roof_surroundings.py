@@ -17,10 +17,16 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..constants import KDTREE_OPTIONS
+from ..errors import InputError
 from .options import WallParams
-from .plan_grid import PlanGrid, ball_medians
+from .plan_grid import PlanGrid, ball_medians, plan_grid
 
-__all__ = ["Surroundings", "flat_hits", "ground_heights", "medians"]
+__all__ = ["Surroundings", "flat_hits", "ground_heights", "medians", "surroundings"]
+
+#: Plan-view cell of the ground lookup, metres: half the default ground radius, so a
+#: ball reads 5 x 5 cells.
+GROUND_CELL_M = 2.0
 
 
 @dataclass(frozen=True)
@@ -77,3 +83,29 @@ def ground_heights(around: Surroundings, xy: np.ndarray, params: WallParams) -> 
         open_ = open_[counts == 0]
         radius = min(2.0 * radius, params.ground_max_radius_m)
     return height
+
+
+def surroundings(roofs: list, ground_xyz: np.ndarray,
+                 building_xyz: np.ndarray | None, building_object: np.ndarray | None,
+                 building_tree: cKDTree | None = None) -> Surroundings:
+    """The lookups of what lies outside roof edges: ``roofs``' points (each with ``xyz`` (K, 3) and ``object_id``), the raw building
+    points (B, 3), their objects (B,) (or None) and plan-view tree (None: built here),
+    the ground points (G, 3), metres."""
+    if (building_xyz is None) != (building_object is None) or (
+            building_xyz is not None and len(building_xyz) != len(building_object)):
+        raise InputError("building_xyz and building_object: expected both (of one length) "
+                         "or neither")
+    roof_xyz = np.concatenate([r.xyz for r in roofs]) if roofs else np.zeros((0, 3))
+    sizes = [len(r.xyz) for r in roofs]
+    return Surroundings(
+        roof_tree=cKDTree(roof_xyz[:, :2], **KDTREE_OPTIONS),
+        roof_of_point=np.repeat(np.arange(len(roofs)), sizes),
+        roof_object=np.repeat(np.array([r.object_id for r in roofs], dtype=np.int64), sizes),
+        roof_z=roof_xyz[:, 2],
+        building_tree=(building_tree if building_xyz is None or building_tree is not None
+                       else cKDTree(building_xyz[:, :2], **KDTREE_OPTIONS)),
+        building_object=(np.asarray(building_object, dtype=np.int64)
+                         if building_object is not None else np.zeros(0, np.int64)),
+        building_z=building_xyz[:, 2] if building_xyz is not None else np.zeros(0),
+        ground=plan_grid(ground_xyz, GROUND_CELL_M),
+    )
