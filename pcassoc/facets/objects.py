@@ -9,6 +9,7 @@ canonical raster cell, which numbers the objects independently of the cloud's ex
 from __future__ import annotations
 
 import logging
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,11 +29,32 @@ log = logging.getLogger("pcassoc.facets.extract")
 
 @dataclass(frozen=True)
 class Buildings:
-    """All building points (plan view tree), their heights and object ids (-1: none)."""
+    """All building points (plan view tree), their heights and object ids (-1: none).
 
-    tree: cKDTree | None
+    The tree is built on a thread of its own (scipy builds it without the GIL) while the
+    facet step goes on: it is first needed once the buildings are segmented, and built
+    in line it kept the other processes waiting at the step's start (~0.5 s on the
+    4.8 M building points of a 1 km² tile).
+    """
+
+    pending_tree: Future | None
     z: np.ndarray
     object_id: np.ndarray
+
+    @property
+    def tree(self) -> cKDTree | None:
+        """The plan-view tree of the building points (None: there are none)."""
+        return None if self.pending_tree is None else self.pending_tree.result()
+
+
+def _tree_in_background(xy: np.ndarray) -> Future:
+    """A future of ``cKDTree(xy)`` (with :data:`~pcassoc.constants.KDTREE_OPTIONS`),
+    built on a thread of its own."""
+    pool = ThreadPoolExecutor(1, thread_name_prefix="pcassoc-building-tree")
+    try:
+        return pool.submit(cKDTree, xy, **KDTREE_OPTIONS)
+    finally:
+        pool.shutdown(wait=False)  # the thread ends with its one task
 
 
 @dataclass(frozen=True)
@@ -57,10 +79,10 @@ def objects_of(points: Points, building: np.ndarray, footprints: Footprints | No
     """The building objects of ``points``, whose building points are the rows
     ``building`` (B,) (see :func:`building_objects`)."""
     building_xy = points.xyz[building, :2]
+    tree = _tree_in_background(building_xy) if len(building) else None  # beside the rest
     labels, object_cell, footprint_index = building_objects(building_xy, footprints, params)
     footprint_of = {k: footprints.geometry[f] for k, f in footprint_index.items()}
-    buildings = Buildings(cKDTree(building_xy, **KDTREE_OPTIONS) if len(building) else None,
-                          points.xyz[building, 2], labels)
+    buildings = Buildings(tree, points.xyz[building, 2], labels)
     return BuildingObjects(labels, object_cell, footprint_index, footprint_of, buildings)
 
 
