@@ -3,8 +3,8 @@
 On a 1 km² tile the table has ~18 M rows: the facet members' coordinates, covariance
 terms and labels, then the LiDAR points on no facet.  NumPy's strided copies, takes and
 ``where`` each walk the rows on one core (about 1.2 s in all); these kernels write every
-column of a row in one visit, on every core.  They only copy and square, so the values
-are NumPy's to the bit.
+column of a row in one visit, on every core.  They only copy, so the values
+are NumPy's to the bit (the variances are squared by NumPy).
 """
 
 from __future__ import annotations
@@ -45,10 +45,10 @@ def fill_point_rows(points: Points, index: np.ndarray, sigma_m: float | None, st
                     source: np.ndarray) -> None:
     """Write the rows from ``start`` on: the LiDAR points ``index`` (K,) on no facet, each
     σ² I (its own sigma, or ``sigma_m`` for all), ground for class 2, else other."""
-    sigma = (np.ascontiguousarray(points.sigma_m, dtype=np.float64) if sigma_m is None
-             else np.zeros(0))
-    _point_rows(np.ascontiguousarray(points.xyz, dtype=np.float64), sigma,
-                -1.0 if sigma_m is None else float(sigma_m),
+    # squared by NumPy in the sigmas' own dtype (a float32 sigma as float32), then widened
+    variance = np.square(points.sigma_m if sigma_m is None else np.full(1, sigma_m))
+    _point_rows(np.ascontiguousarray(points.xyz, dtype=np.float64),
+                np.ascontiguousarray(variance, dtype=np.float64), sigma_m is not None,
                 np.ascontiguousarray(points.classification), np.ascontiguousarray(index),
                 start, xyz, cov6, surface, source)
 
@@ -71,15 +71,14 @@ def _member_rows(point_xyz, point_cov, point_facet, point_source, facet_ids, obj
 
 
 @numba.njit(cache=True, nogil=True, parallel=True)
-def _point_rows(points_xyz, sigma, one_sigma, classification, index, start, xyz, cov6,
+def _point_rows(points_xyz, variances, one, classification, index, start, xyz, cov6,
                 surface, source):
     for k in numba.prange(len(index)):
         row = start + k
         p = index[k]
         for a in range(3):
             xyz[row, a] = points_xyz[p, a]
-        s = one_sigma if one_sigma >= 0.0 else sigma[p]
-        variance = s * s
+        variance = variances[0] if one else variances[p]
         cov6[row, 0] = variance
         cov6[row, 3] = variance
         cov6[row, 5] = variance

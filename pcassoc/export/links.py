@@ -337,16 +337,18 @@ def _chosen_formats(formats: Iterable[str] | None, ellipsoids: bool) -> tuple[st
                  if name in chosen and (ellipsoids or name != "ellipsoids"))
 
 
-#: Formats :func:`write_links` writes on a thread of their own
-_BINARY_FORMATS = ("parquet", "gpkg", "ply", "ellipsoids")
+#: Formats :func:`write_links` writes on a thread of their own (not the GeoPackage: its
+#: writer sets the process's warning filters, which are not thread-safe)
+_BINARY_FORMATS = ("parquet", "ply", "ellipsoids")
 
 
 def _write_side_by_side(writers: dict, paths: dict[str, Path]) -> None:
     """Run ``writers[name](temporary path)`` for each of ``paths`` (name → final path),
     each into a temporary file renamed into place only when all of them are complete.
 
-    The binary formats (NumPy, pyarrow, GDAL: mostly without the GIL) are written on a
-    second thread while this one formats the text ones; each file's bytes are its own.
+    The binary formats of :data:`_BINARY_FORMATS` (NumPy, pyarrow: mostly without the
+    GIL) are written on a second thread while this one writes the others; each file's
+    bytes are its own.
     """
     beside = [name for name in paths if name in _BINARY_FORMATS]
     here = [name for name in paths if name not in _BINARY_FORMATS]
