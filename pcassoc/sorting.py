@@ -13,7 +13,10 @@ import numpy as np
 
 from ._numba import numba
 
-__all__ = ["bucket_order", "ranked_counting_order", "stable_order", "take_rows"]
+__all__ = ["bucket_order", "ranked_counting_order", "run_starts", "stable_order", "take_rows"]
+
+#: Fixed slices of the sorted keys whose run starts are found apart
+_RUN_SLICES = 16
 
 #: Fixed slices of the rows counted apart by the parallel counting sort
 _COUNT_SLICES = 16
@@ -78,14 +81,13 @@ def stable_order(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     A least-significant-digit radix sort, each pass a parallel counting sort over fixed
     slices (stable, so the passes compose to the one stable order), with as few passes
     of at most :data:`_DIGIT_BITS` bits as the keys' span needs.  On 24 M keys spanning
-    37 bits (a 1 km² tile's voxels) three passes took a fifth of NumPy's stable sort.
+    35 bits (a 1 km² tile's voxels) its three passes took half as long as NumPy's stable
+    sort.
     """
     keys = np.ascontiguousarray(keys, dtype=np.int64)
-    if len(keys) < _RADIX_MIN_KEYS:
-        order = np.argsort(keys, kind="stable")
-        return order, keys[order]
-    low, high = int(keys.min()), int(keys.max())
-    if high - low >= 1 << 63:  # the span itself overflows int64
+    low, high = (int(keys.min()), int(keys.max())) if len(keys) else (0, 0)
+    # few keys (the passes' tables would dominate), or a span that overflows int64
+    if len(keys) < _RADIX_MIN_KEYS or high - low >= 1 << 63:
         order = np.argsort(keys, kind="stable")
         return order, keys[order]
     bits = max((high - low).bit_length(), 1)
@@ -128,6 +130,34 @@ def _radix_order(keys, low, passes, digit_bits):
         order, next_order = next_order, order
         shifted, next_shifted = next_shifted, shifted
     return order, shifted + low
+
+
+def run_starts(sorted_keys: np.ndarray) -> np.ndarray:
+    """(V + 1,) int64: where each run of equal values of the (N,) int64 ``sorted_keys``
+    starts, then N (a compiled pass over fixed slices, in parallel)."""
+    return _run_starts(np.ascontiguousarray(sorted_keys, dtype=np.int64))
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _run_starts(sorted_keys):
+    n = len(sorted_keys)
+    size = (n + _RUN_SLICES - 1) // _RUN_SLICES
+    count = np.zeros(_RUN_SLICES + 1, dtype=np.int64)
+    for c in numba.prange(_RUN_SLICES):
+        for i in range(c * size, min(n, (c + 1) * size)):
+            if i == 0 or sorted_keys[i] != sorted_keys[i - 1]:
+                count[c + 1] += 1
+    for c in range(_RUN_SLICES):
+        count[c + 1] += count[c]
+    start = np.empty(count[_RUN_SLICES] + 1, dtype=np.int64)
+    start[-1] = n
+    for c in numba.prange(_RUN_SLICES):
+        k = count[c]
+        for i in range(c * size, min(n, (c + 1) * size)):
+            if i == 0 or sorted_keys[i] != sorted_keys[i - 1]:
+                start[k] = i
+                k += 1
+    return start
 
 
 def take_rows(values: np.ndarray, order: np.ndarray) -> np.ndarray:

@@ -63,3 +63,11 @@ def test_the_bucket_order_leaves_out_negative_keys_and_says_where_buckets_start(
     np.testing.assert_array_equal(order, kept[np.argsort(keys[kept], kind="stable")])
     expected = np.r_[0, np.cumsum(np.bincount(keys[kept], minlength=n_buckets))]
     np.testing.assert_array_equal(start, expected)
+
+
+@pytest.mark.parametrize("n", [0, 1, 17, 100_000])
+def test_run_starts_are_where_each_run_of_equal_keys_begins(n):
+    from pcassoc.sorting import run_starts
+    keys = np.sort(np.random.default_rng(n).integers(0, max(n // 7, 1), n))
+    expected = np.r_[np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]]) if n else [], n]
+    np.testing.assert_array_equal(run_starts(keys), expected.astype(np.int64))

@@ -46,7 +46,7 @@ def fill_point_rows(points: Points, index: np.ndarray, sigma_m: float | None, st
     """Write the rows from ``start`` on: the LiDAR points ``index`` (K,) on no facet, each
     σ² I (its own sigma, or ``sigma_m`` for all), ground for class 2, else other."""
     # squared by NumPy in the sigmas' own dtype (a float32 sigma as float32), then widened
-    variance = np.square(points.sigma_m if sigma_m is None else np.full(1, sigma_m))
+    variance = np.square(points.sigma_m[index] if sigma_m is None else np.full(1, sigma_m))
     _point_rows(np.ascontiguousarray(points.xyz, dtype=np.float64),
                 np.ascontiguousarray(variance, dtype=np.float64), sigma_m is not None,
                 np.ascontiguousarray(points.classification), np.ascontiguousarray(index),
@@ -78,7 +78,7 @@ def _point_rows(points_xyz, variances, one, classification, index, start, xyz, c
         p = index[k]
         for a in range(3):
             xyz[row, a] = points_xyz[p, a]
-        variance = variances[0] if one else variances[p]
+        variance = variances[0] if one else variances[k]
         cov6[row, 0] = variance
         cov6[row, 3] = variance
         cov6[row, 5] = variance

@@ -25,7 +25,7 @@ import numpy as np
 from .._numba import numba
 from ..errors import InputError
 from ..extent import column_max, column_min
-from ..sorting import stable_order
+from ..sorting import run_starts, stable_order
 from ..types import Points, Scatterers
 
 __all__ = ["VerticalCheck", "check_vertical", "vertical_offsets"]
@@ -110,7 +110,7 @@ def _cell_extremes(xyz: np.ndarray, origin: np.ndarray, radius_m: float, span: n
         return occupied, top[occupied], bottom[occupied]
     keys = _cell_keys(xyz, origin, float(radius_m), int(span[1]))
     order, sorted_keys = stable_order(keys)  # a regional extent: sorted
-    starts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
+    starts = run_starts(sorted_keys)[:-1]
     z_sorted = xyz[order, 2]
     return (sorted_keys[starts], np.maximum.reduceat(z_sorted, starts),
             np.minimum.reduceat(z_sorted, starts))

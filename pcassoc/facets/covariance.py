@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["MIN_SIGMA_M", "isotropic_covariance", "plane_covariance", "scanned_member_covariance"]
+__all__ = ["MIN_SIGMA_M", "distinct_values", "isotropic_covariance", "plane_covariance",
+           "scanned_member_covariance"]
 
 #: Floor on any 1-sigma axis, metres: keeps every covariance positive definite.
 MIN_SIGMA_M = 0.01
@@ -38,6 +39,14 @@ def isotropic_covariance(sigma_m: np.ndarray) -> np.ndarray:
     return sigma[:, None, None] ** 2 * np.eye(3)[None, :, :]
 
 
+def distinct_values(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct (U,) of (N,) ``values``, sorted, and (N,) int64 which one each is
+    (``np.unique(values, return_inverse=True)``; no sort when they are all equal)."""
+    if len(values) and values.min() == values.max():
+        return values[:1], np.zeros(len(values), dtype=np.int64)
+    return np.unique(values, return_inverse=True)
+
+
 def scanned_member_covariance(
     basis: np.ndarray, rmse_m: float, spacing_m: float, sigma_m: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -48,11 +57,7 @@ def scanned_member_covariance(
     LiDAR variance ``sigma_m``² (N,).  As distinct matrices, not (N, 3, 3): the facet
     table writes them to its members in one pass.
     """
-    in_plane = np.sqrt(spacing_m**2 / 12.0 + np.asarray(sigma_m) ** 2)
-    if len(in_plane) and in_plane.min() == in_plane.max():  # one value: no sort
-        in_plane, which = in_plane[:1], np.zeros(len(in_plane), dtype=np.int64)
-    else:
-        in_plane, which = np.unique(in_plane, return_inverse=True)
+    in_plane, which = distinct_values(np.sqrt(spacing_m**2 / 12.0 + np.asarray(sigma_m) ** 2))
     matrices = np.empty((len(in_plane), 3, 3))
     for k, sigma in enumerate(in_plane):
         matrices[k] = plane_covariance(basis, sigma, sigma, rmse_m)

@@ -18,7 +18,7 @@ import numpy as np
 from .._numba import numba
 from ..constants import Surface
 from ..types import Facets, Points
-from .covariance import isotropic_covariance, scanned_member_covariance
+from .covariance import distinct_values, isotropic_covariance, scanned_member_covariance
 from .options import FacetParams
 from .planes import plane_basis
 from .segments import Segment
@@ -43,7 +43,7 @@ class MemberCovariance:
         """The (U, 3, 3) m² covariances of members with the (S,) ``sigma_m``, one per
         distinct value, and (S,) int64 which one is each member's."""
         if self.basis is None:
-            values, which = np.unique(sigma_m, return_inverse=True)
+            values, which = distinct_values(sigma_m)
             return isotropic_covariance(values), which
         return scanned_member_covariance(self.basis, self.rmse_m, self.spacing_m, sigma_m)
 

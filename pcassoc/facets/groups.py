@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..extent import column_min
-from ..sorting import stable_order
+from ..sorting import run_starts, stable_order
 from .clustering import raster_cells
 
 __all__ = ["KIND_BUILDING", "KIND_GROUND", "KIND_MODEL", "KIND_WALL", "building_groups", "ground_groups",
@@ -67,8 +67,8 @@ def ground_groups(xyz: np.ndarray, ground: np.ndarray, cell_m: float, seed: int
     shifted = cells - column_min(cells)
     key = shifted[:, 0] * (shifted[:, 1].max() + 1) + shifted[:, 1]
     g_order, sorted_key = stable_order(key)  # input order within a cell
-    starts = np.flatnonzero(np.r_[True, sorted_key[1:] != sorted_key[:-1]])
-    ground_cells = cells[g_order[starts]]
+    bounds = run_starts(sorted_key)
+    ground_cells = cells[g_order[bounds[:-1]]]
     groups = [(ground[g_order[lo:hi]], group_seed(seed, KIND_GROUND, cell))
-              for lo, hi, cell in zip(starts, list(starts[1:]) + [len(ground)], ground_cells)]
+              for lo, hi, cell in zip(bounds[:-1], bounds[1:], ground_cells)]
     return groups, ground_cells

@@ -17,7 +17,7 @@ import numpy as np
 from .._numba import numba
 from ..errors import InputError
 from ..extent import column_max, column_min
-from ..sorting import stable_order
+from ..sorting import run_starts, stable_order
 from ..types import Points
 
 __all__ = ["voxel_downsample"]
@@ -80,7 +80,7 @@ def voxel_downsample(points: Points, voxel_m: float) -> Points:
     # merged scene share (read_lidar's block order)
     order, sorted_keys = stable_order(keys)
     del keys
-    start = _run_starts(sorted_keys)
+    start = run_starts(sorted_keys)
     del sorted_keys
     mean, sigma, first = _voxel_means(order, start, xyz,
                                       np.ascontiguousarray(points.sigma_m, dtype=np.float64))
@@ -116,33 +116,6 @@ def _voxel_keys(xyz, classification, voxel_m, low, span, keys) -> bool:
             key = key * span[axis] + cell
         keys[p] = key
     return bad == 0
-
-
-#: Fixed slices of the sorted keys whose run starts are found apart
-_RUN_SLICES = 16
-
-
-@numba.njit(cache=True, nogil=True, parallel=True)
-def _run_starts(sorted_keys):
-    """(V + 1,) int64: where each run of equal ``sorted_keys`` (N,) starts, then N."""
-    n = len(sorted_keys)
-    size = (n + _RUN_SLICES - 1) // _RUN_SLICES
-    count = np.zeros(_RUN_SLICES + 1, dtype=np.int64)
-    for c in numba.prange(_RUN_SLICES):
-        for i in range(c * size, min(n, (c + 1) * size)):
-            if i == 0 or sorted_keys[i] != sorted_keys[i - 1]:
-                count[c + 1] += 1
-    for c in range(_RUN_SLICES):
-        count[c + 1] += count[c]
-    start = np.empty(count[_RUN_SLICES] + 1, dtype=np.int64)
-    start[-1] = n
-    for c in numba.prange(_RUN_SLICES):
-        k = count[c]
-        for i in range(c * size, min(n, (c + 1) * size)):
-            if i == 0 or sorted_keys[i] != sorted_keys[i - 1]:
-                start[k] = i
-                k += 1
-    return start
 
 
 @numba.njit(cache=True, nogil=True, parallel=True)
